@@ -1,0 +1,69 @@
+"""The paper's potential-field controller: u_i = F_a + F_r + F_m + F_o (section 2).
+
+Computed for every robot of every world at once from the world's current contour, obstacles
+and positions; the contour offsets z - p are computed once and shared by eqs. 8/45 and 9.
+The world applies the actuator limit (eq. 43) afterwards.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_env import forces
+from swarm_env.forces import ForceParams
+from swarm_env.world import World
+
+__all__ = ["Variants", "potential_field_components", "potential_field_force"]
+
+
+@dataclass(frozen=True)
+class Variants:
+    """Which equation each force uses.
+
+    attraction: "basic" (eq. 8) | "modified" (eq. 45); repulsion: "paper" (eq. 9) | "field"
+    (ours); obstacle: "basic" (eq. 40) | "escape" (eq. 41).
+    """
+
+    attraction: str = "modified"
+    repulsion: str = "paper"
+    obstacle: str = "escape"
+
+    def __post_init__(self) -> None:
+        for name, allowed in (
+            ("attraction", forces.ATTRACTION_VARIANTS),
+            ("repulsion", forces.REPULSION_VARIANTS),
+            ("obstacle", forces.OBSTACLE_VARIANTS),
+        ):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"unknown {name} variant {value!r}; choose one of {list(allowed)}")
+
+
+def potential_field_components(
+    world: World, params: ForceParams, variants: Variants
+) -> dict[str, np.ndarray]:
+    """Each force of the controller, (E, N, 2) each: keys "attraction", "repulsion",
+    "member", "obstacle"."""
+    pos = world.positions
+    dx, dy, dist = forces.contour_offsets(pos, world.contour_points)
+    w, inside = world.contour_weights, world.inside
+    out = {
+        "attraction": forces.attraction_from_offsets(dx, dy, dist, w, inside, params, variants.attraction),
+        "repulsion": forces.repulsion_from_offsets(dx, dy, dist, w, inside, params, variants.repulsion),
+        "member": forces.member_repulsion(pos, params, diameter=world.config.robot.diameter),
+    }
+    if len(world.obstacle_weights):
+        out["obstacle"] = forces.obstacle_repulsion(
+            pos, world.obstacle_points, world.obstacle_weights, params, variants.obstacle
+        )
+    else:
+        out["obstacle"] = np.zeros_like(pos)
+    return out
+
+
+def potential_field_force(world: World, params: ForceParams, variants: Variants) -> np.ndarray:
+    """u = F_a + F_r + F_m + F_o for every robot, (E, N, 2) newtons, before the actuator limit."""
+    c = potential_field_components(world, params, variants)
+    return c["attraction"] + c["repulsion"] + c["member"] + c["obstacle"]

@@ -1,0 +1,344 @@
+"""The paper's experiments (section 5) as data, at the scale of PAPER.md's "Scale" section.
+
+A ``Scenario`` is a frozen dataclass: robots, initial layout, shape schedule, target motion,
+obstacles, channel, parameters and horizon. ``make_scenario(name, **overrides)`` looks one up
+in the registry and applies overrides; unknown names raise with the list of valid ones.
+
+| name              | paper      | robots | target                                          |
+|-------------------|------------|--------|-------------------------------------------------|
+| convergence       | Fig. 6     | 30     | static shape, R = 100 m, robots in a box below  |
+| transition        | Fig. 7     | 10     | triangle -> pentagon -> square every 20 s, R=80 |
+| transition_moving | Fig. 7     | 10     | the same schedule, moving at 0.5 m/s            |
+| obstacles         | Figs. 3, 8 | 15     | triangle R = 25 at (0, 130) behind a wall       |
+| obstacles_field   | Fig. 8     | 15     | the same behind five blocks                     |
+| moving            | Fig. 9a    | 10     | square R = 80, 0.5 m/s, turning 0.02 rad/s      |
+| channel           | Fig. 9b-d  | 15     | square R = 30 through a 30 m channel            |
+| channel_triangle  | Fig. 9b-d  | 15     | triangle R = 30 through the same channel        |
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarm_env import geometry
+from swarm_env.controller import Variants
+from swarm_env.forces import ForceParams
+from swarm_env.shapes import make_shape
+from swarm_env.world import Channel, ContourController, RobotParams, TargetMotion, WorldConfig
+
+__all__ = ["Layout", "Scenario", "SCENARIOS", "register", "make_scenario", "scenario_names"]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How robots start.
+
+    kind:
+        "below": uniform in a ``size`` x ``size`` box centred ``gap`` below the shape's lowest
+            point (convergence);
+        "box": uniform in a ``size`` x ``size`` box centred at ``center``;
+        "line": evenly on y = ``center[1]`` from x = ``x_range[0]`` to ``x_range[1]``;
+        "shape": uniform inside the initial target shape (rejection sampling).
+    """
+
+    kind: str = "below"
+    size: float = 100.0
+    gap: float = 100.0
+    center: tuple[float, float] = (0.0, 0.0)
+    x_range: tuple[float, float] = (-28.0, 28.0)
+
+    def __post_init__(self) -> None:
+        kinds = ("below", "box", "line", "shape")
+        if self.kind not in kinds:
+            raise ValueError(f"unknown layout kind {self.kind!r}; choose one of {list(kinds)}")
+        if not (np.isfinite(self.size) and self.size > 0):
+            raise ValueError(f"layout size must be > 0, got {self.size!r}")
+
+    def sample(self, rng: np.random.Generator, n: int, vertices: np.ndarray) -> np.ndarray:
+        """(n, 2) world-frame start positions; ``vertices`` is the world-frame shape at t = 0."""
+        if self.kind == "line":
+            x = np.linspace(self.x_range[0], self.x_range[1], n) if n > 1 else np.zeros(1)
+            return np.stack([x, np.full(n, float(self.center[1]))], axis=1)
+        if self.kind == "shape":
+            lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+            out = np.empty((0, 2))
+            while len(out) < n:
+                cand = rng.uniform(lo, hi, size=(4 * n, 2))
+                keep = geometry.points_in_polygon(cand[None], vertices[None])[0]
+                out = np.vstack([out, cand[keep]])
+            return out[:n]
+        if self.kind == "below":
+            centre = np.array([vertices[:, 0].mean(), vertices[:, 1].min() - self.gap])
+        else:
+            centre = np.asarray(self.center, dtype=np.float64)
+        return centre + rng.uniform(-self.size / 2, self.size / 2, size=(n, 2))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment. ``shape``/``radius`` give the target unless ``schedule`` lists
+    (start_time, shape) pairs; ``num_contour_points`` None means max(256, c_l / 0.5)."""
+
+    name: str
+    description: str = ""
+    num_robots: int = 30
+    shape: str | tuple = "square"
+    radius: float = 100.0
+    schedule: tuple[tuple[float, str | tuple], ...] = ()
+    layout: Layout = field(default_factory=Layout)
+    motion: TargetMotion = field(default_factory=TargetMotion)
+    obstacles: tuple = ()
+    channel: Channel | None = None
+    contour_controller: bool = True
+    lambda_c: float = 15.0
+    params: ForceParams = field(default_factory=ForceParams)
+    robot: RobotParams = field(default_factory=RobotParams)
+    dt: float = 0.05
+    substeps: int = 1
+    horizon: float = 300.0
+    num_contour_points: int | None = None
+    attraction: str = "modified"
+    repulsion: str = "paper"
+    obstacle: str = "escape"
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.horizon) and self.horizon > 0):
+            raise ValueError(f"horizon must be a positive number of seconds, got {self.horizon!r}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt must be a positive number of seconds, got {self.dt!r}")
+        if int(self.num_robots) != self.num_robots or self.num_robots < 1:
+            raise ValueError(f"num_robots must be a positive integer, got {self.num_robots!r}")
+        Variants(self.attraction, self.repulsion, self.obstacle)  # validates the names
+        self.shape_vertices()  # validates shape, radius and schedule
+
+    @property
+    def max_cycles(self) -> int:
+        """Steps per episode: ceil(horizon / dt)."""
+        return int(math.ceil(self.horizon / self.dt - 1e-9))
+
+    @property
+    def variants(self) -> Variants:
+        return Variants(self.attraction, self.repulsion, self.obstacle)
+
+    @property
+    def has_static_final_target(self) -> bool:
+        return self.motion.is_static
+
+    def shape_vertices(self) -> list[tuple[float, np.ndarray]]:
+        """The schedule as (start_time, vertices (M, 2)) pairs, shape frame."""
+        entries = self.schedule or ((0.0, self.shape),)
+        return [(float(t), make_shape(_as_shape(s), self.radius)) for t, s in entries]
+
+    def world_config(self) -> WorldConfig:
+        shapes = self.shape_vertices()
+        k = self.num_contour_points
+        if k is None:
+            longest = max(float(geometry.perimeter(v)) for _, v in shapes)
+            k = max(256, int(math.ceil(longest / 0.5)))
+        return WorldConfig(
+            num_robots=int(self.num_robots),
+            shapes=tuple(shapes),
+            robot=self.robot,
+            dt=self.dt,
+            substeps=self.substeps,
+            num_contour_points=int(k),
+            motion=self.motion,
+            obstacles=tuple(np.asarray(o, dtype=np.float64) for o in self.obstacles),
+            channel=self.channel,
+            contour=ContourController(self.lambda_c, self.contour_controller),
+        )
+
+    def initial_positions(self, rng: np.random.Generator, vertices_world: np.ndarray) -> np.ndarray:
+        return self.layout.sample(rng, int(self.num_robots), vertices_world)
+
+
+def _as_shape(shape):
+    return shape if isinstance(shape, str) else np.asarray(shape, dtype=np.float64)
+
+
+SCENARIOS: dict[str, Scenario] = {}
+
+
+def register(scenario: Scenario) -> Scenario:
+    """Add a scenario to the registry (by its name); returns it."""
+    SCENARIOS[scenario.name] = scenario
+    return scenario
+
+
+def scenario_names() -> list[str]:
+    return sorted(SCENARIOS)
+
+
+_SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "name")
+_FORCE_FIELDS = ForceParams.field_names()
+_ROBOT_FIELDS = tuple(f.name for f in dataclasses.fields(RobotParams))
+
+
+def override_names() -> list[str]:
+    """Every keyword ``make_scenario`` accepts."""
+    return sorted(set(_SCENARIO_FIELDS) | set(_FORCE_FIELDS) | set(_ROBOT_FIELDS) | {"max_cycles"})
+
+
+def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scenario:
+    """A registered scenario (or the given one) with overrides applied.
+
+    Overrides are Scenario fields (num_robots, shape, radius, obstacles, horizon, dt, ...),
+    ForceParams fields (k_a, beta_r, R_s, ...), RobotParams fields (mass, v_max, ...) or
+    ``max_cycles`` (steps; sets horizon = max_cycles * dt).
+
+    Raises:
+        ValueError: unknown scenario or override name (the message lists the valid ones).
+    """
+    if isinstance(scenario, Scenario):
+        base = scenario
+    elif isinstance(scenario, str):
+        if scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {scenario!r}; registered: {scenario_names()}")
+        base = SCENARIOS[scenario]
+    else:
+        raise TypeError(f"scenario must be a name or a Scenario, got {type(scenario).__name__}")
+    unknown = sorted(set(overrides) - set(override_names()))
+    if unknown:
+        raise ValueError(f"unknown override(s) {unknown}; valid: {override_names()}")
+    force = {k: overrides.pop(k) for k in list(overrides) if k in _FORCE_FIELDS}
+    robot = {k: overrides.pop(k) for k in list(overrides) if k in _ROBOT_FIELDS}
+    max_cycles = overrides.pop("max_cycles", None)
+    if force:
+        overrides["params"] = overrides.get("params", base.params).replace(**force)
+    if robot:
+        overrides["robot"] = dataclasses.replace(overrides.get("robot", base.robot), **robot)
+    if "obstacles" in overrides:
+        overrides["obstacles"] = tuple(np.asarray(o, dtype=np.float64) for o in overrides["obstacles"])
+    if "shape" in overrides and not isinstance(overrides["shape"], str):
+        overrides["shape"] = tuple(map(tuple, np.asarray(overrides["shape"], dtype=np.float64)))
+        overrides.setdefault("schedule", ())
+    elif "shape" in overrides:
+        overrides.setdefault("schedule", ())
+    if max_cycles is not None:
+        if int(max_cycles) != max_cycles or max_cycles < 1:
+            raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}")
+        overrides["horizon"] = int(max_cycles) * overrides.get("dt", base.dt)
+    return dataclasses.replace(base, **overrides)
+
+
+def _rect(x0: float, x1: float, y0: float, y1: float) -> tuple:
+    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+_OBSTACLE_PARAMS = ForceParams(k_o=100.0, beta_o=0.01, R_s=10.0)
+
+register(
+    Scenario(
+        name="convergence",
+        description="Fig. 6: 30 robots from a box 100 m below a static shape of circumradius 100 m.",
+        num_robots=30,
+        shape="square",
+        radius=100.0,
+        layout=Layout("below", size=100.0, gap=100.0),
+        horizon=300.0,
+    )
+)
+_TRANSITION = ((0.0, "triangle"), (20.0, "pentagon"), (40.0, "square"))
+register(
+    Scenario(
+        name="transition",
+        description="Fig. 7: 10 robots; triangle -> pentagon -> square every 20 s, R = 80 m, static.",
+        num_robots=10,
+        radius=80.0,
+        schedule=_TRANSITION,
+        layout=Layout("box", size=60.0),
+        horizon=60.0,
+    )
+)
+register(
+    Scenario(
+        name="transition_moving",
+        description="Fig. 7: the transition schedule on a target moving at 0.5 m/s along +y.",
+        num_robots=10,
+        radius=80.0,
+        schedule=_TRANSITION,
+        layout=Layout("box", size=60.0),
+        motion=TargetMotion(speed=0.5),
+        horizon=60.0,
+    )
+)
+register(
+    Scenario(
+        name="obstacles",
+        description="Figs. 3, 8: 15 robots on a line, a wall [-45, 45] x [30, 40], triangle at (0, 130).",
+        num_robots=15,
+        shape="triangle",
+        radius=25.0,
+        layout=Layout("line", center=(0.0, 0.0)),
+        motion=TargetMotion(origin=(0.0, 130.0)),
+        obstacles=(_rect(-45, 45, 30, 40),),
+        params=_OBSTACLE_PARAMS,
+        horizon=150.0,
+    )
+)
+register(
+    Scenario(
+        name="obstacles_field",
+        description="Fig. 8: 15 robots on a line, five blocks with gaps >= 20 m, triangle at (0, 130).",
+        num_robots=15,
+        shape="triangle",
+        radius=25.0,
+        layout=Layout("line", center=(0.0, 0.0)),
+        motion=TargetMotion(origin=(0.0, 130.0)),
+        obstacles=(
+            _rect(-60, -30, 40, 55),
+            _rect(-10, 10, 40, 55),
+            _rect(30, 60, 40, 55),
+            _rect(-36, -12, 75, 90),
+            _rect(12, 36, 75, 90),
+        ),
+        params=_OBSTACLE_PARAMS,
+        horizon=150.0,
+    )
+)
+register(
+    Scenario(
+        name="moving",
+        description="Fig. 9a: 10 robots track a square (R = 80 m) moving at 0.5 m/s, turning 0.02 rad/s.",
+        num_robots=10,
+        shape="square",
+        radius=80.0,
+        layout=Layout("box", size=60.0),
+        motion=TargetMotion(speed=0.5, turn_rate=0.02),
+        horizon=200.0,
+    )
+)
+_CHANNEL = Channel(center=(0.0, 75.0), width=30.0, length=40.0, wall_thickness=5.0, trigger_margin=10.0)
+register(
+    Scenario(
+        name="channel",
+        description="Fig. 9b-d: 15 robots in a square (R = 30 m, d = 60 m) moving at 0.5 m/s through a "
+        "30 m channel.",
+        num_robots=15,
+        shape="square",
+        radius=30.0,
+        layout=Layout("shape"),
+        motion=TargetMotion(speed=0.5),
+        channel=_CHANNEL,
+        params=_OBSTACLE_PARAMS,
+        horizon=320.0,
+    )
+)
+register(
+    Scenario(
+        name="channel_triangle",
+        description="Fig. 9b-d: the channel case with a triangle (R = 30 m).",
+        num_robots=15,
+        shape="triangle",
+        radius=30.0,
+        layout=Layout("shape"),
+        motion=TargetMotion(speed=0.5),
+        channel=_CHANNEL,
+        params=_OBSTACLE_PARAMS,
+        horizon=320.0,
+    )
+)

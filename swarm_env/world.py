@@ -1,0 +1,476 @@
+"""The batched world: E independent worlds of N point-mass robots, a moving and deforming target.
+
+``World.step(u)`` applies the forces it is given; it never computes the controller. Order of
+one step (written out once, here):
+
+1. clip ||u_i|| to m a_max (eq. 43);
+2. for each of ``substeps`` sub-steps of dt / substeps, semi-implicit Euler:
+   v += h (u - b v) / m, clip ||v|| to v_max (eq. 44), p += h v (eqs. 1-4, 20);
+3. advance time; move the target frame along its trajectory (section 3.3, eqs. 49-52) and
+   switch to the scheduled shape (section 5.2);
+4. advance the contour controller (eqs. 57-60) exactly over dt with the channel pressure F_C
+   held constant, giving the compression a = 1 - x1, b = 1 / a (eq. 62);
+5. recompute the world-frame contour, its samples and the inside flags n(l, p).
+
+Shapes of the state: positions, velocities (E, N, 2); time (E,); target origin (E, 2) and
+angle (E,); deformation x (E, 2) = (x1, x2); shape index (E,).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarm_env import geometry
+from swarm_env.shapes import polygon
+
+__all__ = [
+    "RobotParams",
+    "TargetMotion",
+    "Channel",
+    "ContourController",
+    "WorldConfig",
+    "World",
+]
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> None:
+    ok = np.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ValueError(f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """The robot (PAPER.md section 1 and Scale): mass m (kg), friction b = k_f (N s/m), actuator
+    limit a_max (m/s^2, eq. 43), speed limit v_max (m/s, eq. 44), body radius (m), and the
+    operational diameter d_t = tau_t l_m (m, eq. 38; 0 selects eq. 10)."""
+
+    mass: float = 3.0
+    friction: float = 5.0
+    a_max: float = 7.0
+    v_max: float = 4.0
+    body_radius: float = 0.5
+    diameter: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "a_max", "v_max", "body_radius"):
+            _positive(name, getattr(self, name))
+        _positive("friction", self.friction, allow_zero=True)
+        _positive("diameter", self.diameter, allow_zero=True)
+
+    @property
+    def max_force(self) -> float:
+        """m a_max, the actuator limit on ||u|| (N)."""
+        return self.mass * self.a_max
+
+    @property
+    def collision_distance(self) -> float:
+        """Robots closer than this collide: d_t, or two body radii when d_t = 0."""
+        return self.diameter if self.diameter > 0 else 2.0 * self.body_radius
+
+
+@dataclass(frozen=True)
+class TargetMotion:
+    """Trajectory of the shape frame x'o'y' (section 3.3).
+
+    A unicycle: heading theta(t) = heading + turn_rate t, speed constant; the frame's y'-axis
+    points along the velocity, (-sin theta, cos theta). With ``waypoints`` the origin instead
+    runs through them at ``speed``, heading along each segment, and stops at the last one.
+    speed = 0 and turn_rate = 0 is a static target.
+    """
+
+    origin: tuple[float, float] = (0.0, 0.0)
+    speed: float = 0.0
+    heading: float = 0.0
+    turn_rate: float = 0.0
+    waypoints: tuple[tuple[float, float], ...] | None = None
+
+    def __post_init__(self) -> None:
+        _positive("speed", self.speed, allow_zero=True)
+        if not (
+            np.all(np.isfinite(self.origin)) and np.isfinite(self.heading) and np.isfinite(self.turn_rate)
+        ):
+            raise ValueError(f"TargetMotion values must be finite: {self}")
+        if self.waypoints is not None and len(self.waypoints) < 1:
+            raise ValueError("waypoints must hold at least one point")
+
+    @classmethod
+    def constant_velocity(cls, origin, velocity, turn_rate: float = 0.0) -> TargetMotion:
+        """Move at ``velocity`` (m/s), heading along it, optionally turning at ``turn_rate``."""
+        vx, vy = float(velocity[0]), float(velocity[1])
+        return cls(tuple(map(float, origin)), math.hypot(vx, vy), math.atan2(-vx, vy), turn_rate)
+
+    @property
+    def is_static(self) -> bool:
+        return self.speed == 0.0 and self.turn_rate == 0.0 and self.waypoints is None
+
+    def pose(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """origin (E, 2), angle theta (E,) and velocity (E, 2) of the frame at times t (E,)."""
+        t = np.asarray(t, dtype=np.float64)
+        o = np.asarray(self.origin, dtype=np.float64)
+        if self.waypoints is not None:
+            return self._waypoint_pose(t, o)
+        theta = self.heading + self.turn_rate * t
+        v, w = self.speed, self.turn_rate
+        if w == 0.0:
+            disp = v * t[:, None] * np.array([-math.sin(self.heading), math.cos(self.heading)])
+        else:
+            disp = (v / w) * np.stack(
+                [np.cos(theta) - math.cos(self.heading), np.sin(theta) - math.sin(self.heading)], -1
+            )
+        vel = v * np.stack([-np.sin(theta), np.cos(theta)], -1)
+        return o + disp, theta, vel
+
+    def _waypoint_pose(self, t, o):
+        pts = np.vstack([o, np.asarray(self.waypoints, dtype=np.float64)])
+        seg = np.diff(pts, axis=0)
+        seg_len = np.linalg.norm(seg, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+        s = np.clip(self.speed * t, 0.0, cum[-1])
+        idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+        frac = np.where(seg_len[idx] > 0, (s - cum[idx]) / np.where(seg_len[idx] > 0, seg_len[idx], 1), 0)
+        origin = pts[idx] + frac[:, None] * seg[idx]
+        theta = np.arctan2(-seg[idx, 0], seg[idx, 1])
+        moving = (self.speed * t < cum[-1])[:, None]
+        vel = np.where(moving, self.speed * np.stack([-np.sin(theta), np.cos(theta)], -1), 0.0)
+        return origin, theta, vel
+
+
+@dataclass(frozen=True)
+class Channel:
+    """Two parallel walls, a passage ``width`` wide and ``length`` long (section 4).
+
+    The walls are rectangles ``wall_thickness`` thick on either side of the passage, centred at
+    ``center``, the passage running along ``axis_angle`` (radians from +y, like a heading). The
+    pressure F_C acts while the target's enclosing circle is within ``trigger_margin`` of the
+    channel along its axis and overlaps it across.
+    """
+
+    center: tuple[float, float] = (0.0, 0.0)
+    width: float = 30.0
+    length: float = 60.0
+    axis_angle: float = 0.0
+    wall_thickness: float = 5.0
+    trigger_margin: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("width", "length", "wall_thickness"):
+            _positive(name, getattr(self, name))
+        _positive("trigger_margin", self.trigger_margin, allow_zero=True)
+
+    @property
+    def axis(self) -> np.ndarray:
+        return np.array([-math.sin(self.axis_angle), math.cos(self.axis_angle)])
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.array([math.cos(self.axis_angle), math.sin(self.axis_angle)])
+
+    def walls(self) -> list[np.ndarray]:
+        """The two walls as counter-clockwise rectangles (4, 2) in the world frame."""
+        c, ax, nm = np.asarray(self.center, float), self.axis, self.normal
+        half_l, w0, w1 = self.length / 2, self.width / 2, self.width / 2 + self.wall_thickness
+        out = []
+        for side in (1.0, -1.0):
+            corners = [(-half_l, w0), (half_l, w0), (half_l, w1), (-half_l, w1)]
+            rect = np.array([c + a * ax + side * n * nm for a, n in corners])
+            out.append(polygon(rect))
+        return out
+
+    def pressure_active(self, centre: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        """(E,) bool: the enclosing circle (centre (E, 2), radius (E,)) is at the channel."""
+        rel = np.asarray(centre) - np.asarray(self.center)
+        along, across = rel @ self.axis, rel @ self.normal
+        near = np.abs(along) <= self.length / 2 + radius + self.trigger_margin
+        return near & (np.abs(across) <= self.width / 2 + radius)
+
+
+@dataclass(frozen=True)
+class ContourController:
+    """The deformable contour of section 4: a second-order controller on x1 = 1 - a (eq. 60).
+
+    dx1/dt = x2, dx2/dt = -lambda_c x1 - b_c x2 + F_C, with b_c = sqrt(4 lambda_c + 1)
+    (the friction factor), F_C = lambda_c (d - w_c) / d when w_c < d (eq. 58) and F_T =
+    lambda_c x1 (eq. 57). The poles (-b_c +- 1) / 2 are real and distinct for every
+    lambda_c > 0, so the step is integrated exactly by the matrix exponential.
+    """
+
+    lambda_c: float = 15.0
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        _positive("lambda_c", self.lambda_c)
+
+    @property
+    def b_c(self) -> float:
+        return math.sqrt(4.0 * self.lambda_c + 1.0)
+
+    @property
+    def poles(self) -> tuple[float, float]:
+        return ((-self.b_c + 1.0) / 2.0, (-self.b_c - 1.0) / 2.0)
+
+    def pressure(self, d: np.ndarray, w_c: np.ndarray) -> np.ndarray:
+        """F_C (eq. 58): lambda_c (d - w_c) / d if w_c < d, else 0."""
+        d, w_c = np.asarray(d, float), np.asarray(w_c, float)
+        return np.where(w_c < d, self.lambda_c * (d - w_c) / d, 0.0)
+
+    def discretize(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Exact zero-order-hold step: x(t + dt) = Phi x(t) + Gamma F_C."""
+        lam = self.lambda_c
+        A = np.array([[0.0, 1.0], [-lam, -self.b_c]])
+        p1, p2 = self.poles
+        V = np.array([[1.0, 1.0], [p1, p2]])
+        Phi = V @ np.diag([math.exp(p1 * dt), math.exp(p2 * dt)]) @ np.linalg.inv(V)
+        Gamma = np.linalg.solve(A, (Phi - np.eye(2)) @ np.array([0.0, 1.0]))
+        return Phi, Gamma
+
+    def step_response(self, t: np.ndarray, F_C: float) -> np.ndarray:
+        """Analytic x1(t) from rest under constant F_C (for tests and figures)."""
+        p1, p2 = self.poles
+        t = np.asarray(t, float)
+        x_inf = F_C / self.lambda_c
+        return x_inf * (1.0 + (p2 * np.exp(p1 * t) - p1 * np.exp(p2 * t)) / (p1 - p2))
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything the world needs: robots, time step, target shapes over time, motion,
+    obstacles and an optional channel.
+
+    ``shapes`` is a tuple of (start_time, vertices (M, 2) in the shape frame); the first must
+    start at 0. ``num_contour_points`` K samples every shape (eqs. 33-34).
+    """
+
+    num_robots: int
+    shapes: tuple[tuple[float, np.ndarray], ...]
+    robot: RobotParams = field(default_factory=RobotParams)
+    dt: float = 0.05
+    substeps: int = 1
+    num_contour_points: int = 256
+    motion: TargetMotion = field(default_factory=TargetMotion)
+    obstacles: tuple[np.ndarray, ...] = ()
+    channel: Channel | None = None
+    contour: ContourController = field(default_factory=ContourController)
+    obstacle_spacing: float = 0.5
+
+    def __post_init__(self) -> None:
+        if int(self.num_robots) != self.num_robots or self.num_robots < 1:
+            raise ValueError(f"num_robots must be a positive integer, got {self.num_robots!r}")
+        _positive("dt", self.dt)
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if int(self.num_contour_points) != self.num_contour_points or self.num_contour_points < 3:
+            raise ValueError(f"num_contour_points must be an integer >= 3, got {self.num_contour_points!r}")
+        if not self.shapes or self.shapes[0][0] != 0:
+            raise ValueError(
+                f"shapes must be a non-empty schedule whose first entry starts at 0, got times "
+                f"{[s[0] for s in self.shapes]}"
+            )
+        times = [s[0] for s in self.shapes]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"shape schedule times must increase, got {times}")
+        _positive("obstacle_spacing", self.obstacle_spacing)
+
+
+class World:
+    """E batched worlds. Construct, then ``reset(positions)``, then ``step(u)`` repeatedly.
+
+    Attributes (read them, do not write them):
+        positions, velocities: (E, N, 2) float64, world frame.
+        time: (E,) seconds since each world's reset.
+        origin, theta, target_velocity: the target frame's pose (E, 2), (E,), (E, 2).
+        deformation: (E, 2) state (x1, x2) of the contour controller.
+        shape_index: (E,) index into the shape schedule.
+        contour_points, contour_weights: (E, K, 2), (E, K) world-frame samples now.
+        contour_vertices: (E, M, 2) world-frame polygon now (padded).
+        inside: (E, N) bool, n(l, p_i).
+    """
+
+    def __init__(self, config: WorldConfig, num_worlds: int = 1) -> None:
+        if int(num_worlds) != num_worlds or num_worlds < 1:
+            raise ValueError(f"num_worlds must be a positive integer, got {num_worlds!r}")
+        self.config = config
+        self.num_worlds = E = int(num_worlds)
+        N, K = config.num_robots, config.num_contour_points
+        shapes = [polygon(v) for _, v in config.shapes]
+        self.shape_times = np.array([t for t, _ in config.shapes], dtype=np.float64)
+        sampled = [geometry.sample_contour(v, K) for v in shapes]
+        self.shape_points = np.stack([s[0] for s in sampled])  # (S, K, 2), shape frame
+        self.shape_weights = np.stack([s[1] for s in sampled])  # (S, K)
+        self.shape_tangents = np.stack([geometry.sample_tangents(v, K) for v in shapes])
+        self.shape_vertices = geometry.pad_vertices(shapes)  # (S, M, 2)
+        circles = [geometry.smallest_enclosing_circle(v) for v in shapes]
+        self.shape_circle_centre = np.stack([c for c, _ in circles])  # (S, 2)
+        self.shape_circle_radius = np.array([r for _, r in circles])  # (S,)
+        self.shape_perimeter = np.array([geometry.perimeter(v) for v in shapes])
+        self._phi, self._gamma = config.contour.discretize(config.dt)
+
+        obstacles = [polygon(v) for v in config.obstacles]
+        if config.channel is not None:
+            obstacles += config.channel.walls()
+        self.obstacle_polygons: list[np.ndarray] = obstacles
+        if obstacles:
+            pts, wts = [], []
+            for v in obstacles:
+                k = max(8, int(math.ceil(geometry.perimeter(v) / config.obstacle_spacing)))
+                p, w = geometry.sample_contour(v, k)
+                pts.append(p)
+                wts.append(w)
+            self.obstacle_points = np.concatenate(pts)  # (P, 2)
+            self.obstacle_weights = np.concatenate(wts)  # (P,)
+            self.obstacle_vertices = geometry.pad_vertices(obstacles)  # (O, M, 2)
+        else:
+            self.obstacle_points = np.zeros((0, 2))
+            self.obstacle_weights = np.zeros((0,))
+            self.obstacle_vertices = np.zeros((0, 3, 2))
+
+        self.positions = np.zeros((E, N, 2))
+        self.velocities = np.zeros((E, N, 2))
+        self.time = np.zeros(E)
+        self.deformation = np.zeros((E, 2))
+        self.shape_index = np.zeros(E, dtype=np.int64)
+        self.origin = np.zeros((E, 2))
+        self.theta = np.zeros(E)
+        self.target_velocity = np.zeros((E, 2))
+        self.pressure = np.zeros(E)
+        self._update_target(np.arange(E))
+
+    # ----------------------------------------------------------------- properties
+    @property
+    def num_robots(self) -> int:
+        return self.config.num_robots
+
+    @property
+    def compression(self) -> np.ndarray:
+        """a = 1 - x1 (E,), the contour's compression across the channel (eq. 62)."""
+        return 1.0 - self.deformation[:, 0]
+
+    @property
+    def stretch(self) -> np.ndarray:
+        """b = 1 / a (E,) along the channel (Theorem 6: a b = 1)."""
+        return 1.0 / self.compression
+
+    @property
+    def enclosing_diameter(self) -> np.ndarray:
+        """d = 2R (E,) of the current scheduled shape's smallest enclosing circle."""
+        return 2.0 * self.shape_circle_radius[self.shape_index]
+
+    # ----------------------------------------------------------------- state changes
+    def reset(
+        self,
+        positions: np.ndarray,
+        velocities: np.ndarray | None = None,
+        worlds: np.ndarray | None = None,
+    ) -> None:
+        """Put the selected worlds (default all) back at t = 0 with the given robot states.
+
+        Args:
+            positions: (len(worlds), N, 2) world-frame positions.
+            velocities: same shape, default zero.
+            worlds: indices of the worlds to reset.
+        """
+        idx = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
+        pos = np.asarray(positions, dtype=np.float64)
+        expected = (len(idx), self.num_robots, 2)
+        if pos.shape != expected:
+            raise ValueError(f"reset positions must have shape {expected}, got {pos.shape}")
+        if not np.all(np.isfinite(pos)):
+            raise ValueError("reset positions contain NaN or infinite values")
+        vel = np.zeros_like(pos) if velocities is None else np.asarray(velocities, dtype=np.float64)
+        if vel.shape != expected:
+            raise ValueError(f"reset velocities must have shape {expected}, got {vel.shape}")
+        self.positions[idx] = pos
+        self.velocities[idx] = vel
+        self.time[idx] = 0.0
+        self.deformation[idx] = 0.0
+        self._update_target(idx)
+
+    def step(self, u: np.ndarray) -> None:
+        """Advance every world by dt under control forces u (E, N, 2) in newtons."""
+        u = np.asarray(u, dtype=np.float64)
+        if u.shape != self.positions.shape:
+            raise ValueError(f"u must have shape {self.positions.shape}, got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError("u contains NaN or infinite values")
+        from swarm_env.forces import limit_norm
+
+        rp = self.config.robot
+        u = limit_norm(u, rp.max_force)
+        h = self.config.dt / self.config.substeps
+        v, p = self.velocities, self.positions
+        for _ in range(self.config.substeps):
+            v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
+            p = p + h * v
+        self.velocities, self.positions = v, p
+        self.time = self.time + self.config.dt
+        self._advance_contour()
+        self._update_target(np.arange(self.num_worlds))
+
+    def _advance_contour(self) -> None:
+        ctl = self.config.contour
+        if self.config.channel is None or not ctl.enabled:
+            self.pressure = np.zeros(self.num_worlds)
+        else:
+            self.pressure = self._channel_pressure()
+        self.deformation = self.deformation @ self._phi.T + self.pressure[:, None] * self._gamma
+
+    def _channel_pressure(self) -> np.ndarray:
+        """F_C (E,) from the channel ahead of the formation (eq. 58)."""
+        ch = self.config.channel
+        assert ch is not None
+        s = self.shape_index
+        centre = geometry.pose_to_world(self.shape_circle_centre[s][:, None, :], self.origin, self.theta)[
+            :, 0
+        ]
+        radius = self.shape_circle_radius[s]
+        active = ch.pressure_active(centre, radius)
+        return np.where(active, self.config.contour.pressure(2 * radius, ch.width), 0.0)
+
+    def _update_target(self, idx: np.ndarray) -> None:
+        origin, theta, vel = self.config.motion.pose(self.time[idx])
+        self.origin[idx], self.theta[idx], self.target_velocity[idx] = origin, theta, vel
+        self.shape_index[idx] = np.searchsorted(self.shape_times, self.time[idx] + 1e-9, side="right") - 1
+        s = self.shape_index
+        a = self.compression
+        self.contour_points = geometry.pose_to_world(
+            geometry.compress(self.shape_points[s], a), self.origin, self.theta
+        )
+        self.contour_weights = self.shape_weights[s] * self._arc_scale(s, a)
+        self.contour_vertices = geometry.pose_to_world(
+            geometry.compress(self.shape_vertices[s], a), self.origin, self.theta
+        )
+        self.inside = geometry.points_in_polygon(self.positions, self.contour_vertices)
+
+    def _arc_scale(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Weight factor ||diag(a, 1/a) t_k|| of each sample of the deformed contour, (E, K).
+
+        Arc length on an edge of unit tangent t scales by ||diag(a, 1/a) t|| under eq. 62, so
+        the weights still sum to the deformed contour's length c_l (eq. 33).
+        """
+        t = self.shape_tangents[s]
+        a = a[:, None]
+        return np.sqrt((a * t[..., 0]) ** 2 + (t[..., 1] / a) ** 2)
+
+    # ----------------------------------------------------------------- queries
+    def obstacle_contact(self) -> np.ndarray:
+        """(E, N) bool: a robot is inside an obstacle or wall, or within its body radius of one."""
+        E, N = self.num_worlds, self.num_robots
+        if len(self.obstacle_polygons) == 0:
+            return np.zeros((E, N), dtype=bool)
+        O = len(self.obstacle_vertices)
+        flat = np.broadcast_to(self.positions.reshape(1, E * N, 2), (O, E * N, 2))
+        inside = geometry.points_in_polygon(flat, self.obstacle_vertices)
+        _, dist = geometry.nearest_on_contour(flat, self.obstacle_vertices)
+        hit = inside | (dist < self.config.robot.body_radius)
+        return np.any(hit, axis=0).reshape(E, N)
+
+    def pairwise_distances(self) -> np.ndarray:
+        """(E, N, N) distances between robots of the same world (inf on the diagonal)."""
+        diff = self.positions[:, :, None, :] - self.positions[:, None, :, :]
+        dist = np.sqrt(np.sum(diff * diff, axis=-1))
+        idx = np.arange(self.num_robots)
+        dist[:, idx, idx] = np.inf
+        return dist
