@@ -1,0 +1,300 @@
+"""The batched environment core: E worlds stepped at once, arrays in and out.
+
+One implementation of observations, rewards, episode end and metrics, shared by the PettingZoo
+env (E = 1, ``swarm_env.env``) and the vector env (E > 1, ``swarm_env.vector``). The step
+order is written out once, in ``SwarmCore.step``:
+
+1. validate the actions (E, N, 2); bound them to the action space [-1, 1];
+2. force: u = a m a_max, or with ``residual`` u = u_controller + s a m a_max (s the residual
+   scale, u_controller the paper's controller at the current state);
+3. ``World.step(u)`` (actuator and speed limits, target motion, transitions, contour);
+4. joint quantities, once: inside flags, nearest contour points and signed distances,
+   pairwise distances, obstacle contacts, the controller force at the new state;
+5. observations, rewards, termination (convergence) and truncation (horizon), metrics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarm_env import geometry
+from swarm_env.controller import potential_field_force
+from swarm_env.forces import limit_norm
+from swarm_env.metrics import MetricsTracker
+from swarm_env.observations import ObservationConfig, ObservationLayout, observe
+from swarm_env.rewards import RewardWeights, reward_terms, total_reward
+from swarm_env.scenarios import Scenario, make_scenario
+from swarm_env.world import World
+
+__all__ = ["EnvConfig", "SwarmCore", "make_config", "ENV_OPTION_NAMES"]
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines an environment: the scenario and the RL-facing options.
+
+    Attributes:
+        scenario: the physics and task (see ``swarm_env.scenarios``).
+        observation: neighbour/obstacle counts, sensing radius, distance scale.
+        rewards: reward weights.
+        residual: if True the action is a correction added to the paper's controller.
+        residual_scale: s, the correction's share of m a_max.
+        converge_speed: robots slower than this (m/s) and all inside count as settled.
+        settle_time: settled for this long (s) terminates the episode (static final targets).
+    """
+
+    scenario: Scenario
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    rewards: RewardWeights = field(default_factory=RewardWeights)
+    residual: bool = False
+    residual_scale: float = 0.3
+    converge_speed: float = 0.5
+    settle_time: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.residual, (bool, np.bool_)):
+            raise TypeError(f"residual must be True or False, got {self.residual!r}")
+        for name in ("residual_scale", "converge_speed", "settle_time"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise TypeError(f"{name} must be a number, got {v!r}")
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+
+    @property
+    def sensing_radius(self) -> float:
+        r = self.observation.sensing_radius
+        return float(self.scenario.params.R_s if r is None else r)
+
+    @property
+    def distance_scale(self) -> float:
+        d = self.observation.distance_scale
+        return float(self.scenario.radius if d is None else d)
+
+
+_OBS_FIELDS = tuple(f.name for f in dataclasses.fields(ObservationConfig))
+ENV_OPTION_NAMES = (
+    "reward_weights",
+    "residual",
+    "residual_scale",
+    "converge_speed",
+    "settle_time",
+) + _OBS_FIELDS
+
+
+def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) -> EnvConfig:
+    """Build an EnvConfig from a scenario name (or Scenario) and keyword options.
+
+    Keywords are the env options (``reward_weights`` dict, ``residual``, ``residual_scale``,
+    ``converge_speed``, ``settle_time``, ``num_neighbours``, ``num_obstacle_points``,
+    ``sensing_radius``, ``distance_scale``) and any scenario override (num_robots, shape,
+    radius, obstacles, horizon, max_cycles, dt, force parameters, attraction, obstacle,
+    repulsion, ...). Unknown names raise ValueError listing the valid ones.
+    """
+    if isinstance(scenario, EnvConfig):
+        if kwargs:
+            raise ValueError(f"pass either an EnvConfig or keyword options, not both: {sorted(kwargs)}")
+        return scenario
+    env_kwargs = {k: kwargs.pop(k) for k in list(kwargs) if k in ENV_OPTION_NAMES}
+    try:
+        sc = make_scenario(scenario, **kwargs)
+    except ValueError as err:
+        if "unknown override" in str(err):
+            from swarm_env.scenarios import override_names
+
+            unknown = sorted(set(kwargs) - set(override_names()))
+            raise ValueError(
+                f"unknown keyword argument(s) {unknown}; valid: {sorted(set(override_names()) | set(ENV_OPTION_NAMES))}"
+            ) from None
+        raise
+    obs = ObservationConfig(**{k: env_kwargs.pop(k) for k in list(env_kwargs) if k in _OBS_FIELDS})
+    rewards = RewardWeights.from_dict(env_kwargs.pop("reward_weights", None))
+    return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
+
+
+class SwarmCore:
+    """E worlds of one scenario with observations, rewards, episode end and metrics.
+
+    No auto-reset here: ``step`` returns terminated/truncated flags and the caller decides
+    (the PettingZoo env stops; the vector env resets the finished worlds).
+    """
+
+    def __init__(self, config: EnvConfig, num_worlds: int = 1) -> None:
+        self.config = config
+        sc = config.scenario
+        self.scenario = sc
+        self.world = World(sc.world_config(), num_worlds)
+        self.num_worlds = self.world.num_worlds
+        self.num_robots = sc.num_robots
+        self.layout = ObservationLayout(
+            config.observation.num_neighbours, config.observation.num_obstacle_points
+        )
+        self.observation_size = self.layout.size
+        self.state_size = 4 * self.num_robots + 8
+        robot = sc.robot
+        self.max_force = robot.max_force
+        self.collision_distance = robot.collision_distance
+        self.max_cycles = sc.max_cycles
+        self.variants = sc.variants
+        self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
+        self.steps = np.zeros(self.num_worlds, dtype=np.int64)
+        self._settled_for = np.zeros(self.num_worlds)
+        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon)
+        self._last_schedule_time = float(self.world.shape_times[-1])
+        self._compute_joint()
+
+    # ---------------------------------------------------------------- episode control
+    def reset(self, worlds: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
+        """Reset the given worlds (default all); world i's seed is ``seeds[i]`` (None keeps its
+        generator going, or draws fresh entropy the first time). Returns obs (E, N, D)."""
+        idx = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
+        if seeds is not None and len(seeds) != len(idx):
+            raise ValueError(f"got {len(seeds)} seeds for {len(idx)} worlds")
+        starts = []
+        for j, e in enumerate(idx):
+            seed = None if seeds is None else seeds[j]
+            if seed is not None:
+                self.rngs[e] = np.random.default_rng(seed)
+            elif self.rngs[e] is None:
+                self.rngs[e] = np.random.default_rng()
+            verts = self._initial_vertices(e)
+            starts.append(self.scenario.initial_positions(self.rngs[e], verts))
+        self.world.reset(np.stack(starts), worlds=idx)
+        self.steps[idx] = 0
+        self._settled_for[idx] = 0.0
+        self._compute_joint()
+        self.metrics.reset(idx)
+        self.metrics.observe_start(
+            idx,
+            self.world.inside[idx],
+            self.pair_distances[idx],
+            self.collision_distance,
+            self.obstacle_contact[idx],
+        )
+        return self.observations()
+
+    def _initial_vertices(self, e: int) -> np.ndarray:
+        w = self.world
+        m = len(self.scenario.shape_vertices()[0][1])
+        origin, theta, _ = self.scenario.motion.pose(np.zeros(1))
+        return geometry.pose_to_world(w.shape_vertices[0][:m], origin, theta)[0]
+
+    def validate_actions(self, actions: np.ndarray) -> np.ndarray:
+        a = np.asarray(actions)
+        expected = (self.num_worlds, self.num_robots, 2)
+        if a.shape != expected:
+            raise ValueError(f"actions must have shape {expected}, got {a.shape}")
+        if not np.issubdtype(a.dtype, np.number):
+            raise ValueError(f"actions must be numeric, got dtype {a.dtype}")
+        a = a.astype(np.float64)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            e, n, _ = np.argwhere(bad)[0]
+            raise ValueError(f"action of robot_{n} (world {e}) is not finite: {a[e, n].tolist()}")
+        return np.clip(a, -1.0, 1.0)  # the action space's own bounds
+
+    def applied_force(self, actions: np.ndarray) -> np.ndarray:
+        """The force command for actions in [-1, 1] (before the world's actuator limit)."""
+        if self.config.residual:
+            return self.controller_force + self.config.residual_scale * actions * self.max_force
+        return actions * self.max_force
+
+    def step(self, actions: np.ndarray):
+        """Advance every world one step. Returns obs (E, N, D) float32, rewards (E, N) float64,
+        terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``,
+        ``applied_force``)."""
+        a = self.validate_actions(actions)
+        u = limit_norm(self.applied_force(a), self.max_force)
+        before_pos = self.world.positions
+        outside_before = np.maximum(self.signed_distance, 0.0)
+        self.world.step(u)
+        self.steps += 1
+        self._compute_joint()
+        terms = reward_terms(
+            outside_distance_before=outside_before,
+            outside_distance_after=np.maximum(self.signed_distance, 0.0),
+            inside=self.world.inside,
+            collisions_per_robot=np.sum(self.pair_distances < self.collision_distance, axis=-1),
+            obstacle_contact=self.obstacle_contact,
+            applied_force=u,
+            max_force=self.max_force,
+            weights=self.config.rewards,
+        )
+        terminated = self._converged()
+        truncated = (self.steps >= self.max_cycles) & ~terminated
+        self.metrics.update(
+            time=self.world.time,
+            inside=self.world.inside,
+            pair_distances=self.pair_distances,
+            collision_distance=self.collision_distance,
+            obstacle_contact=self.obstacle_contact,
+            displacement=self.world.positions - before_pos,
+            applied_force=u,
+            max_force=self.max_force,
+            converged=terminated,
+        )
+        info = {"reward_terms": terms, "applied_force": u}
+        return self.observations(), total_reward(terms), terminated, truncated, info
+
+    def _converged(self) -> np.ndarray:
+        cfg = self.config
+        if not self.scenario.has_static_final_target:
+            return np.zeros(self.num_worlds, dtype=bool)
+        speed = np.linalg.norm(self.world.velocities, axis=-1).max(axis=-1)
+        settled = self.world.inside.all(axis=-1) & (speed < cfg.converge_speed)
+        settled &= self.world.time >= self._last_schedule_time
+        self._settled_for = np.where(settled, self._settled_for + self.scenario.dt, 0.0)
+        return settled & (self._settled_for >= cfg.settle_time - 1e-9)
+
+    # ---------------------------------------------------------------- joint quantities
+    def _compute_joint(self) -> None:
+        w = self.world
+        self.nearest_contour, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
+        self.signed_distance = np.where(w.inside, -dist, dist)
+        self.pair_distances = w.pairwise_distances()
+        self.obstacle_contact = w.obstacle_contact()
+        self.controller_force = potential_field_force(w, self.scenario.params, self.variants)
+
+    def observations(self) -> np.ndarray:
+        w = self.world
+        return observe(
+            positions=w.positions,
+            velocities=w.velocities,
+            nearest_contour=self.nearest_contour,
+            signed_distance=self.signed_distance,
+            inside=w.inside,
+            origin=w.origin,
+            target_velocity=w.target_velocity,
+            pair_distances=self.pair_distances,
+            obstacle_points=w.obstacle_points,
+            controller_force=self.controller_force,
+            layout=self.layout,
+            sensing_radius=self.config.sensing_radius,
+            distance_scale=self.config.distance_scale,
+            v_max=self.scenario.robot.v_max,
+            max_force=self.max_force,
+        )
+
+    def controller_actions(self) -> np.ndarray:
+        """The paper's controller as actions in [-1, 1] (E, N, 2): its force after the
+        actuator limit over m a_max (what the observation's ``controller`` slice holds)."""
+        return limit_norm(self.controller_force, self.max_force) / self.max_force
+
+    def state(self) -> np.ndarray:
+        """Global state (E, 4N + 8) float32: positions / D, velocities / v_max, target origin / D,
+        cos and sin of its angle, its velocity / v_max, compression a, time / horizon."""
+        w, D = self.world, self.config.distance_scale
+        E = self.num_worlds
+        parts = [
+            w.positions.reshape(E, -1) / D,
+            w.velocities.reshape(E, -1) / self.scenario.robot.v_max,
+            w.origin / D,
+            np.stack([np.cos(w.theta), np.sin(w.theta)], -1),
+            w.target_velocity / self.scenario.robot.v_max,
+            w.compression[:, None],
+            (w.time / self.scenario.horizon)[:, None],
+        ]
+        return np.concatenate(parts, axis=-1).astype(np.float32)

@@ -1,0 +1,249 @@
+"""The PettingZoo parallel environment: a thin dict adapter over ``SwarmCore`` with E = 1.
+
+| Import             | ``from swarm_env import formation_v0``                         |
+|--------------------|-----------------------------------------------------------------|
+| Actions            | Continuous, Box(-1, 1, (2,), float32) per agent                 |
+| Parallel API       | Yes (``parallel_env``); AEC via PettingZoo's conversion (``env``)|
+| Agents             | ``robot_0`` .. ``robot_{N-1}``, N = num_robots (scenario)       |
+| Observation shape  | (12 + 5 k + 3 m,) float32 in [-1, 1] (k = 6, m = 4: 56)          |
+| State shape        | (4 N + 8,) float32                                              |
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from swarm_env.core import EnvConfig, SwarmCore, make_config
+
+__all__ = ["FormationEnv"]
+
+
+class FormationEnv(ParallelEnv):
+    """Swarm formation control with the bounded artificial forces of Qin et al. (2013).
+
+    ## Description
+    N point-mass robots (m dv/dt = u - b v, eqs. 1-4) must gather inside a target shape and
+    spread evenly there. The paper drives them with bounded artificial forces (attraction from
+    the shape outside it, repulsion from the contour inside it, repulsion between members and
+    from obstacles); here each robot is an agent whose action is its force command, and whose
+    observation carries the paper's own controller force, so a policy can use it, ignore it or
+    correct it (``residual=True``). Scenarios are the paper's experiments (section 5):
+    convergence, transition, obstacles, moving, channel (see ``swarm_env.scenarios``).
+
+    ## Action Space
+    Box(-1, 1, (2,), float32): a force command in units of m a_max. The applied force is
+    u = a m a_max (or, with ``residual=True``, u = u_controller + s a m a_max, s =
+    ``residual_scale``), then the robot's actuator limit ||u|| <= m a_max (eq. 43). Actions
+    outside the box are bounded to it; NaN or infinite actions raise ValueError.
+
+    ## Observation Space
+    Box(-1, 1, (D,), float32), egocentric, D = 12 + 5 k + 3 m:
+
+    | index           | meaning                                              | scaling          |
+    |-----------------|------------------------------------------------------|------------------|
+    | 0-1             | own velocity                                         | / v_max          |
+    | 2-3             | vector to the nearest contour point                  | squash(., D_s)   |
+    | 4               | signed distance to the contour (negative inside)     | tanh(. / D_s)    |
+    | 5               | inside flag n(l, p)                                  | 0 or 1           |
+    | 6-7             | vector to the target frame origin                    | squash(., D_s)   |
+    | 8-9             | target velocity                                      | squash(., v_max) |
+    | 10 .. 10+5k     | k nearest neighbours within R_obs: rel. position,    | / R_obs,         |
+    |                 | rel. velocity, mask (zero-padded)                    | / 2 v_max        |
+    | .. +3m          | m nearest obstacle/wall samples within R_obs:        | / R_obs          |
+    |                 | rel. position, mask                                  |                  |
+    | last 2          | the paper's controller force after the actuator limit| / m a_max        |
+
+    squash(v, D) = unit(v) tanh(||v|| / D); D_s = the shape's circumradius, R_obs = R_s.
+    Slices by name: ``env.unwrapped.observation_layout.controller`` etc.
+
+    ## Rewards
+    Per agent, the sum of (weights overridable with ``reward_weights={...}``):
+    progress (1.0 x metres gained towards the shape, potential-based, 0 inside), inside (0.1
+    per step inside), collision (-1.0 per robot closer than the collision distance), obstacle
+    (-1.0 per step in contact with an obstacle or wall), effort (-0.01 ||a||^2), team (0.1 x
+    fraction of the swarm inside). See ``swarm_env.rewards``.
+
+    ## Starting State
+    The scenario's layout (e.g. uniform in a 100 m box below the shape), zero velocities,
+    drawn from the Generator seeded by ``reset(seed=...)``.
+
+    ## Episode End
+    - Termination (all agents): the formation has converged -- every robot inside and slower
+      than ``converge_speed`` (0.5 m/s) for ``settle_time`` (5 s) -- in scenarios whose final
+      target is static.
+    - Truncation (all agents): ``max_cycles`` steps (horizon / dt).
+    Agents are never removed one by one; at the end ``env.agents`` becomes empty and the
+    infos carry ``metrics`` (see ``swarm_env.metrics``).
+
+    ## Arguments
+    ``scenario`` (name or Scenario), any scenario override (num_robots, shape, radius,
+    obstacles, horizon, max_cycles, dt, force parameters k_a ... R_s, robot parameters mass ...
+    v_max, attraction "basic"|"modified", repulsion "paper"|"field", obstacle
+    "basic"|"escape"), ``reward_weights``, ``num_neighbours``, ``num_obstacle_points``,
+    ``sensing_radius``, ``distance_scale``, ``residual``, ``residual_scale``,
+    ``converge_speed``, ``settle_time``, ``render_mode`` ("rgb_array" | "human" | None).
+    Unknown arguments raise ValueError.
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    metadata = {
+        "render_modes": ["human", "rgb_array"],
+        "name": "formation_v0",
+        "is_parallelizable": True,
+        "render_fps": 20,
+    }
+
+    def __init__(self, scenario="convergence", render_mode: str | None = None, **kwargs) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.config: EnvConfig = make_config(scenario, **kwargs)
+        self.core = SwarmCore(self.config, num_worlds=1)
+        self.render_mode = render_mode
+        n = self.core.num_robots
+        self.possible_agents = [f"robot_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._obs_space = spaces.Box(-1.0, 1.0, (self.core.observation_size,), np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.state_space = spaces.Box(-np.inf, np.inf, (self.core.state_size,), np.float32)
+        self._renderer = None
+        self._needs_reset = True
+
+    # ---------------------------------------------------------------- spaces
+    @functools.lru_cache(maxsize=None)  # noqa: B019 -- the same object every call (PettingZoo)
+    def observation_space(self, agent: str) -> spaces.Box:
+        self._check_agent_name(agent)
+        return self._obs_space
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Box:
+        self._check_agent_name(agent)
+        return self._act_space
+
+    def _check_agent_name(self, agent: str) -> None:
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; agents are robot_0 .. robot_{len(self._index) - 1}")
+
+    # ---------------------------------------------------------------- API
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        obs = self.core.reset(seeds=[seed])[0]
+        self.agents = list(self.possible_agents)
+        self._needs_reset = False
+        if self._renderer is not None:
+            self._renderer.reset()
+            self._renderer.record()
+        observations = {a: obs[i] for i, a in enumerate(self.agents)}
+        infos = {a: {} for a in self.agents}
+        return observations, infos
+
+    def step(self, actions: dict):
+        if self._needs_reset:
+            raise ValueError("the episode is over (or never started): call reset() before step()")
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
+        unknown = [a for a in actions if a not in self._index]
+        if unknown:
+            raise ValueError(f"actions for unknown agent(s) {unknown}; agents: {self.agents}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"missing actions for agent(s) {missing}")
+        batch = np.empty((1, len(self.possible_agents), 2))
+        for agent, action in actions.items():
+            a = np.asarray(action, dtype=np.float64) if _numeric(action) else None
+            if a is None or a.shape != (2,):
+                raise ValueError(f"action for {agent} must be an array of shape (2,), got {action!r}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"action for {agent} is not finite: {a.tolist()}")
+            batch[0, self._index[agent]] = a
+        obs, rewards, terminated, truncated, info = self.core.step(batch)
+        done = bool(terminated[0] or truncated[0])
+        agents = self.agents
+        observations = {a: obs[0, i] for i, a in enumerate(agents)}
+        reward_dict = {a: float(rewards[0, i]) for i, a in enumerate(agents)}
+        term = {a: bool(terminated[0]) for a in agents}
+        trunc = {a: bool(truncated[0]) for a in agents}
+        if done:
+            metrics = self.core.metrics.summary(0)
+            infos = {a: {"metrics": metrics} for a in agents}
+            self.agents = []
+            self._needs_reset = True
+        else:
+            infos = {a: {} for a in agents}
+        if self._renderer is not None:
+            self._renderer.record()
+        if self.render_mode == "human":
+            self.render()
+        return observations, reward_dict, term, trunc, infos
+
+    def state(self) -> np.ndarray:
+        return self.core.state()[0]
+
+    def render(self):
+        if self.render_mode is None:
+            import gymnasium
+
+            gymnasium.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from swarm_env.render import Renderer
+
+            self._renderer = Renderer(self.core.world, 0, sensing_radius=None)
+            self._renderer.record()
+        if self.render_mode == "rgb_array":
+            return self._renderer.rgb_array()
+        self._renderer.show()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ---------------------------------------------------------------- inspection
+    @property
+    def positions(self) -> np.ndarray:
+        """(N, 2) float64 robot positions, world frame, metres (a copy)."""
+        return self.core.world.positions[0].copy()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(N, 2) float64 robot velocities, world frame, m/s (a copy)."""
+        return self.core.world.velocities[0].copy()
+
+    def target_contour(self) -> np.ndarray:
+        """(K, 2) the target contour samples now: moved and deformed, world frame."""
+        return self.core.world.contour_points[0].copy()
+
+    def target_vertices(self) -> np.ndarray:
+        """(M, 2) the target polygon's vertices now (moved and deformed), world frame."""
+        m = len(self.config.scenario.shape_vertices()[int(self.core.world.shape_index[0])][1])
+        return self.core.world.contour_vertices[0, :m].copy()
+
+    def metrics(self) -> dict:
+        """The episode's metrics so far (see ``swarm_env.metrics``)."""
+        return self.core.metrics.summary(0)
+
+    @property
+    def observation_layout(self):
+        """Named slices of the observation vector (``swarm_env.observations.ObservationLayout``)."""
+        return self.core.layout
+
+    @property
+    def scenario(self):
+        return self.config.scenario
+
+
+def _numeric(x) -> bool:
+    try:
+        arr = np.asarray(x)
+    except Exception:  # noqa: BLE001
+        return False
+    return np.issubdtype(arr.dtype, np.number)

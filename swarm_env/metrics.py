@@ -1,0 +1,183 @@
+"""Episode metrics, accumulated batched over E worlds from the env's per-step quantities.
+
+| metric                  | definition                                                                  |
+|-------------------------|-----------------------------------------------------------------------------|
+| inside_fraction         | fraction of robots inside the target now (at episode end: the final one)    |
+| inside_fraction_tail    | mean inside fraction over the last ``tail_seconds`` (50 s) of the horizon    |
+|                         | (PAPER.md's measure), or over the episode so far when shorter               |
+| all_inside_time         | first time (s) every robot was inside at once, or None                      |
+| converged               | all inside and slower than the threshold for the settling time (episode end) |
+| min_separation          | smallest distance (m) between two robots of the world over the episode      |
+| collisions              | number of collision onsets: a pair closer than the collision distance that  |
+|                         | was not at the previous step                                                |
+| obstacle_contacts       | number of contact onsets of a robot with an obstacle or wall                |
+| uniformity              | coefficient of variation (std / mean) of the nearest-neighbour distances of |
+|                         | the robots inside the shape now (None with fewer than two inside; lower is  |
+|                         | more even)                                                                  |
+| mean_path_length        | mean over robots of the distance travelled (m)                              |
+| control_effort          | mean over robots and steps of ||u_i|| / (m a_max), in [0, 1]                |
+| time                    | episode time (s)                                                            |
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["MetricsTracker", "METRIC_NAMES"]
+
+METRIC_NAMES = (
+    "inside_fraction",
+    "inside_fraction_tail",
+    "all_inside_time",
+    "converged",
+    "min_separation",
+    "collisions",
+    "obstacle_contacts",
+    "uniformity",
+    "mean_path_length",
+    "control_effort",
+    "time",
+)
+
+
+class MetricsTracker:
+    """Running episode metrics for E worlds of N robots."""
+
+    def __init__(self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0):
+        self.E, self.N = num_worlds, num_robots
+        self.horizon, self.tail_seconds = horizon, tail_seconds
+        self.reset(np.arange(num_worlds))
+
+    def reset(self, worlds: np.ndarray) -> None:
+        """Zero the accumulators of the given worlds."""
+        if not hasattr(self, "_steps"):
+            E, N = self.E, self.N
+            self._steps = np.zeros(E, dtype=np.int64)
+            self._tail_sum = np.zeros(E)
+            self._tail_steps = np.zeros(E, dtype=np.int64)
+            self._all_sum = np.zeros(E)
+            self._all_inside_time = np.full(E, np.nan)
+            self._min_sep = np.full(E, np.inf)
+            self._collisions = np.zeros(E, dtype=np.int64)
+            self._contacts = np.zeros(E, dtype=np.int64)
+            self._path = np.zeros((E, N))
+            self._effort = np.zeros(E)
+            self._prev_pairs = np.zeros((E, N, N), dtype=bool)
+            self._prev_contact = np.zeros((E, N), dtype=bool)
+            self._inside_now = np.zeros(E)
+            self._uniformity = np.full(E, np.nan)
+            self._converged = np.zeros(E, dtype=bool)
+            self._time = np.zeros(E)
+        w = np.asarray(worlds)
+        for arr, value in (
+            (self._steps, 0),
+            (self._tail_sum, 0.0),
+            (self._tail_steps, 0),
+            (self._all_sum, 0.0),
+            (self._all_inside_time, np.nan),
+            (self._min_sep, np.inf),
+            (self._collisions, 0),
+            (self._contacts, 0),
+            (self._path, 0.0),
+            (self._effort, 0.0),
+            (self._prev_pairs, False),
+            (self._prev_contact, False),
+            (self._inside_now, 0.0),
+            (self._uniformity, np.nan),
+            (self._converged, False),
+            (self._time, 0.0),
+        ):
+            arr[w] = value
+
+    def observe_start(
+        self,
+        worlds: np.ndarray,
+        inside: np.ndarray,
+        pair_distances: np.ndarray,
+        collision_distance: float,
+        obstacle_contact: np.ndarray,
+    ) -> None:
+        """Record the state right after reset (contacts present at t = 0 are not onsets)."""
+        w = np.asarray(worlds)
+        self._inside_now[w] = inside.mean(axis=-1)
+        self._min_sep[w] = pair_distances.min(axis=(-1, -2)) if self.N > 1 else np.inf
+        self._prev_pairs[w] = pair_distances < collision_distance
+        self._prev_contact[w] = obstacle_contact
+        self._uniformity[w] = _uniformity(inside, pair_distances)
+
+    def update(
+        self,
+        *,
+        time: np.ndarray,
+        inside: np.ndarray,
+        pair_distances: np.ndarray,
+        collision_distance: float,
+        obstacle_contact: np.ndarray,
+        displacement: np.ndarray,
+        applied_force: np.ndarray,
+        max_force: float,
+        converged: np.ndarray,
+    ) -> None:
+        """Accumulate one step for all worlds. Shapes: time (E,), inside (E, N),
+        pair_distances (E, N, N), obstacle_contact (E, N), displacement and applied_force (E, N, 2)."""
+        frac = inside.mean(axis=-1)
+        self._steps += 1
+        self._time = time.copy()
+        self._inside_now = frac
+        self._all_sum += frac
+        in_tail = time > self.horizon - self.tail_seconds + 1e-9
+        self._tail_sum += np.where(in_tail, frac, 0.0)
+        self._tail_steps += in_tail
+        first = np.isnan(self._all_inside_time) & inside.all(axis=-1)
+        self._all_inside_time[first] = time[first]
+        if self.N > 1:
+            self._min_sep = np.minimum(self._min_sep, pair_distances.min(axis=(-1, -2)))
+        pairs = pair_distances < collision_distance
+        self._collisions += np.sum(np.triu(pairs & ~self._prev_pairs, k=1), axis=(-1, -2))
+        self._prev_pairs = pairs
+        self._contacts += np.sum(obstacle_contact & ~self._prev_contact, axis=-1)
+        self._prev_contact = obstacle_contact
+        self._path += np.linalg.norm(displacement, axis=-1)
+        self._effort += np.mean(np.linalg.norm(applied_force, axis=-1), axis=-1) / max_force
+        self._uniformity = _uniformity(inside, pair_distances)
+        self._converged = self._converged | converged
+
+    def summary(self, world: int = 0) -> dict[str, float | int | bool | None]:
+        """The metrics of one world as plain Python values (see the module table)."""
+        e = world
+        steps = max(int(self._steps[e]), 1)
+        tail = self._tail_sum[e] / self._tail_steps[e] if self._tail_steps[e] else self._all_sum[e] / steps
+        if self._steps[e] == 0:
+            tail = float(self._inside_now[e])
+        t_all = self._all_inside_time[e]
+        uni = self._uniformity[e]
+        sep = self._min_sep[e]
+        return {
+            "inside_fraction": float(self._inside_now[e]),
+            "inside_fraction_tail": float(tail),
+            "all_inside_time": None if np.isnan(t_all) else float(t_all),
+            "converged": bool(self._converged[e]),
+            "min_separation": None if not np.isfinite(sep) else float(sep),
+            "collisions": int(self._collisions[e]),
+            "obstacle_contacts": int(self._contacts[e]),
+            "uniformity": None if np.isnan(uni) else float(uni),
+            "mean_path_length": float(self._path[e].mean()),
+            "control_effort": float(self._effort[e] / steps),
+            "time": float(self._time[e]),
+        }
+
+
+def _uniformity(inside: np.ndarray, pair_distances: np.ndarray) -> np.ndarray:
+    """CV of nearest-neighbour distances among the robots inside, per world (E,); NaN if < 2."""
+    both = inside[:, :, None] & inside[:, None, :]
+    d = np.where(both, pair_distances, np.inf)
+    nn = d.min(axis=-1)  # (E, N), inf for robots outside or alone
+    valid = inside & np.isfinite(nn)
+    count = valid.sum(axis=-1)
+    nn0 = np.where(valid, nn, 0.0)
+    mean = nn0.sum(axis=-1) / np.maximum(count, 1)
+    var = np.where(valid, (nn0 - mean[:, None]) ** 2, 0.0).sum(axis=-1) / np.maximum(count, 1)
+    out = np.full(inside.shape[0], np.nan)
+    ok = (count >= 2) & (mean > 0)
+    out[ok] = np.sqrt(var[ok]) / mean[ok]
+    return out

@@ -1,0 +1,96 @@
+"""Per-robot rewards, computed batched from quantities the env computes once per step.
+
+| term        | formula (per robot i, per step)                                  | default weight |
+|-------------|------------------------------------------------------------------|----------------|
+| progress    | w * (d_i(t-1) - d_i(t)) / 1 m, d_i = max(signed distance, 0):    | 1.0            |
+|             | potential-based shaping with Phi = -w d_i (gamma = 1); 0 inside  |                |
+| inside      | w * n(l, p_i)                                                    | 0.1            |
+| collision   | -w * #{j != i : ||p_i - p_j|| < collision distance}              | 1.0            |
+| obstacle    | -w * [robot i inside or within its body radius of an obstacle    | 1.0            |
+|             | or wall]                                                         |                |
+| effort      | -w * ||a_i||^2, a_i the applied force / (m a_max) (in [0, 1])    | 0.01           |
+| team        | w * (fraction of the robots of this world inside)                | 0.1            |
+
+The collision distance is the operational diameter d_t, or two body radii when d_t = 0.
+The reward is the sum of the weighted terms; ``reward_terms`` returns each one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["RewardWeights", "reward_terms", "total_reward"]
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see the module table). All must be finite and >= 0."""
+
+    progress: float = 1.0
+    inside: float = 0.1
+    collision: float = 1.0
+    obstacle: float = 1.0
+    effort: float = 0.01
+    team: float = 0.1
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise TypeError(f"reward weight {f.name} must be a number, got {v!r}")
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v!r}")
+
+    @classmethod
+    def from_dict(cls, weights: dict[str, float] | None) -> RewardWeights:
+        """Defaults with ``weights`` overriding; unknown names raise ValueError listing the valid ones."""
+        weights = dict(weights or {})
+        valid = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(weights) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown reward weight(s) {unknown}; valid: {valid}")
+        return cls(**weights)
+
+
+def reward_terms(
+    *,
+    outside_distance_before: np.ndarray,
+    outside_distance_after: np.ndarray,
+    inside: np.ndarray,
+    collisions_per_robot: np.ndarray,
+    obstacle_contact: np.ndarray,
+    applied_force: np.ndarray,
+    max_force: float,
+    weights: RewardWeights,
+) -> dict[str, np.ndarray]:
+    """Each weighted term, (E, N) float64.
+
+    Args:
+        outside_distance_before, outside_distance_after: (E, N) max(signed distance, 0) in metres
+            before and after the step.
+        inside: (E, N) bool after the step.
+        collisions_per_robot: (E, N) number of robots closer than the collision distance.
+        obstacle_contact: (E, N) bool.
+        applied_force: (E, N, 2) the force the robots applied (after the actuator limit), N.
+        max_force: m a_max (N).
+        weights: the weights.
+    """
+    w = weights
+    a2 = np.sum(applied_force * applied_force, axis=-1) / (max_force * max_force)
+    team = np.broadcast_to(np.mean(inside, axis=-1, keepdims=True), inside.shape)
+    return {
+        "progress": w.progress * (outside_distance_before - outside_distance_after),
+        "inside": w.inside * inside.astype(np.float64),
+        "collision": -w.collision * collisions_per_robot.astype(np.float64),
+        "obstacle": -w.obstacle * obstacle_contact.astype(np.float64),
+        "effort": -w.effort * a2,
+        "team": w.team * team,
+    }
+
+
+def total_reward(terms: dict[str, np.ndarray]) -> np.ndarray:
+    """Sum of the weighted terms, (E, N)."""
+    return np.sum(np.stack(list(terms.values())), axis=0)
