@@ -11,8 +11,6 @@
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
@@ -118,12 +116,11 @@ class FormationEnv(ParallelEnv):
         self._needs_reset = True
 
     # ---------------------------------------------------------------- spaces
-    @functools.lru_cache(maxsize=None)  # noqa: B019 -- the same object every call (PettingZoo)
     def observation_space(self, agent: str) -> spaces.Box:
+        """The same Box object for every agent and every call (PettingZoo requires identity)."""
         self._check_agent_name(agent)
         return self._obs_space
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
         self._check_agent_name(agent)
         return self._act_space
