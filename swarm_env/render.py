@@ -1,0 +1,313 @@
+"""Frames of a running world: ``rgb_array`` images and a ``human`` window (pygame).
+
+| import                              | needs                                        |
+|-------------------------------------|----------------------------------------------|
+| ``from swarm_env.render import Renderer`` | numpy only; pygame is imported on first draw |
+
+One ``Renderer`` draws one world of a batched :class:`~swarm_env.world.World`. The frame
+shows, back to front: the target contour as it is now (moved and deformed, filled lightly),
+obstacles and channel walls (gray), optional sensing-radius circles, the recent trail of each
+robot, the robots (blue inside the shape, orange outside) and a line of text with the time,
+the number of robots inside and, with a channel, the compression a (eq. 62).
+
+View: with a static target the camera is fixed and contains the initial robots, every
+scheduled shape and the obstacles. With a moving target the scale is fixed at ``reset()`` (so
+distances on screen stay comparable) and the centre follows, each frame, the midpoint of the
+robots' mean and the target's centre. An explicit ``view`` overrides both.
+
+Drawing is off-screen on a pygame ``Surface``, which needs no display; only ``show()`` opens
+a window. Usage::
+
+    renderer = Renderer(world, sensing_radius=10.0)
+    renderer.reset()                 # after world.reset(...)
+    renderer.record()                # after world.reset and after every world.step
+    frame = renderer.rgb_array()     # (height, width, 3) uint8
+    renderer.show()                  # render_mode "human"
+    renderer.close()
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from swarm_env.world import World
+
+__all__ = ["Renderer", "unique_vertices"]
+
+_VIZ_HINT = "pip install swarm-formation-env[viz]"
+
+BACKGROUND = (255, 255, 255)
+CONTOUR_FILL = (214, 230, 250)
+CONTOUR_EDGE = (40, 90, 170)
+OBSTACLE_FILL = (150, 150, 150)
+OBSTACLE_EDGE = (90, 90, 90)
+SENSING = (225, 225, 225)
+ROBOT_INSIDE = (20, 70, 200)
+ROBOT_OUTSIDE = (235, 110, 0)
+TRAIL_INSIDE = (150, 175, 230)
+TRAIL_OUTSIDE = (245, 190, 140)
+TEXT = (20, 20, 20)
+
+
+def _import_pygame() -> Any:
+    """pygame, imported on first use, with the install hint if it is missing."""
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    try:
+        import pygame
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ImportError(f"rendering needs pygame: {_VIZ_HINT}") from exc
+    return pygame
+
+
+def unique_vertices(vertices: np.ndarray) -> np.ndarray:
+    """Drop the padding of a padded polygon (M, 2): consecutive repeats and a closing repeat."""
+    v = np.asarray(vertices, dtype=np.float64)
+    if len(v) < 2:
+        return v
+    keep = np.ones(len(v), dtype=bool)
+    keep[1:] = np.any(v[1:] != v[:-1], axis=1)
+    v = v[keep]
+    if len(v) > 1 and np.all(v[-1] == v[0]):
+        v = v[:-1]
+    return v
+
+
+class Renderer:
+    """Draws world ``world_index`` of ``world`` into (height, width, 3) uint8 frames.
+
+    Args:
+        world: the batched world to draw (read only).
+        world_index: which of its E worlds to draw.
+        width, height: frame size in pixels.
+        trail_length: how many recorded positions each trail keeps (0 disables trails).
+        sensing_radius: draw a circle of this radius (m) round every robot; None draws none.
+        view: fixed world-frame window (x_min, x_max, y_min, y_max) in metres; None chooses
+            one automatically (see the module docstring). Its aspect is kept: the window is
+            widened to the frame's aspect, never stretched.
+
+    Raises:
+        ValueError: world_index out of range, non-positive size, negative trail length,
+            non-positive sensing radius, or an empty or non-finite view.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        world_index: int = 0,
+        width: int = 640,
+        height: int = 640,
+        trail_length: int = 200,
+        sensing_radius: float | None = None,
+        view: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        if int(world_index) != world_index or not 0 <= world_index < world.num_worlds:
+            raise ValueError(
+                f"world_index must be an integer in [0, {world.num_worlds}), got {world_index!r}"
+            )
+        if int(width) != width or int(height) != height or width < 1 or height < 1:
+            raise ValueError(f"width and height must be positive integers, got {width!r} x {height!r}")
+        if int(trail_length) != trail_length or trail_length < 0:
+            raise ValueError(f"trail_length must be an integer >= 0, got {trail_length!r}")
+        if sensing_radius is not None and not (np.isfinite(sensing_radius) and sensing_radius > 0):
+            raise ValueError(f"sensing_radius must be > 0 or None, got {sensing_radius!r}")
+        if view is not None:
+            view = tuple(float(x) for x in view)
+            if len(view) != 4 or not np.all(np.isfinite(view)) or view[1] <= view[0] or view[3] <= view[2]:
+                raise ValueError(
+                    f"view must be finite (x_min, x_max, y_min, y_max) with min < max, got {view!r}"
+                )
+        self.world = world
+        self.world_index = int(world_index)
+        self.width, self.height = int(width), int(height)
+        self.trail_length = int(trail_length)
+        self.sensing_radius = None if sensing_radius is None else float(sensing_radius)
+        self.view = view
+        self.trails: deque[np.ndarray] = deque(maxlen=max(self.trail_length, 1))
+        self._obstacles = [unique_vertices(o) for o in world.obstacle_polygons]
+        self._scale: float | None = None  # pixels per metre
+        self._centre = np.zeros(2)
+        self._pygame: Any = None
+        self._surface: Any = None
+        self._font: Any = None
+        self._window: Any = None
+        self._clock: Any = None
+
+    # ----------------------------------------------------------------- state
+    @property
+    def follows_target(self) -> bool:
+        """True when the camera follows a moving target (no explicit view)."""
+        return self.view is None and not self.world.config.motion.is_static
+
+    def reset(self) -> None:
+        """Clear the trails and choose the view for the world as it is now (call after
+        ``world.reset``)."""
+        self.trails.clear()
+        self._choose_view()
+
+    def record(self) -> None:
+        """Append the current positions (N, 2) to the trails; call after every step."""
+        if self.trail_length > 0:
+            self.trails.append(self.world.positions[self.world_index].copy())
+
+    # ----------------------------------------------------------------- view
+    def _choose_view(self) -> None:
+        if self.view is not None:
+            x0, x1, y0, y1 = self.view
+            self._set_window(np.array([(x0 + x1) / 2, (y0 + y1) / 2]), (x1 - x0) / 2, (y1 - y0) / 2)
+            return
+        w, i = self.world, self.world_index
+        pts = [w.positions[i], unique_vertices(w.contour_vertices[i])]
+        # every scheduled shape at the current pose, undeformed
+        cos, sin = np.cos(w.theta[i]), np.sin(w.theta[i])
+        rot = np.array([[cos, -sin], [sin, cos]])
+        for v in w.shape_vertices:
+            pts.append(v @ rot.T + w.origin[i])
+        if self.follows_target:
+            # constant scale from the robots and the shape (in any rotation: its enclosing
+            # circle, stretched by up to 1 / a in a channel), seen from the per-frame centre;
+            # obstacles scroll past and do not widen the view
+            centre = self._follow_centre()
+            radius = float(np.max(w.shape_circle_radius))
+            if w.config.channel is not None:
+                radius *= max(1.0, float(np.max(2 * w.shape_circle_radius)) / w.config.channel.width)
+            half = np.full(2, max(float(np.max(np.abs(np.concatenate(pts) - centre))), radius))
+        else:
+            allp = np.concatenate(pts + self._obstacles)
+            lo, hi = allp.min(axis=0), allp.max(axis=0)
+            centre, half = (lo + hi) / 2, (hi - lo) / 2
+        half = half * 1.08 + 2.0
+        self._set_window(centre, half[0], half[1])
+
+    def _set_window(self, centre: np.ndarray, half_x: float, half_y: float) -> None:
+        self._centre = np.asarray(centre, dtype=np.float64)
+        self._scale = float(min(self.width / (2 * half_x), self.height / (2 * half_y)))
+
+    def _follow_centre(self) -> np.ndarray:
+        w, i = self.world, self.world_index
+        return 0.5 * (w.positions[i].mean(axis=0) + w.contour_points[i].mean(axis=0))
+
+    def to_pixels(self, points: np.ndarray) -> np.ndarray:
+        """World-frame points (..., 2) in metres -> pixel coordinates (..., 2), y downwards."""
+        if self._scale is None:
+            self._choose_view()
+        centre = self._follow_centre() if self.follows_target else self._centre
+        p = (np.asarray(points, dtype=np.float64) - centre) * self._scale
+        return np.stack([self.width / 2 + p[..., 0], self.height / 2 - p[..., 1]], axis=-1)
+
+    # ----------------------------------------------------------------- drawing
+    def _ensure_surface(self) -> Any:
+        if self._surface is None:
+            pg = self._pygame = _import_pygame()
+            self._surface = pg.Surface((self.width, self.height))
+            try:
+                pg.font.init()
+                self._font = pg.font.Font(None, max(14, self.height // 32))
+            except Exception:  # no SDL_ttf: frames without text
+                self._font = None
+        return self._surface
+
+    def draw(self) -> Any:
+        """Draw the current state onto the off-screen pygame Surface and return it."""
+        surf = self._ensure_surface()
+        pg = self._pygame
+        from pygame import gfxdraw
+
+        w, i = self.world, self.world_index
+        if self._scale is None:
+            self._choose_view()
+        centre = self._follow_centre() if self.follows_target else self._centre
+        scale = self._scale
+
+        def px(points: np.ndarray) -> np.ndarray:
+            p = (points - centre) * scale
+            return np.stack([self.width / 2 + p[..., 0], self.height / 2 - p[..., 1]], axis=-1)
+
+        surf.fill(BACKGROUND)
+        contour = px(unique_vertices(w.contour_vertices[i])).tolist()
+        if len(contour) >= 3:
+            pg.draw.polygon(surf, CONTOUR_FILL, contour)
+        for obs in self._obstacles:
+            poly = px(obs).tolist()
+            pg.draw.polygon(surf, OBSTACLE_FILL, poly)
+            pg.draw.polygon(surf, OBSTACLE_EDGE, poly, 1)
+        if len(contour) >= 3:
+            pg.draw.lines(surf, CONTOUR_EDGE, True, contour, 2)
+
+        pos = px(w.positions[i])
+        inside = w.inside[i]
+        ipos = np.round(pos).astype(np.int64)
+        if self.sensing_radius is not None:
+            r = int(round(self.sensing_radius * scale))
+            if r >= 1:
+                for x, y in ipos.tolist():
+                    pg.draw.circle(surf, SENSING, (x, y), r, 1)
+        if len(self.trails) >= 2:
+            trail = px(np.stack(self.trails, axis=1))  # (N, T, 2)
+            for n in range(trail.shape[0]):
+                colour = TRAIL_INSIDE if inside[n] else TRAIL_OUTSIDE
+                pg.draw.lines(surf, colour, False, trail[n].tolist(), 1)
+        radius = max(3, int(round(w.config.robot.body_radius * scale)))
+        for (x, y), ins in zip(ipos.tolist(), inside.tolist(), strict=True):
+            if -radius <= x < self.width + radius and -radius <= y < self.height + radius:
+                colour = ROBOT_INSIDE if ins else ROBOT_OUTSIDE
+                gfxdraw.filled_circle(surf, x, y, radius, colour)
+                gfxdraw.aacircle(surf, x, y, radius, colour)
+
+        if self._font is not None:
+            text = f"t = {w.time[i]:6.2f} s   inside {int(inside.sum())}/{w.num_robots}"
+            if w.config.channel is not None:
+                text += f"   a = {w.compression[i]:.3f}"
+            label = self._font.render(text, True, TEXT, BACKGROUND)
+            surf.blit(label, (6, 6))
+        return surf
+
+    def rgb_array(self) -> np.ndarray:
+        """The current frame, (height, width, 3) uint8, drawn off-screen (no display needed)."""
+        surf = self.draw()
+        buf = self._pygame.image.tobytes(surf, "RGB")
+        return np.frombuffer(buf, dtype=np.uint8).reshape(self.height, self.width, 3).copy()
+
+    # ----------------------------------------------------------------- window
+    def show(self, fps: float | None = None) -> None:
+        """Draw the current frame into a window (render_mode "human"); opens it on first call.
+
+        Args:
+            fps: if given, wait so that calls come at most ``fps`` times a second.
+
+        Raises:
+            RuntimeError: no display is available (use render_mode "rgb_array" instead).
+        """
+        surf = self.draw()
+        pg = self._pygame
+        if self._window is None:
+            try:
+                pg.display.init()
+                self._window = pg.display.set_mode((self.width, self.height))
+            except pg.error as exc:
+                raise RuntimeError(
+                    f"render_mode 'human' needs a display ({exc}); use render_mode 'rgb_array' on a "
+                    "headless machine"
+                ) from exc
+            pg.display.set_caption("swarm formation")
+            self._clock = pg.time.Clock()
+        for event in pg.event.get():
+            if event.type == pg.QUIT:
+                self.close()
+                return
+        self._window.blit(surf, (0, 0))
+        pg.display.flip()
+        if fps is not None and fps > 0:
+            self._clock.tick(fps)
+
+    def close(self) -> None:
+        """Close the window, if one was opened, and free the surface."""
+        if self._window is not None and self._pygame is not None:
+            self._pygame.display.quit()
+        self._window = None
+        self._clock = None
+        self._surface = None
+        self._font = None
