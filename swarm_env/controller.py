@@ -1,7 +1,9 @@
 """The paper's potential-field controller: u_i = F_a + F_r + F_m + F_o (section 2).
 
 Computed for every robot of every world at once from the world's current contour, obstacles
-and positions; the contour offsets z - p are computed once and shared by eqs. 8/45 and 9.
+and positions, by the public functions of ``swarm_env.forces``: eqs. 8/45 run only over the
+robots outside the contour and eq. 9 only over those inside, so no robot-sample pair is
+evaluated twice.
 The world applies the actuator limit (eq. 43) afterwards.
 """
 
@@ -47,11 +49,12 @@ def potential_field_components(
     """Each force of the controller, (E, N, 2) each: keys "attraction", "repulsion",
     "member", "obstacle"."""
     pos = world.positions
-    dx, dy, dist = forces.contour_offsets(pos, world.contour_points)
-    w, inside = world.contour_weights, world.inside
+    points, w, inside = world.contour_points, world.contour_weights, world.inside
     out = {
-        "attraction": forces.attraction_from_offsets(dx, dy, dist, w, inside, params, variants.attraction),
-        "repulsion": forces.repulsion_from_offsets(dx, dy, dist, w, inside, params, variants.repulsion),
+        # Each robot is either outside (eq. 8/45) or inside (eq. 9): the two sums run over
+        # disjoint sets of robots, so nothing is computed twice.
+        "attraction": forces.shape_attraction(pos, points, w, inside, params, variants.attraction),
+        "repulsion": forces.shape_repulsion(pos, points, w, inside, params, variants.repulsion),
         "member": forces.member_repulsion(pos, params, diameter=world.config.robot.diameter),
     }
     if len(world.obstacle_weights):

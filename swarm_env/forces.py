@@ -4,7 +4,10 @@ Every function takes robot positions ``(E, N, 2)`` for E independent worlds and 
 ``(E, N, 2)`` in newtons. Contour samples are ``(K, 2)`` (shared by all worlds) or
 ``(E, K, 2)``; their arc-length weights ``(K,)`` or ``(E, K)`` (zero weights pad worlds whose
 contours have fewer samples). ``inside`` is the flag n(l, p), ``(E, N)`` bool. Line integrals
-are the raw sums SUM_k w_k f(z_k) (eqs. 33-34); no Python loop runs over robots or samples.
+are the raw sums SUM_k w_k f(z_k) (eqs. 33-34); no Python loop runs over robots or samples
+(large batches are only tiled into cache-sized blocks of robots, each computed vectorised).
+Attraction is evaluated only for the robots outside the contour and repulsion only for those
+inside; the others get exactly zero.
 
 | function              | equations         | variants                                  |
 |-----------------------|-------------------|-------------------------------------------|
@@ -24,6 +27,7 @@ e^(beta_m d_t), ||F_o|| <= k_o (sqrt(5) / 2) c_lo.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -155,55 +159,211 @@ def _batch_points(positions: np.ndarray, points: np.ndarray, weights: np.ndarray
         z = z[None]
     if w.ndim == 1:
         w = w[None]
-    if z.ndim != 3 or z.shape[-1] != 2 or w.shape[-1] != z.shape[-2]:
+    if z.ndim != 3 or z.shape[-1] != 2 or w.ndim != 2 or w.shape[-1] != z.shape[-2]:
         raise ValueError(
             f"points must be (K, 2) or (E, K, 2) and weights (K,) or (E, K); got {z.shape}, {w.shape}"
+        )
+    E = p.shape[0]
+    if z.shape[0] not in (1, E) or w.shape[0] not in (1, E):
+        raise ValueError(
+            f"points {z.shape} and weights {w.shape} must be shared by all worlds or have one entry "
+            f"per world (E = {E})"
         )
     return p, z, w
 
 
+def _inside_flags(inside: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    flags = np.asarray(inside)
+    if flags.shape == shape and flags.dtype == bool:
+        return flags
+    try:
+        return np.broadcast_to(flags.astype(bool, copy=False), shape)
+    except ValueError:
+        raise ValueError(
+            f"inside must be a bool array of shape (E, N) = {shape}, got {flags.shape}"
+        ) from None
+
+
+# --------------------------------------------------------------------------- magnitudes m(d)
+# Each integrand is w_k m(||z_k - p||) unit(+-(z_k - p)). A magnitude callback writes m(d) into
+# ``out`` for a block of distances ``d`` (rows = robots, columns = samples), using ``tmp`` as
+# scratch; ``rows`` are the world indices of the block's robots. The same callbacks serve the
+# public functions and the ``*_from_offsets`` helpers, so each equation is written once.
+
+
+def _attraction_magnitude(params: ForceParams, variant: str):
+    """m(d) = k_a (1 - e^(-beta_a d)) [+ k_ac e^(-beta_ac d) for eq. 45]."""
+    _check_variant(variant, ATTRACTION_VARIANTS, "attraction")
+    k_a, k_ac, beta_a, beta_ac = params.k_a, params.k_ac, params.beta_a, params.beta_ac
+    modified = variant == "modified"
+
+    def magnitude(d, out, tmp, rows):
+        np.multiply(d, -beta_a, out=tmp)
+        np.exp(tmp, out=tmp)
+        np.subtract(1.0, tmp, out=out)
+        np.multiply(out, k_a, out=out)
+        if modified:
+            if beta_ac != beta_a:  # equal response factors share the exponential
+                np.multiply(d, -beta_ac, out=tmp)
+                np.exp(tmp, out=tmp)
+            np.multiply(tmp, k_ac, out=tmp)
+            np.add(out, tmp, out=out)
+
+    return magnitude
+
+
+def _sample_spacing(weights: np.ndarray) -> np.ndarray:
+    """h = c_l / K per world (Ew,), counting only samples of non-zero weight."""
+    count = np.maximum(np.count_nonzero(weights > 0, axis=-1), 1)
+    return weights.sum(axis=-1) / count
+
+
+def _repulsion_magnitude(params: ForceParams, variant: str, weights: np.ndarray):
+    """m(d) = k_r e^(-beta_r d) (eq. 9), times L / max(d, h) for "field"."""
+    _check_variant(variant, REPULSION_VARIANTS, "repulsion")
+    k_r, beta_r = params.k_r, params.beta_r
+    field = variant == "field"
+    h = _sample_spacing(weights) if field else None
+
+    def magnitude(d, out, tmp, rows):
+        np.multiply(d, -beta_r, out=out)
+        np.exp(out, out=out)
+        np.multiply(out, k_r, out=out)
+        if field:
+            np.maximum(d, (h[rows] if len(h) > 1 else h)[:, None], out=tmp)
+            np.multiply(out, 1.0 / beta_r, out=out)
+            np.divide(out, tmp, out=out)
+
+    return magnitude
+
+
+def _obstacle_magnitude(params: ForceParams):
+    """m(d) = k_o e^(-beta_o d) if d <= R_s, else 0 (eqs. 40-41)."""
+    k_o, beta_o, R_s = params.k_o, params.beta_o, params.R_s
+
+    def magnitude(d, out, tmp, rows):
+        np.multiply(d, -beta_o, out=out)
+        np.exp(out, out=out)
+        np.multiply(out, k_o, out=out)
+        np.less_equal(d, R_s, out=tmp)  # the sensed mask, as 0.0 / 1.0
+        np.multiply(out, tmp, out=out)
+
+    return magnitude
+
+
+# --------------------------------------------------------------------------- summation kernel
+# Robot-sample pairs per block: a block's few (rows, K) temporaries stay in a 2 MB L2 cache. The
+# blocks only tile the batch for the cache; every operation inside one is vectorised.
+_BLOCK = 1 << 15
+
+
+def _coefficients(d, w, magnitude, out, tmp, rows) -> None:
+    """out = w m(d) / d, and 0 where d == 0 (coincident points have no direction)."""
+    magnitude(d, out, tmp, rows)
+    np.multiply(w, out, out=out)
+    _inverse(d, out=tmp)
+    np.multiply(out, tmp, out=out)
+
+
+def _inverse(d: np.ndarray, out: np.ndarray) -> None:
+    """out = 1 / d where d > 0, else 0 (a plain divide, then the rare zeros patched)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        np.divide(1.0, d, out=out)
+    positive = d > 0
+    if not positive.all():
+        np.copyto(out, 0.0, where=~positive)
+
+
+def _contour_sum(p, z, w, select, magnitude) -> np.ndarray:
+    """SUM_k w_k m(||z_k - p_i||) unit(z_k - p_i) for the selected robots, (E, N, 2).
+
+    Args:
+        p: (E, N, 2) positions; z: (Ez, K, 2) samples and w: (Ew, K) weights, Ez, Ew in {1, E}.
+        select: (E, N) bool, the robots to compute (the others get exactly zero), or None (all).
+        magnitude: a callback from ``_*_magnitude``.
+    """
+    E, N, _ = p.shape
+    K = z.shape[1]
+    out = np.zeros((E, N, 2))
+    if select is None:
+        world, robot = np.divmod(np.arange(E * N), N)
+    else:
+        world, robot = np.nonzero(select)
+    n = len(world)
+    if n == 0 or K == 0:
+        return out
+    zx, zy = np.ascontiguousarray(z[..., 0]), np.ascontiguousarray(z[..., 1])  # (Ez, K)
+    w = np.ascontiguousarray(w)
+    px, py = p[world, robot, 0], p[world, robot, 1]  # (n,)
+    rows_per_block = max(1, _BLOCK // K)
+    m = min(rows_per_block, n)
+    dx, dy, dist, coef, tmp = (np.empty((m, K)) for _ in range(5))
+    wk = np.empty((m, K)) if w.shape[0] > 1 else w
+    fx, fy = np.empty(n), np.empty(n)
+    for start in range(0, n, rows_per_block):
+        sl = slice(start, min(start + rows_per_block, n))
+        r = sl.stop - start
+        rows = world[sl]
+        X, Y, D, C, T = dx[:r], dy[:r], dist[:r], coef[:r], tmp[:r]
+        for zc, pc, buf in ((zx, px, X), (zy, py, Y)):  # z_k - p_i
+            if zc.shape[0] > 1:
+                np.take(zc, rows, axis=0, out=buf, mode="clip")  # "raise" would copy
+                np.subtract(buf, pc[sl, None], out=buf)
+            else:
+                np.subtract(zc, pc[sl, None], out=buf)
+        np.multiply(X, X, out=D)
+        np.multiply(Y, Y, out=T)
+        np.add(D, T, out=D)
+        np.sqrt(D, out=D)
+        if w.shape[0] > 1:
+            W = wk[:r]
+            np.take(w, rows, axis=0, out=W, mode="clip")
+        else:
+            W = w
+        _coefficients(D, W, magnitude, C, T, rows)
+        fx[sl] = np.einsum("nk,nk->n", C, X)
+        fy[sl] = np.einsum("nk,nk->n", C, Y)
+    out[world, robot, 0] = fx
+    out[world, robot, 1] = fy
+    return out
+
+
 def contour_offsets(positions: np.ndarray, points: np.ndarray):
-    """dx, dy = z_k - p_i and the distances ||z_k - p_i||, each (E, N, K)."""
+    """dx, dy = z_k - p_i and the distances ||z_k - p_i||, each (E, N, K).
+
+    positions (E, N, 2); points (Ez, K, 2) with Ez in {1, E}.
+    """
     dx = points[:, None, :, 0] - positions[:, :, None, 0]
     dy = points[:, None, :, 1] - positions[:, :, None, 1]
     return dx, dy, np.sqrt(dx * dx + dy * dy)
 
 
-def _sum_along(coef: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
-    """SUM_k coef_k (dx_k, dy_k) -> (E, N, 2)."""
+def _sum_from_offsets(dx, dy, dist, weights, magnitude) -> np.ndarray:
+    """SUM_k w_k m(d_k) (dx_k, dy_k) / d_k from full (E, N, K) offsets -> (E, N, 2)."""
+    E, N, K = dist.shape
+    w = np.asarray(weights, dtype=np.float64)
+    w = w[None] if w.ndim == 1 else w
+    rows = np.repeat(np.arange(E) if w.shape[0] > 1 else np.zeros(E, dtype=np.intp), N)
+    D = np.ascontiguousarray(dist, dtype=np.float64).reshape(E * N, K)
+    W = np.repeat(w, N, axis=0) if w.shape[0] > 1 else w
+    coef, tmp = np.empty_like(D), np.empty_like(D)
+    _coefficients(D, W, magnitude, coef, tmp, rows)
+    coef = coef.reshape(E, N, K)
     return np.stack([np.einsum("enk,enk->en", coef, dx), np.einsum("enk,enk->en", coef, dy)], -1)
-
-
-def _inverse(dist: np.ndarray) -> np.ndarray:
-    """1 / dist, and 0 where dist == 0 (coincident points have no direction)."""
-    out = np.zeros_like(dist)
-    np.divide(1.0, dist, out=out, where=dist > 0)
-    return out
 
 
 def attraction_from_offsets(dx, dy, dist, weights, inside, params: ForceParams, variant: str):
     """Eq. 8 / eq. 45 given precomputed offsets z - p (see ``shape_attraction``)."""
-    _check_variant(variant, ATTRACTION_VARIANTS, "attraction")
-    p = params
-    mag = p.k_a * (1.0 - np.exp(-p.beta_a * dist))
-    if variant == "modified":
-        mag = mag + p.k_ac * np.exp(-p.beta_ac * dist)
-    coef = weights[:, None, :] * mag * _inverse(dist)
-    outside = ~np.asarray(inside, dtype=bool)
-    return _sum_along(coef, dx, dy) * outside[..., None]
+    total = _sum_from_offsets(dx, dy, dist, weights, _attraction_magnitude(params, variant))
+    return np.where(_inside_flags(inside, dist.shape[:2])[..., None], 0.0, total)
 
 
 def repulsion_from_offsets(dx, dy, dist, weights, inside, params: ForceParams, variant: str):
     """Eq. 9 / "field" given precomputed offsets z - p (see ``shape_repulsion``)."""
-    _check_variant(variant, REPULSION_VARIANTS, "repulsion")
-    p = params
-    mag = p.k_r * np.exp(-p.beta_r * dist)
-    if variant == "field":
-        count = np.maximum(np.count_nonzero(weights > 0, axis=-1), 1)
-        h = (weights.sum(axis=-1) / count)[:, None, None]  # sample spacing c_l / K
-        mag = mag * (1.0 / p.beta_r) / np.maximum(dist, h)
-    coef = -weights[:, None, :] * mag * _inverse(dist)  # unit(p - z) = -unit(z - p)
-    return _sum_along(coef, dx, dy) * np.asarray(inside, dtype=bool)[..., None]
+    w = np.asarray(weights, dtype=np.float64)
+    w = w[None] if w.ndim == 1 else w
+    total = -_sum_from_offsets(dx, dy, dist, w, _repulsion_magnitude(params, variant, w))
+    return np.where(_inside_flags(inside, dist.shape[:2])[..., None], total, 0.0)
 
 
 def shape_attraction(
@@ -222,6 +382,8 @@ def shape_attraction(
         F_a = (1 - n) INT unit(z - p) [k_a (1 - e^(-beta_a ||z - p||))
                                         + k_ac e^(-beta_ac ||p - z||)] ||dz||
 
+    Only the robots outside are computed; the others get exactly zero.
+
     Args:
         positions: (E, N, 2) robot positions.
         points: (K, 2) or (E, K, 2) contour samples z_k.
@@ -233,9 +395,10 @@ def shape_attraction(
     Returns:
         (E, N, 2) forces; zero for robots inside.
     """
+    magnitude = _attraction_magnitude(params, variant)
     p, z, w = _batch_points(positions, points, weights)
-    dx, dy, dist = contour_offsets(p, z)
-    return attraction_from_offsets(dx, dy, dist, w, inside, params, variant)
+    outside = ~_inside_flags(inside, p.shape[:2])
+    return _contour_sum(p, z, w, outside, magnitude)
 
 
 def shape_repulsion(
@@ -255,11 +418,13 @@ def shape_repulsion(
     contour, whose push away from the boundary tends to pi k_r L at a straight edge instead of
     vanishing, and stays bounded (<= k_r (L / h) c_l) for a robot on the contour.
 
-    Shapes as in ``shape_attraction``; zero for robots outside.
+    Shapes as in ``shape_attraction``; only the robots inside are computed, the others get
+    exactly zero.
     """
+    _check_variant(variant, REPULSION_VARIANTS, "repulsion")
     p, z, w = _batch_points(positions, points, weights)
-    dx, dy, dist = contour_offsets(p, z)
-    return repulsion_from_offsets(dx, dy, dist, w, inside, params, variant)
+    inside = _inside_flags(inside, p.shape[:2])
+    return -_contour_sum(p, z, w, inside, _repulsion_magnitude(params, variant, w))
 
 
 def member_repulsion(positions: np.ndarray, params: ForceParams, diameter: float = 0.0) -> np.ndarray:
@@ -283,24 +448,46 @@ def member_repulsion(positions: np.ndarray, params: ForceParams, diameter: float
         raise ValueError(f"positions must have shape (E, N, 2), got {p.shape}")
     if not np.isfinite(diameter) or diameter < 0:
         raise ValueError(f"diameter d_t must be a finite number >= 0, got {diameter!r}")
-    dx = p[:, :, None, 0] - p[:, None, :, 0]  # p_i - p_j, (E, N, N)
-    dy = p[:, :, None, 1] - p[:, None, :, 1]
-    dist = np.sqrt(dx * dx + dy * dy)
-    coef = params.k_m * np.exp(-params.beta_m * (dist - diameter)) * _inverse(dist)
-    return _sum_along(coef, dx, dy)
+    E, N, _ = p.shape
+    k_m, beta_m = params.k_m, params.beta_m
+    px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])  # (E, N)
+    out = np.empty((E, N, 2))
+    per_block = max(1, _BLOCK // (N * N))  # worlds per block
+    m = min(per_block, E)
+    dx, dy, dist, coef, tmp = (np.empty((m, N, N)) for _ in range(5))
+    for start in range(0, E, per_block):
+        sl = slice(start, min(start + per_block, E))
+        r = sl.stop - start
+        X, Y, D, C, T = dx[:r], dy[:r], dist[:r], coef[:r], tmp[:r]
+        np.subtract(px[sl, :, None], px[sl, None, :], out=X)  # p_i - p_j, (r, N, N)
+        np.subtract(py[sl, :, None], py[sl, None, :], out=Y)
+        np.multiply(X, X, out=D)
+        np.multiply(Y, Y, out=T)
+        np.add(D, T, out=D)
+        np.sqrt(D, out=D)
+        np.subtract(D, diameter, out=C)
+        np.multiply(C, -beta_m, out=C)
+        np.exp(C, out=C)
+        np.multiply(C, k_m, out=C)
+        _inverse(D, out=T)
+        np.multiply(C, T, out=C)
+        out[sl, :, 0] = np.einsum("enk,enk->en", C, X)
+        out[sl, :, 1] = np.einsum("enk,enk->en", C, Y)
+    return out
+
+
+def _escape(basic: np.ndarray, variant: str) -> np.ndarray:
+    """(I + S/2) with S = [[0, 1], [-1, 0]]: linear, so it applies to the summed field (eq. 41)."""
+    if variant == "basic":
+        return basic
+    return np.stack([basic[..., 0] + 0.5 * basic[..., 1], basic[..., 1] - 0.5 * basic[..., 0]], -1)
 
 
 def obstacle_from_offsets(dx, dy, dist, weights, params: ForceParams, variant: str):
     """Eqs. 39-41 given precomputed offsets z - p (see ``obstacle_repulsion``)."""
     _check_variant(variant, OBSTACLE_VARIANTS, "obstacle")
-    p = params
-    sensed = dist <= p.R_s
-    coef = -weights[:, None, :] * p.k_o * np.exp(-p.beta_o * dist) * _inverse(dist) * sensed
-    basic = _sum_along(coef, dx, dy)  # k_o INT unit(p - z) e^(-beta_o ||z - p||)
-    if variant == "basic":
-        return basic
-    # (I + S/2) with S = [[0, 1], [-1, 0]]: linear, so it applies to the summed field.
-    return np.stack([basic[..., 0] + 0.5 * basic[..., 1], basic[..., 1] - 0.5 * basic[..., 0]], -1)
+    basic = -_sum_from_offsets(dx, dy, dist, weights, _obstacle_magnitude(params))
+    return _escape(basic, variant)
 
 
 def obstacle_repulsion(
@@ -327,11 +514,12 @@ def obstacle_repulsion(
     Returns:
         (E, N, 2).
     """
+    _check_variant(variant, OBSTACLE_VARIANTS, "obstacle")
     p, z, w = _batch_points(positions, points, weights)
     if z.shape[-2] == 0:
         return np.zeros_like(p)
-    dx, dy, dist = contour_offsets(p, z)
-    return obstacle_from_offsets(dx, dy, dist, w, params, variant)
+    basic = -_contour_sum(p, z, w, None, _obstacle_magnitude(params))  # k_o INT unit(p - z) ...
+    return _escape(basic, variant)
 
 
 def limit_norm(vectors: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
@@ -345,10 +533,22 @@ def limit_norm(vectors: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
         Array of the same shape; vectors already within the limit are returned unchanged.
     """
     v = np.asarray(vectors, dtype=np.float64)
-    limit = np.asarray(max_norm, dtype=np.float64)
-    if np.any(~np.isfinite(limit)) or np.any(limit < 0):
-        raise ValueError(f"max_norm must be finite and >= 0, got {max_norm!r}")
-    norm = np.linalg.norm(v, axis=-1)
+    if np.ndim(max_norm) == 0:
+        limit = float(max_norm)
+        if not (math.isfinite(limit) and limit >= 0):
+            raise ValueError(f"max_norm must be finite and >= 0, got {max_norm!r}")
+    else:
+        limit = np.asarray(max_norm, dtype=np.float64)
+        if np.any(~np.isfinite(limit)) or np.any(limit < 0):
+            raise ValueError(f"max_norm must be finite and >= 0, got {max_norm!r}")
+    if v.shape[-1] == 2:  # the common case, without np.linalg.norm's overhead (same result)
+        sq = v * v
+        norm = np.sqrt(sq[..., 0] + sq[..., 1])
+    else:
+        norm = np.linalg.norm(v, axis=-1)
+    over = norm > limit
+    if not over.any():
+        return v.copy()
     scale = np.ones_like(norm)
-    np.divide(limit * np.ones_like(norm), norm, out=scale, where=norm > limit)
+    np.divide(limit * np.ones_like(norm), norm, out=scale, where=over)
     return v * scale[..., None]

@@ -6,11 +6,13 @@ one step (written out once, here):
 1. clip ||u_i|| to m a_max (eq. 43);
 2. for each of ``substeps`` sub-steps of dt / substeps, semi-implicit Euler:
    v += h (u - b v) / m, clip ||v|| to v_max (eq. 44), p += h v (eqs. 1-4, 20);
-3. advance time; move the target frame along its trajectory (section 3.3, eqs. 49-52) and
-   switch to the scheduled shape (section 5.2);
+3. advance time;
 4. advance the contour controller (eqs. 57-60) exactly over dt with the channel pressure F_C
-   held constant, giving the compression a = 1 - x1, b = 1 / a (eq. 62);
-5. recompute the world-frame contour, its samples and the inside flags n(l, p).
+   held constant at its value for the target pose at the start of the step (zero-order hold),
+   giving the compression a = 1 - x1, b = 1 / a (eq. 62);
+5. move the target frame along its trajectory to the new time (section 3.3, eqs. 49-52),
+   switch to the scheduled shape (section 5.2), and recompute the world-frame contour, its
+   samples and the inside flags n(l, p).
 
 Shapes of the state: positions, velocities (E, N, 2); time (E,); target origin (E, 2) and
 angle (E,); deformation x (E, 2) = (x1, x2); shape index (E,).
@@ -336,6 +338,7 @@ class World:
         self.theta = np.zeros(E)
         self.target_velocity = np.zeros((E, 2))
         self.pressure = np.zeros(E)
+        self._contour_key: tuple[np.ndarray, ...] | None = None  # what the contour was built from
         self._update_target(np.arange(E))
 
     # ----------------------------------------------------------------- properties
@@ -386,6 +389,7 @@ class World:
         self.velocities[idx] = vel
         self.time[idx] = 0.0
         self.deformation[idx] = 0.0
+        self.pressure[idx] = 0.0
         self._update_target(idx)
 
     def step(self, u: np.ndarray) -> None:
@@ -435,13 +439,19 @@ class World:
         self.shape_index[idx] = np.searchsorted(self.shape_times, self.time[idx] + 1e-9, side="right") - 1
         s = self.shape_index
         a = self.compression
-        self.contour_points = geometry.pose_to_world(
-            geometry.compress(self.shape_points[s], a), self.origin, self.theta
-        )
-        self.contour_weights = self.shape_weights[s] * self._arc_scale(s, a)
-        self.contour_vertices = geometry.pose_to_world(
-            geometry.compress(self.shape_vertices[s], a), self.origin, self.theta
-        )
+        key = (s, a, self.origin, self.theta)
+        cached = self._contour_key
+        if cached is None or not all(np.array_equal(x, y) for x, y in zip(key, cached, strict=True)):
+            # the contour changes only with the pose, the shape or the deformation (a static,
+            # undeformed target keeps the very same samples, so they are not recomputed)
+            self._contour_key = tuple(np.copy(x) for x in key)
+            self.contour_points = geometry.pose_to_world(
+                geometry.compress(self.shape_points[s], a), self.origin, self.theta
+            )
+            self.contour_weights = self.shape_weights[s] * self._arc_scale(s, a)
+            self.contour_vertices = geometry.pose_to_world(
+                geometry.compress(self.shape_vertices[s], a), self.origin, self.theta
+            )
         self.inside = geometry.points_in_polygon(self.positions, self.contour_vertices)
 
     def _arc_scale(self, s: np.ndarray, a: np.ndarray) -> np.ndarray:
