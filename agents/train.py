@@ -1,0 +1,453 @@
+"""Train one shared policy for every robot with Stable-Baselines3 (PPO or SAC), CleanRL style.
+
+Read it top to bottom: the arguments (one dataclass, a docstring per field), then ``train``:
+the run folder and its config, the seeding block, the environments, the model, the
+callbacks, learning, saving.
+
+    python -m agents.train --scenario convergence --algo ppo --residual \\
+        --set radius=50 --set num_robots=30 --timesteps 2000000 --out runs/residual-r50
+    python -m agents.train --out runs/residual-r50 --resume --timesteps 4000000   # continue
+
+The run folder (``--out``):
+
+| path                                   | what                                               |
+|----------------------------------------|----------------------------------------------------|
+| config.json                            | the arguments, env options and versions            |
+| model.zip, vecnormalize.pkl            | the final model and VecNormalize statistics        |
+| checkpoints/rl_model_<t>_steps.zip     | every ``checkpoint_freq`` steps and at the end,    |
+| (+ _vecnormalize_, _replay_buffer_)    | what ``--resume`` continues from                   |
+| eval/evaluations.npz, eval/metrics.jsonl, best/best_model.zip | EvalCallback on fixed seeds |
+| train_metrics.jsonl                    | the metrics of every finished training world       |
+| train_summary.json                     | timesteps, wall time, throughput                   |
+| tb/                                    | TensorBoard (``tensorboard --logdir runs``)        |
+
+Timesteps count robot-steps: one step of E worlds of N robots is E * N timesteps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import inspect
+import json
+import random
+import re
+import sys
+import time
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs"]
+
+
+@dataclass
+class TrainArgs:
+    """Everything a training run depends on; written to ``config.json`` in the run folder."""
+
+    scenario: str = "convergence"
+    """the registered scenario to train on (see ``swarm_env.scenario_names()``)"""
+    algo: str = "ppo"
+    """the SB3 algorithm: "ppo" or "sac\""""
+    residual: bool = True
+    """learn a correction on top of the paper's controller (False: learn the force from scratch)"""
+    residual_scale: float = 0.3
+    """the correction's share of m a_max (residual only)"""
+    timesteps: int = 1_000_000
+    """total robot-steps to train for (a resumed run counts from its checkpoint)"""
+    max_minutes: float | None = None
+    """stop after this many minutes of training even if ``timesteps`` is not reached"""
+    seed: int = 0
+    """seeds Python, numpy, torch and the training worlds (world e gets seed + e)"""
+    num_worlds: int = 8
+    """E, worlds stepped together; the batch holds E * N robot slots"""
+    overrides: dict = field(default_factory=dict)
+    """env options, e.g. {"radius": 50, "num_robots": 30, "max_cycles": 3000, "reward_weights": {...}}"""
+    out: str | None = None
+    """the run folder (default runs/<scenario>-<algo>-<residual|scratch>-s<seed>)"""
+    resume: bool = False
+    """continue from the newest checkpoint in ``out``, keeping its timestep count"""
+    n_steps: int = 128
+    """PPO: steps per slot per rollout (a rollout holds n_steps * E * N samples)"""
+    batch_size: int | None = None
+    """minibatch size (default: PPO 2048, SAC 256)"""
+    n_epochs: int = 5
+    """PPO: passes over each rollout"""
+    learning_rate: float = 3e-4
+    """Adam learning rate"""
+    gamma: float = 0.99
+    """discount factor (also used by VecNormalize's reward scaling)"""
+    ent_coef: float = 0.0
+    """PPO: entropy bonus"""
+    net_arch: tuple[int, ...] = (64, 64)
+    """hidden layers of the actor and of the critic"""
+    log_std_init: float | None = None
+    """PPO: initial log std of the Gaussian policy (default -1 for residual, 0 from scratch)"""
+    buffer_size: int = 100_000
+    """SAC: replay buffer size (transitions)"""
+    learning_starts: int = 1_000
+    """SAC: robot-steps collected before the first update"""
+    gradient_steps: int = 1
+    """SAC: gradient steps per vector-env step (one step is E * N transitions)"""
+    norm_obs: bool = False
+    """VecNormalize the observations (they are already in [-1, 1])"""
+    norm_reward: bool = True
+    """VecNormalize the rewards by a running estimate of the return's scale"""
+    eval_freq: int = 200_000
+    """evaluate every this many robot-steps on fixed seeds (0: never)"""
+    eval_worlds: int = 2
+    """worlds per evaluation, one episode each"""
+    eval_seed: int = 10_000
+    """eval world e is seeded eval_seed + e at every evaluation"""
+    checkpoint_freq: int = 500_000
+    """save a checkpoint every this many robot-steps (0: only at the end)"""
+    device: str = "cpu"
+    """torch device"""
+    torch_threads: int = 1
+    """torch.set_num_threads (1: the env and SB3 share few cores better)"""
+    progress_bar: bool = True
+    """show SB3's progress bar (tqdm + rich)"""
+    verbose: int = 0
+    """SB3 verbosity (0, 1, 2)"""
+
+    def __post_init__(self) -> None:
+        if self.algo not in ("ppo", "sac"):
+            raise ValueError(f"algo must be 'ppo' or 'sac', got {self.algo!r}")
+        if not isinstance(self.overrides, dict):
+            raise TypeError(f"overrides must be a dict of env options, got {type(self.overrides).__name__}")
+        for name in ("timesteps", "num_worlds", "n_steps", "n_epochs", "eval_worlds", "torch_threads"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        for name in ("eval_freq", "checkpoint_freq"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0 (0 disables), got {getattr(self, name)!r}")
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"max_minutes must be > 0 or None, got {self.max_minutes!r}")
+        self.net_arch = tuple(int(h) for h in self.net_arch)
+
+    @property
+    def run_dir(self) -> Path:
+        kind = "residual" if self.residual else "scratch"
+        return Path(self.out or f"runs/{self.scenario}-{self.algo}-{kind}-s{self.seed}")
+
+
+def env_kwargs(args: TrainArgs) -> dict:
+    """The env options of a run: residual, residual_scale and the overrides."""
+    return {"residual": bool(args.residual), "residual_scale": float(args.residual_scale), **args.overrides}
+
+
+def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
+    """The newest ``checkpoints/rl_model_<t>_steps.zip`` of a run and its t, or None."""
+    found = []
+    for p in (Path(run_dir) / "checkpoints").glob("rl_model_*_steps.zip"):
+        m = re.fullmatch(r"rl_model_(\d+)_steps\.zip", p.name)
+        if m:
+            found.append((int(m.group(1)), p))
+    if not found:
+        return None
+    steps, path = max(found)
+    return path, steps
+
+
+# Fields that must match when resuming (they define the env, the data and the network).
+_RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")
+
+
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.integer, np.floating, np.bool_)):
+        return value.item()
+    if isinstance(value, tuple):
+        return list(value)
+    raise TypeError(f"cannot write {value!r} to config.json")
+
+
+def train(args: TrainArgs) -> Path:
+    """Train as ``args`` says; returns the run folder (holding model.zip)."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.callbacks import Checkpoints, EpisodeMetrics, SwarmEvalCallback, WallClockLimit
+    from agents.policies import policy_kwargs
+    from agents.sb3 import SwarmVecEnv
+    from swarm_env.core import make_config
+
+    # ---- run folder and config -------------------------------------------------------------
+    make_config(args.scenario, **env_kwargs(args))  # invalid env options raise before anything is written
+    run = args.run_dir
+    run.mkdir(parents=True, exist_ok=True)
+    config_path = run / "config.json"
+    resume_from = latest_checkpoint(run) if args.resume else None
+    if args.resume and resume_from is None:
+        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
+    if resume_from is not None and config_path.exists():
+        old = json.loads(config_path.read_text())["args"]
+        new = json.loads(json.dumps(dataclasses.asdict(args), default=_jsonable))
+        changed = [k for k in _RESUME_KEYS if old.get(k) != new.get(k)]
+        if changed:
+            raise ValueError(
+                f"cannot resume {run}: {changed} differ from its config.json "
+                f"({ {k: old.get(k) for k in changed} }); pass the same values or a new --out"
+            )
+    import stable_baselines3
+
+    config = {
+        "args": dataclasses.asdict(args),
+        "env_kwargs": env_kwargs(args),
+        "resumed_from": None if resume_from is None else str(resume_from[0]),
+        "versions": {
+            "python": sys.version.split()[0],
+            "torch": torch.__version__,
+            "sb3": stable_baselines3.__version__,
+        },
+    }
+    config_path.write_text(json.dumps(config, indent=2, default=_jsonable))
+
+    # ---- seeding -----------------------------------------------------------------------------
+    # One seed for everything. A resumed run draws fresh but reproducible streams from
+    # (seed, timesteps so far), so it does not replay the episodes of the first part.
+    start_steps = 0 if resume_from is None else resume_from[1]
+    seed = (
+        args.seed
+        if resume_from is None
+        else int(np.random.SeedSequence([args.seed, start_steps]).generate_state(1)[0])
+    )
+    random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 -- SB3 and torch code may draw from the global numpy RNG
+    torch.manual_seed(seed)
+    torch.set_num_threads(args.torch_threads)
+    # training world e starts from seed + e; eval world e from eval_seed + e at every evaluation
+
+    # ---- environments ------------------------------------------------------------------------
+    kwargs = env_kwargs(args)
+    vec = SwarmVecEnv(args.num_worlds, args.scenario, seed=seed, **kwargs)
+    N = vec.num_robots
+    env = VecMonitor(vec)
+    eval_env = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
+    use_vecnorm = args.norm_obs or args.norm_reward
+    if use_vecnorm:
+        if resume_from is not None and _vecnormalize_path(resume_from[0]).exists():
+            env = VecNormalize.load(str(_vecnormalize_path(resume_from[0])), env)
+            env.training = True
+        else:
+            env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
+        eval_env = VecNormalize(
+            eval_env, training=False, norm_obs=args.norm_obs, norm_reward=False, gamma=args.gamma
+        )
+
+    # ---- model -------------------------------------------------------------------------------
+    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
+    tb = str(run / "tb")
+    if resume_from is not None:
+        model = algo_cls.load(resume_from[0], env=env, device=args.device)
+        model.tensorboard_log = tb
+        model.set_random_seed(seed)
+        if args.algo == "sac":
+            buffer = _replay_buffer_path(resume_from[0])
+            if buffer.exists():
+                model.load_replay_buffer(buffer)
+        print(f"resuming {run} from {resume_from[0].name} at {model.num_timesteps} timesteps")
+    else:
+        log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
+        common = dict(
+            learning_rate=args.learning_rate,
+            gamma=args.gamma,
+            policy_kwargs=policy_kwargs(args.algo, args.net_arch, log_std),
+            tensorboard_log=tb,
+            seed=seed,
+            device=args.device,
+            verbose=args.verbose,
+        )
+        if args.algo == "ppo":
+            batch = args.batch_size or min(2048, args.n_steps * vec.num_envs)
+            model = PPO(
+                "MlpPolicy", env, n_steps=args.n_steps, batch_size=batch, n_epochs=args.n_epochs,
+                ent_coef=args.ent_coef, **common,
+            )  # fmt: skip
+        else:
+            model = SAC(
+                "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
+                batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
+            )  # fmt: skip
+
+    # ---- callbacks (frequencies are in robot-steps; SB3 counts vector-env steps) ------------
+    per_call = vec.num_envs
+    callbacks = [EpisodeMetrics(N, run / "train_metrics.jsonl")]
+    if args.checkpoint_freq:
+        callbacks.append(
+            Checkpoints(
+                save_freq=max(args.checkpoint_freq // per_call, 1),
+                save_path=str(run / "checkpoints"),
+                save_vecnormalize=use_vecnorm,
+                save_replay_buffer=args.algo == "sac",
+            )
+        )
+    if args.eval_freq:
+        callbacks.append(
+            SwarmEvalCallback(
+                eval_env,
+                num_robots=N,
+                eval_seed=args.eval_seed,
+                eval_freq=max(args.eval_freq // per_call, 1),
+                n_eval_episodes=args.eval_worlds * N,  # one episode per slot = per robot
+                log_path=str(run / "eval"),
+                best_model_save_path=str(run / "best"),
+                deterministic=True,
+                warn=False,
+                verbose=args.verbose,
+            )
+        )
+    if args.max_minutes is not None:
+        callbacks.append(WallClockLimit(args.max_minutes * 60.0, verbose=1))
+
+    # ---- learn -------------------------------------------------------------------------------
+    remaining = args.timesteps - model.num_timesteps
+    t0 = time.monotonic()
+    if remaining > 0:
+        model.learn(
+            total_timesteps=remaining,
+            callback=CallbackList(callbacks),
+            tb_log_name=args.algo,
+            reset_num_timesteps=resume_from is None,
+            progress_bar=args.progress_bar,
+        )
+    else:
+        print(f"{run}: already at {model.num_timesteps} >= {args.timesteps} timesteps; nothing to train")
+    seconds = time.monotonic() - t0
+
+    # ---- save --------------------------------------------------------------------------------
+    model.save(run / "model.zip")
+    final = run / "checkpoints" / f"rl_model_{model.num_timesteps}_steps.zip"
+    final.parent.mkdir(exist_ok=True)
+    model.save(final)
+    if use_vecnorm:
+        env.save(str(run / "vecnormalize.pkl"))
+        env.save(str(_vecnormalize_path(final)))
+    if args.algo == "sac":
+        model.save_replay_buffer(_replay_buffer_path(final))
+        for old in final.parent.glob("rl_model_replay_buffer_*_steps.pkl"):
+            if old != _replay_buffer_path(final):
+                old.unlink()
+    trained = model.num_timesteps - start_steps
+    summary = {
+        "num_timesteps": int(model.num_timesteps),
+        "trained_timesteps": int(trained),
+        "seconds": seconds,
+        "timesteps_per_second": trained / seconds if seconds > 0 else None,
+    }
+    (run / "train_summary.json").write_text(json.dumps(summary, indent=2))
+    env.close()
+    eval_env.close()
+    return run
+
+
+def _vecnormalize_path(checkpoint: Path) -> Path:
+    """checkpoints/rl_model_<t>_steps.zip -> checkpoints/rl_model_vecnormalize_<t>_steps.pkl"""
+    return checkpoint.with_name(checkpoint.name.replace("rl_model_", "rl_model_vecnormalize_")).with_suffix(
+        ".pkl"
+    )
+
+
+def _replay_buffer_path(checkpoint: Path) -> Path:
+    return checkpoint.with_name(checkpoint.name.replace("rl_model_", "rl_model_replay_buffer_")).with_suffix(
+        ".pkl"
+    )
+
+
+# ---------------------------------------------------------------------------------- the CLI
+def _field_help() -> dict[str, str]:
+    """The docstring under each TrainArgs field, for --help."""
+    try:
+        tree = ast.parse(inspect.getsource(TrainArgs))
+    except (OSError, TypeError):  # pragma: no cover - source unavailable
+        return {}
+    body = tree.body[0].body
+    out = {}
+    for node, nxt in zip(body, body[1:], strict=False):
+        if (
+            isinstance(node, ast.AnnAssign)
+            and isinstance(nxt, ast.Expr)
+            and isinstance(nxt.value, ast.Constant)
+        ):
+            out[node.target.id] = str(nxt.value.value)
+    return out
+
+
+def _parse_value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def _parse_set(item: str) -> tuple[str, object]:
+    key, sep, value = item.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"--set expects key=value (e.g. radius=50), got {item!r}")
+    return key.strip(), _parse_value(value)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """argparse over TrainArgs: --field-name for each field, --set key=value for overrides."""
+    parser = argparse.ArgumentParser(
+        prog="swarm-env train",
+        description="Train a shared SB3 policy (PPO or SAC) for every robot; see agents/train.py.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    helps = _field_help()
+    hints = typing.get_type_hints(TrainArgs)
+    for f in dataclasses.fields(TrainArgs):
+        help_text = helps.get(f.name, "")
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if f.name == "overrides":
+            parser.add_argument(
+                "--set", dest="overrides", metavar="KEY=VALUE", type=_parse_set, action="append", default=[],
+                help=help_text + "; values are JSON (radius=50, shape=square, reward_weights='{\"inside\": 1}')",
+            )  # fmt: skip
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        hint = hints[f.name]
+        args = typing.get_args(hint)
+        base = next((a for a in args if a is not type(None)), hint) if args and type(None) in args else hint
+        if base is bool:
+            parser.add_argument(
+                flag, dest=f.name, action=argparse.BooleanOptionalAction, default=default, help=help_text
+            )
+        elif f.name == "net_arch":
+            parser.add_argument(
+                flag, dest=f.name, default=default, help=help_text + " (comma-separated, e.g. 64,64)",
+                type=lambda s: tuple(int(h) for h in s.split(",") if h.strip()),
+            )  # fmt: skip
+        elif f.name == "algo":
+            parser.add_argument(flag, dest=f.name, choices=["ppo", "sac"], default=default, help=help_text)
+        else:
+            parser.add_argument(flag, dest=f.name, type=base, default=default, help=help_text)
+    return parser
+
+
+def parse_args(argv: list[str] | None = None) -> TrainArgs:
+    ns = vars(build_parser().parse_args(argv))
+    ns["overrides"] = dict(ns["overrides"])
+    return TrainArgs(**ns)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``swarm-env train`` / ``python -m agents.train``: parse, train, print the run folder."""
+    try:
+        args = parse_args(argv)
+    except (TypeError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    run = train(args)
+    print(f"saved {run / 'model.zip'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
