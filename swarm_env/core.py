@@ -11,10 +11,14 @@ order is written out once, in ``SwarmCore.step``:
 4. joint quantities, once: inside flags, nearest contour points and signed distances,
    pairwise distances, obstacle contacts, the controller force at the new state;
 5. observations, rewards, termination (convergence) and truncation (horizon), metrics.
+
+``SwarmCore.reset`` draws starts from the scenario's layout; ``SwarmCore.set_state`` starts
+episodes from given positions and velocities (hand-built states for tests and analyses).
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -22,7 +26,6 @@ import numpy as np
 
 from swarm_env import geometry
 from swarm_env.controller import potential_field_force
-from swarm_env.forces import limit_norm
 from swarm_env.metrics import MetricsTracker
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
@@ -115,11 +118,57 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
     return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
 
 
+def _limit_norm(v: np.ndarray, limit: float) -> np.ndarray:
+    """``forces.limit_norm`` for a scalar limit without its argument checks: the same
+    arithmetic, so the same bits (||v|| = sqrt(v_x^2 + v_y^2); v limit / ||v|| where over)."""
+    x, y = v[..., 0], v[..., 1]
+    norm = np.sqrt(x * x + y * y)
+    scale = np.ones_like(norm)
+    np.divide(limit, norm, out=scale, where=norm > limit)
+    return v * scale[..., None]
+
+
+# the World's per-world state (its documented attributes): a subset of worlds is these, indexed
+_PER_WORLD = (
+    "positions",
+    "velocities",
+    "time",
+    "deformation",
+    "shape_index",
+    "origin",
+    "theta",
+    "target_velocity",
+    "pressure",
+    "contour_points",
+    "contour_weights",
+    "contour_vertices",
+    "inside",
+)
+
+
+def _world_subset(world: World, worlds: np.ndarray) -> World:
+    """A shallow copy of ``world`` holding only the given worlds (for read-only queries)."""
+    sub = copy.copy(world)
+    for name in _PER_WORLD:
+        value = getattr(world, name, None)
+        if isinstance(value, np.ndarray) and value.shape[:1] == (world.num_worlds,):
+            setattr(sub, name, value[worlds])
+    sub.num_worlds = len(worlds)
+    return sub
+
+
 class SwarmCore:
     """E worlds of one scenario with observations, rewards, episode end and metrics.
 
     No auto-reset here: ``step`` returns terminated/truncated flags and the caller decides
     (the PettingZoo env stops; the vector env resets the finished worlds).
+
+    Joint quantities of the current state, computed once per step by ``_compute_joint`` and
+    read (never written) by observations, rewards, termination and metrics:
+    ``nearest_contour`` (E, N, 2), ``signed_distance`` (E, N), ``pair_distances`` (E, N, N)
+    (inf on the diagonal), ``collision_pairs`` (E, N, N) bool, ``obstacle_contact`` (E, N)
+    bool, ``controller_force`` (E, N, 2) N (before the actuator limit) and
+    ``controller_action`` (E, N, 2) (after it, over m a_max).
     """
 
     def __init__(self, config: EnvConfig, num_worlds: int = 1) -> None:
@@ -144,6 +193,8 @@ class SwarmCore:
         self._settled_for = np.zeros(self.num_worlds)
         self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon)
         self._last_schedule_time = float(self.world.shape_times[-1])
+        self._start_vertices = self._initial_vertices()
+        self._diagonal = np.arange(self.num_robots)
         self._compute_joint()
 
     # ---------------------------------------------------------------- episode control
@@ -160,12 +211,36 @@ class SwarmCore:
                 self.rngs[e] = np.random.default_rng(seed)
             elif self.rngs[e] is None:
                 self.rngs[e] = np.random.default_rng()
-            verts = self._initial_vertices(e)
-            starts.append(self.scenario.initial_positions(self.rngs[e], verts))
-        self.world.reset(np.stack(starts), worlds=idx)
+            starts.append(self.scenario.initial_positions(self.rngs[e], self._start_vertices))
+        return self.set_state(np.stack(starts), worlds=idx)
+
+    def set_state(
+        self,
+        positions: np.ndarray,
+        velocities: np.ndarray | None = None,
+        worlds: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Start a new episode of the given worlds (default all) from chosen robot states.
+
+        Like ``reset`` but with the start given instead of drawn: time, step count, target pose,
+        contour deformation and metrics restart at t = 0. The worlds' Generators are untouched.
+
+        Args:
+            positions: (len(worlds), N, 2) world-frame positions (m).
+            velocities: same shape (m/s), default zero.
+            worlds: indices of the worlds (default all).
+
+        Returns:
+            obs (E, N, D) float32 of every world.
+
+        Raises:
+            ValueError: wrong shapes or non-finite values (from ``World.reset``).
+        """
+        idx = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
+        self.world.reset(positions, velocities, worlds=idx)
         self.steps[idx] = 0
         self._settled_for[idx] = 0.0
-        self._compute_joint()
+        self._compute_joint(idx)
         self.metrics.reset(idx)
         self.metrics.observe_start(
             idx,
@@ -176,38 +251,52 @@ class SwarmCore:
         )
         return self.observations()
 
-    def _initial_vertices(self, e: int) -> np.ndarray:
+    def _initial_vertices(self) -> np.ndarray:
+        """(M, 2) world-frame vertices of the first scheduled shape at t = 0 (for the layout)."""
         w = self.world
         m = len(self.scenario.shape_vertices()[0][1])
         origin, theta, _ = self.scenario.motion.pose(np.zeros(1))
         return geometry.pose_to_world(w.shape_vertices[0][:m], origin, theta)[0]
 
     def validate_actions(self, actions: np.ndarray) -> np.ndarray:
+        """(E, N, 2) float64 actions bounded to [-1, 1]; wrong shape, dtype or NaN/inf raise."""
         a = np.asarray(actions)
         expected = (self.num_worlds, self.num_robots, 2)
         if a.shape != expected:
             raise ValueError(f"actions must have shape {expected}, got {a.shape}")
-        if not np.issubdtype(a.dtype, np.number):
+        if a.dtype.kind not in "fiu":
             raise ValueError(f"actions must be numeric, got dtype {a.dtype}")
         a = a.astype(np.float64)
-        bad = ~np.isfinite(a)
-        if bad.any():
-            e, n, _ = np.argwhere(bad)[0]
+        if not np.isfinite(a).all():
+            e, n, _ = np.argwhere(~np.isfinite(a))[0]
             raise ValueError(f"action of robot_{n} (world {e}) is not finite: {a[e, n].tolist()}")
         return np.clip(a, -1.0, 1.0)  # the action space's own bounds
 
     def applied_force(self, actions: np.ndarray) -> np.ndarray:
-        """The force command for actions in [-1, 1] (before the world's actuator limit)."""
+        """The force command for actions in [-1, 1] (before the world's actuator limit).
+
+        With ``residual`` the correction is added to the controller's force *after* its
+        actuator limit (what the robot would apply): outside the shape the raw sum of eq. 8 or
+        45 is tens of times m a_max, and a correction added before the limit would vanish in it.
+        """
         if self.config.residual:
-            return self.controller_force + self.config.residual_scale * actions * self.max_force
+            base = _limit_norm(self.controller_force, self.max_force)
+            corrected = base + self.config.residual_scale * actions * self.max_force
+            # a zero correction hands the world the raw controller force, which it limits to
+            # the same `base`: bit for bit the controller's episode (limiting twice can move a ulp)
+            zero = np.all(actions == 0.0, axis=-1, keepdims=True)
+            return np.where(zero, self.controller_force, corrected)
         return actions * self.max_force
 
     def step(self, actions: np.ndarray):
         """Advance every world one step. Returns obs (E, N, D) float32, rewards (E, N) float64,
-        terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``,
-        ``applied_force``)."""
+        terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``:
+        name -> (E, N); ``applied_force``: (E, N, 2) after the actuator limit)."""
         a = self.validate_actions(actions)
-        u = limit_norm(self.applied_force(a), self.max_force)
+        u = self.applied_force(a)
+        # the world applies the actuator limit itself; the same limit here is what it applied
+        # (passing u unlimited keeps residual=True with zero actions identical to the controller)
+        u_applied = _limit_norm(u, self.max_force)
         before_pos = self.world.positions
         outside_before = np.maximum(self.signed_distance, 0.0)
         self.world.step(u)
@@ -217,9 +306,9 @@ class SwarmCore:
             outside_distance_before=outside_before,
             outside_distance_after=np.maximum(self.signed_distance, 0.0),
             inside=self.world.inside,
-            collisions_per_robot=np.sum(self.pair_distances < self.collision_distance, axis=-1),
+            collisions_per_robot=self.collision_pairs.sum(axis=-1),
             obstacle_contact=self.obstacle_contact,
-            applied_force=u,
+            applied_force=u_applied,
             max_force=self.max_force,
             weights=self.config.rewards,
         )
@@ -232,33 +321,66 @@ class SwarmCore:
             collision_distance=self.collision_distance,
             obstacle_contact=self.obstacle_contact,
             displacement=self.world.positions - before_pos,
-            applied_force=u,
+            applied_force=u_applied,
             max_force=self.max_force,
             converged=terminated,
+            collision_pairs=self.collision_pairs,
         )
-        info = {"reward_terms": terms, "applied_force": u}
+        info = {"reward_terms": terms, "applied_force": u_applied}
         return self.observations(), total_reward(terms), terminated, truncated, info
 
     def _converged(self) -> np.ndarray:
         cfg = self.config
         if not self.scenario.has_static_final_target:
             return np.zeros(self.num_worlds, dtype=bool)
-        speed = np.linalg.norm(self.world.velocities, axis=-1).max(axis=-1)
-        settled = self.world.inside.all(axis=-1) & (speed < cfg.converge_speed)
+        v = self.world.velocities
+        speed2 = (v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]).max(axis=-1)
+        settled = self.world.inside.all(axis=-1) & (speed2 < cfg.converge_speed * cfg.converge_speed)
         settled &= self.world.time >= self._last_schedule_time
         self._settled_for = np.where(settled, self._settled_for + self.scenario.dt, 0.0)
         return settled & (self._settled_for >= cfg.settle_time - 1e-9)
 
     # ---------------------------------------------------------------- joint quantities
-    def _compute_joint(self) -> None:
-        w = self.world
-        self.nearest_contour, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
-        self.signed_distance = np.where(w.inside, -dist, dist)
-        self.pair_distances = w.pairwise_distances()
-        self.obstacle_contact = w.obstacle_contact()
-        self.controller_force = potential_field_force(w, self.scenario.params, self.variants)
+    def _compute_joint(self, worlds: np.ndarray | None = None) -> None:
+        """Every quantity of the current state that more than one consumer reads, once.
+
+        With ``worlds`` (indices) only those worlds are recomputed -- after a partial reset --
+        and spliced into fresh copies of the arrays (arrays handed out earlier never change).
+        Every quantity is per world, so the result is the same bits as a full recomputation.
+        """
+        if worlds is None or len(worlds) == self.num_worlds:
+            for name, value in self._joint(self.world).items():
+                setattr(self, name, value)
+            return
+        if len(worlds) == 0:
+            return
+        for name, value in self._joint(_world_subset(self.world, worlds)).items():
+            full = getattr(self, name).copy()
+            full[worlds] = value
+            setattr(self, name, full)
+
+    def _joint(self, w: World) -> dict[str, np.ndarray]:
+        nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
+        px, py = w.positions[..., 0], w.positions[..., 1]
+        dx = px[:, :, None] - px[:, None, :]
+        dy = py[:, :, None] - py[:, None, :]
+        d = dx * dx
+        d += dy * dy
+        np.sqrt(d, out=d)
+        d[:, self._diagonal, self._diagonal] = np.inf  # (E, N, N), as World.pairwise_distances
+        force = potential_field_force(w, self.scenario.params, self.variants)
+        return {
+            "nearest_contour": nearest,
+            "signed_distance": np.where(w.inside, -dist, dist),
+            "pair_distances": d,
+            "collision_pairs": d < self.collision_distance,
+            "obstacle_contact": w.obstacle_contact(),
+            "controller_force": force,
+            "controller_action": _limit_norm(force, self.max_force) / self.max_force,
+        }
 
     def observations(self) -> np.ndarray:
+        """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``)."""
         w = self.world
         return observe(
             positions=w.positions,
@@ -270,18 +392,17 @@ class SwarmCore:
             target_velocity=w.target_velocity,
             pair_distances=self.pair_distances,
             obstacle_points=w.obstacle_points,
-            controller_force=self.controller_force,
+            controller_action=self.controller_action,
             layout=self.layout,
             sensing_radius=self.config.sensing_radius,
             distance_scale=self.config.distance_scale,
             v_max=self.scenario.robot.v_max,
-            max_force=self.max_force,
         )
 
     def controller_actions(self) -> np.ndarray:
         """The paper's controller as actions in [-1, 1] (E, N, 2): its force after the
         actuator limit over m a_max (what the observation's ``controller`` slice holds)."""
-        return limit_norm(self.controller_force, self.max_force) / self.max_force
+        return self.controller_action.copy()
 
     def state(self) -> np.ndarray:
         """Global state (E, 4N + 8) float32: positions / D, velocities / v_max, target origin / D,

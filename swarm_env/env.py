@@ -5,7 +5,7 @@
 | Actions            | Continuous, Box(-1, 1, (2,), float32) per agent                 |
 | Parallel API       | Yes (``parallel_env``); AEC via PettingZoo's conversion (``env``)|
 | Agents             | ``robot_0`` .. ``robot_{N-1}``, N = num_robots (scenario)       |
-| Observation shape  | (12 + 5 k + 3 m,) float32 in [-1, 1] (k = 6, m = 4: 56)          |
+| Observation shape  | (12 + 5 k + 3 m,) float32 in [-1, 1] (k = 6, m = 4: 54)          |
 | State shape        | (4 N + 8,) float32                                              |
 """
 
@@ -67,7 +67,8 @@ class FormationEnv(ParallelEnv):
 
     ## Starting State
     The scenario's layout (e.g. uniform in a 100 m box below the shape), zero velocities,
-    drawn from the Generator seeded by ``reset(seed=...)``.
+    drawn from the Generator seeded by ``reset(seed=...)``. A chosen start instead:
+    ``reset(options={"positions": (N, 2), "velocities": (N, 2)})`` (velocities optional).
 
     ## Episode End
     - Termination (all agents): the formation has converged -- every robot inside and slower
@@ -114,6 +115,7 @@ class FormationEnv(ParallelEnv):
         self.state_space = spaces.Box(-np.inf, np.inf, (self.core.state_size,), np.float32)
         self._renderer = None
         self._needs_reset = True
+        self._ever_reset = False
 
     # ---------------------------------------------------------------- spaces
     def observation_space(self, agent: str) -> spaces.Box:
@@ -131,42 +133,47 @@ class FormationEnv(ParallelEnv):
 
     # ---------------------------------------------------------------- API
     def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start an episode; ``seed`` re-seeds the Generator (None continues it).
+
+        Args:
+            seed: as in Gymnasium.
+            options: optional ``{"positions": (N, 2), "velocities": (N, 2)}`` to start from a
+                chosen robot state instead of the scenario's layout (velocities default to
+                zero). Other keys are ignored, as PettingZoo's API checker expects.
+        """
+        options = dict(options or {})
+        if "velocities" in options and "positions" not in options:
+            raise ValueError("reset option 'velocities' needs 'positions' too")
         obs = self.core.reset(seeds=[seed])[0]
+        if "positions" in options:
+            pos = np.asarray(options["positions"], dtype=np.float64)[None]
+            vel = options.get("velocities")
+            vel = None if vel is None else np.asarray(vel, dtype=np.float64)[None]
+            obs = self.core.set_state(pos, vel)[0]
         self.agents = list(self.possible_agents)
         self._needs_reset = False
+        self._ever_reset = True
         if self._renderer is not None:
             self._renderer.reset()
             self._renderer.record()
-        observations = {a: obs[i] for i, a in enumerate(self.agents)}
+        observations = dict(zip(self.agents, obs, strict=True))
         infos = {a: {} for a in self.agents}
         return observations, infos
 
     def step(self, actions: dict):
-        if self._needs_reset:
-            raise ValueError("the episode is over (or never started): call reset() before step()")
         if not isinstance(actions, dict):
             raise TypeError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
-        unknown = [a for a in actions if a not in self._index]
-        if unknown:
-            raise ValueError(f"actions for unknown agent(s) {unknown}; agents: {self.agents}")
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"missing actions for agent(s) {missing}")
-        batch = np.empty((1, len(self.possible_agents), 2))
-        for agent, action in actions.items():
-            a = np.asarray(action, dtype=np.float64) if _numeric(action) else None
-            if a is None or a.shape != (2,):
-                raise ValueError(f"action for {agent} must be an array of shape (2,), got {action!r}")
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"action for {agent} is not finite: {a.tolist()}")
-            batch[0, self._index[agent]] = a
+        if self._needs_reset:
+            self._raise_not_running(actions)
+        batch = self._action_batch(actions)
         obs, rewards, terminated, truncated, info = self.core.step(batch)
         done = bool(terminated[0] or truncated[0])
         agents = self.agents
-        observations = {a: obs[0, i] for i, a in enumerate(agents)}
-        reward_dict = {a: float(rewards[0, i]) for i, a in enumerate(agents)}
-        term = {a: bool(terminated[0]) for a in agents}
-        trunc = {a: bool(truncated[0]) for a in agents}
+        obs0, rew0 = obs[0], rewards[0].tolist()
+        observations = dict(zip(agents, obs0, strict=True))
+        reward_dict = dict(zip(agents, rew0, strict=True))
+        term = dict.fromkeys(agents, bool(terminated[0]))
+        trunc = dict.fromkeys(agents, bool(truncated[0]))
         if done:
             metrics = self.core.metrics.summary(0)
             infos = {a: {"metrics": metrics} for a in agents}
@@ -179,6 +186,47 @@ class FormationEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return observations, reward_dict, term, trunc, infos
+
+    def _raise_not_running(self, actions: dict):
+        if self._ever_reset and actions:
+            agent = next(iter(actions))
+            raise ValueError(
+                f"action for {agent} ({actions[agent]!r}), but the episode is over and every agent is "
+                "done: call reset() before step()"
+            )
+        raise ValueError("the episode is over (or never started): call reset() before step()")
+
+    def _action_batch(self, actions: dict) -> np.ndarray:
+        """(1, N, 2) float64 from {agent: action}; every problem raises naming the agent."""
+        agents = self.agents
+        if len(actions) != len(agents) or not all(a in actions for a in agents):
+            unknown = [a for a in actions if a not in self._index]
+            if unknown:
+                a = unknown[0]
+                raise ValueError(
+                    f"action for unknown agent {a!r} ({actions[a]!r}); agents: robot_0 .. "
+                    f"robot_{len(self.possible_agents) - 1}"
+                )
+            missing = [a for a in agents if a not in actions]
+            raise ValueError(f"missing actions for agent(s) {missing}; every live agent must act")
+        try:
+            batch = np.asarray([actions[a] for a in agents])
+        except (TypeError, ValueError):  # ragged or not array-like: find the culprit below
+            batch = None
+        if batch is None or batch.shape != (len(agents), 2) or batch.dtype.kind not in "fiu":
+            for agent in agents:
+                action = actions[agent]
+                a = np.asarray(action) if _array_like(action) else None
+                if a is None or a.shape != (2,) or a.dtype.kind not in "fiu":
+                    raise ValueError(
+                        f"action for {agent} must be a numeric array of shape (2,), got {action!r}"
+                    )
+            raise ValueError(f"actions could not be stacked: {actions!r}")  # pragma: no cover
+        batch = batch.astype(np.float64)
+        if not np.isfinite(batch).all():
+            i = int(np.flatnonzero(~np.isfinite(batch).all(axis=-1))[0])
+            raise ValueError(f"action for {agents[i]} is not finite: {actions[agents[i]]!r}")
+        return batch[None]
 
     def state(self) -> np.ndarray:
         return self.core.state()[0]
@@ -238,9 +286,9 @@ class FormationEnv(ParallelEnv):
         return self.config.scenario
 
 
-def _numeric(x) -> bool:
+def _array_like(x) -> bool:
     try:
-        arr = np.asarray(x)
-    except Exception:  # noqa: BLE001
+        np.asarray(x)
+    except (TypeError, ValueError):
         return False
-    return np.issubdtype(arr.dtype, np.number)
+    return True

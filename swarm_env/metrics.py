@@ -46,6 +46,7 @@ class MetricsTracker:
     def __init__(self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0):
         self.E, self.N = num_worlds, num_robots
         self.horizon, self.tail_seconds = horizon, tail_seconds
+        self._upper = np.triu(np.ones((num_robots, num_robots), dtype=bool), k=1)  # pairs i < j
         self.reset(np.arange(num_worlds))
 
     def reset(self, worlds: np.ndarray) -> None:
@@ -65,10 +66,12 @@ class MetricsTracker:
             self._prev_pairs = np.zeros((E, N, N), dtype=bool)
             self._prev_contact = np.zeros((E, N), dtype=bool)
             self._inside_now = np.zeros(E)
-            self._uniformity = np.full(E, np.nan)
+            self._inside = np.zeros((E, N), dtype=bool)
+            self._pairs = np.full((E, N, N), np.inf)
             self._converged = np.zeros(E, dtype=bool)
             self._time = np.zeros(E)
         w = np.asarray(worlds)
+        self._own_held()
         for arr, value in (
             (self._steps, 0),
             (self._tail_sum, 0.0),
@@ -83,11 +86,17 @@ class MetricsTracker:
             (self._prev_pairs, False),
             (self._prev_contact, False),
             (self._inside_now, 0.0),
-            (self._uniformity, np.nan),
+            (self._inside, False),
+            (self._pairs, np.inf),
             (self._converged, False),
             (self._time, 0.0),
         ):
             arr[w] = value
+
+    def _own_held(self) -> None:
+        """Copy the arrays ``update`` keeps by reference before writing into them in place."""
+        for name in ("_prev_pairs", "_prev_contact", "_inside", "_pairs"):
+            setattr(self, name, getattr(self, name).copy())
 
     def observe_start(
         self,
@@ -99,11 +108,13 @@ class MetricsTracker:
     ) -> None:
         """Record the state right after reset (contacts present at t = 0 are not onsets)."""
         w = np.asarray(worlds)
+        self._own_held()
         self._inside_now[w] = inside.mean(axis=-1)
         self._min_sep[w] = pair_distances.min(axis=(-1, -2)) if self.N > 1 else np.inf
         self._prev_pairs[w] = pair_distances < collision_distance
         self._prev_contact[w] = obstacle_contact
-        self._uniformity[w] = _uniformity(inside, pair_distances)
+        self._inside[w] = inside
+        self._pairs[w] = pair_distances
 
     def update(
         self,
@@ -117,30 +128,47 @@ class MetricsTracker:
         applied_force: np.ndarray,
         max_force: float,
         converged: np.ndarray,
+        collision_pairs: np.ndarray | None = None,
     ) -> None:
         """Accumulate one step for all worlds. Shapes: time (E,), inside (E, N),
-        pair_distances (E, N, N), obstacle_contact (E, N), displacement and applied_force (E, N, 2)."""
-        frac = inside.mean(axis=-1)
+        pair_distances (E, N, N), obstacle_contact (E, N), displacement and applied_force (E, N, 2),
+        converged (E,); ``collision_pairs`` (E, N, N) = pair_distances < collision_distance if
+        the caller has it already.
+
+        The tracker keeps references to ``inside``, ``pair_distances`` and ``obstacle_contact``
+        (for the next step's onsets and for ``summary``): pass fresh arrays, do not mutate them.
+        """
+        frac = np.count_nonzero(inside, axis=-1) / self.N
         self._steps += 1
         self._time = time.copy()
         self._inside_now = frac
         self._all_sum += frac
         in_tail = time > self.horizon - self.tail_seconds + 1e-9
-        self._tail_sum += np.where(in_tail, frac, 0.0)
+        self._tail_sum += frac * in_tail
         self._tail_steps += in_tail
-        first = np.isnan(self._all_inside_time) & inside.all(axis=-1)
-        self._all_inside_time[first] = time[first]
+        all_in = inside.all(axis=-1)
+        if all_in.any():
+            first = np.isnan(self._all_inside_time) & all_in
+            self._all_inside_time[first] = time[first]
         if self.N > 1:
-            self._min_sep = np.minimum(self._min_sep, pair_distances.min(axis=(-1, -2)))
-        pairs = pair_distances < collision_distance
-        self._collisions += np.sum(np.triu(pairs & ~self._prev_pairs, k=1), axis=(-1, -2))
+            np.minimum(self._min_sep, pair_distances.min(axis=(-1, -2)), out=self._min_sep)
+        pairs = pair_distances < collision_distance if collision_pairs is None else collision_pairs
+        onsets = pairs & ~self._prev_pairs
+        if onsets.any():
+            onsets &= self._upper
+            self._collisions += onsets.sum(axis=(-1, -2))
         self._prev_pairs = pairs
-        self._contacts += np.sum(obstacle_contact & ~self._prev_contact, axis=-1)
+        if obstacle_contact.any():
+            self._contacts += np.count_nonzero(obstacle_contact & ~self._prev_contact, axis=-1)
         self._prev_contact = obstacle_contact
-        self._path += np.linalg.norm(displacement, axis=-1)
-        self._effort += np.mean(np.linalg.norm(applied_force, axis=-1), axis=-1) / max_force
-        self._uniformity = _uniformity(inside, pair_distances)
-        self._converged = self._converged | converged
+        sq = displacement * displacement
+        self._path += np.sqrt(sq[..., 0] + sq[..., 1])
+        sq = applied_force * applied_force
+        self._effort += np.sqrt(sq[..., 0] + sq[..., 1]).sum(axis=-1) / (self.N * max_force)
+        # uniformity depends on the current state only: keep it, compute it in ``summary``
+        self._inside = inside
+        self._pairs = pair_distances
+        self._converged |= converged
 
     def summary(self, world: int = 0) -> dict[str, float | int | bool | None]:
         """The metrics of one world as plain Python values (see the module table)."""
@@ -150,7 +178,7 @@ class MetricsTracker:
         if self._steps[e] == 0:
             tail = float(self._inside_now[e])
         t_all = self._all_inside_time[e]
-        uni = self._uniformity[e]
+        uni = _uniformity(self._inside[e : e + 1], self._pairs[e : e + 1])[0]
         sep = self._min_sep[e]
         return {
             "inside_fraction": float(self._inside_now[e]),

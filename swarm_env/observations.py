@@ -80,6 +80,7 @@ class ObservationLayout:
             self.slices[name] = slice(start, start + n)
             start += n
         self.size = start
+        self.__dict__.update(self.slices)  # plain attributes: layout.controller etc.
 
     def __getattr__(self, name: str) -> slice:
         slices = self.__dict__.get("slices", {})
@@ -94,28 +95,52 @@ class ObservationLayout:
 
 def squash(v: np.ndarray, scale: float) -> np.ndarray:
     """unit(v) tanh(||v|| / scale), (..., 2) -> (..., 2), bounded by 1 and direction-preserving."""
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    x, y = v[..., 0], v[..., 1]
+    norm = np.sqrt(x * x + y * y)
     factor = np.zeros_like(norm)
     np.divide(np.tanh(norm / scale), norm, out=factor, where=norm > 0)
-    return v * factor
+    return v * factor[..., None]
+
+
+def _take_last(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``np.take_along_axis(a, idx, axis=-1)`` through one flat ``take`` (faster for big batches)."""
+    n, k = a.shape[-1], idx.shape[-1]
+    rows = int(np.prod(a.shape[:-1], dtype=np.int64))
+    flat = idx.reshape(rows, k) + (np.arange(rows) * n)[:, None]
+    return a.reshape(-1).take(flat).reshape(idx.shape)
 
 
 def _nearest_k(dist: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """Indices (..., k) of the k smallest distances along the last axis, nearest first, and the
-    mask of those within ``radius``. Ties are broken by index, so results are deterministic."""
+    """Indices (..., k) of the k smallest values along the last axis, nearest first, and the
+    mask of those <= ``radius`` (pass squared distances with a squared radius if you like).
+
+    Short rows are sorted whole; long rows (more than 8 k entries) are partitioned first
+    (``argpartition``), then only the k candidates are sorted. Both are deterministic: the same
+    row gives the same indices whatever batch it sits in. Rows shorter than k are zero-padded
+    with invalid entries.
+    """
     n = dist.shape[-1]
     kk = min(k, n)
     if kk == 0:
         shape = dist.shape[:-1] + (k,)
         return np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool)
-    order = np.argsort(dist, axis=-1, kind="stable")[..., :kk]
-    d = np.take_along_axis(dist, order, axis=-1)
+    if n > 8 * kk:
+        cand = np.argpartition(dist, kk - 1, axis=-1)[..., :kk]
+        d = _take_last(dist, cand)
+        order = np.argsort(d, axis=-1)
+        idx = _take_last(cand, order)
+        d = _take_last(d, order)
+    else:
+        idx = np.argsort(dist, axis=-1)[..., :kk]
+        d = _take_last(dist, idx)
     valid = d <= radius
-    if kk < k:
-        pad = [(0, 0)] * (dist.ndim - 1) + [(0, k - kk)]
-        order = np.pad(order, pad)
-        valid = np.pad(valid, pad)
-    return order, valid
+    if kk < k:  # pad with index 0, marked invalid
+        out_idx = np.zeros(dist.shape[:-1] + (k,), dtype=idx.dtype)
+        out_valid = np.zeros(dist.shape[:-1] + (k,), dtype=bool)
+        out_idx[..., :kk] = idx
+        out_valid[..., :kk] = valid
+        return out_idx, out_valid
+    return idx, valid
 
 
 def observe(
@@ -129,12 +154,11 @@ def observe(
     target_velocity: np.ndarray,
     pair_distances: np.ndarray,
     obstacle_points: np.ndarray,
-    controller_force: np.ndarray,
+    controller_action: np.ndarray,
     layout: ObservationLayout,
     sensing_radius: float,
     distance_scale: float,
     v_max: float,
-    max_force: float,
 ) -> np.ndarray:
     """Observations (E, N, layout.size) float32 for every robot of every world.
 
@@ -146,43 +170,62 @@ def observe(
         origin, target_velocity: (E, 2) the target frame.
         pair_distances: (E, N, N), inf on the diagonal.
         obstacle_points: (P, 2) obstacle and wall samples (P may be 0).
-        controller_force: (E, N, 2) the paper's controller force, before the actuator limit.
+        controller_action: (E, N, 2) the paper's controller force after the actuator limit,
+            over m a_max (``SwarmCore.controller_actions``).
         layout: the slices to fill.
-        sensing_radius: R_obs (m); distance_scale: D (m); v_max (m/s); max_force: m a_max (N).
+        sensing_radius: R_obs (m); distance_scale: D (m); v_max (m/s).
+
+    Every value is computed in float64 and rounded once to float32 on assignment.
     """
     E, N, _ = positions.shape
-    obs = np.zeros((E, N, layout.size), dtype=np.float64)
     L = layout
+    obs = np.zeros((E, N, layout.size), dtype=np.float32)
     obs[..., L.velocity] = velocities / v_max
-    obs[..., L.to_contour] = squash(nearest_contour - positions, distance_scale)
-    obs[..., L.signed_distance] = np.tanh(signed_distance / distance_scale)[..., None]
-    obs[..., L.inside] = inside[..., None]
-    obs[..., L.to_centre] = squash(origin[:, None, :] - positions, distance_scale)
-    obs[..., L.target_velocity] = squash(target_velocity, v_max)[:, None, :]
+    # the three squashed vectors at once: to the contour, to the centre (scale D), target velocity
+    vec = np.empty((E, N, 3, 2))
+    np.subtract(nearest_contour, positions, out=vec[:, :, 0])
+    np.subtract(origin[:, None, :], positions, out=vec[:, :, 1])
+    vec[:, :, 2] = target_velocity[:, None, :]
+    sq = vec * vec
+    norm = np.sqrt(sq[..., 0] + sq[..., 1])  # (E, N, 3)
+    factor = np.zeros_like(norm)
+    np.divide(
+        np.tanh(norm / np.array([distance_scale, distance_scale, v_max])), norm, out=factor, where=norm > 0
+    )
+    vec *= factor[..., None]
+    obs[..., L.to_contour] = vec[:, :, 0]
+    obs[..., L.to_centre] = vec[:, :, 1]
+    obs[..., L.target_velocity] = vec[:, :, 2]
+    obs[..., L.signed_distance.start] = np.tanh(signed_distance / distance_scale)
+    obs[..., L.inside.start] = inside
 
     k = layout.num_neighbours
     if k:
         idx, valid = _nearest_k(pair_distances, k, sensing_radius)  # (E, N, k)
-        rel_p = np.take_along_axis(positions[:, None, :, :], idx[..., None], axis=2) - positions[:, :, None]
-        rel_v = np.take_along_axis(velocities[:, None, :, :], idx[..., None], axis=2) - velocities[:, :, None]
-        block = (
-            np.concatenate([rel_p / sensing_radius, rel_v / (2.0 * v_max), np.ones((E, N, k, 1))], axis=-1)
-            * valid[..., None]
-        )
+        state = np.concatenate([positions, velocities], axis=-1)  # (E, N, 4)
+        flat = idx + (np.arange(E) * N)[:, None, None]  # robot j of world e is row e N + j
+        rel = state.reshape(E * N, 4).take(flat, axis=0) - state[:, :, None, :]  # (E, N, k, 4)
+        block = np.empty((E, N, k, 5))
+        block[..., :2] = rel[..., :2] / sensing_radius
+        block[..., 2:4] = rel[..., 2:] / (2.0 * v_max)
+        block[..., 4] = 1.0
+        block *= valid[..., None]
         obs[..., L.neighbours] = block.reshape(E, N, 5 * k)
 
     m = layout.num_obstacle_points
     if m and len(obstacle_points):
-        rel = obstacle_points[None, None, :, :] - positions[:, :, None, :]  # (E, N, P, 2)
-        dist = np.sqrt(np.sum(rel * rel, axis=-1))
-        idx, valid = _nearest_k(dist, m, sensing_radius)
-        rel_o = np.take_along_axis(rel, idx[..., None], axis=2)
-        block = np.concatenate([rel_o / sensing_radius, np.ones((E, N, m, 1))], axis=-1) * valid[..., None]
+        ox = obstacle_points[:, 0] - positions[..., 0, None]  # (E, N, P)
+        oy = obstacle_points[:, 1] - positions[..., 1, None]
+        d2 = ox * ox + oy * oy
+        idx, valid = _nearest_k(d2, m, sensing_radius * sensing_radius)  # (E, N, m)
+        block = np.zeros((E, N, m, 3))
+        block[..., 0] = _take_last(ox, idx) / sensing_radius
+        block[..., 1] = _take_last(oy, idx) / sensing_radius
+        block[..., 2] = 1.0
+        block *= valid[..., None]
         obs[..., L.obstacles] = block.reshape(E, N, 3 * m)
 
-    norm = np.linalg.norm(controller_force, axis=-1, keepdims=True)
-    scale = np.ones_like(norm)
-    np.divide(max_force, norm, out=scale, where=norm > max_force)
-    obs[..., L.controller] = controller_force * scale / max_force
+    obs[..., L.controller] = controller_action
     # float rounding can put a value a hair outside [-1, 1]; everything is bounded by design.
-    return np.clip(obs, -1.0, 1.0).astype(np.float32)
+    np.clip(obs, -1.0, 1.0, out=obs)
+    return obs

@@ -79,18 +79,24 @@ def reward_terms(
         weights: the weights.
     """
     w = weights
-    a2 = np.sum(applied_force * applied_force, axis=-1) / (max_force * max_force)
-    team = np.broadcast_to(np.mean(inside, axis=-1, keepdims=True), inside.shape)
+    sq = applied_force * applied_force
+    a2 = (sq[..., 0] + sq[..., 1]) / (max_force * max_force)
+    team = np.empty(inside.shape)
+    team[:] = (w.team * (np.count_nonzero(inside, axis=-1) / inside.shape[-1]))[:, None]
     return {
         "progress": w.progress * (outside_distance_before - outside_distance_after),
-        "inside": w.inside * inside.astype(np.float64),
-        "collision": -w.collision * collisions_per_robot.astype(np.float64),
-        "obstacle": -w.obstacle * obstacle_contact.astype(np.float64),
+        "inside": w.inside * inside,
+        "collision": -w.collision * collisions_per_robot,
+        "obstacle": -w.obstacle * obstacle_contact,
         "effort": -w.effort * a2,
-        "team": w.team * team,
+        "team": team,
     }
 
 
 def total_reward(terms: dict[str, np.ndarray]) -> np.ndarray:
-    """Sum of the weighted terms, (E, N)."""
-    return np.sum(np.stack(list(terms.values())), axis=0)
+    """Sum of the weighted terms in table order, (E, N) float64 (a new array)."""
+    it = iter(terms.values())
+    total = np.array(next(it), dtype=np.float64)
+    for term in it:
+        total += term
+    return total
