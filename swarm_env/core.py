@@ -191,7 +191,7 @@ class SwarmCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
-        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon)
+        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
         self._last_schedule_time = float(self.world.shape_times[-1])
         self._start_vertices = self._initial_vertices()
         self._diagonal = np.arange(self.num_robots)

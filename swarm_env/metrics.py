@@ -3,7 +3,7 @@
 | metric                  | definition                                                                  |
 |-------------------------|-----------------------------------------------------------------------------|
 | inside_fraction         | fraction of robots inside the target now (at episode end: the final one)    |
-| inside_fraction_tail    | mean inside fraction over the last ``tail_seconds`` (50 s) of the horizon    |
+| inside_fraction_tail    | mean inside fraction over the last ``tail_seconds`` (50 s) of the episode    |
 |                         | (PAPER.md's measure), or over the episode so far when shorter               |
 | all_inside_time         | first time (s) every robot was inside at once, or None                      |
 | converged               | all inside and slower than the threshold for the settling time (episode end) |
@@ -43,9 +43,14 @@ METRIC_NAMES = (
 class MetricsTracker:
     """Running episode metrics for E worlds of N robots."""
 
-    def __init__(self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0):
+    def __init__(
+        self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05
+    ):
         self.E, self.N = num_worlds, num_robots
         self.horizon, self.tail_seconds = horizon, tail_seconds
+        # the last tail_seconds of inside fractions, so that an episode ended early by
+        # convergence still reports its own last 50 s
+        self._window = int(np.ceil(tail_seconds / dt)) + 2
         self._upper = np.triu(np.ones((num_robots, num_robots), dtype=bool), k=1)  # pairs i < j
         self.reset(np.arange(num_worlds))
 
@@ -54,8 +59,8 @@ class MetricsTracker:
         if not hasattr(self, "_steps"):
             E, N = self.E, self.N
             self._steps = np.zeros(E, dtype=np.int64)
-            self._tail_sum = np.zeros(E)
-            self._tail_steps = np.zeros(E, dtype=np.int64)
+            self._ring_frac = np.zeros((E, self._window))
+            self._ring_time = np.full((E, self._window), -np.inf)
             self._all_sum = np.zeros(E)
             self._all_inside_time = np.full(E, np.nan)
             self._min_sep = np.full(E, np.inf)
@@ -74,8 +79,8 @@ class MetricsTracker:
         self._own_held()
         for arr, value in (
             (self._steps, 0),
-            (self._tail_sum, 0.0),
-            (self._tail_steps, 0),
+            (self._ring_frac, 0.0),
+            (self._ring_time, -np.inf),
             (self._all_sum, 0.0),
             (self._all_inside_time, np.nan),
             (self._min_sep, np.inf),
@@ -143,9 +148,10 @@ class MetricsTracker:
         self._time = time.copy()
         self._inside_now = frac
         self._all_sum += frac
-        in_tail = time > self.horizon - self.tail_seconds + 1e-9
-        self._tail_sum += frac * in_tail
-        self._tail_steps += in_tail
+        slot = (self._steps - 1) % self._window
+        rows = np.arange(self.E)
+        self._ring_frac[rows, slot] = frac
+        self._ring_time[rows, slot] = time
         all_in = inside.all(axis=-1)
         if all_in.any():
             first = np.isnan(self._all_inside_time) & all_in
@@ -174,9 +180,8 @@ class MetricsTracker:
         """The metrics of one world as plain Python values (see the module table)."""
         e = world
         steps = max(int(self._steps[e]), 1)
-        tail = self._tail_sum[e] / self._tail_steps[e] if self._tail_steps[e] else self._all_sum[e] / steps
-        if self._steps[e] == 0:
-            tail = float(self._inside_now[e])
+        in_tail = self._ring_time[e] > self._time[e] - self.tail_seconds + 1e-9
+        tail = self._ring_frac[e][in_tail].mean() if in_tail.any() else float(self._inside_now[e])
         t_all = self._all_inside_time[e]
         uni = _uniformity(self._inside[e : e + 1], self._pairs[e : e + 1])[0]
         sep = self._min_sep[e]

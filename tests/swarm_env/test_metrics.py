@@ -138,3 +138,13 @@ def test_vector_worlds_keep_separate_metrics():
     core.set_state(np.array([[[0.0, 0.0], [7.0, 0.0]]]), worlds=np.array([0]))
     assert core.metrics.summary(0)["min_separation"] == 7.0
     assert core.metrics.summary(1)["time"] == pytest.approx(0.05)
+
+
+def test_tail_is_the_last_seconds_of_an_episode_that_ends_early():
+    # the horizon is far away (as when convergence terminates the episode): the tail must still
+    # be the episode's own last 0.2 s, not the whole episode
+    tr = MetricsTracker(1, 2, horizon=100.0, tail_seconds=0.2, dt=0.1)
+    tr.observe_start(np.array([0]), np.array([[False, False]]), _pairs(5.0)[0], 1.0, np.zeros((1, 2), bool))
+    for i, ins in enumerate([(False, False)] * 6 + [(True, False), (True, True)]):
+        _update(tr, 0.1 * (i + 1), _pairs(5.0)[0], inside=ins)
+    assert tr.summary(0)["inside_fraction_tail"] == pytest.approx(0.75)
