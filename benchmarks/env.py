@@ -43,6 +43,7 @@ from swarm_env import formation_v0  # noqa: E402
 from swarm_env.vector import SwarmVectorEnv  # noqa: E402
 
 SCENARIO = "convergence"
+OVERRIDES: dict = {}  # --set key=value, e.g. num_contour_points=256 (the core benchmark's K)
 POOL = 32  # random action sets cycled through
 clock = time.process_time  # CPU seconds of this process (single-threaded); --wall: perf_counter
 
@@ -86,7 +87,7 @@ def _dict_api_runner(env, seconds: float, seed: int = 0):
 
 
 def _vector_runner(num_worlds: int, num_robots: int, steps: int, seconds: float, seed: int = 0):
-    venv = SwarmVectorEnv(num_worlds, SCENARIO, seed=seed, num_robots=num_robots)
+    venv = SwarmVectorEnv(num_worlds, SCENARIO, seed=seed, num_robots=num_robots, **OVERRIDES)
     venv.reset()
     rng = np.random.default_rng(seed)
     pool = [rng.uniform(-1, 1, (num_worlds, num_robots, 2)).astype(np.float32) for _ in range(4)]
@@ -177,7 +178,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--breakdown", action="store_true", help="time each phase of a step at N = 30")
     parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one CPU")
     parser.add_argument("--wall", action="store_true", help="time with the wall clock, not CPU time")
+    parser.add_argument(
+        "--set", nargs="*", metavar="KEY=VALUE", help="scenario overrides, e.g. num_contour_points=256"
+    )
     args = parser.parse_args(argv)
+    from agents.cli import parse_overrides
+
+    OVERRIDES.update(parse_overrides(args.set))
     global clock
     clock = time.perf_counter if args.wall else time.process_time
     if args.quick:
@@ -187,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     ns = [int(x) for x in args.ns.split(",") if x]
     print(
-        f"scenario {SCENARIO!r}, {cpus} CPU(s), {'wall' if args.wall else 'CPU'} time, median of "
+        f"scenario {SCENARIO!r} {OVERRIDES or ''}, {cpus} CPU(s), {'wall' if args.wall else 'CPU'} time, median of "
         f"{args.repeats} runs, numpy {np.__version__}"
     )
 
@@ -199,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     print("-" * len(header))
     for n in ns:
         api = _median_rate(
-            _dict_api_runner(formation_v0.parallel_env(SCENARIO, num_robots=n), args.seconds), args.repeats
+            _dict_api_runner(formation_v0.parallel_env(SCENARIO, num_robots=n, **OVERRIDES), args.seconds),
+            args.repeats,
         )
         vec64 = _median_rate(_vector_runner(64, n, steps=5, seconds=args.seconds), args.repeats)
         vec1k = _median_rate(
