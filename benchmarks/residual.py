@@ -14,7 +14,8 @@ Arms, the same budget each:
 (a) residual PPO: applied force = controller + s a m a_max (``residual=True``), s =
     ``--residual-scale`` (default 1.0: with s = 0.3 the correction, at most 6.3 N, cannot
     cancel the member repulsion of up to k_m = 15 N that pushes the contour riders out; in a
-    4-minute probe s = 0.3 stayed at the controller's 0.59 while s = 1.0 rose to 0.73);
+    4-minute probe, run when the correction was still added before the controller's actuator
+    limit, s = 0.3 stayed at the controller's 0.59 while s = 1.0 rose to 0.73);
 (b) PPO from scratch: applied force = a m a_max (``residual=False``);
 (c) the baseline: the controller, i.e. (a)'s env with a zero residual (``ZeroPolicy``).
 
