@@ -180,10 +180,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-worlds", type=int, default=4, help="worlds per periodic evaluation")
     parser.add_argument("--residual-scale", type=float, default=1.0, help="s of arm (a), in units of m a_max")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--collision-weight",
+        type=float,
+        default=REWARD_WEIGHTS["collision"],
+        help="reward weight of the collision term, both arms",
+    )
     parser.add_argument("--out", default="docs/residual", help="folder for results.md/json and the figures")
     parser.add_argument("--runs", default="runs/residual", help="folder for the two training runs")
     parser.add_argument("--no-progress-bar", action="store_true")
     opts = parser.parse_args(argv)
+    REWARD_WEIGHTS["collision"] = opts.collision_weight
     torch.set_num_threads(1)
     out = Path(opts.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -171,3 +171,15 @@ def test_partial_reset_joint_quantities_equal_full_recompute():
     core._compute_joint()
     for name, value in partial.items():
         assert np.array_equal(value, getattr(core, name)), name
+
+
+def test_residual_is_added_to_the_limited_controller_force():
+    # a correction of -1 x the controller's own action, at scale 1, cancels the applied force
+    # exactly: robots at rest stay at rest. Added to the raw (unlimited) force, hundreds of
+    # newtons outside the shape, it would barely change anything.
+    venv = SwarmVectorEnv(2, "convergence", seed=3, residual=True, residual_scale=1.0)
+    venv.reset()
+    start = venv.world.positions.copy()
+    venv.step(-venv.controller_actions())
+    np.testing.assert_allclose(venv.world.velocities, 0.0, atol=1e-12)
+    np.testing.assert_allclose(venv.world.positions, start, atol=1e-12)
