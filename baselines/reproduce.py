@@ -213,17 +213,6 @@ def simulate(
     )
 
 
-def _unpad(vertices: np.ndarray) -> np.ndarray:
-    """Drop the padding repeats of a polygon (M, 2)."""
-    v = np.asarray(vertices)
-    keep = np.ones(len(v), dtype=bool)
-    keep[1:] = np.any(v[1:] != v[:-1], axis=1)
-    v = v[keep]
-    if len(v) > 1 and np.all(v[-1] == v[0]):
-        v = v[:-1]
-    return v
-
-
 def _first_true(mask: np.ndarray, times: np.ndarray) -> np.ndarray:
     """First time each column of ``mask`` (T, ...) is True, NaN if never."""
     any_ = mask.any(axis=0)
@@ -295,7 +284,7 @@ def _draw_paths(ax, traj, contours, obstacles, inside, title, labels=None) -> No
         o = np.vstack([o, o[:1]])
         ax.fill(o[:, 0], o[:, 1], color="0.6", ec="0.35", lw=0.8, zorder=1)
     for k, c in enumerate(contours):
-        c = _unpad(c)
+        c = geometry.unique_vertices(c)
         c = np.vstack([c, c[:1]])
         style = {"color": "k", "lw": 1.4, "ls": "-"} if k == 0 else {"color": "0.45", "lw": 0.9, "ls": "--"}
         ax.plot(c[:, 0], c[:, 1], zorder=2, label=None if labels is None else labels[k], **style)
@@ -319,7 +308,7 @@ def _trajectory_figure(run: Run, e: int, contours, labels, title, out, name, dpi
     traj = np.concatenate([traj, run.positions[-1:, e]])
     fig = plot_trajectories(
         traj,
-        [_unpad(c) for c in contours],
+        [geometry.unique_vertices(c) for c in contours],
         run.obstacles,
         title,
         contour_labels=labels,
@@ -583,7 +572,7 @@ def run_obstacles(settings: Settings, out: Path) -> dict:
 
 def _obstacle_numbers(run: Run) -> dict[str, Any]:
     pos = run.positions[:, 0]  # (T + 1, N, 2)
-    tri = _unpad(run.contours[-1, 0])
+    tri = geometry.unique_vertices(run.contours[-1, 0])
     sd = geometry.signed_distance(pos, tri)  # (T + 1, N)
     first = _first_true(sd <= REACH_MARGIN, run.times)  # (N,)
     reached = np.isfinite(first)
@@ -759,7 +748,7 @@ def _deepest_contour_gap(run: Run, mask: np.ndarray) -> np.ndarray:
     out = np.full(E, -np.inf)
     for k in idx:
         for e in range(E):
-            sd = geometry.signed_distance(run.positions[k, e][None], _unpad(run.contours[k, e]))[0]
+            sd = geometry.signed_distance(run.positions[k, e][None], geometry.unique_vertices(run.contours[k, e]))[0]
             out[e] = max(out[e], float(sd.max()))
     return out
 

@@ -39,6 +39,7 @@ __all__ = [
     "world_to_pose",
     "compress",
     "pad_vertices",
+    "unique_vertices",
 ]
 
 
@@ -342,3 +343,16 @@ def pad_vertices(vertex_list: list[np.ndarray]) -> np.ndarray:
         out[i, : len(v)] = v
         out[i, len(v) :] = v[-1]
     return out
+
+
+def unique_vertices(vertices: np.ndarray) -> np.ndarray:
+    """Undo ``pad_vertices`` for one polygon (M, 2): drop consecutive and closing repeats."""
+    v = np.asarray(vertices, dtype=np.float64)
+    if len(v) < 2:
+        return v
+    keep = np.ones(len(v), dtype=bool)
+    keep[1:] = np.any(v[1:] != v[:-1], axis=1)
+    v = v[keep]
+    if len(v) > 1 and np.all(v[-1] == v[0]):
+        v = v[:-1]
+    return v

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm_env.geometry import unique_vertices
 from swarm_env.world import World
 
 __all__ = ["Renderer", "unique_vertices"]
@@ -61,19 +62,6 @@ def _import_pygame() -> Any:
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise ImportError(f"rendering needs pygame: {_VIZ_HINT}") from exc
     return pygame
-
-
-def unique_vertices(vertices: np.ndarray) -> np.ndarray:
-    """Drop the padding of a padded polygon (M, 2): consecutive repeats and a closing repeat."""
-    v = np.asarray(vertices, dtype=np.float64)
-    if len(v) < 2:
-        return v
-    keep = np.ones(len(v), dtype=bool)
-    keep[1:] = np.any(v[1:] != v[:-1], axis=1)
-    v = v[keep]
-    if len(v) > 1 and np.all(v[-1] == v[0]):
-        v = v[:-1]
-    return v
 
 
 class Renderer:

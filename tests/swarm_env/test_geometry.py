@@ -282,3 +282,14 @@ def test_is_simple_and_as_vertices():
         geometry.as_vertices([[0, 0], [1, 1]])
     with pytest.raises(ValueError, match="NaN"):
         geometry.as_vertices([[0, 0], [1, np.nan], [1, 1]])
+
+
+def test_unique_vertices_undoes_pad_vertices():
+    from swarm_env.geometry import pad_vertices, unique_vertices
+
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    padded = pad_vertices([tri, sq])
+    assert padded.shape == (2, 4, 2)
+    np.testing.assert_array_equal(unique_vertices(padded[0]), tri)
+    np.testing.assert_array_equal(unique_vertices(padded[1]), sq)
