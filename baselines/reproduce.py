@@ -1333,10 +1333,15 @@ def paper_notes(rows: list[dict], profile: dict | None) -> list[str]:
                 + "; mean nearest-neighbour distance "
                 + " -> ".join(f"{p['nearest_neighbour_at_end_m']['mean']:.0f} m" for p in ph)
             )
+        start = ", ".join(
+            f"{r['variant']} {r['extra']['robots_inside_at_start']['mean']:.1f}/10" for r in tr
+        )
         notes.append(
-            "**Transition (Fig. 7) reproduces, trivially.** In this layout (R = 80 m, robots start in a 60 m "
-            "box at the centre) the robots start inside the region common to all three shapes, so no robot "
-            "has to cross a contour; after each switch the swarm spreads out to the new shape. "
+            "**Transition (Fig. 7) reproduces, and the switches are easy.** The robots start uniform in a "
+            f"160 m box round the centre (inside the first triangle at t = 0: {start}) and gather inside it "
+            "within the first phase, where a few then ride its contour as in Fig. 6. They gather in the "
+            "middle, clear of the corners, in the region all three shapes (R = 80 m) share; so after each "
+            "switch nobody is left outside and the swarm only spreads out to the new shape. "
             + "; ".join(parts)
             + "."
         )

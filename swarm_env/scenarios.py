@@ -250,7 +250,8 @@ register(
         num_robots=10,
         radius=80.0,
         schedule=_TRANSITION,
-        layout=Layout("box", size=60.0),
+        # a 160 m box round the centre: about two thirds start outside the first triangle
+        layout=Layout("box", size=160.0),
         horizon=60.0,
     )
 )
@@ -261,7 +262,8 @@ register(
         num_robots=10,
         radius=80.0,
         schedule=_TRANSITION,
-        layout=Layout("box", size=60.0),
+        # a 160 m box round the centre: about two thirds start outside the first triangle
+        layout=Layout("box", size=160.0),
         motion=TargetMotion(speed=0.5),
         horizon=60.0,
     )
