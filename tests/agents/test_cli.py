@@ -43,3 +43,13 @@ def test_help_lists_the_commands(capsys):
     out = capsys.readouterr().out
     for command in ("demo", "evaluate", "render", "reproduce", "train"):
         assert command in out
+
+
+def test_demo_prints_the_metrics_table_and_writes_a_figure(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if line.startswith(("obstacles", "convergence"))]
+    assert len(lines) == 4
+    # the paper's contrast: eq. 40 leaves nobody at the triangle, eq. 41 brings robots in
+    assert lines[0].split()[2] == "0.00" and float(lines[1].split()[2]) > 0.2
+    assert (tmp_path / "demo_obstacles_escape.png").stat().st_size > 10_000
