@@ -20,8 +20,6 @@ import pickle
 from collections.abc import Iterable
 from pathlib import Path
 
-import numpy as np
-
 from agents.policies import SB3Policy
 
 __all__ = ["load_policy", "policy_env_kwargs", "policy_scenario", "run_config", "evaluate_metrics"]
@@ -102,16 +100,6 @@ def load_policy(path: str | Path, device: str = "cpu") -> SB3Policy:
     return SB3Policy(model, normalizer, env_kwargs=config["env_kwargs"], scenario=args["scenario"])
 
 
-def _consecutive_runs(seeds: list[int]) -> list[list[int]]:
-    runs: list[list[int]] = []
-    for s in seeds:
-        if runs and s == runs[-1][-1] + 1:
-            runs[-1].append(s)
-        else:
-            runs.append([s])
-    return runs
-
-
 def evaluate_metrics(
     policy,
     seeds: Iterable[int],
@@ -119,36 +107,24 @@ def evaluate_metrics(
     deterministic: bool = True,
     **env_kwargs,
 ) -> list[dict]:
-    """One episode per seed, batched: world i of a ``SwarmVectorEnv`` reset with seed s is
-    the world ``formation_v0.parallel_env(...).reset(seed=s + i)`` gives.
+    """One episode per seed, through the baseline's harness (``baselines.evaluate.evaluate``):
+    all seeds batched, world i reset with seed ``seeds[i]``, as
+    ``formation_v0.parallel_env(...).reset(seed=seeds[i])`` would be.
 
     Args:
-        policy: anything with ``predict(obs (E * N, D), state, episode_start, deterministic)``.
-        seeds: the episode seeds (consecutive runs are batched into one vector env each).
+        policy: anything with ``predict(obs (E * N, D), state, episode_start, deterministic)``,
+            or a name the harness knows ("potential-field", "zero", ...).
+        seeds: the episode seeds.
         scenario, **env_kwargs: the env (use ``policy_env_kwargs`` for a trained policy).
 
     Returns:
         the episode metrics of each seed, in the order given (``swarm_env.metrics``), each
         with its ``"seed"``.
     """
-    from swarm_env.vector import SwarmVectorEnv
+    from baselines.evaluate import evaluate
 
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds is empty: pass at least one episode seed")
-    results: dict[int, dict] = {}
-    for run in _consecutive_runs(seeds):
-        venv = SwarmVectorEnv(len(run), scenario, seed=run[0], **env_kwargs)
-        obs = venv.reset()
-        E, N = venv.num_worlds, venv.num_robots
-        pending = np.ones(E, dtype=bool)
-        episode_start = np.ones(E * N, dtype=bool)
-        while pending.any():
-            actions, _ = policy.predict(obs.reshape(E * N, -1), None, episode_start, deterministic)
-            obs, _, _, _, info = venv.step(np.asarray(actions).reshape(E, N, 2))
-            episode_start = np.repeat(info["done"], N)
-            for e in np.flatnonzero(info["done"] & pending):
-                results[run[e]] = {"seed": run[e], **info["final_metrics"][e]}
-                pending[e] = False
-        venv.close()
-    return [results[s] for s in seeds]
+    result = evaluate(policy, scenario, seeds, progress=False, deterministic=deterministic, **env_kwargs)
+    return [{k: v for k, v in row.items() if k != "mean_return"} for row in result.per_seed]

@@ -3,7 +3,6 @@
 | name              | what it is                                                                  |
 |-------------------|-----------------------------------------------------------------------------|
 | ``SB3Policy``     | a trained SB3 model (+ its observation normalisation), batched over (..., D)|
-| ``ZeroPolicy``    | always 0: with ``residual=True`` this *is* the paper's controller           |
 | ``policy_kwargs`` | SB3 ``policy_kwargs`` for an algorithm, net size and initial action noise   |
 
 Every ``predict(observation, state=None, episode_start=None, deterministic=True)`` accepts
@@ -17,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SB3Policy", "ZeroPolicy", "policy_kwargs"]
+__all__ = ["SB3Policy", "policy_kwargs"]
 
 
 def policy_kwargs(algo: str, net_arch: tuple[int, ...], log_std_init: float) -> dict[str, Any]:
@@ -40,15 +39,6 @@ def _flatten(observation: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
     if obs.ndim == 0:
         raise ValueError(f"observation must have shape (..., D), got a scalar {observation!r}")
     return obs.reshape(-1, obs.shape[-1]), obs.shape[:-1]
-
-
-class ZeroPolicy:
-    """Zero actions. On a ``residual=True`` env the applied force is then exactly the
-    controller's, so this is the paper's controller evaluated through the RL path."""
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, lead = _flatten(observation)
-        return np.zeros((*lead, 2), dtype=np.float32), state
 
 
 class SB3Policy:

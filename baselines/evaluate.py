@@ -28,7 +28,7 @@ from baselines.policies import VARIANTS, PotentialFieldPolicy, RandomPolicy, Zer
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.metrics import METRIC_NAMES
 
-__all__ = ["EvalResult", "evaluate", "make_policy", "summarize", "POLICY_NAMES"]
+__all__ = ["EvalResult", "evaluate", "make_policy", "summarize", "jsonable", "POLICY_NAMES"]
 
 POLICY_NAMES = ("potential-field", "random", "zero")
 
@@ -106,7 +106,7 @@ class EvalResult:
             "policy": self.policy,
             "variant": self.variant,
             "seeds": self.seeds,
-            "env_kwargs": _jsonable(self.env_kwargs),
+            "env_kwargs": jsonable(self.env_kwargs),
             "summary": self.summary,
             "per_seed": self.per_seed,
         }
@@ -129,15 +129,22 @@ class EvalResult:
         return jpath, cpath
 
 
-def _jsonable(obj):
+def jsonable(obj, digits: int | None = None):
+    """``obj`` with numpy scalars and arrays as plain Python values, non-finite floats as None,
+    and floats rounded to ``digits`` when given -- ready for ``json.dumps``."""
     if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v, digits) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v, digits) for v in obj]
     if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
+        return jsonable(obj.tolist(), digits)
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return None if not math.isfinite(x) else (x if digits is None else round(x, digits))
     return obj
 
 
@@ -183,18 +190,20 @@ def evaluate(
     seeds: Iterable[int] = range(10),
     variant: str | None = None,
     progress: bool = True,
+    deterministic: bool = True,
     **env_kwargs,
 ) -> EvalResult:
     """Run ``policy`` for one episode per seed and summarise the env's metrics.
 
     Args:
-        policy: a name (see ``make_policy``), a model path, or a callable ``env -> policy``
-            returning an object with ``predict``.
+        policy: a name (see ``make_policy``), a model path, an object with ``predict``, or a
+            callable ``env -> policy`` returning one.
         scenario: a registered scenario name.
         seeds: one episode per seed.
         variant: "basic" | "modified" | "field" sets attraction/obstacle/repulsion together
             (see ``baselines.policies.VARIANTS``); None keeps the scenario's (or env_kwargs').
         progress: show a progress bar over steps.
+        deterministic: passed to ``predict``.
         **env_kwargs: env options and scenario overrides (e.g. radius=50, residual=True).
 
     Returns:
@@ -215,7 +224,12 @@ def evaluate(
 
         kwargs = {**policy_env_kwargs(policy), **kwargs}
     core = SwarmCore(make_config(scenario, **kwargs), num_worlds=len(seeds))
-    agent = make_policy(policy, core) if isinstance(policy, str) else policy(core)
+    if isinstance(policy, str):
+        agent = make_policy(policy, core)
+    elif hasattr(policy, "predict"):
+        agent = policy
+    else:
+        agent = policy(core)
     obs = core.reset(seeds=seeds)
     E, N = core.num_worlds, core.num_robots
     returns = np.zeros((E, N))
@@ -224,7 +238,7 @@ def evaluate(
     bar = _progress(core.max_cycles, progress, f"{scenario} {policy_name} {variant or ''}".strip())
     episode_start = np.ones(E * N, dtype=bool)
     while not finished.all():
-        actions, _ = agent.predict(obs.reshape(E * N, -1), None, episode_start, True)
+        actions, _ = agent.predict(obs.reshape(E * N, -1), None, episode_start, deterministic)
         episode_start[:] = False
         obs, rewards, terminated, truncated, _ = core.step(np.asarray(actions).reshape(E, N, 2))
         returns += np.where(finished[:, None], 0.0, rewards)

@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.evaluate import jsonable
 from swarm_env import forces, geometry
 from swarm_env.controller import potential_field_components
 from swarm_env.scenarios import Layout, make_scenario
@@ -748,7 +749,9 @@ def _deepest_contour_gap(run: Run, mask: np.ndarray) -> np.ndarray:
     out = np.full(E, -np.inf)
     for k in idx:
         for e in range(E):
-            sd = geometry.signed_distance(run.positions[k, e][None], geometry.unique_vertices(run.contours[k, e]))[0]
+            sd = geometry.signed_distance(
+                run.positions[k, e][None], geometry.unique_vertices(run.contours[k, e])
+            )[0]
             out[e] = max(out[e], float(sd.max()))
     return out
 
@@ -1100,29 +1103,13 @@ def reproduce(
         "figures": figures,
         "notes": paper_notes(rows, profile),
     }
-    (out / "results.json").write_text(json.dumps(_jsonable(report), indent=1) + "\n")
+    (out / "results.json").write_text(json.dumps(jsonable(report, digits=6), indent=1) + "\n")
     markdown = results_markdown(report)
     (out / "results.md").write_text(markdown)
     if verbose:
         print(results_table(rows))
         print(f"\nwrote {len(figures)} figures, results.md and results.json to {out} in {elapsed:.0f} s")
     return report
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else round(float(x), 6)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
 
 
 # ====================================================================== table and notes
@@ -1333,9 +1320,7 @@ def paper_notes(rows: list[dict], profile: dict | None) -> list[str]:
                 + "; mean nearest-neighbour distance "
                 + " -> ".join(f"{p['nearest_neighbour_at_end_m']['mean']:.0f} m" for p in ph)
             )
-        start = ", ".join(
-            f"{r['variant']} {r['extra']['robots_inside_at_start']['mean']:.1f}/10" for r in tr
-        )
+        start = ", ".join(f"{r['variant']} {r['extra']['robots_inside_at_start']['mean']:.1f}/10" for r in tr)
         notes.append(
             "**Transition (Fig. 7) reproduces, and the switches are easy.** The robots start uniform in a "
             f"160 m box round the centre (inside the first triangle at t = 0: {start}) and gather inside it "

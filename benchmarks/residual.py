@@ -17,7 +17,7 @@ Arms, the same budget each:
     4-minute probe, run when the correction was still added before the controller's actuator
     limit, s = 0.3 stayed at the controller's 0.59 while s = 1.0 rose to 0.73);
 (b) PPO from scratch: applied force = a m a_max (``residual=False``);
-(c) the baseline: the controller, i.e. (a)'s env with a zero residual (``ZeroPolicy``).
+(c) the baseline: the controller, i.e. (a)'s env with a zero residual (policy "zero").
 
 Budget: ``--minutes`` is the wall-clock training time of both arms together; arm (a) gets
 half of it, and arm (b) then trains for the *same number of timesteps* (robot-steps) that (a)
@@ -53,7 +53,6 @@ import numpy as np
 import torch
 
 from agents.evaluate import evaluate_metrics, load_policy, policy_env_kwargs
-from agents.policies import ZeroPolicy
 from agents.train import TrainArgs, train
 
 SCENARIO = "convergence"
@@ -212,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     assert env_a["max_cycles"] == env_b["max_cycles"]
     t0 = time.monotonic()
     results = {
-        "baseline": evaluate_metrics(ZeroPolicy(), HELD_OUT, SCENARIO, **env_a),
+        "baseline": evaluate_metrics("zero", HELD_OUT, SCENARIO, **env_a),
         "residual": evaluate_metrics(load_policy(run_a), HELD_OUT, SCENARIO, **env_a),
         "scratch": evaluate_metrics(load_policy(run_b), HELD_OUT, SCENARIO, **env_b),
     }
@@ -241,9 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     # ---- learning curves from the periodic evaluations (same eval seeds for both arms)
     from swarm_env.plots import plot_learning_curves
 
-    baseline_eval = evaluate_metrics(
-        ZeroPolicy(), range(10_000, 10_000 + opts.eval_worlds), SCENARIO, **env_a
-    )
+    baseline_eval = evaluate_metrics("zero", range(10_000, 10_000 + opts.eval_worlds), SCENARIO, **env_a)
     for metric, path, ylabel in (
         ("inside_fraction_tail", out / "learning_curve.png", "fraction inside, last 50 s (eval worlds)"),
         ("collisions", out / "learning_curve_collisions.png", "collisions per episode (eval worlds)"),

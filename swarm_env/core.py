@@ -18,7 +18,6 @@ episodes from given positions and velocities (hand-built states for tests and an
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -26,6 +25,7 @@ import numpy as np
 
 from swarm_env import geometry
 from swarm_env.controller import potential_field_force
+from swarm_env.forces import limit_norm
 from swarm_env.metrics import MetricsTracker
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
@@ -118,45 +118,6 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
     return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
 
 
-def _limit_norm(v: np.ndarray, limit: float) -> np.ndarray:
-    """``forces.limit_norm`` for a scalar limit without its argument checks: the same
-    arithmetic, so the same bits (||v|| = sqrt(v_x^2 + v_y^2); v limit / ||v|| where over)."""
-    x, y = v[..., 0], v[..., 1]
-    norm = np.sqrt(x * x + y * y)
-    scale = np.ones_like(norm)
-    np.divide(limit, norm, out=scale, where=norm > limit)
-    return v * scale[..., None]
-
-
-# the World's per-world state (its documented attributes): a subset of worlds is these, indexed
-_PER_WORLD = (
-    "positions",
-    "velocities",
-    "time",
-    "deformation",
-    "shape_index",
-    "origin",
-    "theta",
-    "target_velocity",
-    "pressure",
-    "contour_points",
-    "contour_weights",
-    "contour_vertices",
-    "inside",
-)
-
-
-def _world_subset(world: World, worlds: np.ndarray) -> World:
-    """A shallow copy of ``world`` holding only the given worlds (for read-only queries)."""
-    sub = copy.copy(world)
-    for name in _PER_WORLD:
-        value = getattr(world, name, None)
-        if isinstance(value, np.ndarray) and value.shape[:1] == (world.num_worlds,):
-            setattr(sub, name, value[worlds])
-    sub.num_worlds = len(worlds)
-    return sub
-
-
 class SwarmCore:
     """E worlds of one scenario with observations, rewards, episode end and metrics.
 
@@ -240,7 +201,7 @@ class SwarmCore:
         self.world.reset(positions, velocities, worlds=idx)
         self.steps[idx] = 0
         self._settled_for[idx] = 0.0
-        self._compute_joint(idx)
+        self._compute_joint()
         self.metrics.reset(idx)
         self.metrics.observe_start(
             idx,
@@ -280,12 +241,9 @@ class SwarmCore:
         45 is tens of times m a_max, and a correction added before the limit would vanish in it.
         """
         if self.config.residual:
-            base = _limit_norm(self.controller_force, self.max_force)
-            corrected = base + self.config.residual_scale * actions * self.max_force
-            # a zero correction hands the world the raw controller force, which it limits to
-            # the same `base`: bit for bit the controller's episode (limiting twice can move a ulp)
-            zero = np.all(actions == 0.0, axis=-1, keepdims=True)
-            return np.where(zero, self.controller_force, corrected)
+            # limit_norm is idempotent, so a zero correction is bit for bit the controller's
+            base = limit_norm(self.controller_force, self.max_force)
+            return base + self.config.residual_scale * actions * self.max_force
         return actions * self.max_force
 
     def step(self, actions: np.ndarray):
@@ -294,9 +252,7 @@ class SwarmCore:
         name -> (E, N); ``applied_force``: (E, N, 2) after the actuator limit)."""
         a = self.validate_actions(actions)
         u = self.applied_force(a)
-        # the world applies the actuator limit itself; the same limit here is what it applied
-        # (passing u unlimited keeps residual=True with zero actions identical to the controller)
-        u_applied = _limit_norm(u, self.max_force)
+        u_applied = limit_norm(u, self.max_force)  # what the world's actuator limit applies
         before_pos = self.world.positions
         outside_before = np.maximum(self.signed_distance, 0.0)
         self.world.step(u)
@@ -341,23 +297,10 @@ class SwarmCore:
         return settled & (self._settled_for >= cfg.settle_time - 1e-9)
 
     # ---------------------------------------------------------------- joint quantities
-    def _compute_joint(self, worlds: np.ndarray | None = None) -> None:
-        """Every quantity of the current state that more than one consumer reads, once.
-
-        With ``worlds`` (indices) only those worlds are recomputed -- after a partial reset --
-        and spliced into fresh copies of the arrays (arrays handed out earlier never change).
-        Every quantity is per world, so the result is the same bits as a full recomputation.
-        """
-        if worlds is None or len(worlds) == self.num_worlds:
-            for name, value in self._joint(self.world).items():
-                setattr(self, name, value)
-            return
-        if len(worlds) == 0:
-            return
-        for name, value in self._joint(_world_subset(self.world, worlds)).items():
-            full = getattr(self, name).copy()
-            full[worlds] = value
-            setattr(self, name, full)
+    def _compute_joint(self) -> None:
+        """Every quantity of the current state that more than one consumer reads, once."""
+        for name, value in self._joint(self.world).items():
+            setattr(self, name, value)
 
     def _joint(self, w: World) -> dict[str, np.ndarray]:
         nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
@@ -376,7 +319,7 @@ class SwarmCore:
             "collision_pairs": d < self.collision_distance,
             "obstacle_contact": w.obstacle_contact(),
             "controller_force": force,
-            "controller_action": _limit_norm(force, self.max_force) / self.max_force,
+            "controller_action": limit_norm(force, self.max_force) / self.max_force,
         }
 
     def observations(self) -> np.ndarray:

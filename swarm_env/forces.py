@@ -522,6 +522,9 @@ def obstacle_repulsion(
     return _escape(basic, variant)
 
 
+_LIMIT_SLACK = 8 * np.finfo(np.float64).eps
+
+
 def limit_norm(vectors: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
     """Clip each vector's Euclidean norm to ``max_norm``, keeping its direction (eqs. 42-44).
 
@@ -531,6 +534,11 @@ def limit_norm(vectors: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
 
     Returns:
         Array of the same shape; vectors already within the limit are returned unchanged.
+
+    Idempotent, bit for bit: a clipped vector's norm is ``max_norm`` only to rounding (a few
+    ulp either way), so vectors within ``_LIMIT_SLACK`` (8 ulp, relative) of the limit count as
+    within it. Limiting an already limited force -- the world limiting a residual env's
+    corrected controller force, say -- then changes nothing.
     """
     v = np.asarray(vectors, dtype=np.float64)
     if np.ndim(max_norm) == 0:
@@ -546,7 +554,7 @@ def limit_norm(vectors: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
         norm = np.sqrt(sq[..., 0] + sq[..., 1])
     else:
         norm = np.linalg.norm(v, axis=-1)
-    over = norm > limit
+    over = norm > limit * (1.0 + _LIMIT_SLACK)
     if not over.any():
         return v.copy()
     scale = np.ones_like(norm)

@@ -61,7 +61,6 @@ class MetricsTracker:
             self._steps = np.zeros(E, dtype=np.int64)
             self._ring_frac = np.zeros((E, self._window))
             self._ring_time = np.full((E, self._window), -np.inf)
-            self._all_sum = np.zeros(E)
             self._all_inside_time = np.full(E, np.nan)
             self._min_sep = np.full(E, np.inf)
             self._collisions = np.zeros(E, dtype=np.int64)
@@ -81,7 +80,6 @@ class MetricsTracker:
             (self._steps, 0),
             (self._ring_frac, 0.0),
             (self._ring_time, -np.inf),
-            (self._all_sum, 0.0),
             (self._all_inside_time, np.nan),
             (self._min_sep, np.inf),
             (self._collisions, 0),
@@ -147,7 +145,6 @@ class MetricsTracker:
         self._steps += 1
         self._time = time.copy()
         self._inside_now = frac
-        self._all_sum += frac
         slot = (self._steps - 1) % self._window
         rows = np.arange(self.E)
         self._ring_frac[rows, slot] = frac

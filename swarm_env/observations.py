@@ -93,8 +93,10 @@ class ObservationLayout:
         return [(n, s.start, s.stop) for n, s in self.slices.items()]
 
 
-def squash(v: np.ndarray, scale: float) -> np.ndarray:
-    """unit(v) tanh(||v|| / scale), (..., 2) -> (..., 2), bounded by 1 and direction-preserving."""
+def squash(v: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
+    """unit(v) tanh(||v|| / scale), (..., 2) -> (..., 2), bounded by 1 and direction-preserving.
+
+    ``scale`` is a number or an array broadcasting against ``v.shape[:-1]``."""
     x, y = v[..., 0], v[..., 1]
     norm = np.sqrt(x * x + y * y)
     factor = np.zeros_like(norm)
@@ -186,13 +188,7 @@ def observe(
     np.subtract(nearest_contour, positions, out=vec[:, :, 0])
     np.subtract(origin[:, None, :], positions, out=vec[:, :, 1])
     vec[:, :, 2] = target_velocity[:, None, :]
-    sq = vec * vec
-    norm = np.sqrt(sq[..., 0] + sq[..., 1])  # (E, N, 3)
-    factor = np.zeros_like(norm)
-    np.divide(
-        np.tanh(norm / np.array([distance_scale, distance_scale, v_max])), norm, out=factor, where=norm > 0
-    )
-    vec *= factor[..., None]
+    vec = squash(vec, np.array([distance_scale, distance_scale, v_max]))
     obs[..., L.to_contour] = vec[:, :, 0]
     obs[..., L.to_centre] = vec[:, :, 1]
     obs[..., L.target_velocity] = vec[:, :, 2]

@@ -15,8 +15,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-from agents.policies import ZeroPolicy
 from agents.sb3 import SwarmVecEnv
+from baselines import ZeroPolicy
 from swarm_env import formation_v0
 from swarm_env.scenarios import Layout
 from swarm_env.vector import SwarmVectorEnv
@@ -173,7 +173,7 @@ def test_wrappers_and_evaluate_policy():
         returns += r
     monitored = VecMonitor(SwarmVecEnv(2, seed=3, **kwargs))
     rewards, lengths = evaluate_policy(
-        ZeroPolicy(), monitored, n_eval_episodes=2 * N, return_episode_rewards=True, warn=False
+        ZeroPolicy(monitored), monitored, n_eval_episodes=2 * N, return_episode_rewards=True, warn=False
     )
     assert lengths == [15] * (2 * N)
     np.testing.assert_allclose(sorted(rewards), sorted(returns.astype(np.float32).ravel()), rtol=1e-5)

@@ -662,3 +662,14 @@ def test_from_design_eqs_46_to_48_bound_the_shape_forces(F_upper, F_per, N, R_s,
 def test_from_design_rejects_invalid_design_values(kwargs):
     with pytest.raises(ValueError, match="from_design"):
         ForceParams.from_design(**kwargs)
+
+
+def test_limit_norm_is_idempotent_bit_for_bit():
+    # limiting an already limited force changes nothing (the world re-limits a residual env's
+    # corrected controller force); without the slack, rescaling a vector whose computed norm
+    # rounds a ulp above the limit would move it
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(20_000, 2)) * rng.uniform(0.1, 100.0, size=(20_000, 1))
+    once = forces.limit_norm(v, 21.0)
+    np.testing.assert_array_equal(forces.limit_norm(once, 21.0), once)
+    assert np.all(np.linalg.norm(once, axis=-1) <= 21.0 * (1 + 1e-14))
