@@ -1261,8 +1261,7 @@ def paper_notes(rows: list[dict], profile: dict | None) -> list[str]:
             "robot has to cross the contour, so none chatters; deep inside eq. 9 is not weak (about 10-18 N "
             "at 5-12 m from an edge), and keeping up at 0.5 m/s takes only b v = 2.5 N per robot, so a few "
             "metres of offset towards the rear edge suffice. Starting outside (our check) the arrivals "
-            "chatter as in Fig. 6. Neither reproduces the 88 %; for seed 0 the same numbers come out with "
-            "3.5x the contour samples and with dt = 0.02 s, and PAPER.md does not say where that run started."
+            "chatter as in Fig. 6. Neither reproduces the 88 %; PAPER.md does not say where that run started."
         )
     ch = [r for r in rows if r["case"].startswith("channel")]
     if ch:
