@@ -30,6 +30,7 @@ from swarm_env.metrics import MetricsTracker
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
 from swarm_env.scenarios import Scenario, make_scenario
+from swarm_env.validation import check_number
 from swarm_env.world import World
 
 __all__ = ["EnvConfig", "SwarmCore", "make_config", "ENV_OPTION_NAMES"]
@@ -61,11 +62,7 @@ class EnvConfig:
         if not isinstance(self.residual, (bool, np.bool_)):
             raise TypeError(f"residual must be True or False, got {self.residual!r}")
         for name in ("residual_scale", "converge_speed", "settle_time"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-                raise TypeError(f"{name} must be a number, got {v!r}")
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+            check_number(name, getattr(self, name))
 
     @property
     def sensing_radius(self) -> float:

@@ -33,6 +33,8 @@ from typing import Literal
 
 import numpy as np
 
+from swarm_env.validation import check_number
+
 __all__ = [
     "ForceParams",
     "shape_attraction",
@@ -72,16 +74,8 @@ class ForceParams:
     R_s: float = 10.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise TypeError(f"ForceParams.{f.name} must be a number, got {value!r}")
-            if not np.isfinite(value):
-                raise ValueError(f"ForceParams.{f.name} must be finite, got {value!r}")
-            if f.name.startswith("k_") and value < 0:
-                raise ValueError(f"ForceParams.{f.name} must be >= 0, got {value!r}")
-            if (f.name.startswith("beta_") or f.name == "R_s") and value <= 0:
-                raise ValueError(f"ForceParams.{f.name} must be > 0, got {value!r}")
+        for f in dataclasses.fields(self):  # k_* >= 0; beta_* and R_s > 0
+            check_number(f"ForceParams.{f.name}", getattr(self, f.name), positive=not f.name.startswith("k_"))
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm_env.validation import check_number
+
 __all__ = ["RewardWeights", "reward_terms", "total_reward"]
 
 
@@ -38,11 +40,7 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-                raise TypeError(f"reward weight {f.name} must be a number, got {v!r}")
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v!r}")
+            check_number(f"reward weight {f.name}", getattr(self, f.name))
 
     @classmethod
     def from_dict(cls, weights: dict[str, float] | None) -> RewardWeights:

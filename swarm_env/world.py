@@ -27,6 +27,7 @@ import numpy as np
 
 from swarm_env import geometry
 from swarm_env.shapes import polygon
+from swarm_env.validation import check_number
 
 __all__ = [
     "RobotParams",
@@ -36,12 +37,6 @@ __all__ = [
     "WorldConfig",
     "World",
 ]
-
-
-def _positive(name: str, value: float, allow_zero: bool = False) -> None:
-    ok = np.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    if not ok:
-        raise ValueError(f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -59,9 +54,9 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         for name in ("mass", "a_max", "v_max", "body_radius"):
-            _positive(name, getattr(self, name))
-        _positive("friction", self.friction, allow_zero=True)
-        _positive("diameter", self.diameter, allow_zero=True)
+            check_number(name, getattr(self, name), positive=True)
+        check_number("friction", self.friction)
+        check_number("diameter", self.diameter)
 
     @property
     def max_force(self) -> float:
@@ -91,7 +86,7 @@ class TargetMotion:
     waypoints: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
-        _positive("speed", self.speed, allow_zero=True)
+        check_number("speed", self.speed)
         if not (
             np.all(np.isfinite(self.origin)) and np.isfinite(self.heading) and np.isfinite(self.turn_rate)
         ):
@@ -160,8 +155,8 @@ class Channel:
 
     def __post_init__(self) -> None:
         for name in ("width", "length", "wall_thickness"):
-            _positive(name, getattr(self, name))
-        _positive("trigger_margin", self.trigger_margin, allow_zero=True)
+            check_number(name, getattr(self, name), positive=True)
+        check_number("trigger_margin", self.trigger_margin)
 
     @property
     def axis(self) -> np.ndarray:
@@ -204,7 +199,7 @@ class ContourController:
     enabled: bool = True
 
     def __post_init__(self) -> None:
-        _positive("lambda_c", self.lambda_c)
+        check_number("lambda_c", self.lambda_c, positive=True)
 
     @property
     def b_c(self) -> float:
@@ -261,7 +256,7 @@ class WorldConfig:
     def __post_init__(self) -> None:
         if int(self.num_robots) != self.num_robots or self.num_robots < 1:
             raise ValueError(f"num_robots must be a positive integer, got {self.num_robots!r}")
-        _positive("dt", self.dt)
+        check_number("dt", self.dt, positive=True)
         if int(self.substeps) != self.substeps or self.substeps < 1:
             raise ValueError(f"substeps must be a positive integer, got {self.substeps!r}")
         if int(self.num_contour_points) != self.num_contour_points or self.num_contour_points < 3:
@@ -274,7 +269,7 @@ class WorldConfig:
         times = [s[0] for s in self.shapes]
         if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise ValueError(f"shape schedule times must increase, got {times}")
-        _positive("obstacle_spacing", self.obstacle_spacing)
+        check_number("obstacle_spacing", self.obstacle_spacing, positive=True)
 
 
 class World:
