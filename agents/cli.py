@@ -2,63 +2,137 @@
 
     swarm-env demo                                   # the baseline on paper scenarios, metrics + figure
     swarm-env evaluate --scenario convergence --policy potential-field --variant modified --seeds 10 --out results/
-    swarm-env evaluate --policy runs/NAME/model.zip --seeds 20
+    swarm-env evaluate --policy runs/NAME --seeds 20          # a trained run, on its own scenario and options
     swarm-env reproduce [--quick] [--out docs/reproduce]
     swarm-env render --scenario channel --policy potential-field --out channel.gif
     swarm-env train --scenario convergence --algo ppo --residual --timesteps 200000 --out runs/NAME
 
-It lives at the top layer (agents) because ``train`` needs the RL stack; torch and SB3 are
-imported only by the commands that need them.
+A trained policy (``--policy`` a run folder or a model file in one) runs on the scenario and
+options of its run's config.json (``agents.resolve``); ``--scenario`` and ``--set`` override
+them explicitly, and a combination the policy cannot work with is an error. ``--set`` takes
+``KEY=VALUE`` items with JSON values (``swarm_env.overrides``). The model (equations, variants,
+scale) is described in docs/model.md.
+
+User errors print one line, ``swarm-env: error: ...``, and exit with status 2 (set
+``SWARM_ENV_DEBUG=1`` for the traceback). It lives at the top layer (agents) because
+``train`` needs the RL stack; torch and SB3 are imported only by the commands that need them.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
+import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
-__all__ = ["main", "parse_overrides"]
+from swarm_env.extras import MissingExtraError, require
+from swarm_env.overrides import add_set_argument, parse_overrides
+
+__all__ = ["main", "build_parser", "parse_overrides", "UsageError"]
+
+PROG = "swarm-env"
 
 
-def parse_overrides(items: list[str] | None) -> dict:
-    """``["radius=50", "shape=star", "residual=true"]`` -> {"radius": 50, "shape": "star", ...}."""
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"--set expects key=value, got {item!r}")
-        key, raw = item.split("=", 1)
-        out[key.strip()] = _parse_value(raw.strip())
-    return out
+class UsageError(ValueError):
+    """A mistake in the command line; printed as one line, exit status 2."""
 
 
-def _parse_value(raw: str):
-    low = raw.lower()
-    if low in ("true", "false"):
-        return low == "true"
-    if low == "none":
-        return None
-    for cast in (int, float):
-        try:
-            return cast(raw)
-        except ValueError:
-            pass
-    return raw
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``swarm-env: error: ...`` and exit status 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse's hook
+        self.exit(2, f"{PROG}: error: {message} (see {self.prog} --help)\n")
 
 
+def _did_you_mean(word: str, choices, what: str) -> str:
+    """``unknown scenario 'obstacle'; did you mean 'obstacles'? (choices: ...)``"""
+    choices = sorted(str(c) for c in choices)
+    close = difflib.get_close_matches(str(word), choices, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return f"unknown {what} {word!r}{hint} (choices: {', '.join(choices)})"
+
+
+def _check_scenario(name: str) -> str:
+    from swarm_env.scenarios import scenario_names
+
+    if name not in scenario_names():
+        raise UsageError(_did_you_mean(name, scenario_names(), "scenario"))
+    return name
+
+
+def _check_override_names(overrides: dict) -> dict:
+    from swarm_env.core import ENV_OPTION_NAMES
+    from swarm_env.scenarios import override_names
+
+    valid = set(override_names()) | set(ENV_OPTION_NAMES)
+    for key in overrides:
+        if key not in valid:
+            raise UsageError(_did_you_mean(key, valid, "option (--set)").replace("choices:", "valid:"))
+    return overrides
+
+
+def _seeds(count: int, start: int) -> range:
+    if count < 1:
+        raise UsageError(f"--seeds must be >= 1 (the number of episodes), got {count}")
+    return range(start, start + count)
+
+
+def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: str):
+    """(policy name or object, scenario, env options) for ``--policy spec``.
+
+    A scripted policy's name runs on ``scenario`` (default ``default_scenario``) with the
+    overrides; a run folder or model file runs on its run's scenario and options with the
+    explicit ones on top (``agents.resolve.resolve_env``)."""
+    from baselines.evaluate import POLICY_NAMES
+
+    if spec in POLICY_NAMES:
+        return spec, _check_scenario(scenario or default_scenario), overrides
+    path = Path(spec)
+    if not path.exists():
+        if path.suffix == ".zip" or os.sep in spec or "/" in spec:
+            raise UsageError(f"no run folder or model file at {spec}")
+        raise UsageError(_did_you_mean(spec, POLICY_NAMES, "policy") + " or a run folder / model.zip")
+    from agents.resolve import resolve, resolve_env
+
+    if scenario is not None:
+        _check_scenario(scenario)
+    resolved = resolve(path)
+    scenario, kwargs = resolve_env(resolved, scenario, **overrides)
+    print(f"policy {resolved.name}: scenario {scenario!r}, options {_short(kwargs)}", file=sys.stderr)
+    return resolved.policy, scenario, kwargs
+
+
+def _short(kwargs: dict, limit: int = 160) -> str:
+    text = ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _variant_overrides(variant: str | None) -> dict:
+    if variant is None:
+        return {}
+    from baselines.policies import VARIANTS
+
+    return dict(VARIANTS[variant])
+
+
+# ---------------------------------------------------------------------------------- commands
 def _cmd_evaluate(args) -> int:
     from baselines.evaluate import evaluate
 
-    overrides = parse_overrides(args.set)
-    seeds = range(args.seed_start, args.seed_start + args.seeds)
-    for scenario in args.scenario:
+    overrides = _check_override_names(parse_overrides(args.set))
+    seeds = _seeds(args.seeds, args.seed_start)
+    for scenario_arg in args.scenario or [None]:
+        policy, scenario, kwargs = _policy(args.policy, scenario_arg, overrides, "convergence")
         result = evaluate(
-            args.policy,
+            policy,
             scenario,
             seeds=seeds,
             variant=args.variant,
             progress=not args.no_progress,
-            **overrides,
+            **kwargs,
         )
         print(result.table())
         if args.out:
@@ -99,13 +173,14 @@ def _cmd_demo(args) -> int:
     try:
         fig_path = _demo_figure(out, np)
         print(f"wrote {fig_path}")
-    except ImportError as err:
+    except MissingExtraError as err:
         print(f"(no figure: {err})")
     print(f"done in {time.time() - t0:.1f} s")
     return 0
 
 
 def _demo_figure(out: Path, np) -> Path:
+    require("matplotlib", "viz", "the demo's figure")
     from swarm_env.plots import plot_trajectories
     from swarm_env.render import unique_vertices
     from swarm_env.vector import SwarmVectorEnv
@@ -128,87 +203,109 @@ def _demo_figure(out: Path, np) -> Path:
 
 
 def _cmd_render(args) -> int:
-    import imageio.v2 as imageio
     import numpy as np
 
     from baselines.evaluate import make_policy
     from swarm_env import formation_v0
+    from swarm_env.render import AnimationWriter
 
-    overrides = parse_overrides(args.set)
-    if args.variant:
-        from baselines.policies import VARIANTS
-
-        overrides.update(VARIANTS[args.variant])
-    if args.policy.endswith(".zip"):
-        from agents.evaluate import policy_env_kwargs
-
-        overrides = {**policy_env_kwargs(args.policy), **overrides}
-    if args.max_cycles:
+    if args.every < 1:
+        raise UsageError(f"--every must be >= 1 (keep one frame every N steps), got {args.every}")
+    overrides = _check_override_names(parse_overrides(args.set))
+    overrides.update(_variant_overrides(args.variant))
+    if args.max_cycles is not None:
         overrides["max_cycles"] = args.max_cycles
-    env = formation_v0.parallel_env(scenario=args.scenario, render_mode="rgb_array", **overrides)
-    policy = make_policy(args.policy, env, seed=args.seed)
+    writer = AnimationWriter(args.out, fps=args.fps)  # checks the format and its writer first
+    policy, scenario, kwargs = _policy(args.policy, args.scenario, overrides, "channel")
+    env = formation_v0.parallel_env(scenario=scenario, render_mode="rgb_array", **kwargs)
+    agent = make_policy(policy, env, seed=args.seed) if isinstance(policy, str) else policy
     obs, _ = env.reset(seed=args.seed)
-    frames = [env.render()]
+    total = env.unwrapped.core.max_cycles
+    bar = _progress(total, not args.no_progress, f"render {scenario}")
     step = 0
-    while env.agents:
-        agents = list(env.agents)
-        actions, _ = policy.predict(np.stack([obs[a] for a in agents]))
-        obs, *_ = env.step({a: actions[i] for i, a in enumerate(agents)})
-        step += 1
-        if step % args.every == 0:
-            frames.append(env.render())
+    with writer:
+        writer.append(env.render())
+        while env.agents:
+            agents = list(env.agents)
+            actions, _ = agent.predict(np.stack([obs[a] for a in agents]))
+            obs, *_ = env.step({a: actions[i] for i, a in enumerate(agents)})
+            step += 1
+            if step % args.every == 0:
+                writer.append(env.render())
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
     env.close()
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if out.suffix == ".mp4":
-        imageio.mimsave(out, frames, fps=args.fps)
-    else:
-        imageio.mimsave(out, frames, duration=1000 / args.fps, loop=0)
-    print(f"wrote {out} ({len(frames)} frames, {step} steps)")
+    print(f"wrote {writer.path} ({writer.frames} frames, {step} steps, scenario {scenario!r})")
     return 0
 
 
+def _progress(total: int, enabled: bool, desc: str):
+    if not enabled:
+        return None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=desc, unit="step", leave=False)
+
+
 def _cmd_reproduce(args) -> int:
+    require("matplotlib", "viz", "swarm-env reproduce")
     from baselines.reproduce import main as reproduce_main
 
     return reproduce_main(args.rest)
 
 
 def _cmd_train(args) -> int:
+    require("torch", "rl", "swarm-env train")
+    require("stable_baselines3", "rl", "swarm-env train")
     from agents.train import main as train_main
 
     return train_main(args.rest)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swarm-env", description=__doc__.split("\n\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(
+        prog=PROG,
+        description=__doc__.split("\n\n")[0] + " The model: docs/model.md.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     d = sub.add_parser("demo", help="run the paper's controller on two paper scenarios (< 1 min)")
     d.add_argument("--out", default="results/demo")
     d.set_defaults(func=_cmd_demo)
 
+    policy_help = (
+        "potential-field | random | zero, or a trained run: its folder or a model file in it "
+        "(model.zip, checkpoints/..., best/best_model.zip)"
+    )
     e = sub.add_parser("evaluate", help="evaluate a policy over seeds; metrics table, JSON and CSV")
-    e.add_argument("--scenario", nargs="+", default=["convergence"])
-    e.add_argument("--policy", default="potential-field", help="potential-field | random | zero | model.zip")
+    e.add_argument(
+        "--scenario", nargs="+", default=None,
+        help="scenario name(s); default convergence, or a trained run's own scenario",
+    )  # fmt: skip
+    e.add_argument("--policy", default="potential-field", help=policy_help)
     e.add_argument("--variant", choices=["basic", "modified", "field"], default=None)
-    e.add_argument("--seeds", type=int, default=10)
+    e.add_argument("--seeds", type=int, default=10, help="number of episodes (seeds seed-start ...)")
     e.add_argument("--seed-start", type=int, default=0)
     e.add_argument("--out", default=None)
-    e.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="scenario/env overrides")
+    add_set_argument(e)
     e.add_argument("--no-progress", action="store_true")
     e.set_defaults(func=_cmd_evaluate)
 
     r = sub.add_parser("render", help="write an animation (gif or mp4) of one episode")
-    r.add_argument("--scenario", default="channel")
-    r.add_argument("--policy", default="potential-field")
+    r.add_argument("--scenario", default=None, help="default channel, or a trained run's own scenario")
+    r.add_argument("--policy", default="potential-field", help=policy_help)
     r.add_argument("--variant", choices=["basic", "modified", "field"], default=None)
     r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--out", default="channel.gif")
+    r.add_argument("--out", default="channel.gif", help="a .gif or .mp4 file")
     r.add_argument("--every", type=int, default=10, help="keep one frame every N steps")
     r.add_argument("--fps", type=float, default=20.0)
     r.add_argument("--max-cycles", type=int, default=None)
-    r.add_argument("--set", nargs="*", metavar="KEY=VALUE")
+    add_set_argument(r)
+    r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=_cmd_render)
 
     rp = sub.add_parser(
@@ -220,16 +317,39 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line(err: BaseException) -> str:
+    text = str(err).strip() or type(err).__name__
+    if isinstance(err, KeyError):
+        text = f"missing key {text}"
+    return " ".join(text.split())
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(
+        f"{PROG}: warning: {_one_line(message) if isinstance(message, Warning) else message}", file=sys.stderr
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run ``swarm-env``; returns the exit status (2 for a user error, printed in one line)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    if argv and argv[0] in ("reproduce", "train"):  # these parse their own arguments
-        args = argparse.Namespace(
-            func=_cmd_reproduce if argv[0] == "reproduce" else _cmd_train, rest=argv[1:]
-        )
+    debug = bool(os.environ.get("SWARM_ENV_DEBUG"))
+    old_show = warnings.showwarning
+    if not debug:
+        warnings.showwarning = _show_warning
+    try:
+        if argv and argv[0] in ("reproduce", "train"):  # these parse their own arguments
+            func = _cmd_reproduce if argv[0] == "reproduce" else _cmd_train
+            return int(func(argparse.Namespace(rest=argv[1:])) or 0)
+        args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
-    args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
+    except (UsageError, ValueError, TypeError, FileNotFoundError, ImportError) as err:
+        if debug:
+            raise
+        print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr)
+        return 2
+    finally:
+        warnings.showwarning = old_show
 
 
 if __name__ == "__main__":

@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from swarm_env.overrides import add_set_argument, parse_overrides
+
 __all__ = ["TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs"]
 
 
@@ -379,20 +381,6 @@ def _field_help() -> dict[str, str]:
     return out
 
 
-def _parse_value(text: str):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
-def _parse_set(item: str) -> tuple[str, object]:
-    key, sep, value = item.partition("=")
-    if not sep or not key:
-        raise argparse.ArgumentTypeError(f"--set expects key=value (e.g. radius=50), got {item!r}")
-    return key.strip(), _parse_value(value)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """argparse over TrainArgs: --field-name for each field, --set key=value for overrides."""
     parser = argparse.ArgumentParser(
@@ -406,10 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
         help_text = helps.get(f.name, "")
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         if f.name == "overrides":
-            parser.add_argument(
-                "--set", dest="overrides", metavar="KEY=VALUE", type=_parse_set, action="append", default=[],
-                help=help_text + "; values are JSON (radius=50, shape=square, reward_weights='{\"inside\": 1}')",
-            )  # fmt: skip
+            add_set_argument(parser, help=help_text, dest="overrides")
             continue
         flag = "--" + f.name.replace("_", "-")
         hint = hints[f.name]
@@ -433,7 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse_args(argv: list[str] | None = None) -> TrainArgs:
     ns = vars(build_parser().parse_args(argv))
-    ns["overrides"] = dict(ns["overrides"])
+    ns["overrides"] = parse_overrides(ns["overrides"])
     return TrainArgs(**ns)
 
 

@@ -16,6 +16,7 @@ Each metric is reported as mean, standard deviation and a 95% confidence interva
 from __future__ import annotations
 
 import csv
+import difflib
 import json
 import math
 from collections.abc import Callable, Iterable
@@ -170,18 +171,21 @@ def summarize(per_seed: list[dict]) -> dict[str, dict[str, float | int | None]]:
 
 
 def make_policy(policy: str, env, seed: int = 0):
-    """A policy by name ("potential-field", "random", "zero") or a saved model's path."""
+    """A scripted policy by name ("potential-field", "random", "zero") for ``env`` (a
+    PettingZoo env or a SwarmCore). Trained policies are not names: load them with
+    ``agents.resolve.resolve(path).policy`` and pass the object."""
     if policy == "potential-field":
         return PotentialFieldPolicy(env)
     if policy == "random":
         return RandomPolicy(env, seed=seed)
     if policy == "zero":
         return ZeroPolicy(env)
-    if policy.endswith(".zip") or Path(policy).exists():
-        from agents.evaluate import load_policy  # needs the rl extra (torch, SB3)
-
-        return load_policy(policy)
-    raise ValueError(f"unknown policy {policy!r}; use one of {list(POLICY_NAMES)} or a path to model.zip")
+    hint = difflib.get_close_matches(str(policy), POLICY_NAMES, n=1)
+    raise ValueError(
+        f"unknown policy {policy!r}"
+        + (f"; did you mean {hint[0]!r}?" if hint else "")
+        + f" (names: {', '.join(POLICY_NAMES)}; for a trained run pass agents.resolve.resolve(path).policy)"
+    )
 
 
 def evaluate(
@@ -196,8 +200,9 @@ def evaluate(
     """Run ``policy`` for one episode per seed and summarise the env's metrics.
 
     Args:
-        policy: a name (see ``make_policy``), a model path, an object with ``predict``, or a
-            callable ``env -> policy`` returning one.
+        policy: a scripted policy's name (see ``make_policy``), an object with ``predict``
+            (e.g. ``agents.resolve.resolve(path).policy``), or a factory callable
+            ``core -> policy`` (called with the batched ``SwarmCore``). No file formats here.
         scenario: a registered scenario name.
         seeds: one episode per seed.
         variant: "basic" | "modified" | "field" sets attraction/obstacle/repulsion together
@@ -218,11 +223,11 @@ def evaluate(
         if variant not in VARIANTS:
             raise ValueError(f"unknown variant {variant!r}; choose one of {list(VARIANTS)}")
         kwargs.update(VARIANTS[variant])
-    policy_name = policy if isinstance(policy, str) else getattr(policy, "__name__", type(policy).__name__)
-    if isinstance(policy, str) and (policy.endswith(".zip") or Path(policy).exists()):
-        from agents.evaluate import policy_env_kwargs
-
-        kwargs = {**policy_env_kwargs(policy), **kwargs}
+    policy_name = (
+        policy
+        if isinstance(policy, str)
+        else getattr(policy, "name", None) or getattr(policy, "__name__", type(policy).__name__)
+    )
     core = SwarmCore(make_config(scenario, **kwargs), num_worlds=len(seeds))
     if isinstance(policy, str):
         agent = make_policy(policy, core)

@@ -40,6 +40,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 from swarm_env import formation_v0  # noqa: E402
+from swarm_env.overrides import add_set_argument, parse_overrides  # noqa: E402
 from swarm_env.vector import SwarmVectorEnv  # noqa: E402
 
 SCENARIO = "convergence"
@@ -178,12 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--breakdown", action="store_true", help="time each phase of a step at N = 30")
     parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one CPU")
     parser.add_argument("--wall", action="store_true", help="time with the wall clock, not CPU time")
-    parser.add_argument(
-        "--set", nargs="*", metavar="KEY=VALUE", help="scenario overrides, e.g. num_contour_points=256"
-    )
+    add_set_argument(parser, help="scenario overrides, e.g. num_contour_points=256")
     args = parser.parse_args(argv)
-    from agents.cli import parse_overrides
-
     OVERRIDES.update(parse_overrides(args.set))
     global clock
     clock = time.perf_counter if args.wall else time.process_time

@@ -34,12 +34,14 @@ from typing import Any
 
 import numpy as np
 
+from swarm_env.extras import require
 from swarm_env.geometry import unique_vertices
 from swarm_env.world import World
 
-__all__ = ["Renderer", "unique_vertices"]
+__all__ = ["Renderer", "AnimationWriter", "ANIMATION_FORMATS", "unique_vertices"]
 
-_VIZ_HINT = "pip install swarm-formation-env[viz]"
+# the animation formats AnimationWriter writes, and the module each needs (all in the viz extra)
+ANIMATION_FORMATS = {".gif": "PIL", ".mp4": "imageio_ffmpeg"}
 
 BACKGROUND = (255, 255, 255)
 CONTOUR_FILL = (214, 230, 250)
@@ -57,11 +59,7 @@ TEXT = (20, 20, 20)
 def _import_pygame() -> Any:
     """pygame, imported on first use, with the install hint if it is missing."""
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-    try:
-        import pygame
-    except ImportError as exc:  # pragma: no cover - depends on the installation
-        raise ImportError(f"rendering needs pygame: {_VIZ_HINT}") from exc
-    return pygame
+    return require("pygame", "viz", "rendering")
 
 
 class Renderer:
@@ -299,3 +297,91 @@ class Renderer:
         self._clock = None
         self._surface = None
         self._font = None
+
+
+class AnimationWriter:
+    """Streams frames to an animated ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg) file.
+
+    Frames are written as they come, never held in memory. The format and its writer are
+    checked when the writer is made, before anything is simulated.
+
+        with AnimationWriter("channel.gif", fps=20) as writer:
+            for frame in frames:           # (height, width, 3) uint8
+                writer.append(frame)
+
+    Args:
+        path: the output file; its suffix picks the format (``ANIMATION_FORMATS``).
+        fps: frames per second of the animation.
+
+    Raises:
+        ValueError: an unsupported suffix or a non-positive fps.
+        MissingExtraError: the format's writer is not installed (the message says which extra).
+    """
+
+    def __init__(self, path: str | os.PathLike, fps: float = 20.0) -> None:
+        from pathlib import Path
+
+        self.path = Path(path)
+        suffix = self.path.suffix.lower()
+        if suffix not in ANIMATION_FORMATS:
+            raise ValueError(
+                f"cannot write {str(self.path)!r}: the animation formats are {sorted(ANIMATION_FORMATS)}"
+            )
+        if not (np.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps must be a positive number, got {fps!r}")
+        self.fps = float(fps)
+        self.suffix = suffix
+        self.frames = 0
+        self._file: Any = None
+        self._mp4: Any = None
+        require(ANIMATION_FORMATS[suffix], "viz", f"writing {suffix} animations")
+
+    def __enter__(self) -> AnimationWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def append(self, frame: np.ndarray) -> None:
+        """Write one (height, width, 3) uint8 frame."""
+        frame = np.asarray(frame)
+        if frame.ndim != 3 or frame.shape[-1] != 3 or frame.dtype != np.uint8:
+            raise ValueError(f"a frame must be (height, width, 3) uint8, got {frame.shape} {frame.dtype}")
+        if self.suffix == ".gif":
+            self._append_gif(frame)
+        else:
+            self._append_mp4(frame)
+        self.frames += 1
+
+    def _append_gif(self, frame: np.ndarray) -> None:
+        from PIL import GifImagePlugin, Image
+
+        image = Image.fromarray(frame).quantize(256)  # each frame its own palette (exact for our colours)
+        duration = int(round(1000.0 / self.fps))
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("wb")
+            header, _ = GifImagePlugin.getheader(image, None, {"loop": 0, "duration": duration})
+            for chunk in header:
+                self._file.write(chunk)
+        chunks = GifImagePlugin.getdata(image, (0, 0), duration=duration, disposal=1, include_color_table=True)
+        for chunk in chunks:
+            self._file.write(chunk)
+
+    def _append_mp4(self, frame: np.ndarray) -> None:
+        if self._mp4 is None:
+            import imageio.v2 as imageio
+
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._mp4 = imageio.get_writer(self.path, fps=self.fps, macro_block_size=1)
+        self._mp4.append_data(frame)
+
+    def close(self) -> None:
+        """Finish the file (a GIF's trailer; the mp4's container)."""
+        if self._file is not None:
+            self._file.write(b";")
+            self._file.close()
+            self._file = None
+        if self._mp4 is not None:
+            self._mp4.close()
+            self._mp4 = None

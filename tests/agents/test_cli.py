@@ -16,7 +16,7 @@ def test_parse_overrides_types():
         "residual": True,
         "x": None,
     }
-    with pytest.raises(SystemExit, match="key=value"):
+    with pytest.raises(ValueError, match="key=value"):
         parse_overrides(["radius"])
 
 
@@ -32,9 +32,10 @@ def test_render_writes_an_animation(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
-def test_unknown_override_is_reported_with_the_valid_names():
-    with pytest.raises(ValueError, match="valid"):
-        main(["evaluate", "--scenario", "transition", "--seeds", "1", "--set", "radiuss=3", "--no-progress"])
+def test_unknown_override_is_reported_with_the_valid_names(capsys):
+    assert main(["evaluate", "--scenario", "transition", "--seeds", "1", "--set", "radiuss=3", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "did you mean 'radius'?" in err and "valid:" in err
 
 
 def test_help_lists_the_commands(capsys):

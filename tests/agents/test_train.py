@@ -131,15 +131,22 @@ def test_invalid_args_raise(tmp_path):
 
 
 def test_baselines_harness_evaluates_a_trained_run(tmp_path):
-    """baselines/evaluate.py runs a saved model through the same path as the controller."""
-    harness = pytest.importorskip("baselines.evaluate")
+    """The batched harness (agents.resolve -> baselines.evaluate) gives the numbers of a plain
+    PettingZoo episode driven by the loaded policy, seed by seed."""
+    from agents.evaluate import evaluate_run
+    from swarm_env import formation_v0
+
     run = train(_args(tmp_path, "harness", timesteps=150, eval_freq=0, checkpoint_freq=0))
-    result = harness.evaluate(str(run / "model.zip"), "convergence", seeds=[1000, 1001], progress=False)
-    ours = evaluate_metrics(load_policy(run), [1000, 1001], **policy_env_kwargs(run))
-    for theirs, mine in zip(result.per_seed, ours, strict=True):
-        assert theirs["seed"] == mine["seed"]
+    result = evaluate_run(run, seeds=[1000, 1001])
+    policy = load_policy(run)
+    for row in result.per_seed:
+        env = formation_v0.parallel_env(policy_scenario(run), **policy_env_kwargs(run))
+        obs, _ = env.reset(seed=row["seed"])
+        while env.agents:
+            obs, _, _, _, infos = env.step(policy(obs))
+        metrics = next(iter(infos.values()))["metrics"]
         for name in ("inside_fraction_tail", "collisions", "mean_path_length", "time"):
-            assert theirs[name] == pytest.approx(mine[name], rel=1e-9, abs=1e-9)
+            assert row[name] == pytest.approx(metrics[name], rel=1e-6, abs=1e-9)
 
 
 @pytest.mark.expensive

@@ -1,0 +1,298 @@
+"""One resolver from a trained run to a policy and the env it needs, for every backend.
+
+| name                                   | what it does                                                  |
+|----------------------------------------|---------------------------------------------------------------|
+| ``resolve(path) -> ResolvedPolicy``    | a run folder or model file -> policy + the run's scenario,     |
+|                                        | env options, run folder, model file and config.json           |
+| ``resolve_env(resolved, scenario=None, | the (scenario, env_kwargs) to build the env with: the run's    |
+| **overrides) -> (scenario, kwargs)``   | options with the user's explicit overrides on top; raises on a |
+|                                        | combination the policy cannot work with                        |
+| ``register_backend(name, loader)``     | teach ``resolve`` a new backend (e.g. RLlib)                   |
+
+    from agents.resolve import resolve, resolve_env
+    from baselines.evaluate import evaluate
+    run = resolve("runs/obstacles-ppo-residual-s0")        # or .../model.zip, checkpoints/..., best/...
+    scenario, kwargs = resolve_env(run, max_cycles=600)    # the run's scenario ("obstacles") and options
+    result = evaluate(run.policy, scenario, seeds=range(20), **kwargs)
+
+A path is a run folder (holding ``config.json``) or a model file inside one: the folder's
+``model.zip`` (else its newest ``checkpoints/rl_model_<t>_steps.zip``), a checkpoint, or
+``best/best_model.zip``; the run folder is the file's own folder or the one above
+``checkpoints/`` / ``best/``. ``config.json`` (written by ``agents.train``) says the backend
+(``config["backend"]`` or ``config["args"]["backend"]``; the SB3 algorithms "ppo"/"sac" of
+``config["args"]["algo"]`` mean "sb3"), the scenario (``config["args"]["scenario"]``) and the
+env options (``config["env_kwargs"]``: residual, residual_scale and the scenario overrides).
+
+``resolve_env`` makes results trustworthy: without an explicit ``scenario`` the run's is used;
+an explicit different one is allowed but warns (``ScenarioMismatchWarning``, one line); a
+``residual`` override that contradicts the policy, or options that change the observation size
+the policy was trained on, raise ValueError naming the values.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ResolvedPolicy",
+    "ScenarioMismatchWarning",
+    "resolve",
+    "resolve_env",
+    "register_backend",
+    "backend_of",
+    "run_dir_of",
+]
+
+# a loader: (model_path, run_dir, config, device) -> an object with SB3-style predict
+Loader = Callable[[Path, Path, dict, str], Any]
+
+
+class ScenarioMismatchWarning(UserWarning):
+    """A policy is run on a different scenario than it was trained on (explicitly asked for)."""
+
+
+@dataclass(frozen=True)
+class ResolvedPolicy:
+    """A trained policy and everything needed to run it as it was trained.
+
+    Attributes:
+        policy: an object with SB3's ``predict(observation, state, episode_start,
+            deterministic)`` over observations (..., D).
+        scenario: the scenario name the policy was trained on.
+        env_kwargs: the run's env options (residual, residual_scale, scenario overrides such
+            as num_robots, max_cycles, reward_weights, ...); a copy is yours to change.
+        run_dir: the run folder (holding config.json).
+        model_path: the model file that was loaded.
+        config: the run's config.json as a dict.
+        backend: the backend that loaded it ("sb3", ...).
+    """
+
+    policy: Any
+    scenario: str
+    env_kwargs: dict = field(default_factory=dict)
+    run_dir: Path = Path(".")
+    model_path: Path = Path(".")
+    config: dict = field(default_factory=dict)
+    backend: str = "sb3"
+
+    @property
+    def observation_size(self) -> int | None:
+        """D, the per-robot observation size the policy expects (None if it does not say)."""
+        space = getattr(self.policy, "observation_space", None)
+        shape = getattr(space, "shape", None)
+        return int(shape[-1]) if shape else None
+
+    @property
+    def residual(self) -> bool:
+        """True if the policy's actions are corrections to the paper's controller."""
+        return bool(self.env_kwargs.get("residual", False))
+
+    @property
+    def name(self) -> str:
+        """A short label: the run folder, plus the model file when it is not model.zip."""
+        rel = (
+            self.model_path.relative_to(self.run_dir)
+            if self.model_path.is_relative_to(self.run_dir)
+            else None
+        )
+        return str(self.run_dir) if rel == Path("model.zip") else str(self.model_path)
+
+
+# ---------------------------------------------------------------------------------- paths
+def run_dir_of(path: str | Path) -> Path:
+    """The run folder ``path`` (a run folder or a model file in one) belongs to."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no run folder or model file at {path}")
+    for candidate in (path, path.parent, path.parent.parent):
+        if candidate.is_dir() and (candidate / "config.json").exists():
+            return candidate
+    raise FileNotFoundError(f"no config.json in or above {path}; was it written by agents.train?")
+
+
+def _model_path(path: Path, run_dir: Path) -> Path:
+    if path.is_file():
+        return path
+    if (path / "model.zip").exists():
+        return path / "model.zip"
+    from agents.train import latest_checkpoint  # numpy-only at import time
+
+    found = latest_checkpoint(run_dir)
+    if found is None:
+        raise FileNotFoundError(f"{path} holds neither model.zip nor checkpoints/rl_model_<t>_steps.zip")
+    return found[0]
+
+
+# ---------------------------------------------------------------------------------- backends
+_BACKENDS: dict[str, Loader] = {}
+_ALGO_BACKEND = {"ppo": "sb3", "sac": "sb3"}
+
+
+def register_backend(name: str, loader: Loader, algos: tuple[str, ...] = ()) -> None:
+    """Make ``resolve`` load runs of backend ``name`` with ``loader(model_path, run_dir,
+    config, device) -> policy``; ``algos`` are the ``config["args"]["algo"]`` values that
+    mean this backend when the config does not name one."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"backend name must be a non-empty string, got {name!r}")
+    if not callable(loader):
+        raise TypeError(
+            f"loader must be callable (model_path, run_dir, config, device) -> policy, got {loader!r}"
+        )
+    _BACKENDS[name] = loader
+    for algo in algos:
+        _ALGO_BACKEND[str(algo)] = name
+
+
+def backend_of(config: dict) -> str:
+    """The backend of a run's config: ``config["backend"]``, ``config["args"]["backend"]``,
+    or the one its ``config["args"]["algo"]`` belongs to."""
+    args = config.get("args", {})
+    backend = config.get("backend") or args.get("backend")
+    if backend:
+        return str(backend)
+    algo = args.get("algo")
+    if algo in _ALGO_BACKEND:
+        return _ALGO_BACKEND[algo]
+    raise ValueError(
+        f"config.json names no backend and its algo {algo!r} is not one of {sorted(_ALGO_BACKEND)}; "
+        "register one with agents.resolve.register_backend"
+    )
+
+
+def _load_sb3(model_path: Path, run_dir: Path, config: dict, device: str):
+    from swarm_env.extras import require
+
+    sb3 = require("stable_baselines3", "rl", "loading a trained SB3 policy")
+    from agents.policies import SB3Policy
+
+    PPO, SAC = sb3.PPO, sb3.SAC
+
+    args = config["args"]
+    algo = {"ppo": PPO, "sac": SAC}.get(args["algo"])
+    if algo is None:
+        raise ValueError(
+            f"{run_dir}/config.json: the sb3 backend knows algo 'ppo' and 'sac', got {args['algo']!r}"
+        )
+    model = algo.load(model_path, device=device)
+    normalizer = None
+    if args.get("norm_obs"):
+        stats = _vecnormalize_for(model_path, run_dir)
+        if stats is None:
+            raise FileNotFoundError(f"{run_dir} normalised observations but has no vecnormalize.pkl")
+        with stats.open("rb") as f:
+            normalizer = pickle.load(f)
+        normalizer.training = False
+    return SB3Policy(model, normalizer, env_kwargs=config["env_kwargs"], scenario=args["scenario"])
+
+
+def _vecnormalize_for(model_path: Path, run_dir: Path) -> Path | None:
+    """The VecNormalize statistics saved with ``model_path``: a checkpoint's own, else the run's."""
+    if model_path.parent.name == "checkpoints":
+        name = model_path.name.replace("rl_model_", "rl_model_vecnormalize_")
+        p = model_path.with_name(name).with_suffix(".pkl")
+        if p.exists():
+            return p
+    p = run_dir / "vecnormalize.pkl"
+    return p if p.exists() else None
+
+
+register_backend("sb3", _load_sb3, algos=("ppo", "sac"))
+
+
+# ---------------------------------------------------------------------------------- resolve
+def resolve(path: str | Path, device: str = "cpu") -> ResolvedPolicy:
+    """Load the policy at ``path`` (a run folder or a model file in one) with its run's
+    scenario and env options.
+
+    Raises:
+        FileNotFoundError: nothing at ``path``, no config.json, or no model in the folder.
+        ValueError: config.json names an unknown backend or algorithm.
+        ImportError: the backend's extra is not installed (the message says which).
+    """
+    path = Path(path)
+    run_dir = run_dir_of(path)
+    config = json.loads((run_dir / "config.json").read_text())
+    model_path = _model_path(path, run_dir)
+    backend = backend_of(config)
+    if backend not in _BACKENDS:
+        raise ValueError(f"{run_dir}/config.json: unknown backend {backend!r}; known: {sorted(_BACKENDS)}")
+    policy = _BACKENDS[backend](model_path, run_dir, config, device)
+    resolved = ResolvedPolicy(
+        policy=policy,
+        scenario=str(config["args"]["scenario"]),
+        env_kwargs=dict(config.get("env_kwargs", {})),
+        run_dir=run_dir,
+        model_path=model_path,
+        config=config,
+        backend=backend,
+    )
+    if getattr(policy, "name", None) is None:
+        try:
+            policy.name = resolved.name  # the label evaluate() reports
+        except AttributeError:
+            pass
+    return resolved
+
+
+def resolve_env(resolved: ResolvedPolicy, scenario: str | None = None, **overrides) -> tuple[str, dict]:
+    """The scenario and env options to run ``resolved.policy`` with.
+
+    Args:
+        resolved: from ``resolve``.
+        scenario: None (the run's scenario) or a scenario name; a different one than the
+            run's is allowed (the user asked for it) and warns ``ScenarioMismatchWarning``.
+        **overrides: env options and scenario overrides given explicitly by the user; they
+            win over the run's (e.g. max_cycles=600, num_robots=50).
+
+    Returns:
+        (scenario, env_kwargs) for ``formation_v0.parallel_env(scenario, **env_kwargs)``,
+        ``baselines.evaluate.evaluate(policy, scenario, **env_kwargs)`` and the like.
+
+    Raises:
+        ValueError: an unknown option (via ``make_config``), a ``residual`` override that
+            contradicts the policy, or options under which the env's observation size differs
+            from the one the policy was trained on.
+    """
+    from swarm_env.core import make_config
+    from swarm_env.observations import ObservationLayout
+
+    trained = resolved.scenario
+    if scenario is None:
+        scenario = trained
+    elif scenario != trained:
+        warnings.warn(
+            ScenarioMismatchWarning(
+                f"the policy was trained on scenario {trained!r}; running it on {scenario!r} as asked"
+            ),
+            stacklevel=2,
+        )
+    if "residual" in overrides and bool(overrides["residual"]) != resolved.residual:
+        kind = "a correction to the paper's controller" if resolved.residual else "the whole force"
+        raise ValueError(
+            f"residual={overrides['residual']!r} contradicts the policy at {resolved.name}: it was trained "
+            f"with residual={resolved.residual} (its action is {kind}); drop the residual override"
+        )
+    run_kwargs = dict(resolved.env_kwargs)
+    if "horizon" in overrides or "max_cycles" in overrides:  # the user's episode length replaces the run's
+        run_kwargs.pop("horizon", None)
+        run_kwargs.pop("max_cycles", None)
+    kwargs = {**run_kwargs, **overrides}
+    config = make_config(scenario, **kwargs)  # unknown or invalid options raise here
+    size = ObservationLayout(config.observation.num_neighbours, config.observation.num_obstacle_points).size
+    expected = resolved.observation_size
+    if expected is not None and size != expected:
+        obs_keys = sorted(k for k in overrides if k in ("num_neighbours", "num_obstacle_points"))
+        raise ValueError(
+            f"the env's observation has {size} features per robot, the policy at {resolved.name} expects "
+            f"{expected} (num_neighbours, num_obstacle_points as in training: "
+            f"{resolved.env_kwargs.get('num_neighbours', 'default')}, "
+            f"{resolved.env_kwargs.get('num_obstacle_points', 'default')})"
+            + (f"; drop the override(s) {obs_keys}" if obs_keys else "")
+        )
+    return scenario, kwargs

@@ -1,0 +1,55 @@
+"""Optional dependencies: import one, or say which extra installs it.
+
+The core (``swarm_env``, ``baselines``) needs only numpy, gymnasium and pettingzoo. Figures and
+animations need the ``viz`` extra (matplotlib, imageio, pygame); training and loading trained
+policies need the ``rl`` extra (torch, Stable-Baselines3, tensorboard).
+
+    from swarm_env.extras import require
+    imageio = require("imageio.v2", "viz", "swarm-env render")
+    # without imageio: MissingExtraError: swarm-env render needs imageio (the 'viz' extra):
+    #   pip install "swarm-formation-env[viz]"  (in a source checkout: pip install -e ".[viz]")
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+__all__ = ["MissingExtraError", "require", "install_hint", "EXTRAS"]
+
+DISTRIBUTION = "swarm-formation-env"
+
+# what each extra provides (pyproject.toml's [project.optional-dependencies])
+EXTRAS = {
+    "viz": "figures and animations (matplotlib, imageio, imageio-ffmpeg, pygame)",
+    "rl": "training and trained policies (torch, stable-baselines3, tensorboard)",
+    "dev": "the test suite (pytest, hypothesis, ruff)",
+}
+
+
+class MissingExtraError(ModuleNotFoundError):
+    """An optional dependency is missing; the message names the extra that installs it."""
+
+
+def install_hint(extra: str) -> str:
+    """The install command for ``extra``, in the PyPI and the source-checkout spelling."""
+    if extra not in EXTRAS:
+        raise ValueError(f"unknown extra {extra!r}; extras: {sorted(EXTRAS)}")
+    return f'pip install "{DISTRIBUTION}[{extra}]"  (in a source checkout: pip install -e ".[{extra}]")'
+
+
+def require(module: str, extra: str, what: str) -> ModuleType:
+    """Import ``module``, or raise ``MissingExtraError`` saying that ``what`` needs ``extra``.
+
+    Args:
+        module: the dotted module name, e.g. "imageio.v2".
+        extra: the extra that installs it ("viz", "rl", ...).
+        what: who needs it, for the message, e.g. "swarm-env render".
+    """
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as err:
+        top = (err.name or module).split(".")[0]
+        raise MissingExtraError(
+            f"{what} needs {top} (the {extra!r} extra): {install_hint(extra)}", name=err.name
+        ) from err
