@@ -12,8 +12,10 @@ order is written out once, in ``SwarmCore.step``:
    pairwise distances, obstacle contacts, the controller force at the new state;
 5. observations, rewards, termination (convergence) and truncation (horizon), metrics.
 
-``SwarmCore.reset`` draws starts from the scenario's layout; ``SwarmCore.set_state`` starts
-episodes from given positions and velocities (hand-built states for tests and analyses).
+``SwarmCore.reset`` draws each world's target (with ``shape_choices`` / ``radius_range``: a
+shape, then a radius, from the world's own Generator) and then its start from the scenario's
+layout; ``SwarmCore.set_state`` starts episodes from given positions and velocities (hand-built
+states for tests and analyses) and keeps each world's current target.
 """
 
 from __future__ import annotations
@@ -70,8 +72,13 @@ class EnvConfig:
         return float(self.scenario.params.R_s if r is None else r)
 
     @property
-    def distance_scale(self) -> float:
+    def distance_scale(self) -> float | None:
+        """D (m): ``distance_scale``, else the scenario's radius; None when the target is drawn
+        per episode and no ``distance_scale`` is given (then D is each world's own drawn
+        circumradius, ``SwarmCore.distance_scale``)."""
         d = self.observation.distance_scale
+        if d is None and self.scenario.randomises_target:
+            return None
         return float(self.scenario.radius if d is None else d)
 
 
@@ -151,8 +158,14 @@ class SwarmCore:
         self._settled_for = np.zeros(self.num_worlds)
         self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
         self._last_schedule_time = float(self.world.shape_times[-1])
-        self._start_vertices = self._initial_vertices()
+        self.shape_labels = sc.shape_labels()  # names of the world's shape table
         self._diagonal = np.arange(self.num_robots)
+        if sc.radius_range is not None:  # before any reset: the first choice, mid-range
+            lo, hi = sc.radius_range
+            self.world.reset(
+                self.world.positions,
+                scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circle_radius[0]),
+            )
         self._compute_joint()
 
     # ---------------------------------------------------------------- episode control
@@ -163,14 +176,34 @@ class SwarmCore:
         if seeds is not None and len(seeds) != len(idx):
             raise ValueError(f"got {len(seeds)} seeds for {len(idx)} worlds")
         starts = []
+        drawn = self.scenario.randomises_target  # else: the schedule's first shape, as given
+        shapes = np.array(self.world.shape_index[idx]) if drawn else np.zeros(len(idx), dtype=np.int64)
+        scales = np.array(self.world.shape_scale[idx]) if drawn else np.ones(len(idx))
         for j, e in enumerate(idx):
             seed = None if seeds is None else seeds[j]
             if seed is not None:
                 self.rngs[e] = np.random.default_rng(seed)
             elif self.rngs[e] is None:
                 self.rngs[e] = np.random.default_rng()
-            starts.append(self.scenario.initial_positions(self.rngs[e], self._start_vertices))
-        return self.set_state(np.stack(starts), worlds=idx)
+            shapes[j], scales[j] = self._draw_target(self.rngs[e], shapes[j], scales[j])
+            start_vertices = self._initial_vertices(shapes[j], scales[j])
+            starts.append(self.scenario.initial_positions(self.rngs[e], start_vertices))
+        return self._start(np.stack(starts), None, idx, (shapes, scales) if drawn else None)
+
+    def _draw_target(self, rng: np.random.Generator, shape: int, scale: float) -> tuple[int, float]:
+        """One world's target for its next episode: (index into the shape table, scale).
+
+        With ``shape_choices`` a shape uniformly from them, then with ``radius_range`` a
+        circumradius uniformly in [lo, hi] (the scale brings the shape's smallest enclosing
+        circle to it); without either, nothing is drawn and the fixed target is kept.
+        """
+        sc = self.scenario
+        if sc.shape_choices is not None:
+            shape = int(rng.integers(len(sc.shape_choices)))
+        if sc.radius_range is not None:
+            lo, hi = sc.radius_range
+            scale = float(rng.uniform(lo, hi)) / float(self.world.shape_circle_radius[shape])
+        return shape, scale
 
     def set_state(
         self,
@@ -181,7 +214,9 @@ class SwarmCore:
         """Start a new episode of the given worlds (default all) from chosen robot states.
 
         Like ``reset`` but with the start given instead of drawn: time, step count, target pose,
-        contour deformation and metrics restart at t = 0. The worlds' Generators are untouched.
+        contour deformation and metrics restart at t = 0. The worlds' Generators are untouched,
+        and each world keeps its current target (with ``shape_choices`` / ``radius_range``: the
+        one drawn at its last ``reset``; before any reset the first choice at mid-range).
 
         Args:
             positions: (len(worlds), N, 2) world-frame positions (m).
@@ -195,7 +230,11 @@ class SwarmCore:
             ValueError: wrong shapes or non-finite values (from ``World.reset``).
         """
         idx = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
-        self.world.reset(positions, velocities, worlds=idx)
+        return self._start(positions, velocities, idx, None)
+
+    def _start(self, positions, velocities, idx: np.ndarray, targets) -> np.ndarray:
+        shapes, scales = (None, None) if targets is None else targets
+        self.world.reset(positions, velocities, worlds=idx, shapes=shapes, scales=scales)
         self.steps[idx] = 0
         self._settled_for[idx] = 0.0
         self._compute_joint()
@@ -209,12 +248,35 @@ class SwarmCore:
         )
         return self.observations()
 
-    def _initial_vertices(self) -> np.ndarray:
-        """(M, 2) world-frame vertices of the first scheduled shape at t = 0 (for the layout)."""
+    def _initial_vertices(self, shape: int = 0, scale: float = 1.0) -> np.ndarray:
+        """(M, 2) world-frame vertices at t = 0 (for the layout) of the shape table's entry
+        ``shape`` scaled by ``scale`` (entry 0 is the first scheduled shape)."""
         w = self.world
-        m = len(self.scenario.shape_vertices()[0][1])
+        m = int(w.shape_vertex_counts[shape])
         origin, theta, _ = self.scenario.motion.pose(np.zeros(1))
-        return geometry.pose_to_world(w.shape_vertices[0][:m], origin, theta)[0]
+        return geometry.pose_to_world(w.shape_vertices[shape][:m] * scale, origin, theta)[0]
+
+    # ---------------------------------------------------------------- the target per world
+    @property
+    def distance_scale(self) -> np.ndarray:
+        """D (E,) metres per world: ``distance_scale`` if given, else the scenario's radius, or
+        with a target drawn per episode each world's own circumradius (scale-free observations)."""
+        d = self.config.distance_scale
+        if d is None:
+            return self.world.radius.copy()
+        return np.full(self.num_worlds, d)
+
+    @property
+    def shape_names(self) -> list[str]:
+        """Each world's current shape by name (registered name or "custom_<j>"), E entries."""
+        return [self.shape_labels[int(s)] for s in self.world.shape_index]
+
+    def target(self, world: int = 0) -> dict[str, str | float]:
+        """World ``world``'s current target: {"shape": name, "radius": circumradius (m)}."""
+        return {
+            "shape": self.shape_labels[int(self.world.shape_index[world])],
+            "radius": float(self.world.radius[world]),
+        }
 
     def validate_actions(self, actions: np.ndarray) -> np.ndarray:
         """(E, N, 2) float64 actions bounded to [-1, 1]; wrong shape, dtype or NaN/inf raise."""
@@ -335,7 +397,7 @@ class SwarmCore:
             controller_action=self.controller_action,
             layout=self.layout,
             sensing_radius=self.config.sensing_radius,
-            distance_scale=self.config.distance_scale,
+            distance_scale=self.distance_scale,
             v_max=self.scenario.robot.v_max,
         )
 
@@ -347,7 +409,7 @@ class SwarmCore:
     def state(self) -> np.ndarray:
         """Global state (E, 4N + 8) float32: positions / D, velocities / v_max, target origin / D,
         cos and sin of its angle, its velocity / v_max, compression a, time / horizon."""
-        w, D = self.world, self.config.distance_scale
+        w, D = self.world, self.distance_scale[:, None]
         E = self.num_worlds
         parts = [
             w.positions.reshape(E, -1) / D,

@@ -55,7 +55,8 @@ class FormationEnv(ParallelEnv):
     |                 | rel. position, mask                                  |                  |
     | last 2          | the paper's controller force after the actuator limit| / m a_max        |
 
-    squash(v, D) = unit(v) tanh(||v|| / D); D_s = the shape's circumradius, R_obs = R_s.
+    squash(v, D) = unit(v) tanh(||v|| / D); D_s = the shape's circumradius (this episode's
+    drawn one with ``shape_choices`` / ``radius_range``) or ``distance_scale``, R_obs = R_s.
     Slices by name: ``env.unwrapped.observation_layout.controller`` etc.
 
     ## Rewards
@@ -76,13 +77,18 @@ class FormationEnv(ParallelEnv):
       target is static.
     - Truncation (all agents): ``max_cycles`` steps (horizon / dt).
     Agents are never removed one by one; at the end ``env.agents`` becomes empty and the
-    infos carry ``metrics`` (see ``swarm_env.metrics``).
+    infos carry ``metrics`` (see ``swarm_env.metrics``) and ``target`` ({"shape": name,
+    "radius": m}, the episode's target).
 
     ## Arguments
     ``scenario`` (name or Scenario), any scenario override (num_robots, shape, radius,
     obstacles, horizon, max_cycles, dt, force parameters k_a ... R_s, robot parameters mass ...
     v_max, attraction "basic"|"modified", repulsion "paper"|"field", obstacle
-    "basic"|"escape"), ``reward_weights``, ``num_neighbours``, ``num_obstacle_points``,
+    "basic"|"escape"; and, to draw the target per episode from the Generator ``reset(seed)``
+    seeds, ``shape_choices`` -- a list of shapes (names or (M, 2) vertex arrays in the target
+    frame), one drawn uniformly at every reset -- and ``radius_range`` -- (lo, hi) m, the
+    circumradius drawn uniformly in it, a vertex array scaled to it; neither with a shape
+    schedule, nor with ``shape`` / ``radius`` given too), ``reward_weights``, ``num_neighbours``, ``num_obstacle_points``,
     ``sensing_radius``, ``distance_scale``, ``residual``, ``residual_scale``,
     ``converge_speed``, ``settle_time``, ``render_mode`` ("rgb_array" | "human" | None).
     Unknown arguments raise ValueError.
@@ -176,7 +182,8 @@ class FormationEnv(ParallelEnv):
         trunc = dict.fromkeys(agents, bool(truncated[0]))
         if done:
             metrics = self.core.metrics.summary(0)
-            infos = {a: {"metrics": metrics} for a in agents}
+            target = self.core.target(0)
+            infos = {a: {"metrics": metrics, "target": target} for a in agents}
             self.agents = []
             self._needs_reset = True
         else:
@@ -269,12 +276,16 @@ class FormationEnv(ParallelEnv):
 
     def target_vertices(self) -> np.ndarray:
         """(M, 2) the target polygon's vertices now (moved and deformed), world frame."""
-        m = len(self.config.scenario.shape_vertices()[int(self.core.world.shape_index[0])][1])
-        return self.core.world.contour_vertices[0, :m].copy()
+        return self.core.world.target_vertices(0)
 
     def metrics(self) -> dict:
         """The episode's metrics so far (see ``swarm_env.metrics``)."""
         return self.core.metrics.summary(0)
+
+    def target(self) -> dict:
+        """This episode's target: {"shape": name, "radius": circumradius in m} (drawn at reset
+        with ``shape_choices`` / ``radius_range``)."""
+        return self.core.target(0)
 
     @property
     def observation_layout(self):

@@ -20,7 +20,9 @@ the direction and is nearly linear for ||v|| << D.
 | controller         | 2    | the paper's controller force F_a + F_r + F_m + F_o for    | N, limited to m a_max, / m a_max |
 |                    |      | this robot, after the actuator limit (eq. 43)             |                                  |
 
-D is the distance scale (default: the target's circumradius), R_obs the sensing radius (default
+D is the distance scale (default: the target's circumradius -- each world's own, when the target
+is drawn per episode with ``shape_choices`` / ``radius_range``, so that the observation is
+scale-free), R_obs the sensing radius (default
 the force parameters' R_s), k = ``num_neighbours`` (default 6), m = ``num_obstacle_points``
 (default 4).
 """
@@ -159,7 +161,7 @@ def observe(
     controller_action: np.ndarray,
     layout: ObservationLayout,
     sensing_radius: float,
-    distance_scale: float,
+    distance_scale: float | np.ndarray,
     v_max: float,
 ) -> np.ndarray:
     """Observations (E, N, layout.size) float32 for every robot of every world.
@@ -175,7 +177,8 @@ def observe(
         controller_action: (E, N, 2) the paper's controller force after the actuator limit,
             over m a_max (``SwarmCore.controller_actions``).
         layout: the slices to fill.
-        sensing_radius: R_obs (m); distance_scale: D (m); v_max (m/s).
+        sensing_radius: R_obs (m); distance_scale: D (m), one number or one per world (E,);
+            v_max (m/s).
 
     Every value is computed in float64 and rounded once to float32 on assignment.
     """
@@ -188,11 +191,21 @@ def observe(
     np.subtract(nearest_contour, positions, out=vec[:, :, 0])
     np.subtract(origin[:, None, :], positions, out=vec[:, :, 1])
     vec[:, :, 2] = target_velocity[:, None, :]
-    vec = squash(vec, np.array([distance_scale, distance_scale, v_max]))
+    D = np.asarray(distance_scale, dtype=np.float64)
+    if D.ndim == 0:
+        scale = np.array([D, D, v_max])
+    else:
+        if D.shape != (E,):
+            raise ValueError(f"distance_scale must be a number or one per world ({E},), got shape {D.shape}")
+        scale = np.empty((E, 1, 3))
+        scale[:, 0, 0] = scale[:, 0, 1] = D
+        scale[:, 0, 2] = v_max
+        D = D[:, None]
+    vec = squash(vec, scale)
     obs[..., L.to_contour] = vec[:, :, 0]
     obs[..., L.to_centre] = vec[:, :, 1]
     obs[..., L.target_velocity] = vec[:, :, 2]
-    obs[..., L.signed_distance.start] = np.tanh(signed_distance / distance_scale)
+    obs[..., L.signed_distance.start] = np.tanh(signed_distance / D)
     obs[..., L.inside.start] = inside
 
     k = layout.num_neighbours

@@ -147,19 +147,23 @@ class Renderer:
             return
         w, i = self.world, self.world_index
         pts = [w.positions[i], unique_vertices(w.contour_vertices[i])]
-        # every scheduled shape at the current pose, undeformed
+        # every shape this world can hold this episode at the current pose, undeformed
         cos, sin = np.cos(w.theta[i]), np.sin(w.theta[i])
         rot = np.array([[cos, -sin], [sin, cos]])
-        for v in w.shape_vertices:
+        own = w.shape_frame_vertices(i)
+        for v in own:
             pts.append(v @ rot.T + w.origin[i])
         if self.follows_target:
             # constant scale from the robots and the shape (in any rotation: its enclosing
             # circle, stretched by up to 1 / a in a channel), seen from the per-frame centre;
             # obstacles scroll past and do not widen the view
             centre = self._follow_centre()
-            radius = float(np.max(w.shape_circle_radius))
+            if w.per_world_shapes:
+                radius = float(w.radius[i])
+            else:
+                radius = float(np.max(w.shape_circle_radius) * w.shape_scale[i])
             if w.config.channel is not None:
-                radius *= max(1.0, float(np.max(2 * w.shape_circle_radius)) / w.config.channel.width)
+                radius *= max(1.0, 2 * radius / w.config.channel.width)
             half = np.full(2, max(float(np.max(np.abs(np.concatenate(pts) - centre))), radius))
         else:
             allp = np.concatenate(pts + self._obstacles)

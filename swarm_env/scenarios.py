@@ -4,6 +4,16 @@ A ``Scenario`` is a frozen dataclass: robots, initial layout, shape schedule, ta
 obstacles, channel, parameters and horizon. ``make_scenario(name, **overrides)`` looks one up
 in the registry and applies overrides; unknown names raise with the list of valid ones.
 
+Per-episode target randomisation (the overrides ``shape_choices`` and ``radius_range``): at
+every reset each world draws its own target from its own reset Generator -- first a shape
+uniformly from ``shape_choices`` (registered names or (M, 2) vertex arrays in the target
+frame), then a circumradius uniformly in ``radius_range`` = (lo, hi) metres (a vertex array is
+scaled about the target frame's origin so that its smallest enclosing circle has that radius).
+Without ``radius_range`` the radius is ``radius`` (vertex arrays are used as ``shape`` uses
+them); without ``shape_choices`` the shape is ``shape``. Neither combines with a shape
+schedule (``schedule``): a transition already fixes the shapes, so giving both raises. Both
+None (the default) is the fixed target of before.
+
 | name              | paper      | robots | target                                          |
 |-------------------|------------|--------|-------------------------------------------------|
 | convergence       | Fig. 6     | 30     | static shape, R = 100 m, robots in a box below  |
@@ -81,7 +91,12 @@ class Layout:
 @dataclass(frozen=True)
 class Scenario:
     """One experiment. ``shape``/``radius`` give the target unless ``schedule`` lists
-    (start_time, shape) pairs; ``num_contour_points`` None means max(256, c_l / 0.5)."""
+    (start_time, shape) pairs; ``num_contour_points`` None means max(256, c_l / 0.5) for the
+    longest contour the scenario can draw.
+
+    ``shape_choices`` (a tuple of shapes) and ``radius_range`` ((lo, hi) metres) draw the
+    target per episode and per world (see the module docstring); None keeps it fixed.
+    """
 
     name: str
     description: str = ""
@@ -104,6 +119,8 @@ class Scenario:
     attraction: str = "modified"
     repulsion: str = "paper"
     obstacle: str = "escape"
+    shape_choices: tuple | None = None
+    radius_range: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.horizon) and self.horizon > 0):
@@ -113,7 +130,18 @@ class Scenario:
         if int(self.num_robots) != self.num_robots or self.num_robots < 1:
             raise ValueError(f"num_robots must be a positive integer, got {self.num_robots!r}")
         Variants(self.attraction, self.repulsion, self.obstacle)  # validates the names
+        # normalised to nested tuples, so that the frozen dataclass compares and hashes
+        object.__setattr__(self, "shape_choices", _check_shape_choices(self.shape_choices))
+        object.__setattr__(self, "radius_range", _check_radius_range(self.radius_range))
+        if self.randomises_target and self.schedule:
+            given = [n for n in ("shape_choices", "radius_range") if getattr(self, n) is not None]
+            raise ValueError(
+                f"{' and '.join(given)} cannot be combined with a shape schedule (scenario {self.name!r} "
+                f"has schedule {[t for t, _ in self.schedule]}); pass schedule=() to draw a static target "
+                "per episode instead"
+            )
         self.shape_vertices()  # validates shape, radius and schedule
+        self.target_choices()  # validates the choices
 
     @property
     def max_cycles(self) -> int:
@@ -128,20 +156,70 @@ class Scenario:
     def has_static_final_target(self) -> bool:
         return self.motion.is_static
 
+    @property
+    def randomises_target(self) -> bool:
+        """True when each episode draws its own target (``shape_choices`` or ``radius_range``)."""
+        return self.shape_choices is not None or self.radius_range is not None
+
     def shape_vertices(self) -> list[tuple[float, np.ndarray]]:
         """The schedule as (start_time, vertices (M, 2)) pairs, shape frame."""
         entries = self.schedule or ((0.0, self.shape),)
         return [(float(t), make_shape(_as_shape(s), self.radius)) for t, s in entries]
 
+    def target_choices(self) -> list[tuple[str, np.ndarray]]:
+        """The shapes an episode may draw, as (label, vertices (M, 2) in the shape frame).
+
+        The label is the registered name, or "custom_<j>" for the j-th vertex array of
+        ``shape_choices`` ("custom" for a vertex-array ``shape``). Without ``radius_range``
+        the vertices are at their final size; with it a shape is drawn at circumradius 1 (a
+        vertex array as given) and the episode scales it to the drawn radius.
+        """
+        if self.shape_choices is None:
+            labelled = [(_label(self.shape, None), self.shape)]
+        else:
+            labelled = [(_label(s, j), s) for j, s in enumerate(self.shape_choices)]
+        radius = self.radius if self.radius_range is None else 1.0
+        out = []
+        for j, (label, s) in enumerate(labelled):
+            try:
+                out.append((label, make_shape(_as_shape(s), radius)))
+            except ValueError as err:
+                where = "shape" if self.shape_choices is None else f"shape_choices[{j}]"
+                raise ValueError(f"{where}: {err}") from None
+        return out
+
+    def shape_labels(self) -> list[str]:
+        """Names of the world's shape table (``World.shape_index`` indexes it): the schedule's
+        shapes, or the choices of ``target_choices``."""
+        if self.randomises_target:
+            return [label for label, _ in self.target_choices()]
+        entries = self.schedule or ((0.0, self.shape),)
+        return [_label(s, None) for _, s in entries]
+
+    def _contour_shapes(self) -> list[np.ndarray]:
+        """Every contour an episode can hold, at its largest size (to choose K)."""
+        if not self.randomises_target:
+            return [v for _, v in self.shape_vertices()]
+        out = [v for _, v in self.target_choices()]
+        if self.radius_range is not None:
+            hi = float(self.radius_range[1])
+            out = [v * (hi / geometry.smallest_enclosing_circle(v)[1]) for v in out]
+        return out
+
     def world_config(self) -> WorldConfig:
-        shapes = self.shape_vertices()
+        if self.randomises_target:
+            shapes: tuple = ()
+            choices = tuple(v for _, v in self.target_choices())
+        else:
+            shapes, choices = tuple(self.shape_vertices()), ()
         k = self.num_contour_points
         if k is None:
-            longest = max(float(geometry.perimeter(v)) for _, v in shapes)
+            longest = max(float(geometry.perimeter(v)) for v in self._contour_shapes())
             k = max(256, int(math.ceil(longest / 0.5)))
         return WorldConfig(
             num_robots=int(self.num_robots),
-            shapes=tuple(shapes),
+            shapes=shapes,
+            shape_choices=choices,
             robot=self.robot,
             dt=self.dt,
             substeps=self.substeps,
@@ -158,6 +236,62 @@ class Scenario:
 
 def _as_shape(shape):
     return shape if isinstance(shape, str) else np.asarray(shape, dtype=np.float64)
+
+
+def _label(shape, j: int | None) -> str:
+    if isinstance(shape, str):
+        return shape
+    return "custom" if j is None else f"custom_{j}"
+
+
+def _check_shape_choices(choices) -> tuple | None:
+    """``shape_choices`` as a tuple of names and nested-tuple vertex arrays, or None."""
+    if choices is None:
+        return None
+    if isinstance(choices, (str, bytes)) or not isinstance(choices, (tuple, list, np.ndarray)):
+        raise ValueError(
+            f"shape_choices must be a tuple or list of shapes (names or (M, 2) vertex arrays), got "
+            f"{choices!r}"
+        )
+    if isinstance(choices, np.ndarray) and choices.ndim == 2:
+        raise ValueError(
+            f"shape_choices must be a list of shapes, got one (M, 2) array {choices.tolist()}; "
+            "wrap it in a list, or pass it as shape="
+        )
+    if len(choices) == 0:
+        raise ValueError("shape_choices must hold at least one shape, got an empty sequence")
+    out = []
+    for j, s in enumerate(choices):
+        if isinstance(s, str):
+            out.append(s)
+            continue
+        try:
+            arr = np.asarray(s, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"shape_choices[{j}] must be a shape name or an (M, 2) vertex array, got {s!r}"
+            ) from None
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise ValueError(f"shape_choices[{j}] must be a shape name or an (M, 2) vertex array, got {s!r}")
+        out.append(tuple(map(tuple, arr.tolist())))
+    return tuple(out)
+
+
+def _check_radius_range(value) -> tuple[float, float] | None:
+    """``radius_range`` as (lo, hi) floats with 0 < lo <= hi, or None."""
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ValueError(f"radius_range must be a pair (lo, hi) of metres, got {value!r}")
+    for x in value:
+        if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
+            raise ValueError(f"radius_range must be a pair (lo, hi) of numbers, got {value!r}")
+    lo, hi = float(value[0]), float(value[1])
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo > 0):
+        raise ValueError(f"radius_range must hold finite radii > 0, got {value!r}")
+    if lo > hi:
+        raise ValueError(f"radius_range (lo, hi) needs lo <= hi, got {value!r}")
+    return (lo, hi)
 
 
 SCENARIOS: dict[str, Scenario] = {}
@@ -186,12 +320,14 @@ def override_names() -> list[str]:
 def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scenario:
     """A registered scenario (or the given one) with overrides applied.
 
-    Overrides are Scenario fields (num_robots, shape, radius, obstacles, horizon, dt, ...),
-    ForceParams fields (k_a, beta_r, R_s, ...), RobotParams fields (mass, v_max, ...) or
+    Overrides are Scenario fields (num_robots, shape, radius, shape_choices, radius_range,
+    obstacles, horizon, dt, ...), ForceParams fields (k_a, beta_r, R_s, ...), RobotParams fields (mass, v_max, ...) or
     ``max_cycles`` (steps; sets horizon = max_cycles * dt).
 
     Raises:
-        ValueError: unknown scenario or override name (the message lists the valid ones).
+        ValueError: unknown scenario or override name (the message lists the valid ones);
+            ``shape`` with ``shape_choices`` or ``radius`` with ``radius_range``; an invalid
+            value (named in the message).
     """
     if isinstance(scenario, Scenario):
         base = scenario
@@ -204,6 +340,12 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
     unknown = sorted(set(overrides) - set(override_names()))
     if unknown:
         raise ValueError(f"unknown override(s) {unknown}; valid: {override_names()}")
+    for fixed, drawn in (("shape", "shape_choices"), ("radius", "radius_range")):
+        if fixed in overrides and overrides.get(drawn) is not None:
+            raise ValueError(
+                f"{fixed}={overrides[fixed]!r} and {drawn}={overrides[drawn]!r} both given: {drawn} draws the "
+                f"{fixed} per episode, so pass one of them"
+            )
     force = {k: overrides.pop(k) for k in list(overrides) if k in _FORCE_FIELDS}
     robot = {k: overrides.pop(k) for k in list(overrides) if k in _ROBOT_FIELDS}
     max_cycles = overrides.pop("max_cycles", None)

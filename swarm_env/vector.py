@@ -7,8 +7,9 @@
 
 The same ``SwarmCore`` as the PettingZoo env (which is this with E = 1), so world i seeded
 s + i reproduces ``formation_v0.parallel_env`` reset with seed s + i, step by step, exactly.
-When world i finishes (terminated or truncated), its final observation and metrics go into
-``infos["final_observation"][i]`` and ``infos["final_metrics"][i]``, and it is reset at once
+When world i finishes (terminated or truncated), its final observation, metrics and target go
+into ``infos["final_observation"][i]``, ``infos["final_metrics"][i]`` and
+``infos["final_target"][i]`` ({"shape": name, "radius": m}), and it is reset at once
 (its Generator continues, as a Gymnasium env's does on reset() without a seed); the returned
 ``obs[i]`` is the first observation of its next episode.
 """
@@ -77,24 +78,27 @@ class SwarmVectorEnv:
             obs (E, N, D) float32, rewards (E, N) float64, terminated (E,) bool, truncated (E,)
             bool, infos: dict with "reward_terms" (name -> (E, N)), "final_observation"
             ((E, N, D), rows of finished worlds valid), "final_metrics" (list of E dicts or
-            None), "done" ((E,) bool).
+            None), "final_target" (list of E {"shape", "radius"} dicts or None), "done" ((E,) bool).
         """
         if not self._started:
             raise ValueError("call reset() before step()")
         obs, rewards, terminated, truncated, info = self.core.step(actions)
         done = terminated | truncated
         final_metrics: list[dict | None] = [None] * self.num_worlds
+        final_target: list[dict | None] = [None] * self.num_worlds
         final_obs = np.zeros_like(obs)
         if done.any():
             idx = np.flatnonzero(done)
             final_obs[idx] = obs[idx]
             for e in idx:
                 final_metrics[e] = self.core.metrics.summary(int(e))
+                final_target[e] = self.core.target(int(e))
             obs = self.core.reset(worlds=idx)
         infos = {
             "reward_terms": info["reward_terms"],
             "final_observation": final_obs,
             "final_metrics": final_metrics,
+            "final_target": final_target,
             "done": done,
         }
         return obs, rewards, terminated, truncated, infos

@@ -15,7 +15,13 @@ one step (written out once, here):
    samples and the inside flags n(l, p).
 
 Shapes of the state: positions, velocities (E, N, 2); time (E,); target origin (E, 2) and
-angle (E,); deformation x (E, 2) = (x1, x2); shape index (E,).
+angle (E,); deformation x (E, 2) = (x1, x2); shape index (E,) and shape scale (E,).
+
+Per-world targets: with ``WorldConfig.shape_choices`` each world holds its own shape (an index
+into the table of choices) and scale, set by ``reset(..., shapes=, scales=)`` and fixed for the
+episode; every contour is sampled at the same K points and every polygon padded to the same
+M vertices (``geometry.pad_vertices``), so the per-world arrays stay (E, K, 2), (E, K) and
+(E, M, 2) and the step never loops over worlds.
 """
 
 from __future__ import annotations
@@ -238,7 +244,9 @@ class WorldConfig:
     obstacles and an optional channel.
 
     ``shapes`` is a tuple of (start_time, vertices (M, 2) in the shape frame); the first must
-    start at 0. ``num_contour_points`` K samples every shape (eqs. 33-34).
+    start at 0. ``num_contour_points`` K samples every shape (eqs. 33-34). ``shape_choices``
+    instead (a tuple of vertices (M, 2), with ``shapes`` empty) gives each world one shape of
+    the table per episode, chosen at ``World.reset`` (per-episode target randomisation).
     """
 
     num_robots: int
@@ -252,6 +260,7 @@ class WorldConfig:
     channel: Channel | None = None
     contour: ContourController = field(default_factory=ContourController)
     obstacle_spacing: float = 0.5
+    shape_choices: tuple[np.ndarray, ...] = ()
 
     def __post_init__(self) -> None:
         if int(self.num_robots) != self.num_robots or self.num_robots < 1:
@@ -261,7 +270,12 @@ class WorldConfig:
             raise ValueError(f"substeps must be a positive integer, got {self.substeps!r}")
         if int(self.num_contour_points) != self.num_contour_points or self.num_contour_points < 3:
             raise ValueError(f"num_contour_points must be an integer >= 3, got {self.num_contour_points!r}")
-        if not self.shapes or self.shapes[0][0] != 0:
+        if self.shape_choices:
+            if self.shapes:
+                raise ValueError(
+                    "give either shapes (a schedule) or shape_choices (drawn per episode), not both"
+                )
+        elif not self.shapes or self.shapes[0][0] != 0:
             raise ValueError(
                 f"shapes must be a non-empty schedule whose first entry starts at 0, got times "
                 f"{[s[0] for s in self.shapes]}"
@@ -280,7 +294,9 @@ class World:
         time: (E,) seconds since each world's reset.
         origin, theta, target_velocity: the target frame's pose (E, 2), (E,), (E, 2).
         deformation: (E, 2) state (x1, x2) of the contour controller.
-        shape_index: (E,) index into the shape schedule.
+        shape_index: (E,) index into the shape table (the schedule, or the shape choices).
+        shape_scale: (E,) factor on the table's shape (1 unless ``reset`` set another).
+        radius: (E,) circumradius of each world's target now (its smallest enclosing circle).
         contour_points, contour_weights: (E, K, 2), (E, K) world-frame samples now.
         contour_vertices: (E, M, 2) world-frame polygon now (padded).
         inside: (E, N) bool, n(l, p_i).
@@ -292,8 +308,14 @@ class World:
         self.config = config
         self.num_worlds = E = int(num_worlds)
         N, K = config.num_robots, config.num_contour_points
-        shapes = [polygon(v) for _, v in config.shapes]
-        self.shape_times = np.array([t for t, _ in config.shapes], dtype=np.float64)
+        self.per_world_shapes = bool(config.shape_choices)
+        if self.per_world_shapes:
+            shapes = [polygon(v) for v in config.shape_choices]
+            self.shape_times = np.zeros(1)
+        else:
+            shapes = [polygon(v) for _, v in config.shapes]
+            self.shape_times = np.array([t for t, _ in config.shapes], dtype=np.float64)
+        self.shape_vertex_counts = np.array([len(v) for v in shapes], dtype=np.int64)  # (S,)
         sampled = [geometry.sample_contour(v, K) for v in shapes]
         self.shape_points = np.stack([s[0] for s in sampled])  # (S, K, 2), shape frame
         self.shape_weights = np.stack([s[1] for s in sampled])  # (S, K)
@@ -329,6 +351,7 @@ class World:
         self.time = np.zeros(E)
         self.deformation = np.zeros((E, 2))
         self.shape_index = np.zeros(E, dtype=np.int64)
+        self.shape_scale = np.ones(E)
         self.origin = np.zeros((E, 2))
         self.theta = np.zeros(E)
         self.target_velocity = np.zeros((E, 2))
@@ -352,9 +375,28 @@ class World:
         return 1.0 / self.compression
 
     @property
+    def radius(self) -> np.ndarray:
+        """R (E,): circumradius (smallest enclosing circle) of each world's current shape."""
+        return self.shape_circle_radius[self.shape_index] * self.shape_scale
+
+    @property
     def enclosing_diameter(self) -> np.ndarray:
         """d = 2R (E,) of the current scheduled shape's smallest enclosing circle."""
-        return 2.0 * self.shape_circle_radius[self.shape_index]
+        return 2.0 * self.radius
+
+    def shape_frame_vertices(self, world: int) -> list[np.ndarray]:
+        """The shapes world ``world`` can hold this episode, (M, 2) each in the shape frame,
+        unpadded: every scheduled shape, or its own drawn one (scaled)."""
+        scale = self.shape_scale[world]
+        if self.per_world_shapes:
+            s = int(self.shape_index[world])
+            return [self.shape_vertices[s, : self.shape_vertex_counts[s]] * scale]
+        return [v[:m] * scale for v, m in zip(self.shape_vertices, self.shape_vertex_counts, strict=True)]
+
+    def target_vertices(self, world: int) -> np.ndarray:
+        """(M, 2) world ``world``'s target polygon now (moved and deformed), unpadded."""
+        m = int(self.shape_vertex_counts[self.shape_index[world]])
+        return self.contour_vertices[world, :m].copy()
 
     # ----------------------------------------------------------------- state changes
     def reset(
@@ -362,6 +404,8 @@ class World:
         positions: np.ndarray,
         velocities: np.ndarray | None = None,
         worlds: np.ndarray | None = None,
+        shapes: np.ndarray | None = None,
+        scales: np.ndarray | None = None,
     ) -> None:
         """Put the selected worlds (default all) back at t = 0 with the given robot states.
 
@@ -369,6 +413,9 @@ class World:
             positions: (len(worlds), N, 2) world-frame positions.
             velocities: same shape, default zero.
             worlds: indices of the worlds to reset.
+            shapes: (len(worlds),) indices into ``shape_choices`` (only with shape choices);
+                None keeps each world's shape.
+            scales: (len(worlds),) factors > 0 on those shapes; None keeps each world's scale.
         """
         idx = np.arange(self.num_worlds) if worlds is None else np.asarray(worlds, dtype=np.int64)
         pos = np.asarray(positions, dtype=np.float64)
@@ -380,6 +427,26 @@ class World:
         vel = np.zeros_like(pos) if velocities is None else np.asarray(velocities, dtype=np.float64)
         if vel.shape != expected:
             raise ValueError(f"reset velocities must have shape {expected}, got {vel.shape}")
+        if shapes is not None:
+            if not self.per_world_shapes:
+                raise ValueError(
+                    "reset(shapes=...) needs a world with shape_choices (its shapes follow the schedule)"
+                )
+            sh = np.asarray(shapes)
+            if sh.shape != (len(idx),) or sh.dtype.kind not in "iu":
+                raise ValueError(f"reset shapes must be {len(idx)} integer indices, got {shapes!r}")
+            if np.any((sh < 0) | (sh >= len(self.shape_vertex_counts))):
+                raise ValueError(
+                    f"reset shapes must index the {len(self.shape_vertex_counts)} shape choices, got {shapes!r}"
+                )
+        if scales is not None:
+            sc = np.asarray(scales, dtype=np.float64)
+            if sc.shape != (len(idx),) or not np.all(np.isfinite(sc) & (sc > 0)):
+                raise ValueError(f"reset scales must be {len(idx)} finite factors > 0, got {scales!r}")
+        if shapes is not None:
+            self.shape_index[idx] = sh
+        if scales is not None:
+            self.shape_scale[idx] = sc
         self.positions[idx] = pos
         self.velocities[idx] = vel
         self.time[idx] = 0.0
@@ -420,32 +487,34 @@ class World:
         """F_C (E,) from the channel ahead of the formation (eq. 58)."""
         ch = self.config.channel
         assert ch is not None
-        s = self.shape_index
-        centre = geometry.pose_to_world(self.shape_circle_centre[s][:, None, :], self.origin, self.theta)[
-            :, 0
-        ]
-        radius = self.shape_circle_radius[s]
+        s, scale = self.shape_index, self.shape_scale
+        centre = geometry.pose_to_world(
+            (self.shape_circle_centre[s] * scale[:, None])[:, None, :], self.origin, self.theta
+        )[:, 0]
+        radius = self.radius
         active = ch.pressure_active(centre, radius)
         return np.where(active, self.config.contour.pressure(2 * radius, ch.width), 0.0)
 
     def _update_target(self, idx: np.ndarray) -> None:
         origin, theta, vel = self.config.motion.pose(self.time[idx])
         self.origin[idx], self.theta[idx], self.target_velocity[idx] = origin, theta, vel
-        self.shape_index[idx] = np.searchsorted(self.shape_times, self.time[idx] + 1e-9, side="right") - 1
-        s = self.shape_index
+        if not self.per_world_shapes:  # with shape choices each world keeps its drawn shape
+            self.shape_index[idx] = np.searchsorted(self.shape_times, self.time[idx] + 1e-9, side="right") - 1
+        s, scale = self.shape_index, self.shape_scale
         a = self.compression
-        key = (s, a, self.origin, self.theta)
+        key = (s, scale, a, self.origin, self.theta)
         cached = self._contour_key
         if cached is None or not all(np.array_equal(x, y) for x, y in zip(key, cached, strict=True)):
             # the contour changes only with the pose, the shape or the deformation (a static,
             # undeformed target keeps the very same samples, so they are not recomputed)
             self._contour_key = tuple(np.copy(x) for x in key)
+            # scale * x is exact for the default scale 1, so a fixed target is bit for bit as before
             self.contour_points = geometry.pose_to_world(
-                geometry.compress(self.shape_points[s], a), self.origin, self.theta
+                geometry.compress(self.shape_points[s] * scale[:, None, None], a), self.origin, self.theta
             )
-            self.contour_weights = self.shape_weights[s] * self._arc_scale(s, a)
+            self.contour_weights = self.shape_weights[s] * scale[:, None] * self._arc_scale(s, a)
             self.contour_vertices = geometry.pose_to_world(
-                geometry.compress(self.shape_vertices[s], a), self.origin, self.theta
+                geometry.compress(self.shape_vertices[s] * scale[:, None, None], a), self.origin, self.theta
             )
         self.inside = geometry.points_in_polygon(self.positions, self.contour_vertices)
 
