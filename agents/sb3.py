@@ -25,10 +25,21 @@ build their infos. The contract is DummyVecEnv's, slot by slot:
   such shared methods are called once and their result repeated per index.
 - ``set_attr`` sets a shared attribute (robots of a world share one environment), so it
   takes all slots (``indices=None``) or raises.
+- the slots of a finished world also carry ``"target"`` ({"shape", "radius"}: the episode's
+  target, drawn per episode with ``shape_choices`` / ``radius_range``).
+
+Swarm sizes drawn across worlds: ``num_robots_choices=(10, 30, 60)`` builds one
+``SwarmVectorEnv`` per size (a SwarmCore has one N), splits the E worlds among them as evenly
+as possible (the first E mod n sizes get one more), and concatenates their slots in that order:
+``num_envs = sum over worlds of N``, world w (over the whole list) is seeded s + w, and the
+observation and action spaces are the same for every size (the observation is per robot).
+``slot_world`` / ``world_num_robots`` / ``world_first_slot`` map slots and worlds;
+``num_robots`` and ``venv`` exist only with one size (they raise AttributeError otherwise).
 
     vec = SwarmVecEnv(num_worlds=8, scenario="convergence", seed=0, residual=True, residual_scale=0.3)
     obs = vec.reset()                                  # (8 * 30, D)
     obs, rewards, dones, infos = vec.step(actions)     # actions (8 * 30, 2)
+    mixed = SwarmVecEnv(num_worlds=6, num_robots_choices=(10, 30, 60), seed=0)   # 200 slots
 """
 
 from __future__ import annotations
@@ -44,6 +55,31 @@ from swarm_env.vector import SwarmVectorEnv
 
 __all__ = ["SwarmVecEnv"]
 
+
+def _check_sizes(choices, num_worlds: int, overrides: dict) -> list[int]:
+    """``num_robots_choices`` as a list of positive ints, with at least one world per size."""
+    if "num_robots" in overrides:
+        raise ValueError(
+            f"num_robots={overrides['num_robots']!r} and num_robots_choices={choices!r} both given: pass one"
+        )
+    if (
+        isinstance(choices, (str, bytes))
+        or not isinstance(choices, Sequence | np.ndarray)
+        or len(choices) == 0
+    ):
+        raise ValueError(f"num_robots_choices must be a non-empty sequence of swarm sizes, got {choices!r}")
+    sizes = []
+    for n in choices:
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"num_robots_choices must hold positive integers, got {n!r} in {choices!r}")
+        sizes.append(int(n))
+    if int(num_worlds) != num_worlds or num_worlds < len(sizes):
+        raise ValueError(
+            f"num_worlds={num_worlds!r} is fewer than the {len(sizes)} swarm sizes {sizes}: every size needs a world"
+        )
+    return sizes
+
+
 _RENDER_MODES = ("human", "rgb_array")
 
 
@@ -54,8 +90,10 @@ class _SlotView:
     def __init__(self, vec: SwarmVecEnv, slot: int) -> None:
         self._vec = vec
         self.slot = slot
-        self.world_index, self.robot_index = divmod(slot, vec.num_robots)
+        self.world_index = int(vec.slot_world[slot])
+        self.robot_index = slot - int(vec.world_first_slot[self.world_index])
         self.agent = f"robot_{self.robot_index}"
+        self._venv, self._local = vec.locate(self.world_index)  # its group and world in it
 
     @property
     def render_mode(self) -> str | None:
@@ -79,11 +117,11 @@ class _SlotView:
 
     def metrics(self) -> dict:
         """The episode metrics of this slot's world so far."""
-        return self._vec.venv.metrics(self.world_index)
+        return self._venv.metrics(self._local)
 
     def state(self) -> np.ndarray:
         """(4N + 8,) the global state of this slot's world."""
-        return self._vec.venv.state()[self.world_index]
+        return self._venv.state()[self._local]
 
     def render(self):
         return self._vec.render_world(self.world_index)
@@ -91,7 +129,7 @@ class _SlotView:
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__"):
             raise AttributeError(name)
-        return getattr(self._vec.venv, name)
+        return getattr(self._venv, name)
 
 
 _OWN = frozenset(n for n in dir(_SlotView) if not n.startswith("_")) | {
@@ -110,13 +148,20 @@ class SwarmVecEnv(VecEnv):
         scenario: a registered scenario name (or Scenario).
         seed: world e is seeded ``seed + e`` at the first ``reset()`` (None: fresh entropy).
         render_mode: None, "rgb_array" (``render()`` returns world 0's frame) or "human".
+        num_robots_choices: swarm sizes, one ``SwarmVectorEnv`` per size with the worlds split
+            evenly among them (see the module docstring); None: one size, ``num_robots``.
         **overrides: any option of ``formation_v0.parallel_env`` / ``SwarmVectorEnv``
-            (num_robots, radius, shape, max_cycles, horizon, residual, residual_scale,
-            reward_weights, variants, ...). Unknown names raise ValueError.
+            (num_robots, radius, shape, shape_choices, radius_range, max_cycles, horizon,
+            residual, residual_scale, reward_weights, variants, ...). Unknown names raise
+            ValueError.
 
     Attributes:
-        venv: the underlying ``SwarmVectorEnv``.
-        num_worlds (E), num_robots (N), num_envs (E * N).
+        venvs: the underlying ``SwarmVectorEnv`` of each size, in order.
+        venv: the one ``SwarmVectorEnv`` (one size only).
+        num_worlds (E), num_robots (N, one size only), num_envs (sum of N over worlds).
+        slot_world: (num_envs,) world of each slot; world_num_robots: (E,) N of each world;
+        world_first_slot: (E,) its first slot (robot i of world w is slot first + i).
+        config: the EnvConfig of the first size (every other setting is shared by all sizes).
     """
 
     def __init__(
@@ -125,28 +170,90 @@ class SwarmVecEnv(VecEnv):
         scenario="convergence",
         seed: int | None = None,
         render_mode: str | None = None,
+        num_robots_choices: Sequence[int] | None = None,
         **overrides,
     ) -> None:
         if render_mode is not None and render_mode not in _RENDER_MODES:
             raise ValueError(f"render_mode must be one of {list(_RENDER_MODES)} or None, got {render_mode!r}")
-        self.venv = SwarmVectorEnv(num_worlds=num_worlds, scenario=scenario, seed=seed, **overrides)
-        self.num_worlds = self.venv.num_worlds
-        self.num_robots = self.venv.num_robots
+        if num_robots_choices is None:
+            self.venvs = [SwarmVectorEnv(num_worlds=num_worlds, scenario=scenario, seed=seed, **overrides)]
+        else:
+            sizes = _check_sizes(num_robots_choices, num_worlds, overrides)
+            counts = [num_worlds // len(sizes) + (k < num_worlds % len(sizes)) for k in range(len(sizes))]
+            offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+            self.venvs = [
+                SwarmVectorEnv(
+                    num_worlds=c,
+                    scenario=scenario,
+                    seed=None if seed is None else int(seed) + int(o),
+                    num_robots=n,
+                    **overrides,
+                )
+                for n, c, o in zip(sizes, counts, offsets, strict=True)
+            ]
+        self._world_offsets = np.concatenate([[0], np.cumsum([v.num_worlds for v in self.venvs])]).astype(int)
+        self.num_worlds = int(self._world_offsets[-1])
+        self.world_num_robots = np.concatenate([np.full(v.num_worlds, v.num_robots) for v in self.venvs])
+        self.world_first_slot = np.concatenate([[0], np.cumsum(self.world_num_robots)[:-1]]).astype(int)
+        self.slot_world = np.repeat(np.arange(self.num_worlds), self.world_num_robots)
+        sizes_slots = [v.num_worlds * v.num_robots for v in self.venvs]
+        self._slot_offsets = np.concatenate([[0], np.cumsum(sizes_slots)]).astype(int)
         self.render_mode = render_mode
         self.env_metadata = {"render_modes": list(_RENDER_MODES), "render_fps": 20, "name": "formation_v0"}
-        n = self.num_worlds * self.num_robots
+        n = int(self._slot_offsets[-1])
         # VecEnv.__init__ reads the slots' render_mode through get_attr, which needs the views.
         self.num_envs = n
         self._views = [_SlotView(self, s) for s in range(n)]
-        super().__init__(n, self.venv.single_observation_space, self.venv.single_action_space)
+        first = self.venvs[0]
+        super().__init__(n, first.single_observation_space, first.single_action_space)
         self._world_seed: int | None = None
         self._renderers: dict[int, Any] = {}
         self._actions: np.ndarray | None = None
 
+    # ---------------------------------------------------------------- sizes and worlds
+    @property
+    def venv(self) -> SwarmVectorEnv:
+        """The underlying ``SwarmVectorEnv`` (one swarm size only; else see ``venvs``)."""
+        if len(self.venvs) != 1:
+            raise AttributeError(
+                f"this SwarmVecEnv has {len(self.venvs)} swarm sizes {self.sizes}: use venvs[k] (one per size)"
+            )
+        return self.venvs[0]
+
+    @property
+    def num_robots(self) -> int:
+        """N, robots per world (one swarm size only; else see ``world_num_robots``)."""
+        if len(self.venvs) != 1:
+            raise AttributeError(
+                f"this SwarmVecEnv has swarm sizes {self.sizes}: use world_num_robots / world_first_slot"
+            )
+        return self.venvs[0].num_robots
+
+    @property
+    def sizes(self) -> list[int]:
+        """The swarm size of each underlying vector env, in slot order."""
+        return [v.num_robots for v in self.venvs]
+
+    @property
+    def config(self):
+        """The first size's EnvConfig; every setting but num_robots is shared by all sizes."""
+        return self.venvs[0].config
+
+    def locate(self, world: int) -> tuple[SwarmVectorEnv, int]:
+        """(the SwarmVectorEnv holding world ``world``, its index there)."""
+        if not 0 <= world < self.num_worlds:
+            raise ValueError(f"world must be in [0, {self.num_worlds}), got {world!r}")
+        k = int(np.searchsorted(self._world_offsets, world, side="right") - 1)
+        return self.venvs[k], int(world - self._world_offsets[k])
+
     # ---------------------------------------------------------------- stepping
     def reset(self) -> np.ndarray:
-        """Reset every world (seeded by a pending ``seed()``); returns obs (E * N, D) float32."""
-        obs = self.venv.reset(seed=self._world_seed)
+        """Reset every world (seeded by a pending ``seed()``); returns obs (num_envs, D) float32."""
+        s = self._world_seed
+        parts = [
+            v.reset(seed=None if s is None else s + int(o)).reshape(v.num_worlds * v.num_robots, -1)
+            for v, o in zip(self.venvs, self._world_offsets, strict=False)
+        ]
         self._world_seed = None
         self._reset_seeds()
         self._reset_options()
@@ -154,7 +261,7 @@ class SwarmVecEnv(VecEnv):
         for renderer in self._renderers.values():
             renderer.reset()
             renderer.record()
-        return obs.reshape(self.num_envs, -1)
+        return np.concatenate(parts)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -163,37 +270,47 @@ class SwarmVecEnv(VecEnv):
         """Step every world once with the pending actions (E * N, 2).
 
         Returns:
-            obs (E * N, D) float32 (first observation of the next episode for the slots of
-            worlds that just finished), rewards (E * N,) float32, dones (E * N,) bool, infos
-            (list of E * N dicts; see the module docstring).
+            obs (num_envs, D) float32 (first observation of the next episode for the slots of
+            worlds that just finished), rewards (num_envs,) float32, dones (num_envs,) bool,
+            infos (list of num_envs dicts; see the module docstring).
         """
         if self._actions is None:
             raise ValueError("step_wait() called without step_async(actions)")
-        E, N = self.num_worlds, self.num_robots
         actions = np.asarray(self._actions)
         self._actions = None
-        if actions.shape not in ((E * N, 2), (E, N, 2)):
-            raise ValueError(f"actions must have shape ({E * N}, 2) (num_envs, 2), got {actions.shape}")
-        obs, rewards, terminated, truncated, info = self.venv.step(actions.reshape(E, N, 2))
-        done = info["done"]
-        infos: list[dict[str, Any]] = [{"TimeLimit.truncated": False} for _ in range(E * N)]
-        finished = np.flatnonzero(done)
-        final_obs = info["final_observation"]
-        for e in finished:
-            time_limit = bool(truncated[e] and not terminated[e])
-            metrics = info["final_metrics"][e]
-            for i in range(N):
-                infos[e * N + i] = {
-                    "TimeLimit.truncated": time_limit,
-                    "terminal_observation": final_obs[e, i],
-                    "metrics": metrics,
-                }
-                self.reset_infos[e * N + i] = {}
-        self._record_frames(finished)
+        n = self.num_envs
+        one = len(self.venvs) == 1 and actions.shape == (self.num_worlds, self.venvs[0].num_robots, 2)
+        if actions.shape != (n, 2) and not one:
+            raise ValueError(f"actions must have shape ({n}, 2) (num_envs, 2), got {actions.shape}")
+        actions = actions.reshape(n, 2)
+        infos: list[dict[str, Any]] = [{"TimeLimit.truncated": False} for _ in range(n)]
+        obs_parts, reward_parts, done_parts, finished_worlds = [], [], [], []
+        for k, v in enumerate(self.venvs):
+            E, N, s0, w0 = v.num_worlds, v.num_robots, int(self._slot_offsets[k]), int(self._world_offsets[k])
+            obs, rewards, terminated, truncated, info = v.step(actions[s0 : s0 + E * N].reshape(E, N, 2))
+            done = info["done"]
+            final_obs = info["final_observation"]
+            for e in np.flatnonzero(done):
+                time_limit = bool(truncated[e] and not terminated[e])
+                metrics, target = info["final_metrics"][e], info["final_target"][e]
+                for i in range(N):
+                    slot = s0 + e * N + i
+                    infos[slot] = {
+                        "TimeLimit.truncated": time_limit,
+                        "terminal_observation": final_obs[e, i],
+                        "metrics": metrics,
+                        "target": target,
+                    }
+                    self.reset_infos[slot] = {}
+                finished_worlds.append(w0 + int(e))
+            obs_parts.append(obs.reshape(E * N, -1))
+            reward_parts.append(rewards.reshape(E * N))
+            done_parts.append(np.repeat(done, N))
+        self._record_frames(np.array(finished_worlds, dtype=np.int64))
         return (
-            obs.reshape(E * N, -1),
-            rewards.reshape(E * N).astype(np.float32),
-            np.repeat(done, N),
+            np.concatenate(obs_parts),
+            np.concatenate(reward_parts).astype(np.float32),
+            np.concatenate(done_parts),
             infos,
         )
 
@@ -201,19 +318,20 @@ class SwarmVecEnv(VecEnv):
         """World e gets ``seed + e`` at the next ``reset()`` (None draws one, as SB3 does).
 
         Returns:
-            the seed of each slot's world, E * N entries (slot e * N + i -> seed + e).
+            the seed of each slot's world, num_envs entries (a slot of world e -> seed + e).
         """
         if seed is None:
             seed = int(np.random.default_rng().integers(0, np.iinfo(np.uint32).max))
         self._world_seed = int(seed)
-        self._seeds = [int(seed) + s // self.num_robots for s in range(self.num_envs)]
+        self._seeds = [int(seed) + int(w) for w in self.slot_world]
         return list(self._seeds)
 
     def close(self) -> None:
         for renderer in self._renderers.values():
             renderer.close()
         self._renderers.clear()
-        self.venv.close()
+        for v in self.venvs:
+            v.close()
 
     # ---------------------------------------------------------------- attributes
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
@@ -234,19 +352,23 @@ class SwarmVecEnv(VecEnv):
                 raise ValueError(f"render_mode must be one of {list(_RENDER_MODES)} or None, got {value!r}")
             self.render_mode = value
         else:
-            setattr(self.venv, attr_name, value)
+            for v in self.venvs:
+                setattr(v, attr_name, value)
 
     def env_method(
         self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
     ) -> list[Any]:
         """Call a method per slot. Per-world methods of the slot view (``metrics``, ``state``,
-        ``render``) run per slot; methods of the shared SwarmVectorEnv run once and their
-        result is repeated for every index."""
+        ``render``) run per slot; methods of the shared SwarmVectorEnv run once (per swarm
+        size) and their result is repeated for every index of that size."""
         views = self._target_views(indices)
         if method_name in _OWN:
             return [getattr(v, method_name)(*method_args, **method_kwargs) for v in views]
-        result = getattr(self.venv, method_name)(*method_args, **method_kwargs)
-        return [result for _ in views]
+        results: dict[int, Any] = {}
+        for v in views:
+            if id(v._venv) not in results:
+                results[id(v._venv)] = getattr(v._venv, method_name)(*method_args, **method_kwargs)
+        return [results[id(v._venv)] for v in views]
 
     def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
         """No slot is a gymnasium.Wrapper (there are no per-slot gym envs)."""
@@ -289,7 +411,8 @@ class SwarmVecEnv(VecEnv):
         if world not in self._renderers:
             from swarm_env.render import Renderer
 
-            renderer = Renderer(self.venv.world, world)
+            venv, local = self.locate(world)
+            renderer = Renderer(venv.world, local)
             renderer.reset()
             renderer.record()
             self._renderers[world] = renderer
