@@ -49,9 +49,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from swarm_env.extras import require
 from swarm_env.vector import SwarmVectorEnv
+
+_base = require("stable_baselines3.common.vec_env.base_vec_env", "rl", "agents.sb3 (SwarmVecEnv)")
+VecEnv, VecEnvIndices = _base.VecEnv, _base.VecEnvIndices
 
 __all__ = ["SwarmVecEnv"]
 

@@ -147,6 +147,10 @@ class FormationEnv(ParallelEnv):
                 chosen robot state instead of the scenario's layout (velocities default to
                 zero). Other keys are ignored, as PettingZoo's API checker expects.
         """
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+            raise TypeError(f"seed must be an integer or None, got {seed!r} ({type(seed).__name__})")
+        if seed is not None and seed < 0:
+            raise ValueError(f"seed must be >= 0, got {seed!r}")
         options = dict(options or {})
         if "velocities" in options and "positions" not in options:
             raise ValueError("reset option 'velocities' needs 'positions' too")
@@ -236,14 +240,33 @@ class FormationEnv(ParallelEnv):
         return batch[None]
 
     def state(self) -> np.ndarray:
+        """The global state (positions, velocities, target pose, deformation, time).
+
+        Raises:
+            gymnasium.error.ResetNeeded: before the first ``reset()``.
+        """
+        self._require_reset("state")
         return self.core.state()[0]
 
+    def _require_reset(self, what: str) -> None:
+        if not self._ever_reset:
+            from gymnasium.error import ResetNeeded
+
+            raise ResetNeeded(f"call reset() before {what}(): there is no episode yet")
+
     def render(self):
+        """An (H, W, 3) uint8 frame (``rgb_array``) or a window (``human``; needs a display).
+
+        Raises:
+            gymnasium.error.ResetNeeded: before the first ``reset()``.
+            RuntimeError: ``human`` mode without a display.
+        """
         if self.render_mode is None:
             import gymnasium
 
             gymnasium.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
+        self._require_reset("render")
         if self._renderer is None:
             from swarm_env.render import Renderer
 
@@ -251,7 +274,7 @@ class FormationEnv(ParallelEnv):
             self._renderer.record()
         if self.render_mode == "rgb_array":
             return self._renderer.rgb_array()
-        self._renderer.show()
+        self._renderer.show(fps=self.metadata["render_fps"])  # paced to real time
         return None
 
     def close(self) -> None:

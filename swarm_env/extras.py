@@ -27,6 +27,15 @@ EXTRAS = {
 }
 
 
+# import name -> the distribution pip installs it from, for the message
+_DISTRIBUTIONS = {
+    "PIL": "pillow",
+    "imageio_ffmpeg": "imageio-ffmpeg",
+    "stable_baselines3": "stable-baselines3",
+    "sb3_contrib": "sb3-contrib",
+}
+
+
 class MissingExtraError(ModuleNotFoundError):
     """An optional dependency is missing; the message names the extra that installs it."""
 
@@ -50,6 +59,7 @@ def require(module: str, extra: str, what: str) -> ModuleType:
         return importlib.import_module(module)
     except ModuleNotFoundError as err:
         top = (err.name or module).split(".")[0]
+        dist = _DISTRIBUTIONS.get(top, top)
         raise MissingExtraError(
-            f"{what} needs {top} (the {extra!r} extra): {install_hint(extra)}", name=err.name
+            f"{what} needs {dist} (the {extra!r} extra): {install_hint(extra)}", name=err.name
         ) from err

@@ -38,7 +38,10 @@ from swarm_env.extras import require
 from swarm_env.geometry import unique_vertices
 from swarm_env.world import World
 
-__all__ = ["Renderer", "AnimationWriter", "ANIMATION_FORMATS", "unique_vertices"]
+__all__ = ["Renderer", "AnimationWriter", "ANIMATION_FORMATS", "scale_bar_length", "unique_vertices"]
+
+# SDL video drivers that show nothing; used only when asked for by SDL_VIDEODRIVER
+_HEADLESS_DRIVERS = ("dummy", "offscreen")
 
 # the animation formats AnimationWriter writes, and the module each needs (all in the viz extra)
 ANIMATION_FORMATS = {".gif": "PIL", ".mp4": "imageio_ffmpeg"}
@@ -60,6 +63,17 @@ def _import_pygame() -> Any:
     """pygame, imported on first use, with the install hint if it is missing."""
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     return require("pygame", "viz", "rendering")
+
+
+def scale_bar_length(target: float) -> float:
+    """The largest round length 1, 2 or 5 x 10^k (m) not above ``target`` (> 0)."""
+    if not (np.isfinite(target) and target > 0):
+        raise ValueError(f"scale bar target length must be a positive number of metres, got {target!r}")
+    power = 10.0 ** np.floor(np.log10(target))
+    for step in (5.0, 2.0, 1.0):
+        if step * power <= target * (1 + 1e-12):
+            return float(step * power)
+    return float(power)  # pragma: no cover - 1 x 10^floor(log10) <= target always
 
 
 class Renderer:
@@ -253,7 +267,46 @@ class Renderer:
                 text += f"   a = {w.compression[i]:.3f}"
             label = self._font.render(text, True, TEXT, BACKGROUND)
             surf.blit(label, (6, 6))
+        self._draw_scale_bar(surf, scale)
+        self._draw_key(surf, has_obstacles=bool(self._obstacles))
         return surf
+
+    def _draw_scale_bar(self, surf: Any, scale: float) -> None:
+        """A bar of a round length (1, 2 or 5 x 10^k m, about a fifth of the width), bottom left."""
+        pg = self._pygame
+        metres = scale_bar_length(0.2 * self.width / scale)
+        length = int(round(metres * scale))
+        x0, y = 10, self.height - 12
+        pg.draw.line(surf, TEXT, (x0, y), (x0 + length, y), 2)
+        for x in (x0, x0 + length):
+            pg.draw.line(surf, TEXT, (x, y - 4), (x, y + 1), 2)
+        if self._font is not None:
+            label = self._font.render(f"{metres:g} m", True, TEXT, BACKGROUND)
+            surf.blit(label, (x0 + length + 6, y - label.get_height() // 2))
+
+    def _draw_key(self, surf: Any, has_obstacles: bool) -> None:
+        """The colour key, bottom right: robots inside / outside, the target, obstacles."""
+        if self._font is None:
+            return
+        pg = self._pygame
+        entries = [("robot inside", ROBOT_INSIDE, "dot"), ("robot outside", ROBOT_OUTSIDE, "dot")]
+        entries.append(("target shape", CONTOUR_EDGE, "box"))
+        if has_obstacles:
+            entries.append(("obstacle / wall", OBSTACLE_FILL, "box"))
+        labels = [self._font.render(text, True, TEXT, BACKGROUND) for text, _, _ in entries]
+        line = max(lab.get_height() for lab in labels) + 2
+        width = max(lab.get_width() for lab in labels) + 22
+        x0, y0 = self.width - width - 8, self.height - line * len(entries) - 6
+        for k, ((_, colour, kind), label) in enumerate(zip(entries, labels, strict=True)):
+            y = y0 + k * line
+            cy = y + label.get_height() // 2
+            if kind == "dot":
+                pg.draw.circle(surf, colour, (x0 + 7, cy), 5)
+            else:
+                fill = CONTOUR_FILL if colour == CONTOUR_EDGE else colour
+                pg.draw.rect(surf, fill, (x0 + 1, cy - 5, 12, 10))
+                pg.draw.rect(surf, colour, (x0 + 1, cy - 5, 12, 10), 1)
+            surf.blit(label, (x0 + 20, y))
 
     def rgb_array(self) -> np.ndarray:
         """The current frame, (height, width, 3) uint8, drawn off-screen (no display needed)."""
@@ -276,11 +329,17 @@ class Renderer:
         if self._window is None:
             try:
                 pg.display.init()
+                driver = pg.display.get_driver()
+                asked = os.environ.get("SDL_VIDEODRIVER", "")
+                if driver in _HEADLESS_DRIVERS and driver != asked:
+                    # SDL fell back to a driver that shows nothing: say so instead of drawing nowhere
+                    pg.display.quit()
+                    raise pg.error(f"SDL found no display and fell back to its {driver!r} driver")
                 self._window = pg.display.set_mode((self.width, self.height))
             except pg.error as exc:
                 raise RuntimeError(
                     f"render_mode 'human' needs a display ({exc}); use render_mode 'rgb_array' on a "
-                    "headless machine"
+                    "headless machine (or set SDL_VIDEODRIVER=dummy to draw nowhere on purpose)"
                 ) from exc
             pg.display.set_caption("swarm formation")
             self._clock = pg.time.Clock()
@@ -371,6 +430,7 @@ class AnimationWriter:
         chunks = GifImagePlugin.getdata(image, (0, 0), duration=duration, disposal=1, include_color_table=True)
         for chunk in chunks:
             self._file.write(chunk)
+        self._file.flush()  # on disk as it goes: nothing of the animation is held in memory
 
     def _append_mp4(self, frame: np.ndarray) -> None:
         if self._mp4 is None:

@@ -18,6 +18,7 @@ The reward is the sum of the weighted terms; ``reward_terms`` returns each one.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,8 +46,13 @@ class RewardWeights:
     @classmethod
     def from_dict(cls, weights: dict[str, float] | None) -> RewardWeights:
         """Defaults with ``weights`` overriding; unknown names raise ValueError listing the valid ones."""
-        weights = dict(weights or {})
         valid = [f.name for f in dataclasses.fields(cls)]
+        if weights is not None and not isinstance(weights, Mapping):
+            raise TypeError(
+                f"reward_weights must be a dict of weights, e.g. {{\"collision\": 30}}, got {weights!r} "
+                f"({type(weights).__name__}); valid names: {valid}"
+            )
+        weights = dict(weights or {})
         unknown = sorted(set(weights) - set(valid))
         if unknown:
             raise ValueError(f"unknown reward weight(s) {unknown}; valid: {valid}")

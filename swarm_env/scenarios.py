@@ -37,7 +37,7 @@ import numpy as np
 from swarm_env import geometry
 from swarm_env.controller import Variants
 from swarm_env.forces import ForceParams
-from swarm_env.shapes import make_shape
+from swarm_env.shapes import circumradius, make_shape
 from swarm_env.world import Channel, ContourController, RobotParams, TargetMotion, WorldConfig
 
 __all__ = ["Layout", "Scenario", "SCENARIOS", "register", "make_scenario", "scenario_names"]
@@ -314,20 +314,27 @@ _ROBOT_FIELDS = tuple(f.name for f in dataclasses.fields(RobotParams))
 
 def override_names() -> list[str]:
     """Every keyword ``make_scenario`` accepts."""
-    return sorted(set(_SCENARIO_FIELDS) | set(_FORCE_FIELDS) | set(_ROBOT_FIELDS) | {"max_cycles"})
+    return sorted(set(_SCENARIO_FIELDS) | set(_FORCE_FIELDS) | set(_ROBOT_FIELDS) | {"max_cycles", "origin"})
 
 
 def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scenario:
     """A registered scenario (or the given one) with overrides applied.
 
     Overrides are Scenario fields (num_robots, shape, radius, shape_choices, radius_range,
-    obstacles, horizon, dt, ...), ForceParams fields (k_a, beta_r, R_s, ...), RobotParams fields (mass, v_max, ...) or
-    ``max_cycles`` (steps; sets horizon = max_cycles * dt).
+    obstacles, horizon, dt, ...), ForceParams fields (k_a, beta_r, R_s, ...), RobotParams
+    fields (mass, v_max, ...), ``max_cycles`` (steps; sets horizon = max_cycles * dt; give it
+    or ``horizon``, not both) and ``origin`` ((x, y) m: where the target frame starts,
+    replacing the motion's origin).
+
+    ``shape`` is a registered name (sized by ``radius``) or vertices (M, 2) in the target
+    frame, in metres (see ``swarm_env.shapes``): vertices are used as given, ``radius``
+    becomes their circumradius, and giving ``radius`` too raises.
 
     Raises:
         ValueError: unknown scenario or override name (the message lists the valid ones);
-            ``shape`` with ``shape_choices`` or ``radius`` with ``radius_range``; an invalid
-            value (named in the message).
+            ``shape`` with ``shape_choices`` or ``radius`` with ``radius_range``; ``horizon``
+            with ``max_cycles``; ``radius`` with vertex ``shape``; a bad ``origin``; an
+            invalid value (named in the message).
     """
     if isinstance(scenario, Scenario):
         base = scenario
@@ -349,6 +356,17 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
     force = {k: overrides.pop(k) for k in list(overrides) if k in _FORCE_FIELDS}
     robot = {k: overrides.pop(k) for k in list(overrides) if k in _ROBOT_FIELDS}
     max_cycles = overrides.pop("max_cycles", None)
+    if max_cycles is not None and "horizon" in overrides:
+        raise ValueError(
+            f"give horizon (seconds) or max_cycles (steps), not both: horizon={overrides['horizon']!r}, "
+            f"max_cycles={max_cycles!r}"
+        )
+    if "origin" in overrides:
+        origin = np.asarray(overrides.pop("origin"), dtype=np.float64)
+        if origin.shape != (2,) or not np.isfinite(origin).all():
+            raise ValueError(f"origin must be a finite (x, y) in metres, got {origin.tolist()!r}")
+        motion = overrides.get("motion", base.motion)
+        overrides["motion"] = dataclasses.replace(motion, origin=(float(origin[0]), float(origin[1])))
     if force:
         overrides["params"] = overrides.get("params", base.params).replace(**force)
     if robot:
@@ -356,7 +374,14 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
     if "obstacles" in overrides:
         overrides["obstacles"] = tuple(np.asarray(o, dtype=np.float64) for o in overrides["obstacles"])
     if "shape" in overrides and not isinstance(overrides["shape"], str):
-        overrides["shape"] = tuple(map(tuple, np.asarray(overrides["shape"], dtype=np.float64)))
+        if "radius" in overrides:
+            raise ValueError(
+                f"radius={overrides['radius']!r} does not apply to shape= vertices (they are metres in the "
+                "target frame, used as given): scale the vertices, or drop radius"
+            )
+        vertices = make_shape(np.asarray(overrides["shape"], dtype=np.float64))
+        overrides["shape"] = tuple(map(tuple, vertices))
+        overrides["radius"] = circumradius(vertices)
         overrides.setdefault("schedule", ())
     elif "shape" in overrides:
         overrides.setdefault("schedule", ())

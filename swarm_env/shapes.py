@@ -8,6 +8,14 @@ the +y' axis, so a triangle points along the direction of motion (section 3.3).
 area or a self-intersecting outline raises ``ValueError``; a clockwise outline is
 **reoriented** (reversed) to counter-clockwise rather than rejected.
 
+User vertices (``shape=[[x', y'], ...]``) are in the **target frame**, in metres: relative to
+the target's origin (where the scenario's motion -- or the ``origin=(x, y)`` override of
+``make_scenario`` -- places it), with y' along the target's heading (+y for a static target).
+They are used as given: ``radius`` sizes named shapes only, and giving both ``shape=``
+vertices and ``radius=`` to ``make_scenario`` raises (scale the vertices yourself);
+the scenario's radius then becomes the vertices' circumradius about the frame origin
+(``circumradius(vertices)``), which sets the observation's distance scale.
+
 | name       | factory                               |
 |------------|---------------------------------------|
 | triangle   | ``regular_polygon(3, radius)``        |
@@ -37,6 +45,7 @@ __all__ = [
     "rectangle",
     "polygon",
     "make_shape",
+    "circumradius",
 ]
 
 
@@ -126,8 +135,16 @@ SHAPES: dict[str, Callable[[float], np.ndarray]] = {
 }
 
 
+def circumradius(vertices: np.ndarray) -> float:
+    """The largest distance of a vertex from the shape frame's origin (m): for the named shapes
+    the ``radius`` they were made with."""
+    v = np.asarray(vertices, dtype=np.float64)
+    return float(np.sqrt((v**2).sum(axis=-1)).max())
+
+
 def make_shape(shape: str | object, radius: float = 1.0) -> np.ndarray:
-    """A registered shape name sized by ``radius``, or user vertices (used as given, validated).
+    """A registered shape name sized by ``radius``, or user vertices in the target frame (metres,
+    used as given and validated; ``radius`` does not apply to them).
 
     Raises:
         ValueError: an unknown name (the message lists the registered ones) or an invalid polygon.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import imageio.v2 as imageio
 import pytest
 
@@ -33,7 +35,10 @@ def test_render_writes_an_animation(tmp_path, capsys):
 
 
 def test_unknown_override_is_reported_with_the_valid_names(capsys):
-    assert main(["evaluate", "--scenario", "transition", "--seeds", "1", "--set", "radiuss=3", "--no-progress"]) == 2
+    assert (
+        main(["evaluate", "--scenario", "transition", "--seeds", "1", "--set", "radiuss=3", "--no-progress"])
+        == 2
+    )
     err = capsys.readouterr().err
     assert "did you mean 'radius'?" in err and "valid:" in err
 
@@ -54,3 +59,105 @@ def test_demo_prints_the_metrics_table_and_writes_a_figure(tmp_path, capsys):
     # the paper's contrast: eq. 40 leaves nobody at the triangle, eq. 41 brings robots in
     assert lines[0].split()[2] == "0.00" and float(lines[1].split()[2]) > 0.2
     assert (tmp_path / "demo_obstacles_escape.png").stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------- a trained run on the CLI
+def test_evaluate_a_run_without_scenario_uses_the_scenario_it_was_trained_on(obstacles_run, tmp_path, capsys):
+    out = tmp_path / "eval"
+    assert (
+        main(["evaluate", "--policy", str(obstacles_run), "--seeds", "2", "--no-progress", "--out", str(out)])
+        == 0
+    )
+    printed = capsys.readouterr()
+    assert printed.out.splitlines()[0] == f"obstacles | {obstacles_run}"
+    assert "scenario 'obstacles'" in printed.err
+    saved = json.loads(next(out.glob("*.json")).read_text())
+    assert saved["scenario"] == "obstacles"
+    assert saved["env_kwargs"] == {"residual": True, "residual_scale": 0.3, "num_robots": 3, "max_cycles": 20}
+    assert all(row["time"] == pytest.approx(1.0) for row in saved["per_seed"])  # the run's max_cycles
+
+
+def test_render_a_run_without_scenario_uses_its_scenario_and_options(obstacles_run, tmp_path, capsys):
+    out = tmp_path / "run.gif"
+    argv = [
+        "render",
+        "--policy",
+        str(obstacles_run / "model.zip"),
+        "--every",
+        "5",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    assert main(argv) == 0
+    assert "scenario 'obstacles'" in capsys.readouterr().out
+    frames = imageio.mimread(out)
+    assert len(frames) == 1 + 20 // 5  # the run's 20 steps, not channel's 6400
+
+
+def test_explicit_options_win_and_contradictions_are_errors(obstacles_run, tmp_path, capsys):
+    out = tmp_path / "run.gif"
+    argv = ["render", "--policy", str(obstacles_run), "--max-cycles", "10", "--every", "5", "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    assert len(imageio.mimread(out)) == 3
+    capsys.readouterr()
+    assert main(["evaluate", "--policy", str(obstacles_run), "--seeds", "1", "--set", "residual=false"]) == 2
+    assert "contradicts" in capsys.readouterr().err
+    assert (
+        main(["evaluate", "--policy", str(obstacles_run), "--seeds", "1", "--set", "num_obstacle_points=2"])
+        == 2
+    )
+    assert "features per robot" in capsys.readouterr().err
+    code = main(
+        [
+            "evaluate",
+            "--policy",
+            str(obstacles_run),
+            "--scenario",
+            "transition",
+            "--seeds",
+            "1",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    captured = capsys.readouterr()
+    assert captured.out.startswith(f"transition | {obstacles_run}")
+    assert "swarm-env: warning: the policy was trained on scenario 'obstacles'" in captured.err
+
+
+# ---------------------------------------------------------------- one --set grammar
+def test_set_takes_several_items_or_repeats_and_json_values(capsys, tmp_path):
+    from agents.train import parse_args
+
+    items = ["residual=True", 'reward_weights={"collision": 30}', "max_cycles=20", "num_robots=3"]
+    one = parse_args(["--set", *items]).overrides
+    repeated = parse_args([arg for item in items for arg in ("--set", item)]).overrides
+    assert (
+        one
+        == repeated
+        == {"residual": True, "reward_weights": {"collision": 30}, "max_cycles": 20, "num_robots": 3}
+    )
+    for k, argv in enumerate(
+        (["--set", "max_cycles=5", "num_robots=3"], ["--set", "max_cycles=5", "--set", "num_robots=3"])
+    ):
+        out = tmp_path / str(k)
+        assert (
+            main(
+                [
+                    "evaluate",
+                    "--scenario",
+                    "transition",
+                    "--seeds",
+                    "1",
+                    "--no-progress",
+                    "--out",
+                    str(out),
+                    *argv,
+                ]
+            )
+            == 0
+        )
+        saved = json.loads(next(out.glob("*.json")).read_text())
+        assert saved["env_kwargs"] == {"max_cycles": 5, "num_robots": 3}
+        assert saved["per_seed"][0]["time"] == pytest.approx(0.25)

@@ -9,6 +9,7 @@ pytest.importorskip("pygame")
 
 from swarm_env.controller import potential_field_force  # noqa: E402
 from swarm_env.render import (  # noqa: E402
+    OBSTACLE_FILL,
     ROBOT_INSIDE,
     ROBOT_OUTSIDE,
     Renderer,
@@ -176,3 +177,69 @@ def test_show_and_close_with_a_dummy_display(monkeypatch):
     r.close()
     r.close()  # closing twice is harmless
     assert r.rgb_array().shape == (100, 120, 3)  # still draws off-screen after close
+
+
+# ---------------------------------------------------------------- animations, key, headless
+def test_animation_writer_streams_a_gif_frame_by_frame(tmp_path):
+    import imageio.v2 as imageio
+
+    from swarm_env.render import AnimationWriter
+
+    frames = [np.full((40, 60, 3), (20 * k, 100, 200), np.uint8) for k in range(5)]
+    path = tmp_path / "a.gif"
+    with AnimationWriter(path, fps=10) as writer:
+        for k, frame in enumerate(frames):
+            writer.append(frame)
+            assert writer.frames == k + 1
+            assert path.stat().st_size > 0  # written as it goes, not at the end
+    back = imageio.mimread(path)
+    assert len(back) == 5
+    for a, b in zip(back, frames, strict=True):
+        assert np.array_equal(a[..., :3], b)
+
+
+def test_animation_writer_checks_format_and_writer_before_anything(tmp_path, monkeypatch):
+    import sys
+
+    from swarm_env.extras import MissingExtraError
+    from swarm_env.render import AnimationWriter
+
+    with pytest.raises(ValueError, match=r"animation formats are \['.gif', '.mp4'\]"):
+        AnimationWriter(tmp_path / "a.avi")
+    with pytest.raises(ValueError, match="fps must be a positive"):
+        AnimationWriter(tmp_path / "a.gif", fps=0)
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    with pytest.raises(MissingExtraError, match=r'imageio-ffmpeg .*pip install "swarm-formation-env\[viz\]"'):
+        AnimationWriter(tmp_path / "a.mp4")
+    assert not list(tmp_path.iterdir())
+
+
+def test_scale_bar_lengths_are_round():
+    from swarm_env.render import scale_bar_length
+
+    assert [scale_bar_length(x) for x in (0.7, 1.0, 3.3, 19.9, 20.0, 49, 120)] == [0.5, 1, 2, 10, 20, 20, 100]
+    with pytest.raises(ValueError):
+        scale_bar_length(0.0)
+
+
+def test_frames_carry_a_scale_bar_and_a_colour_key():
+    sc, w = _world("obstacles")
+    r = Renderer(w, width=320, height=320, trail_length=0)
+    r.reset()
+    frame = r.rgb_array()
+    bottom = frame[-80:]
+    # the key's swatches use the robot colours and the obstacle gray, the bar is text-coloured
+    for colour in (ROBOT_INSIDE, ROBOT_OUTSIDE, OBSTACLE_FILL):
+        assert np.all(bottom == colour, axis=-1).any(), colour
+    assert np.all(frame[-20:, :60] == (20, 20, 20), axis=-1).sum() > 20
+
+
+def test_human_mode_without_a_display_raises(monkeypatch):
+    monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    _, w = _world("transition")
+    r = Renderer(w, width=60, height=60)
+    r.reset()
+    with pytest.raises(RuntimeError, match="needs a display"):
+        r.show()

@@ -1,0 +1,112 @@
+"""User errors on the command line: one line on stderr, ``swarm-env: error: ...``, exit status 2.
+
+Driven as a user drives it: a subprocess running ``swarm-env``'s entry point. Missing extras
+are simulated by blocking their import (``sys.modules[name] = None``) before the CLI runs.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+RUN = "import sys\n{block}from agents.cli import main\nsys.exit(main({argv!r}))\n"
+
+
+def swarm_env(*argv: str, block: tuple[str, ...] = (), cwd=None) -> subprocess.CompletedProcess:
+    prelude = "".join(f"sys.modules[{m!r}] = None\n" for m in block)
+    code = RUN.format(block=prelude, argv=list(argv))
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def one_line_error(proc: subprocess.CompletedProcess) -> str:
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("swarm-env: error: ")
+    assert "Traceback" not in proc.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (
+            ("evaluate", "--scenario", "obstacle", "--seeds", "1"),
+            "unknown scenario 'obstacle'; did you mean 'obstacles'?",
+        ),
+        (("evaluate", "--set", "radiuss=3", "--seeds", "1"), "did you mean 'radius'?"),
+        (("evaluate", "--policy", "potential-feld", "--seeds", "1"), "did you mean 'potential-field'?"),
+        (
+            ("evaluate", "--policy", "runs/nothing/model.zip"),
+            "no run folder or model file at runs/nothing/model.zip",
+        ),
+        (("evaluate", "--seeds", "0"), "--seeds must be >= 1"),
+        (("evaluate", "--variant", "modifed"), "invalid choice: 'modifed'"),
+        (("evaluate", "--set", "radius"), "--set expects key=value"),
+        (("evaluate", "--set", "radius=1", "radius=2"), "'radius' is given twice"),
+        (("render", "--scenario", "chanel", "--out", "x.gif"), "did you mean 'channel'?"),
+        (("render", "--out", "x.avi"), "the animation formats are ['.gif', '.mp4']"),
+        (("render", "--max-cycles", "2", "--set", "horizon=3"), "horizon"),
+        (("frobnicate",), "invalid choice: 'frobnicate'"),
+    ],
+)
+def test_user_errors_are_one_line_with_exit_status_2(argv, expected, tmp_path):
+    line = one_line_error(swarm_env(*argv, cwd=tmp_path))
+    assert expected in line
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize(
+    ("argv", "block", "extra"),
+    [
+        (("render", "--max-cycles", "2", "--out", "x.gif"), ("PIL",), "viz"),
+        (("train", "--timesteps", "10"), ("torch",), "rl"),
+    ],
+)
+def test_a_missing_extra_names_the_extra_in_both_spellings(argv, block, extra, tmp_path):
+    line = one_line_error(swarm_env(*argv, block=block, cwd=tmp_path))
+    assert f'pip install "swarm-formation-env[{extra}]"' in line
+    assert f'pip install -e ".[{extra}]"' in line
+
+
+def test_importing_the_sb3_bridge_without_sb3_says_which_extra():
+    code = "import sys\nsys.modules['stable_baselines3'] = None\nimport agents.sb3\n"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    last = proc.stderr.strip().splitlines()[-1]
+    assert "MissingExtraError" in last and 'pip install "swarm-formation-env[rl]"' in last
+
+
+def test_core_only_install_runs_the_readme_snippet_and_hints_at_the_rest():
+    """With every extra blocked, the README's Python snippet runs, and the demo says what the
+    figure would need instead of failing."""
+    extras = (
+        "matplotlib",
+        "imageio",
+        "PIL",
+        "pygame",
+        "torch",
+        "stable_baselines3",
+        "tensorboard",
+        "tqdm",
+        "rich",
+    )
+    code = (
+        "import sys\n"
+        + "".join(f"sys.modules[{m!r}] = None\n" for m in extras)
+        + (
+            "from swarm_env import formation_v0\n"
+            "from baselines import PotentialFieldPolicy\n"
+            "env = formation_v0.parallel_env(scenario='convergence', shape='pentagon', repulsion='field', max_cycles=5)\n"
+            "policy = PotentialFieldPolicy(env)\n"
+            "obs, infos = env.reset(seed=0)\n"
+            "while env.agents:\n"
+            "    obs, rewards, terminations, truncations, infos = env.step(policy(obs))\n"
+            "print(env.unwrapped.metrics()['time'])\n"
+        )
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "0.25"
