@@ -106,11 +106,14 @@ def test_shape_override_replaces_a_schedule_and_accepts_vertices():
     tr = make_scenario("transition", shape="pentagon")
     assert len(tr.shape_vertices()) == 1
     verts = [[0.0, 0.0], [0.0, 20.0], [30.0, 0.0]]  # clockwise: reoriented
-    sc = make_scenario("transition", shape=verts, radius=999.0)
+    sc = make_scenario("transition", shape=verts)
     (t0, v), *rest = sc.shape_vertices()
     assert t0 == 0.0 and not rest
     assert geometry.signed_area(v) > 0
     assert sorted(map(tuple, v)) == sorted(map(tuple, verts))  # used as given, not scaled
+    assert sc.radius == pytest.approx(30.0)  # their circumradius about the frame origin
+    with pytest.raises(ValueError, match="radius=999.0 does not apply to shape= vertices"):
+        make_scenario("transition", shape=verts, radius=999.0)
     with pytest.raises(ValueError, match="not simple"):
         make_scenario("convergence", shape=[[0, 0], [1, 1], [1, 0], [0, 1]])
     with pytest.raises(ValueError, match="unknown shape"):
