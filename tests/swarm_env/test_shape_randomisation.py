@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test
+from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from swarm_env import formation_v0, geometry
 from swarm_env.core import SwarmCore, make_config
@@ -133,6 +133,7 @@ def test_the_controller_drives_each_world_into_its_own_shape():
         ]
         assert own.mean() >= 0.75, (e, draws[e], own.mean())
         assert np.array_equal(own, venv.world.inside[e])
+        assert venv.metrics(e)["inside_fraction"] == own.mean()  # metrics follow it too
 
 
 def test_observations_are_scale_free_with_the_worlds_own_radius():
@@ -180,8 +181,19 @@ def test_radius_range_alone_keeps_the_scenarios_shape():
     assert len(set(venv.world.radius.tolist())) == 4
 
 
-def test_the_parallel_env_passes_pettingzoos_api_test_with_random_targets():
+def test_the_parallel_env_passes_pettingzoos_api_and_seed_tests_with_random_targets():
     parallel_api_test(formation_v0.parallel_env("convergence", max_cycles=30, **RANDOM), num_cycles=40)
+    parallel_seed_test(lambda: formation_v0.parallel_env("convergence", max_cycles=30, **RANDOM))
+
+
+def test_a_scenario_built_directly_normalises_the_choices():
+    from swarm_env.scenarios import make_scenario
+
+    a = make_scenario("convergence", shape_choices=["star", np.array(TRI)], radius_range=[10, 20])
+    b = make_scenario("convergence", shape_choices=("star", TRI), radius_range=(10.0, 20.0))
+    assert a == b and hash(a) == hash(b)
+    assert a.shape_choices == ("star", tuple(map(tuple, TRI))) and a.radius_range == (10.0, 20.0)
+    assert a.shape_labels() == ["star", "custom_1"]
 
 
 @pytest.mark.parametrize(
