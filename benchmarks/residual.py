@@ -238,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "results.md").write_text(_markdown(summary))
 
     # ---- learning curves from the periodic evaluations (same eval seeds for both arms)
-    from swarm_env.plots import plot_learning_curves
+    from agents.plots import plot_learning_curves
 
     baseline_eval = evaluate_metrics("zero", range(10_000, 10_000 + opts.eval_worlds), SCENARIO, **env_a)
     for metric, path, ylabel in (

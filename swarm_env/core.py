@@ -159,7 +159,6 @@ class SwarmCore:
         self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
         self._last_schedule_time = float(self.world.shape_times[-1])
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
-        self._diagonal = np.arange(self.num_robots)
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
             lo, hi = sc.radius_range
             self.world.reset(
@@ -363,13 +362,7 @@ class SwarmCore:
 
     def _joint(self, w: World) -> dict[str, np.ndarray]:
         nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
-        px, py = w.positions[..., 0], w.positions[..., 1]
-        dx = px[:, :, None] - px[:, None, :]
-        dy = py[:, :, None] - py[:, None, :]
-        d = dx * dx
-        d += dy * dy
-        np.sqrt(d, out=d)
-        d[:, self._diagonal, self._diagonal] = np.inf  # (E, N, N), as World.pairwise_distances
+        d = geometry.pairwise_distances(w.positions)  # (E, N, N), inf on the diagonal
         force = potential_field_force(w, self.scenario.params, self.variants)
         return {
             "nearest_contour": nearest,

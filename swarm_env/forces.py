@@ -42,7 +42,6 @@ __all__ = [
     "member_repulsion",
     "obstacle_repulsion",
     "limit_norm",
-    "contour_offsets",
     "ATTRACTION_VARIANTS",
     "REPULSION_VARIANTS",
     "OBSTACLE_VARIANTS",
@@ -181,8 +180,7 @@ def _inside_flags(inside: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 # --------------------------------------------------------------------------- magnitudes m(d)
 # Each integrand is w_k m(||z_k - p||) unit(+-(z_k - p)). A magnitude callback writes m(d) into
 # ``out`` for a block of distances ``d`` (rows = robots, columns = samples), using ``tmp`` as
-# scratch; ``rows`` are the world indices of the block's robots. The same callbacks serve the
-# public functions and the ``*_from_offsets`` helpers, so each equation is written once.
+# scratch; ``rows`` are the world indices of the block's robots.
 
 
 def _attraction_magnitude(params: ForceParams, variant: str):
@@ -322,44 +320,6 @@ def _contour_sum(p, z, w, select, magnitude) -> np.ndarray:
     return out
 
 
-def contour_offsets(positions: np.ndarray, points: np.ndarray):
-    """dx, dy = z_k - p_i and the distances ||z_k - p_i||, each (E, N, K).
-
-    positions (E, N, 2); points (Ez, K, 2) with Ez in {1, E}.
-    """
-    dx = points[:, None, :, 0] - positions[:, :, None, 0]
-    dy = points[:, None, :, 1] - positions[:, :, None, 1]
-    return dx, dy, np.sqrt(dx * dx + dy * dy)
-
-
-def _sum_from_offsets(dx, dy, dist, weights, magnitude) -> np.ndarray:
-    """SUM_k w_k m(d_k) (dx_k, dy_k) / d_k from full (E, N, K) offsets -> (E, N, 2)."""
-    E, N, K = dist.shape
-    w = np.asarray(weights, dtype=np.float64)
-    w = w[None] if w.ndim == 1 else w
-    rows = np.repeat(np.arange(E) if w.shape[0] > 1 else np.zeros(E, dtype=np.intp), N)
-    D = np.ascontiguousarray(dist, dtype=np.float64).reshape(E * N, K)
-    W = np.repeat(w, N, axis=0) if w.shape[0] > 1 else w
-    coef, tmp = np.empty_like(D), np.empty_like(D)
-    _coefficients(D, W, magnitude, coef, tmp, rows)
-    coef = coef.reshape(E, N, K)
-    return np.stack([np.einsum("enk,enk->en", coef, dx), np.einsum("enk,enk->en", coef, dy)], -1)
-
-
-def attraction_from_offsets(dx, dy, dist, weights, inside, params: ForceParams, variant: str):
-    """Eq. 8 / eq. 45 given precomputed offsets z - p (see ``shape_attraction``)."""
-    total = _sum_from_offsets(dx, dy, dist, weights, _attraction_magnitude(params, variant))
-    return np.where(_inside_flags(inside, dist.shape[:2])[..., None], 0.0, total)
-
-
-def repulsion_from_offsets(dx, dy, dist, weights, inside, params: ForceParams, variant: str):
-    """Eq. 9 / "field" given precomputed offsets z - p (see ``shape_repulsion``)."""
-    w = np.asarray(weights, dtype=np.float64)
-    w = w[None] if w.ndim == 1 else w
-    total = -_sum_from_offsets(dx, dy, dist, w, _repulsion_magnitude(params, variant, w))
-    return np.where(_inside_flags(inside, dist.shape[:2])[..., None], total, 0.0)
-
-
 def shape_attraction(
     positions: np.ndarray,
     points: np.ndarray,
@@ -475,13 +435,6 @@ def _escape(basic: np.ndarray, variant: str) -> np.ndarray:
     if variant == "basic":
         return basic
     return np.stack([basic[..., 0] + 0.5 * basic[..., 1], basic[..., 1] - 0.5 * basic[..., 0]], -1)
-
-
-def obstacle_from_offsets(dx, dy, dist, weights, params: ForceParams, variant: str):
-    """Eqs. 39-41 given precomputed offsets z - p (see ``obstacle_repulsion``)."""
-    _check_variant(variant, OBSTACLE_VARIANTS, "obstacle")
-    basic = -_sum_from_offsets(dx, dy, dist, weights, _obstacle_magnitude(params))
-    return _escape(basic, variant)
 
 
 def obstacle_repulsion(

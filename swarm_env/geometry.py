@@ -30,6 +30,7 @@ __all__ = [
     "sample_contour",
     "sample_tangents",
     "contour_centroid",
+    "pairwise_distances",
     "points_in_polygon",
     "nearest_on_contour",
     "signed_distance",
@@ -166,6 +167,23 @@ def sample_tangents(vertices: np.ndarray, num_points: int) -> np.ndarray:
     s = np.arange(k) * (cum[-1] / k)
     idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
     return edges[idx] / np.where(seg[idx] > 0, seg[idx], 1.0)[:, None]
+
+
+def pairwise_distances(points: np.ndarray) -> np.ndarray:
+    """Distances between every two points of a set, inf on the diagonal: (..., N, 2) -> (..., N, N).
+
+    The one implementation of the robots' pair distances (collisions, metrics, observations'
+    neighbours, the nearest-neighbour spacing of the experiments)."""
+    p = np.asarray(points, dtype=np.float64)
+    px, py = p[..., 0], p[..., 1]
+    dx = px[..., :, None] - px[..., None, :]
+    dy = py[..., :, None] - py[..., None, :]
+    d = dx * dx
+    d += dy * dy
+    np.sqrt(d, out=d)
+    n = p.shape[-2]
+    d[..., np.arange(n), np.arange(n)] = np.inf
+    return d
 
 
 def contour_centroid(points: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@
 | ``plot_force_along_path``| Figs. 3b, 3d, 8b    | force magnitudes over time along one robot's path    |
 | ``plot_force_profile``   | Fig. 4              | a force component across the contour                 |
 | ``plot_compression``     | Fig. 9d             | compression a, stretch b and a * b over time         |
-| ``plot_learning_curves`` | --                  | RL training curves (mean and spread over seeds)      |
+| ``draw_trajectories``    | Figs. 6-9           | the same on an axes of your own (grids of panels)    |
 
 Every function builds a ``matplotlib.figure.Figure`` directly (no pyplot, so no GUI backend
 and no global state), returns it, and saves it when ``path`` is given. Saved images are
@@ -27,11 +27,15 @@ __all__ = [
     "plot_force_along_path",
     "plot_force_profile",
     "plot_compression",
-    "plot_learning_curves",
+    "draw_trajectories",
+    "PATH_COLOURS",
+    "new_figure",
+    "finish_figure",
+    "as_series",
 ]
 
 _VIZ_HINT = "pip install swarm-formation-env[viz]"
-_PATH_COLOURS = (
+PATH_COLOURS: tuple[str, ...] = (  # one colour per robot, cycled (matplotlib's tab10)
     "#1f77b4",
     "#ff7f0e",
     "#2ca02c",
@@ -45,7 +49,8 @@ _PATH_COLOURS = (
 )
 
 
-def _figure(figsize: tuple[float, float], dpi: float) -> Any:
+def new_figure(figsize: tuple[float, float], dpi: float) -> Any:
+    """An empty headless Figure (constrained layout); ImportError naming the extra without matplotlib."""
     try:
         from matplotlib.figure import Figure
     except ImportError as exc:  # pragma: no cover - depends on the installation
@@ -54,7 +59,8 @@ def _figure(figsize: tuple[float, float], dpi: float) -> Any:
     return fig
 
 
-def _finish(fig: Any, path: str | Path | None) -> Any:
+def finish_figure(fig: Any, path: str | Path | None) -> Any:
+    """Save ``fig`` to ``path`` (parents created) at its own dpi when given; returns ``fig``."""
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -85,12 +91,102 @@ def _polygon_list(polygons: Any) -> list[Any]:
     return items
 
 
-def _series(name: str, values: Any, length: int | None = None) -> np.ndarray:
+def as_series(name: str, values: Any, length: int | None = None) -> np.ndarray:
+    """``values`` as a 1-D float64 array (of ``length`` when given); ValueError naming ``name``."""
     a = np.asarray(values, dtype=np.float64)
     if a.ndim != 1 or (length is not None and len(a) != length):
         want = f"({length},)" if length is not None else "1-D"
         raise ValueError(f"{name} must have shape {want}, got {a.shape}")
     return a
+
+
+def draw_trajectories(
+    ax: Any,
+    trajectories: np.ndarray,
+    contour_vertices: np.ndarray | Sequence[np.ndarray],
+    obstacles: Sequence[np.ndarray] = (),
+    *,
+    title: str = "",
+    contour_labels: Sequence[str] | None = None,
+    inside: np.ndarray | None = None,
+    compact: bool = False,
+) -> Any:
+    """Draw robot paths on one matplotlib axes, in the style of the paper's Figs. 6-9.
+
+    The building block of :func:`plot_trajectories`, for grids of panels (``swarm-env
+    reproduce``'s Fig. 6) and for the CLI's demo. Paths are coloured by robot with
+    ``PATH_COLOURS``; starts are black dots, ends crosses (red for robots ending outside).
+
+    Args:
+        ax: a matplotlib Axes.
+        trajectories: (T, N, 2) world-frame positions over time.
+        contour_vertices: the target contour (M, 2), or a list of them; the first solid (the
+            final target), any others dashed. Padding repeats are dropped.
+        obstacles: polygons (M, 2) drawn filled gray (channel walls included).
+        title: axes title.
+        contour_labels: legend names for the contours, same length as the list.
+        inside: optional (N,) bool, final inside flags.
+        compact: thinner lines, smaller markers, no axis labels and no legend (small panels).
+
+    Returns:
+        ``ax``.
+    """
+    traj = np.asarray(trajectories, dtype=np.float64)
+    if traj.ndim != 3 or traj.shape[2] != 2 or len(traj) < 1:
+        raise ValueError(f"trajectories must have shape (T, N, 2) with T >= 1, got {traj.shape}")
+    contours = [_polygon(c, f"contour_vertices[{k}]") for k, c in enumerate(_polygon_list(contour_vertices))]
+    if contour_labels is not None and len(contour_labels) != len(contours):
+        raise ValueError(f"contour_labels has {len(contour_labels)} names for {len(contours)} contours")
+    N = traj.shape[1]
+    end_colour = np.array(["tab:blue"] * N, dtype=object)
+    if inside is not None:
+        inside = np.asarray(inside, dtype=bool)
+        if inside.shape != (N,):
+            raise ValueError(f"inside must have shape ({N},), got {inside.shape}")
+        end_colour[~inside] = "tab:red"
+    scale = 0.85 if compact else 1.0
+    for k, obs in enumerate(obstacles):
+        o = _polygon(obs, f"obstacles[{k}]")
+        ax.fill(o[:, 0], o[:, 1], color="0.6", ec="0.35", lw=0.8, zorder=1)
+    for k, c in enumerate(contours):
+        label = contour_labels[k] if contour_labels is not None else None
+        style = (
+            {"color": "k", "lw": 1.6 * scale, "ls": "-"}
+            if k == 0
+            else {"color": "0.45", "lw": scale, "ls": "--"}
+        )
+        ax.plot(c[:, 0], c[:, 1], zorder=2, label=label, **style)
+    for n in range(N):
+        colour = PATH_COLOURS[n % len(PATH_COLOURS)]
+        ax.plot(
+            traj[:, n, 0],
+            traj[:, n, 1],
+            color=colour,
+            lw=0.8 * (0.75 if compact else 1.0),
+            alpha=0.85,
+            zorder=3,
+        )
+    ax.scatter(traj[0, :, 0], traj[0, :, 1], s=6 if compact else 14, c="k", zorder=4, label="start")
+    ax.scatter(
+        traj[-1, :, 0],
+        traj[-1, :, 1],
+        s=16 if compact else 30,
+        marker="x",
+        c=list(end_colour),
+        zorder=5,
+        label="end",
+    )
+    ax.set_aspect("equal", adjustable="datalim")
+    if title:
+        ax.set_title(title, fontsize="small" if compact else None)
+    if compact:
+        ax.tick_params(labelsize="x-small")
+    else:
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(loc="best", fontsize="small", framealpha=0.8)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    return ax
 
 
 def plot_trajectories(
@@ -105,19 +201,13 @@ def plot_trajectories(
     figsize: tuple[float, float] = (6.0, 6.0),
     dpi: float = 100,
 ) -> Any:
-    """Robot paths as in the paper's Figs. 6-9.
+    """Robot paths as in the paper's Figs. 6-9, as a figure of one axes (see
+    :func:`draw_trajectories` for the arguments and for drawing on your own axes).
 
     Args:
-        trajectories: (T, N, 2) world-frame positions over time.
-        contour_vertices: the target contour (M, 2), or a list of them. The first is drawn
-            solid (the target the swarm ends in: pass the final contour first), any others
-            dashed (e.g. the initial contour, or earlier shapes of a transition). Padding
-            repeats are dropped.
-        obstacles: polygons (M, 2) drawn filled gray (channel walls included).
-        title: axes title.
+        trajectories, contour_vertices, obstacles, title, contour_labels, inside: as in
+            :func:`draw_trajectories`.
         path: save the figure here (PNG, PDF, ... by extension) when given.
-        contour_labels: legend names for the contours, same length as the list.
-        inside: optional (N,) bool, final inside flags; robots ending outside get red crosses.
         figsize, dpi: figure size in inches and resolution.
 
     Returns:
@@ -126,38 +216,17 @@ def plot_trajectories(
     traj = np.asarray(trajectories, dtype=np.float64)
     if traj.ndim != 3 or traj.shape[2] != 2 or len(traj) < 1:
         raise ValueError(f"trajectories must have shape (T, N, 2) with T >= 1, got {traj.shape}")
-    contours = [_polygon(c, f"contour_vertices[{k}]") for k, c in enumerate(_polygon_list(contour_vertices))]
-    if contour_labels is not None and len(contour_labels) != len(contours):
-        raise ValueError(f"contour_labels has {len(contour_labels)} names for {len(contours)} contours")
-    fig = _figure(figsize, dpi)
-    ax = fig.add_subplot()
-    for k, obs in enumerate(obstacles):
-        o = _polygon(obs, f"obstacles[{k}]")
-        ax.fill(o[:, 0], o[:, 1], color="0.6", ec="0.35", lw=0.8, zorder=1)
-    for k, c in enumerate(contours):
-        label = contour_labels[k] if contour_labels is not None else None
-        style = {"color": "k", "lw": 1.6, "ls": "-"} if k == 0 else {"color": "0.45", "lw": 1.0, "ls": "--"}
-        ax.plot(c[:, 0], c[:, 1], zorder=2, label=label, **style)
-    N = traj.shape[1]
-    for n in range(N):
-        colour = _PATH_COLOURS[n % len(_PATH_COLOURS)]
-        ax.plot(traj[:, n, 0], traj[:, n, 1], color=colour, lw=0.8, alpha=0.85, zorder=3)
-    ax.scatter(traj[0, :, 0], traj[0, :, 1], s=14, c="k", zorder=4, label="start")
-    end_colour = np.array(["tab:blue"] * N, dtype=object)
-    if inside is not None:
-        inside = np.asarray(inside, dtype=bool)
-        if inside.shape != (N,):
-            raise ValueError(f"inside must have shape ({N},), got {inside.shape}")
-        end_colour[~inside] = "tab:red"
-    ax.scatter(traj[-1, :, 0], traj[-1, :, 1], s=30, marker="x", c=list(end_colour), zorder=5, label="end")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    if title:
-        ax.set_title(title)
-    ax.legend(loc="best", fontsize="small", framealpha=0.8)
-    ax.grid(True, lw=0.3, alpha=0.5)
-    return _finish(fig, path)
+    fig = new_figure(figsize, dpi)
+    draw_trajectories(
+        fig.add_subplot(),
+        traj,
+        contour_vertices,
+        obstacles,
+        title=title,
+        contour_labels=contour_labels,
+        inside=inside,
+    )
+    return finish_figure(fig, path)
 
 
 def _line_plot(
@@ -171,10 +240,10 @@ def _line_plot(
 ) -> tuple[Any, Any]:
     if not series:
         raise ValueError("nothing to plot: pass at least one named series")
-    fig = _figure(figsize, dpi)
+    fig = new_figure(figsize, dpi)
     ax = fig.add_subplot()
     for name, values in series.items():
-        ax.plot(x, _series(str(name), values, len(x)), lw=1.3, label=str(name))
+        ax.plot(x, as_series(str(name), values, len(x)), lw=1.3, label=str(name))
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
@@ -202,9 +271,9 @@ def plot_force_along_path(
             "total": ...}.
         title, path, ylabel, figsize, dpi: as in :func:`plot_trajectories`.
     """
-    t = _series("times", times)
+    t = as_series("times", times)
     fig, _ = _line_plot(t, force_magnitudes, "t (s)", ylabel, title, figsize, dpi)
-    return _finish(fig, path)
+    return finish_figure(fig, path)
 
 
 def plot_force_profile(
@@ -224,7 +293,7 @@ def plot_force_profile(
         profiles: name -> (P,) the component (e.g. along the outward normal) at each distance.
         title, path, ylabel, figsize, dpi: as in :func:`plot_trajectories`.
     """
-    d = _series("distances", distances)
+    d = as_series("distances", distances)
     fig, ax = _line_plot(
         d, profiles, "signed distance to the contour (m), < 0 inside", ylabel, title, figsize, dpi
     )
@@ -232,7 +301,7 @@ def plot_force_profile(
         ax.axvspan(d.min(), min(0.0, d.max()), color="tab:blue", alpha=0.07, lw=0, label="_inside")
     ax.axvline(0.0, color="k", lw=0.8)
     ax.axhline(0.0, color="0.5", lw=0.6)
-    return _finish(fig, path)
+    return finish_figure(fig, path)
 
 
 def plot_compression(
@@ -251,51 +320,9 @@ def plot_compression(
         times: (T,) seconds; a, b: (T,) compression across and stretch along the channel.
         path, title, figsize, dpi: as in :func:`plot_trajectories`.
     """
-    t = _series("times", times)
-    a = _series("a", a, len(t))
-    b = _series("b", b, len(t))
+    t = as_series("times", times)
+    a = as_series("a", a, len(t))
+    b = as_series("b", b, len(t))
     fig, ax = _line_plot(t, {"a": a, "b": b, "a * b": a * b}, "t (s)", "factor", title, figsize, dpi)
     ax.axhline(1.0, color="0.5", lw=0.6, ls=":")
-    return _finish(fig, path)
-
-
-def plot_learning_curves(
-    curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
-    ylabel: str,
-    path: str | Path | None = None,
-    *,
-    xlabel: str = "environment steps",
-    title: str = "",
-    figsize: tuple[float, float] = (6.0, 4.5),
-    dpi: float = 100,
-) -> Any:
-    """Training curves: name -> (steps (T,), values (T,) or (seeds, T)).
-
-    With several seeds the line is the mean and the band spans the min to max over seeds.
-
-    Args:
-        curves: name -> (steps, values).
-        ylabel: what the values are (e.g. "fraction inside").
-        path, xlabel, title, figsize, dpi: as in :func:`plot_trajectories`.
-    """
-    if not curves:
-        raise ValueError("nothing to plot: pass at least one named curve")
-    fig = _figure(figsize, dpi)
-    ax = fig.add_subplot()
-    for name, (steps, values) in curves.items():
-        x = _series(f"{name} steps", steps)
-        v = np.asarray(values, dtype=np.float64)
-        if v.ndim == 1:
-            v = v[None]
-        if v.ndim != 2 or v.shape[1] != len(x):
-            raise ValueError(f"{name} values must have shape ({len(x)},) or (seeds, {len(x)}), got {v.shape}")
-        (line,) = ax.plot(x, v.mean(axis=0), lw=1.4, label=str(name))
-        if len(v) > 1:
-            ax.fill_between(x, v.min(axis=0), v.max(axis=0), color=line.get_color(), alpha=0.2, lw=0)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title)
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(loc="best", fontsize="small")
-    return _finish(fig, path)
+    return finish_figure(fig, path)

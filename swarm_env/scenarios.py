@@ -40,7 +40,15 @@ from swarm_env.forces import ForceParams
 from swarm_env.shapes import circumradius, make_shape
 from swarm_env.world import Channel, ContourController, RobotParams, TargetMotion, WorldConfig
 
-__all__ = ["Layout", "Scenario", "SCENARIOS", "register", "make_scenario", "scenario_names"]
+__all__ = [
+    "Layout",
+    "Scenario",
+    "SCENARIOS",
+    "register",
+    "make_scenario",
+    "scenario_names",
+    "default_num_contour_points",
+]
 
 
 @dataclass(frozen=True)
@@ -214,8 +222,7 @@ class Scenario:
             shapes, choices = tuple(self.shape_vertices()), ()
         k = self.num_contour_points
         if k is None:
-            longest = max(float(geometry.perimeter(v)) for v in self._contour_shapes())
-            k = max(256, int(math.ceil(longest / 0.5)))
+            k = default_num_contour_points(self._contour_shapes())
         return WorldConfig(
             num_robots=int(self.num_robots),
             shapes=shapes,
@@ -232,6 +239,17 @@ class Scenario:
 
     def initial_positions(self, rng: np.random.Generator, vertices_world: np.ndarray) -> np.ndarray:
         return self.layout.sample(rng, int(self.num_robots), vertices_world)
+
+
+CONTOUR_SPACING = 0.5  # m between contour samples by default (PAPER.md "Scale")
+MIN_CONTOUR_POINTS = 256
+
+
+def default_num_contour_points(shapes: list[np.ndarray]) -> int:
+    """K for a schedule of shapes (M, 2): samples CONTOUR_SPACING apart on the longest
+    contour, at least MIN_CONTOUR_POINTS (PAPER.md "Scale": K = c_l / 0.5, at least 256)."""
+    longest = max(float(geometry.perimeter(v)) for v in shapes)
+    return max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING)))
 
 
 def _as_shape(shape):

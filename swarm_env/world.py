@@ -370,19 +370,9 @@ class World:
         return 1.0 - self.deformation[:, 0]
 
     @property
-    def stretch(self) -> np.ndarray:
-        """b = 1 / a (E,) along the channel (Theorem 6: a b = 1)."""
-        return 1.0 / self.compression
-
-    @property
     def radius(self) -> np.ndarray:
         """R (E,): circumradius (smallest enclosing circle) of each world's current shape."""
         return self.shape_circle_radius[self.shape_index] * self.shape_scale
-
-    @property
-    def enclosing_diameter(self) -> np.ndarray:
-        """d = 2R (E,) of the current scheduled shape's smallest enclosing circle."""
-        return 2.0 * self.radius
 
     def shape_frame_vertices(self, world: int) -> list[np.ndarray]:
         """The shapes world ``world`` can hold this episode, (M, 2) each in the shape frame,
@@ -540,11 +530,3 @@ class World:
         _, dist = geometry.nearest_on_contour(flat, self.obstacle_vertices)
         hit = inside | (dist < self.config.robot.body_radius)
         return np.any(hit, axis=0).reshape(E, N)
-
-    def pairwise_distances(self) -> np.ndarray:
-        """(E, N, N) distances between robots of the same world (inf on the diagonal)."""
-        diff = self.positions[:, :, None, :] - self.positions[:, None, :, :]
-        dist = np.sqrt(np.sum(diff * diff, axis=-1))
-        idx = np.arange(self.num_robots)
-        dist[:, idx, idx] = np.inf
-        return dist

@@ -11,6 +11,7 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from baselines import reproduce  # noqa: E402
+from baselines.experiments import channel  # noqa: E402
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -60,7 +61,7 @@ def test_reproduce_rejects_unknown_cases(tmp_path):
 
 
 def test_channel_passage_classifies_crossings():
-    channel = SimpleNamespace(
+    geometry = SimpleNamespace(
         center=(0.0, 75.0), width=30.0, axis=np.array([0.0, 1.0]), normal=np.array([1.0, 0.0])
     )
     y = np.linspace(0.0, 150.0, 301)
@@ -71,7 +72,7 @@ def test_channel_passage_classifies_crossings():
         np.stack([np.where(y <= 75.5, 40.0, 0.0), y], -1),  # outside at the mid-line, inside after
     ]
     positions = np.stack(paths, axis=1)[:, None]  # (T, E = 1, N = 4, 2)
-    got = reproduce._channel_passage(positions, channel)
+    got = channel.passage(positions, geometry)
     assert got["between"].tolist() == [1] and got["round"].tolist() == [2] and got["none"].tolist() == [1]
 
 
@@ -81,8 +82,7 @@ def test_analytic_compression_superposes_on_and_off():
     ctl = ContourController(15.0)
     times = np.arange(401) / 20.0
     pressure = np.where((times > 2.0) & (times <= 10.0), 7.5, 0.0)[:, None]
-    run = SimpleNamespace(times=times, pressure=pressure)
-    a = reproduce._analytic_compression(run, ctl)[:, 0]
+    a = channel.analytic_compression(times, pressure, ctl)[:, 0]
     assert a[0] == 1.0 and a[np.searchsorted(times, 2.0)] == 1.0
     assert a[np.searchsorted(times, 9.9)] == pytest.approx(1.0 - 7.5 / 15.0, abs=1e-4)
     assert a[-1] == pytest.approx(1.0, abs=1e-4)  # relaxed after the release

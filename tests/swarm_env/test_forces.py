@@ -247,33 +247,6 @@ def test_forces_match_a_direct_transcription_of_the_paper(seed):
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
 
 
-def test_from_offsets_helpers_agree_with_public_functions():
-    rng = np.random.default_rng(7)
-    pos = rng.normal(0, 10, (3, 4, 2))
-    z = rng.normal(0, 10, (3, 17, 2))
-    w = rng.uniform(0.5, 1.0, (3, 17))
-    inside = rng.random((3, 4)) < 0.5
-    prm = ForceParams(R_s=12.0, beta_ac=0.2)
-    dx, dy, dist = forces.contour_offsets(pos, z)
-    assert dx.shape == dy.shape == dist.shape == (3, 4, 17)
-    tol = dict(rtol=1e-12, atol=1e-13)
-    np.testing.assert_allclose(
-        forces.attraction_from_offsets(dx, dy, dist, w, inside, prm, "modified"),
-        forces.shape_attraction(pos, z, w, inside, prm, "modified"),
-        **tol,
-    )
-    np.testing.assert_allclose(
-        forces.repulsion_from_offsets(dx, dy, dist, w, inside, prm, "field"),
-        forces.shape_repulsion(pos, z, w, inside, prm, "field"),
-        **tol,
-    )
-    np.testing.assert_allclose(
-        forces.obstacle_from_offsets(dx, dy, dist, w, prm, "escape"),
-        forces.obstacle_repulsion(pos, z, w, prm, "escape"),
-        **tol,
-    )
-
-
 # ----------------------------------------------------------------------------- bounds (hypothesis)
 
 coord = st.floats(-200.0, 200.0, allow_nan=False, allow_infinity=False)

@@ -293,3 +293,12 @@ def test_unique_vertices_undoes_pad_vertices():
     assert padded.shape == (2, 4, 2)
     np.testing.assert_array_equal(unique_vertices(padded[0]), tri)
     np.testing.assert_array_equal(unique_vertices(padded[1]), sq)
+
+
+def test_pairwise_distances_batched_with_inf_diagonal():
+    pts = np.array([[[0.0, 0.0], [3.0, 4.0], [0.0, 1.0]], [[1.0, 1.0], [1.0, 1.0], [4.0, 5.0]]])
+    d = geometry.pairwise_distances(pts)
+    assert d.shape == (2, 3, 3)
+    assert np.all(np.isinf(d[:, [0, 1, 2], [0, 1, 2]]))
+    assert d[0, 0, 1] == 5.0 and d[0, 1, 0] == 5.0 and d[0, 0, 2] == 1.0
+    assert d[1, 0, 1] == 0.0 and d[1, 1, 2] == 5.0  # coincident robots are at distance 0, not inf

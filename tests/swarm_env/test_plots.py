@@ -38,6 +38,24 @@ def test_plot_trajectories_writes_png(tmp_path):
         plots.plot_trajectories(traj[0], tri)
 
 
+def test_draw_trajectories_fills_a_panel_of_a_grid():
+    """The axes-level drawer: one path per robot in PATH_COLOURS, red crosses for robots
+    ending outside, on axes the caller owns."""
+    traj = np.cumsum(np.random.default_rng(1).normal(size=(20, 3, 2)), axis=0)
+    tri = np.array([[0, 0], [10, 0], [5, 8]], dtype=float)
+    fig = plots.new_figure((4.0, 2.0), 50)
+    left, right = fig.subplots(1, 2)
+    inside = np.array([True, False, True])
+    assert plots.draw_trajectories(right, traj, tri, inside=inside, title="panel", compact=True) is right
+    assert not left.lines and right.get_title() == "panel"
+    colours = [line.get_color() for line in right.lines[1:]]
+    assert colours == list(plots.PATH_COLOURS[:3])
+    ends = right.collections[-1].get_facecolors()
+    assert ends[1][0] > 0.8 and ends[0][2] > ends[0][0]  # red for the one outside, blue otherwise
+    with pytest.raises(ValueError, match="inside"):
+        plots.draw_trajectories(left, traj, tri, inside=np.ones(2, bool))
+
+
 def test_line_plots_write_png(tmp_path):
     t = np.linspace(0, 10, 101)
     plots.plot_force_along_path(t, {"attraction": np.exp(-t), "obstacle": t / 10}, "F", tmp_path / "f.png")
@@ -45,13 +63,7 @@ def test_line_plots_write_png(tmp_path):
     plots.plot_force_profile(d, {"basic": np.tanh(d), "modified": np.tanh(d) + 1}, "P", tmp_path / "p.png")
     a = 1 - 0.5 * (1 - np.exp(-t))
     plots.plot_compression(t, a, 1 / a, tmp_path / "c.png")
-    steps = np.arange(20) * 1000
-    plots.plot_learning_curves(
-        {"ppo": (steps, np.random.default_rng(0).random((3, 20))), "baseline": (steps, np.ones(20))},
-        "return",
-        tmp_path / "l.png",
-    )
-    for name in ("f", "p", "c", "l"):
+    for name in ("f", "p", "c"):
         path = tmp_path / f"{name}.png"
         assert path.stat().st_size > 1000
         assert _png_size(path) == (600, 450)

@@ -61,7 +61,7 @@ def test_paper_scale_values():
     assert obs.num_robots == 15
     ch = make_scenario("channel")
     w = World(ch.world_config())
-    assert w.enclosing_diameter[0] == pytest.approx(60.0) and ch.channel.width == 30.0
+    assert 2 * w.radius[0] == pytest.approx(60.0) and ch.channel.width == 30.0
     mv = make_scenario("moving")
     assert (mv.motion.speed, mv.motion.turn_rate, mv.radius) == (0.5, 0.02, 80.0)
 

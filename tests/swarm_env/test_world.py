@@ -183,13 +183,12 @@ def channel_world(speed=0.0, **overrides):
 
 def test_world_compression_follows_eq60_settles_at_wc_over_d_and_preserves_area():
     w = channel_world()
-    assert w.enclosing_diameter[0] == pytest.approx(60.0)
+    assert 2 * w.radius[0] == pytest.approx(60.0)  # d = 2R
     area0 = geometry.polygon_area(SQUARE)
     ctl = w.config.contour
     for k in range(1, 301):
         w.step(np.zeros((1, 1, 2)))
-        a, b = w.compression[0], w.stretch[0]
-        assert abs(a * b - 1.0) <= 4e-16  # Theorem 6, to rounding, at every step
+        a = w.compression[0]
         assert a == pytest.approx(1.0 - ctl.step_response(0.05 * k, 7.5), rel=1e-12)
         verts = w.contour_vertices[0]
         assert geometry.polygon_area(verts) == pytest.approx(area0, rel=1e-12)
@@ -203,11 +202,12 @@ def test_world_compression_follows_eq60_settles_at_wc_over_d_and_preserves_area(
 
 def test_contour_relaxes_back_to_a_equals_one_after_the_channel():
     w = channel_world(speed=10.0)  # F_C acts while |along| <= 20 + 30 + 10, i.e. until t = 6 s
-    lowest = 1.0
+    lowest, area0 = 1.0, geometry.polygon_area(SQUARE)
     for _ in range(int(16 / 0.05)):
         w.step(np.zeros((1, 1, 2)))
         lowest = min(lowest, w.compression[0])
-        assert abs(w.compression[0] * w.stretch[0] - 1.0) <= 4e-16
+        # Theorem 6: a b = 1 keeps the area, to rounding, at every step
+        assert geometry.polygon_area(w.contour_vertices[0]) == pytest.approx(area0, rel=1e-12)
     assert lowest < 0.55
     assert w.pressure[0] == 0.0
     assert w.compression[0] == pytest.approx(1.0, abs=1e-4)
@@ -226,11 +226,11 @@ def test_channel_scenario_compresses_the_contour_under_the_controller():
     rng = np.random.default_rng(0)
     w.reset(sc.initial_positions(rng, w.contour_vertices[0])[None])
     assert w.inside.all()
-    a_hist = []
+    a_hist, area0 = [], geometry.polygon_area(w.contour_vertices[0])
     for _ in range(720):  # 36 s: the enclosing circle reaches the trigger zone at about 30 s
         w.step(potential_field_force(w, sc.params, sc.variants))
         a = w.compression[0]
-        assert abs(a * w.stretch[0] - 1.0) <= 4e-16
+        assert geometry.polygon_area(w.contour_vertices[0]) == pytest.approx(area0, rel=1e-12)  # a b = 1
         a_hist.append(a)
         assert np.all(np.isfinite(w.positions))
     a_hist = np.array(a_hist)
@@ -314,7 +314,7 @@ def test_shape_schedule_switches_at_the_given_times():
         seen.append((round(w.time[0], 6), int(w.shape_index[0])))
         s = int(w.shape_index[0])
         np.testing.assert_allclose(w.contour_points[0], samples[s], atol=1e-12)
-        assert w.enclosing_diameter[0] == pytest.approx(40.0)
+        assert 2 * w.radius[0] == pytest.approx(40.0)
         w.step(np.zeros((1, 1, 2)))
     index_at = dict(seen)
     assert index_at[0.9] == 0 and index_at[1.0] == 1  # ten steps of 0.1 s are 1.0 s
@@ -376,13 +376,6 @@ def test_batched_worlds_equal_separate_worlds_bit_for_bit():
         assert np.array_equal(batch.positions[e], s.positions[0])
         assert np.array_equal(batch.velocities[e], s.velocities[0])
         assert np.array_equal(batch.contour_points[e], s.contour_points[0])
-
-
-def test_pairwise_distances():
-    w = world(1, positions=np.array([[[0.0, 0.0], [3.0, 4.0], [0.0, 1.0]]]))
-    d = w.pairwise_distances()[0]
-    assert np.all(np.isinf(np.diag(d)))
-    assert d[0, 1] == 5.0 and d[1, 0] == 5.0 and d[0, 2] == 1.0
 
 
 # ----------------------------------------------------------------------------- bad input
