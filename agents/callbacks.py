@@ -7,7 +7,12 @@
 | ``SwarmEvalCallback``  | SB3's EvalCallback, re-seeding the eval env before every evaluation (the |
 |                        | same worlds each time) and logging their metrics (``eval/...``)          |
 | ``WallClockLimit``     | stops training after a number of seconds                                 |
-| ``Checkpoints``        | SB3's CheckpointCallback, keeping only the newest replay buffer          |
+| ``Checkpoints``        | SB3's CheckpointCallback, writing every file atomically, the model zip   |
+|                        | last, and keeping only the two newest replay buffers                     |
+
+``save_checkpoint`` writes one checkpoint set (VecNormalize statistics, replay buffer, then the
+model zip, each to a temporary name renamed into place with ``agents.runfiles.atomic_save``), so
+a kill at any moment leaves every older set complete and the newest either complete or absent.
 
 Only the world's first slot (``slot % N == 0``) is read: the N slots of a world share its
 metrics.
@@ -15,7 +20,8 @@ metrics.
 
 from __future__ import annotations
 
-import json
+import math
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -23,12 +29,16 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
+from agents.runfiles import append_jsonl, atomic_save
+
 __all__ = [
     "EpisodeMetrics",
     "SwarmEvalCallback",
     "WallClockLimit",
     "Checkpoints",
     "summarise",
+    "save_checkpoint",
+    "checkpoint_paths",
     "METRICS_LOGGED",
 ]
 
@@ -46,11 +56,58 @@ def summarise(metrics: list[dict]) -> dict[str, float]:
 
 
 def _append_jsonl(path: Path | None, record: dict) -> None:
-    if path is None:
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("a") as f:
-        f.write(json.dumps(record) + "\n")
+    if path is not None:
+        append_jsonl(path, record)
+
+
+def checkpoint_paths(folder: str | Path, steps: int, prefix: str = "rl_model") -> dict[str, Path]:
+    """The files of the checkpoint set at ``steps`` (SB3's CheckpointCallback names):
+    ``model`` (<prefix>_<t>_steps.zip), ``vecnormalize`` and ``replay_buffer`` (.pkl)."""
+    folder = Path(folder)
+    return {
+        "model": folder / f"{prefix}_{steps}_steps.zip",
+        "vecnormalize": folder / f"{prefix}_vecnormalize_{steps}_steps.pkl",
+        "replay_buffer": folder / f"{prefix}_replay_buffer_{steps}_steps.pkl",
+    }
+
+
+def save_checkpoint(
+    model,
+    folder: str | Path,
+    *,
+    vecnormalize: bool,
+    replay_buffer: bool,
+    keep_replay_buffers: int = 2,
+    prefix: str = "rl_model",
+) -> Path:
+    """Write the checkpoint set of ``model`` at its ``num_timesteps``, crash-safe.
+
+    VecNormalize statistics and the replay buffer are written first and the model zip last,
+    each atomically, so the zip's presence marks a set that was complete when written. Replay
+    buffers older than the newest ``keep_replay_buffers`` are deleted (they are large); two
+    are kept so that a resume can fall back one checkpoint with its buffer.
+
+    Returns:
+        The model zip's path.
+    """
+    paths = checkpoint_paths(folder, int(model.num_timesteps), prefix)
+    if vecnormalize:
+        vec = model.get_vec_normalize_env()
+        if vec is None:
+            raise ValueError("save_checkpoint(vecnormalize=True): the model's env has no VecNormalize")
+        atomic_save(paths["vecnormalize"], lambda tmp: vec.save(str(tmp)))
+    if replay_buffer:
+        atomic_save(paths["replay_buffer"], lambda tmp: model.save_replay_buffer(tmp))
+    atomic_save(paths["model"], lambda tmp: model.save(tmp))
+    if replay_buffer:
+        found = []
+        for old in Path(folder).glob(f"{prefix}_replay_buffer_*_steps.pkl"):
+            digits = old.name[len(f"{prefix}_replay_buffer_") : -len("_steps.pkl")]
+            if digits.isdigit():
+                found.append((int(digits), old))
+        for _, old in sorted(found, reverse=True)[max(int(keep_replay_buffers), 1) :]:
+            old.unlink(missing_ok=True)
+    return paths["model"]
 
 
 class EpisodeMetrics(BaseCallback):
@@ -84,19 +141,61 @@ class SwarmEvalCallback(EvalCallback):
     """EvalCallback on fixed worlds: seeds the eval env with ``eval_seed`` before every
     evaluation, and logs the mean episode metrics of its worlds (``eval/<metric>``) and writes
     them to ``<log_path>/metrics.jsonl`` (one line per evaluation). With ``eval_at_start`` a
-    fresh run (0 timesteps) is also evaluated before training, the learning curve's origin."""
+    fresh run (0 timesteps) is also evaluated before training, the learning curve's origin.
+
+    Crash-safe and resumable: ``evaluations.npz`` and ``best_model.zip`` are written to a
+    temporary name and renamed into place; an ``evaluations.npz`` already in ``log_path`` (a
+    resumed run) is continued, not overwritten, and its best mean reward is the bar a new best
+    model must beat. With ``print_summary`` every evaluation prints one line (step, mean
+    episode reward, inside fraction, collisions): the learning signal of a run."""
 
     def __init__(
-        self, eval_env, *, num_robots: int, eval_seed: int, eval_at_start: bool = True, **kwargs
+        self,
+        eval_env,
+        *,
+        num_robots: int,
+        eval_seed: int,
+        eval_at_start: bool = True,
+        print_summary: bool = False,
+        **kwargs,
     ) -> None:
         super().__init__(eval_env, **kwargs)
         self.num_robots = int(num_robots)
         self.eval_seed = int(eval_seed)
         self.eval_at_start = bool(eval_at_start)
+        self.print_summary = bool(print_summary)
         self._metrics_buffer: list[dict] = []
         self.metrics_path = (
             None if kwargs.get("log_path") is None else Path(kwargs["log_path"]) / "metrics.jsonl"
         )
+        # SB3 writes straight to these names; we let it write to temporary ones and rename
+        self._npz_path = None if self.log_path is None else Path(self.log_path).with_suffix(".npz")
+        if self._npz_path is not None:
+            self.log_path = str(self._npz_path.with_name(f".{self._npz_path.stem}.tmp-{os.getpid()}.npz"))
+        self._best_dir = None if self.best_model_save_path is None else Path(self.best_model_save_path)
+        if self._best_dir is not None:
+            self.best_model_save_path = str(self._best_dir / f".staging-{os.getpid()}")
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        if self._npz_path is not None and self._npz_path.exists():
+            with np.load(self._npz_path) as old:
+                self.evaluations_timesteps = [int(t) for t in old["timesteps"]]
+                self.evaluations_results = [list(map(float, r)) for r in old["results"]]
+                self.evaluations_length = [list(map(int, r)) for r in old["ep_lengths"]]
+                if "successes" in old:
+                    self.evaluations_successes = [list(map(bool, r)) for r in old["successes"]]
+            if self.evaluations_results:
+                self.best_mean_reward = max(float(np.mean(r)) for r in self.evaluations_results)
+
+    def _publish(self) -> None:
+        """Rename what SB3 just wrote to a temporary name onto the final names."""
+        if self._npz_path is not None and Path(self.log_path).exists():
+            atomic_save(self._npz_path, lambda tmp: os.replace(self.log_path, tmp))
+        if self._best_dir is not None:
+            staged = Path(self.best_model_save_path) / "best_model.zip"
+            if staged.exists():
+                atomic_save(self._best_dir / "best_model.zip", lambda tmp: os.replace(staged, tmp))
 
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         super()._log_success_callback(locals_, globals_)
@@ -116,6 +215,8 @@ class SwarmEvalCallback(EvalCallback):
             self.eval_env.seed(self.eval_seed)
             self._metrics_buffer = []
         keep_going = super()._on_step()
+        if evaluating:
+            self._publish()
         if evaluating and self._metrics_buffer:
             mean = summarise(self._metrics_buffer)
             for name, value in mean.items():
@@ -125,7 +226,25 @@ class SwarmEvalCallback(EvalCallback):
                 self.metrics_path,
                 {"timesteps": int(self.num_timesteps), "mean": mean, "worlds": self._metrics_buffer},
             )
+            if self.print_summary:
+                print(self.summary_line(mean), flush=True)
         return keep_going
+
+    def summary_line(self, mean: dict[str, float]) -> str:
+        """One line for the latest evaluation: step, reward, inside fraction, collisions."""
+        parts = [f"eval @ {self.num_timesteps:,} steps: reward {self.last_mean_reward:.3g}"]
+        for name in ("inside_fraction_tail", "collisions"):
+            value = mean.get(name)
+            if value is not None and math.isfinite(value):
+                parts.append(f"{name} {value:.3g}")
+        return " | ".join(parts)
+
+    def _on_training_end(self) -> None:
+        super()._on_training_end()
+        if self.best_model_save_path is not None:
+            staging = Path(self.best_model_save_path)
+            if staging.is_dir() and not any(staging.iterdir()):
+                staging.rmdir()
 
 
 class WallClockLimit(BaseCallback):
@@ -148,14 +267,18 @@ class WallClockLimit(BaseCallback):
 
 
 class Checkpoints(CheckpointCallback):
-    """CheckpointCallback that deletes older replay buffers (they are large; only the newest
-    is needed to resume an off-policy run)."""
+    """CheckpointCallback writing each set with ``save_checkpoint``: atomically, the model zip
+    last, keeping the two newest replay buffers (they are large; a resume needs the newest,
+    or the one before if the newest set is damaged)."""
 
     def _on_step(self) -> bool:
-        result = super()._on_step()
-        if self.save_replay_buffer and self.n_calls % self.save_freq == 0:
-            newest = Path(self._checkpoint_path("replay_buffer_", extension="pkl"))
-            for old in Path(self.save_path).glob(f"{self.name_prefix}_replay_buffer_*_steps.pkl"):
-                if old != newest:
-                    old.unlink()
-        return result
+        if self.n_calls % self.save_freq == 0:
+            save_checkpoint(
+                self.model,
+                self.save_path,
+                vecnormalize=self.save_vecnormalize and self.model.get_vec_normalize_env() is not None,
+                replay_buffer=self.save_replay_buffer
+                and getattr(self.model, "replay_buffer", None) is not None,
+                prefix=self.name_prefix,
+            )
+        return True

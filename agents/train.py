@@ -20,6 +20,20 @@ The run folder (``--out``):
 | train_metrics.jsonl                    | the metrics of every finished training world       |
 | train_summary.json                     | timesteps, wall time, throughput                   |
 | tb/                                    | TensorBoard (``tensorboard --logdir runs``)        |
+| .lock                                  | held (fcntl.flock) by the one process writing here |
+
+Crash safety (``agents.runfiles``, ``agents.resume``): every file is written to a temporary name
+in its folder and renamed into place, a checkpoint set's zip last; a second training on the same
+folder stops with one line; an existing run is replaced only with ``--overwrite``. ``--resume``
+continues from the newest checkpoint set that loads completely (a damaged newer one is skipped
+with one warning line; missing VecNormalize statistics or replay buffer are an error unless
+``--resume-partial``), requires the run's config.json and the same scenario and options, and
+removes what was logged after the checkpoint (JSON lines, evaluations.npz, TensorBoard events),
+so the logs read as one run; config.json lists the resumes (``resumes``).
+
+The budget is rounded up to whole collection steps (a PPO rollout of n_steps * E * N
+robot-steps), and training says so in one line; every evaluation prints one line (reward,
+inside fraction, collisions).
 
 Timesteps count robot-steps: one step of E worlds of N robots is E * N timesteps.
 """
@@ -33,6 +47,7 @@ import inspect
 import json
 import random
 import re
+import shutil
 import sys
 import time
 import typing
@@ -43,7 +58,10 @@ import numpy as np
 
 from swarm_env.overrides import add_set_argument, parse_overrides
 
-__all__ = ["TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs"]
+__all__ = [
+    "TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs", "validate",
+    "ppo_batch_size", "planned_timesteps", "RunExistsError", "RUN_ARTEFACTS",
+]  # fmt: skip
 
 
 @dataclass
@@ -71,11 +89,15 @@ class TrainArgs:
     out: str | None = None
     """the run folder (default runs/<scenario>-<algo>-<residual|scratch>-s<seed>)"""
     resume: bool = False
-    """continue from the newest checkpoint in ``out``, keeping its timestep count"""
+    """continue from the newest complete checkpoint in ``out``, keeping its timestep count"""
+    resume_partial: bool = False
+    """with --resume: allow a checkpoint whose VecNormalize statistics or replay buffer are missing"""
+    overwrite: bool = False
+    """replace the run already in ``out`` (without it, an existing run is an error unless --resume)"""
     n_steps: int = 128
     """PPO: steps per slot per rollout (a rollout holds n_steps * E * N samples)"""
     batch_size: int | None = None
-    """minibatch size (default: PPO 2048, SAC 256)"""
+    """minibatch size (default: PPO the largest divisor of n_steps * E * N up to 2048, SAC 256)"""
     n_epochs: int = 5
     """PPO: passes over each rollout"""
     learning_rate: float = 3e-4
@@ -126,6 +148,10 @@ class TrainArgs:
         for name in ("eval_freq", "checkpoint_freq"):
             if int(getattr(self, name)) < 0:
                 raise ValueError(f"{name} must be >= 0 (0 disables), got {getattr(self, name)!r}")
+        if self.resume and self.overwrite:
+            raise ValueError("resume and overwrite exclude each other: continue the run or replace it")
+        if self.resume_partial and not self.resume:
+            raise ValueError("resume_partial only applies with resume")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError(f"max_minutes must be > 0 or None, got {self.max_minutes!r}")
         self.net_arch = tuple(int(h) for h in self.net_arch)
@@ -168,53 +194,150 @@ def _jsonable(value):
     raise TypeError(f"cannot write {value!r} to config.json")
 
 
+class RunExistsError(FileExistsError):
+    """The run folder already holds a run and neither --resume nor --overwrite was given."""
+
+
+# What a run writes into its folder; --overwrite deletes these and nothing else.
+RUN_ARTEFACTS = (
+    "config.json", "model.zip", "vecnormalize.pkl", "checkpoints", "eval", "best",
+    "train_metrics.jsonl", "train_summary.json", "tb",
+)  # fmt: skip
+
+
+def ppo_batch_size(rollout: int, cap: int = 2048) -> int:
+    """The largest minibatch size <= ``cap`` that divides a rollout of ``rollout`` samples
+    (n_steps * n_envs), so that no minibatch is truncated."""
+    rollout = int(rollout)
+    best = 1
+    for d in range(1, int(rollout**0.5) + 1):
+        if rollout % d == 0:
+            for c in (d, rollout // d):
+                if best < c <= cap:
+                    best = c
+    return best
+
+
+def planned_timesteps(args: TrainArgs, num_envs: int, start: int) -> tuple[int, int]:
+    """(the timestep count training will end at, the unit it advances by).
+
+    SB3 stops at the first whole collection step past the budget: a PPO rollout of
+    ``n_steps * num_envs`` robot-steps, a SAC vector-env step of ``num_envs``. The budget is
+    rounded up to that unit (counted from ``start``, a resumed run's checkpoint)."""
+    unit = args.n_steps * num_envs if args.algo == "ppo" else num_envs
+    remaining = args.timesteps - start
+    if remaining <= 0:
+        return start, unit
+    return start + -(-remaining // unit) * unit, unit
+
+
+def validate(args: TrainArgs):
+    """Check that the run can be built (env options, batch sizes) before anything is written;
+    returns the EnvConfig. Raises ValueError/TypeError naming the problem."""
+    from swarm_env.core import make_config
+
+    config = make_config(args.scenario, **env_kwargs(args))
+    return config
+
+
 def train(args: TrainArgs) -> Path:
-    """Train as ``args`` says; returns the run folder (holding model.zip)."""
+    """Train as ``args`` says; returns the run folder (holding model.zip).
+
+    The run folder is locked for the whole training (``agents.runfiles.RunLock``); every file
+    is written atomically; ``--resume`` continues from the newest complete checkpoint set
+    (``agents.resume``) and removes what was logged after it.
+
+    Raises:
+        RunLockedError: another process is writing the run folder.
+        RunExistsError: the folder holds a run and neither ``resume`` nor ``overwrite`` is set.
+        ResumeError: ``resume`` is set and the run cannot be resumed (see its message).
+        ValueError, TypeError: invalid env options.
+    """
+    from agents.runfiles import RunLock
+
+    validate(args)  # invalid env options raise before anything is written
+    with RunLock(args.run_dir):
+        return _train_locked(args, args.run_dir)
+
+
+def _train_locked(args: TrainArgs, run: Path) -> Path:
+    import stable_baselines3
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.callbacks import Checkpoints, EpisodeMetrics, SwarmEvalCallback, WallClockLimit
+    from agents.callbacks import (
+        Checkpoints,
+        EpisodeMetrics,
+        SwarmEvalCallback,
+        WallClockLimit,
+        save_checkpoint,
+    )
     from agents.policies import policy_kwargs
+    from agents.resume import (
+        check_same_run,
+        checkpoint_steps,
+        drop_discarded_branch,
+        load_resume_point,
+        read_run_config,
+    )
+    from agents.runfiles import atomic_save, atomic_write_text
     from agents.sb3 import SwarmVecEnv
-    from swarm_env.core import make_config
 
-    # ---- run folder and config -------------------------------------------------------------
-    make_config(args.scenario, **env_kwargs(args))  # invalid env options raise before anything is written
-    run = args.run_dir
-    run.mkdir(parents=True, exist_ok=True)
+    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
+    use_vecnorm = args.norm_obs or args.norm_reward
     config_path = run / "config.json"
-    resume_from = latest_checkpoint(run) if args.resume else None
-    if args.resume and resume_from is None:
-        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-    if resume_from is not None and config_path.exists():
-        old = json.loads(config_path.read_text())["args"]
-        new = json.loads(json.dumps(dataclasses.asdict(args), default=_jsonable))
-        changed = [k for k in _RESUME_KEYS if old.get(k) != new.get(k)]
-        if changed:
-            raise ValueError(
-                f"cannot resume {run}: {changed} differ from its config.json "
-                f"({ {k: old.get(k) for k in changed} }); pass the same values or a new --out"
-            )
-    import stable_baselines3
+    new_args = json.loads(json.dumps(dataclasses.asdict(args), default=_jsonable))
 
+    # ---- run folder: refuse, overwrite, or resume ------------------------------------------
+    existing = [name for name in RUN_ARTEFACTS if (run / name).exists()]
+    resume_from = None
+    history: list = []
+    if args.resume:
+        if config_path.exists() or checkpoint_steps(run):
+            old = read_run_config(run)  # a missing or broken config.json is an error here
+            check_same_run(old["args"], new_args, _RESUME_KEYS)
+            history = list(old.get("resumes") or [])
+        resume_from = load_resume_point(
+            run, algo_cls, device=args.device, vecnormalize=use_vecnorm,
+            replay_buffer=args.algo == "sac", partial=args.resume_partial,
+        )  # fmt: skip
+        if resume_from is None:
+            print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
+        else:
+            for line in resume_from.warnings:
+                print(line, file=sys.stderr)
+        drop_discarded_branch(run, 0 if resume_from is None else resume_from.steps)
+    elif existing:
+        if not args.overwrite:
+            raise RunExistsError(
+                f"{run} already holds a run ({', '.join(existing)}); pass --resume to continue it, "
+                "--overwrite to replace it, or choose another --out"
+            )
+        for name in existing:
+            path = run / name
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+
+    start_steps = 0 if resume_from is None else resume_from.steps
+    if resume_from is not None:
+        history.append({"from": str(resume_from.checkpoint), "steps": start_steps})
     config = {
         "args": dataclasses.asdict(args),
         "env_kwargs": env_kwargs(args),
-        "resumed_from": None if resume_from is None else str(resume_from[0]),
+        "resumed_from": None if resume_from is None else str(resume_from.checkpoint),
+        "resumes": history,
         "versions": {
             "python": sys.version.split()[0],
             "torch": torch.__version__,
             "sb3": stable_baselines3.__version__,
         },
     }
-    config_path.write_text(json.dumps(config, indent=2, default=_jsonable))
+    atomic_write_text(config_path, json.dumps(config, indent=2, default=_jsonable))
 
     # ---- seeding -----------------------------------------------------------------------------
     # One seed for everything. A resumed run draws fresh but reproducible streams from
     # (seed, timesteps so far), so it does not replay the episodes of the first part.
-    start_steps = 0 if resume_from is None else resume_from[1]
     seed = (
         args.seed
         if resume_from is None
@@ -232,10 +355,10 @@ def train(args: TrainArgs) -> Path:
     N = vec.num_robots
     env = VecMonitor(vec)
     eval_env = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
-    use_vecnorm = args.norm_obs or args.norm_reward
     if use_vecnorm:
-        if resume_from is not None and _vecnormalize_path(resume_from[0]).exists():
-            env = VecNormalize.load(str(_vecnormalize_path(resume_from[0])), env)
+        if resume_from is not None and resume_from.vecnormalize is not None:
+            env = resume_from.vecnormalize
+            env.set_venv(VecMonitor(vec))
             env.training = True
         else:
             env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
@@ -244,17 +367,13 @@ def train(args: TrainArgs) -> Path:
         )
 
     # ---- model -------------------------------------------------------------------------------
-    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
     tb = str(run / "tb")
     if resume_from is not None:
-        model = algo_cls.load(resume_from[0], env=env, device=args.device)
+        model = resume_from.model
+        model.set_env(env)
         model.tensorboard_log = tb
         model.set_random_seed(seed)
-        if args.algo == "sac":
-            buffer = _replay_buffer_path(resume_from[0])
-            if buffer.exists():
-                model.load_replay_buffer(buffer)
-        print(f"resuming {run} from {resume_from[0].name} at {model.num_timesteps} timesteps")
+        print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
     else:
         log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
         common = dict(
@@ -267,7 +386,7 @@ def train(args: TrainArgs) -> Path:
             verbose=args.verbose,
         )
         if args.algo == "ppo":
-            batch = args.batch_size or min(2048, args.n_steps * vec.num_envs)
+            batch = args.batch_size or ppo_batch_size(args.n_steps * vec.num_envs)
             model = PPO(
                 "MlpPolicy", env, n_steps=args.n_steps, batch_size=batch, n_epochs=args.n_epochs,
                 ent_coef=args.ent_coef, **common,
@@ -303,17 +422,27 @@ def train(args: TrainArgs) -> Path:
                 deterministic=True,
                 warn=False,
                 verbose=args.verbose,
+                print_summary=True,
             )
         )
     if args.max_minutes is not None:
         callbacks.append(WallClockLimit(args.max_minutes * 60.0, verbose=1))
 
     # ---- learn -------------------------------------------------------------------------------
-    remaining = args.timesteps - model.num_timesteps
+    planned, unit = planned_timesteps(args, vec.num_envs, model.num_timesteps)
+    if planned != args.timesteps and planned > model.num_timesteps:
+        what = (
+            f"rollouts of {args.n_steps} steps x {vec.num_envs} slots"
+            if args.algo == "ppo"
+            else f"vector-env steps of {vec.num_envs} slots"
+        )
+        print(
+            f"timesteps: {args.timesteps:,} rounded up to {planned:,} (whole {what} = {unit:,} robot-steps)"
+        )
     t0 = time.monotonic()
-    if remaining > 0:
+    if planned > model.num_timesteps:
         model.learn(
-            total_timesteps=remaining,
+            total_timesteps=planned - model.num_timesteps,
             callback=CallbackList(callbacks),
             tb_log_name=args.algo,
             reset_num_timesteps=resume_from is None,
@@ -322,44 +451,27 @@ def train(args: TrainArgs) -> Path:
     else:
         print(f"{run}: already at {model.num_timesteps} >= {args.timesteps} timesteps; nothing to train")
     seconds = time.monotonic() - t0
+    if getattr(model, "_logger", None) is not None:
+        model.logger.close()  # flush TensorBoard's buffered events (SB3 leaves the writer open)
 
-    # ---- save --------------------------------------------------------------------------------
-    model.save(run / "model.zip")
-    final = run / "checkpoints" / f"rl_model_{model.num_timesteps}_steps.zip"
-    final.parent.mkdir(exist_ok=True)
-    model.save(final)
+    # ---- save (every file atomically; the checkpoint set's zip last) -------------------------
+    save_checkpoint(model, run / "checkpoints", vecnormalize=use_vecnorm, replay_buffer=args.algo == "sac")
     if use_vecnorm:
-        env.save(str(run / "vecnormalize.pkl"))
-        env.save(str(_vecnormalize_path(final)))
-    if args.algo == "sac":
-        model.save_replay_buffer(_replay_buffer_path(final))
-        for old in final.parent.glob("rl_model_replay_buffer_*_steps.pkl"):
-            if old != _replay_buffer_path(final):
-                old.unlink()
+        atomic_save(run / "vecnormalize.pkl", lambda tmp: env.save(str(tmp)))
+    atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
     trained = model.num_timesteps - start_steps
     summary = {
         "num_timesteps": int(model.num_timesteps),
         "trained_timesteps": int(trained),
+        "timesteps_requested": int(args.timesteps),
+        "timesteps_planned": int(planned),
         "seconds": seconds,
         "timesteps_per_second": trained / seconds if seconds > 0 else None,
     }
-    (run / "train_summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
     env.close()
     eval_env.close()
     return run
-
-
-def _vecnormalize_path(checkpoint: Path) -> Path:
-    """checkpoints/rl_model_<t>_steps.zip -> checkpoints/rl_model_vecnormalize_<t>_steps.pkl"""
-    return checkpoint.with_name(checkpoint.name.replace("rl_model_", "rl_model_vecnormalize_")).with_suffix(
-        ".pkl"
-    )
-
-
-def _replay_buffer_path(checkpoint: Path) -> Path:
-    return checkpoint.with_name(checkpoint.name.replace("rl_model_", "rl_model_replay_buffer_")).with_suffix(
-        ".pkl"
-    )
 
 
 # ---------------------------------------------------------------------------------- the CLI
@@ -422,14 +534,25 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
     return TrainArgs(**ns)
 
 
+def _user_error(err: Exception) -> int:
+    print(f"swarm-env train: error: {' '.join(str(err).split())}", file=sys.stderr)
+    return 2
+
+
 def main(argv: list[str] | None = None) -> int:
     """``swarm-env train`` / ``python -m agents.train``: parse, train, print the run folder."""
+    from agents.resume import ResumeError
+    from agents.runfiles import RunLockedError
+
     try:
         args = parse_args(argv)
+        validate(args)
     except (TypeError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    run = train(args)
+        return _user_error(err)
+    try:
+        run = train(args)
+    except (RunLockedError, RunExistsError, ResumeError) as err:  # failures inside SB3 stay tracebacks
+        return _user_error(err)
     print(f"saved {run / 'model.zip'}")
     return 0
 

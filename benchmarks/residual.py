@@ -84,6 +84,7 @@ def _train_args(name: str, residual: bool, timesteps: int, max_minutes: float | 
         eval_worlds=opts.eval_worlds,
         checkpoint_freq=max(opts.eval_freq, 1_000_000),
         progress_bar=not opts.no_progress_bar,
+        overwrite=True,  # the benchmark retrains from scratch each time it runs
     )
 
 

@@ -89,8 +89,13 @@ def test_resume_continues_the_step_count(tmp_path, algo):
     ]
     assert evals[0] == 0 and evals == sorted(evals) and evals[-1] > 300  # evaluated at the start, once
     if algo == "sac":  # the replay buffer came back with the checkpoint: 300 + 300 transitions
-        buffers = list((run / "checkpoints").glob("rl_model_replay_buffer_*_steps.pkl"))
-        assert [b.name for b in buffers] == ["rl_model_replay_buffer_600_steps.pkl"]
+        buffers = sorted((run / "checkpoints").glob("rl_model_replay_buffer_*_steps.pkl"))
+        # the two newest are kept, so that a resume can fall back one checkpoint
+        assert [b.name for b in buffers] == [
+            "rl_model_replay_buffer_450_steps.pkl",
+            "rl_model_replay_buffer_600_steps.pkl",
+        ]
+        buffers = buffers[1:]
         from stable_baselines3 import SAC
 
         model = SAC.load(run / "model.zip")
