@@ -149,26 +149,27 @@ def _cmd_demo(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    cases = [
-        ("obstacles", "basic", {}),
-        ("obstacles", "modified", {}),
-        ("convergence", "modified", {"shape": "pentagon"}),
-        ("convergence", "field", {"shape": "pentagon"}),
+    cases = [  # (scenario, variant, overrides, the forces that variant uses here)
+        ("obstacles", "basic", {}, "eq. 40 obstacle force"),
+        ("obstacles", "modified", {}, "eq. 41 escape force"),
+        ("convergence", "modified", {"shape": "pentagon"}, "eqs. 45, 9"),
+        ("convergence", "field", {"shape": "pentagon"}, "eq. 45 + field F_r (ours)"),
     ]
     rows = []
-    for scenario, variant, kw in cases:
+    for scenario, variant, kw, forces in cases:
         r = evaluate("potential-field", scenario, seeds=[0], variant=variant, progress=False, **kw)
         m = r.per_seed[0]
-        rows.append((scenario + (f" ({kw['shape']})" if kw else ""), variant, m))
+        rows.append((scenario + (f" ({kw['shape']})" if kw else ""), variant, m, forces))
     print(
-        f"{'case':<26} {'variant':<9} {'inside':>7} {'tail50s':>8} {'all_in_t':>9} {'collis':>7} "
-        f"{'min_sep':>8} {'contacts':>8}"
+        f"{'case':<24} {'variant':<9} {'inside':>6} {'tail50s':>7} {'all_in':>6} {'collis':>6} "
+        f"{'min_sep':>7} {'contact':>7}  forces"
     )
-    for case, variant, m in rows:
+    print(f"{'':<24} {'':<9} {'[0-1]':>6} {'[0-1]':>7} {'[s]':>6} {'[n]':>6} {'[m]':>7} {'[n]':>7}")
+    for case, variant, m, forces in rows:
         t_all = "-" if m["all_inside_time"] is None else f"{m['all_inside_time']:.1f}"
         print(
-            f"{case:<26} {variant:<9} {m['inside_fraction']:>7.2f} {m['inside_fraction_tail']:>8.2f} "
-            f"{t_all:>9} {m['collisions']:>7d} {m['min_separation']:>8.2f} {m['obstacle_contacts']:>8d}"
+            f"{case:<24} {variant:<9} {m['inside_fraction']:>6.2f} {m['inside_fraction_tail']:>7.2f} "
+            f"{t_all:>6} {m['collisions']:>6d} {m['min_separation']:>7.2f} {m['obstacle_contacts']:>7d}  {forces}"
         )
     try:
         fig_path = _demo_figure(out, np)
@@ -181,22 +182,23 @@ def _cmd_demo(args) -> int:
 
 def _demo_figure(out: Path, np) -> Path:
     require("matplotlib", "viz", "the demo's figure")
+    from baselines.policies import VARIANTS
     from swarm_env.plots import plot_trajectories
     from swarm_env.render import unique_vertices
     from swarm_env.vector import SwarmVectorEnv
 
-    venv = SwarmVectorEnv(1, "obstacles", seed=0, obstacle="escape")
+    venv = SwarmVectorEnv(1, "obstacles", seed=0, **VARIANTS["modified"])
     venv.reset()
     traj = [venv.world.positions[0].copy()]
     for _ in range(venv.core.max_cycles - 1):
         venv.step(venv.controller_actions())
         traj.append(venv.world.positions[0].copy())
-    path = out / "demo_obstacles_escape.png"
+    path = out / "demo_obstacles_modified.png"
     plot_trajectories(
         np.array(traj),
         unique_vertices(venv.world.contour_vertices[0]),
         venv.world.obstacle_polygons,
-        title="obstacles, escape force (eq. 41)",
+        title="obstacles, variant 'modified': eq. 41 escape force",
         path=path,
     )
     return path

@@ -4,8 +4,9 @@ One path for scripted, RL and residual policies: anything with SB3's
 ``predict(observation, state, episode_start, deterministic)`` is run on all seeds of a
 scenario at once (one batched ``SwarmCore`` with a world per seed; world i reset with seed
 ``seeds[i]``, which reproduces ``formation_v0.parallel_env(...).reset(seed=seeds[i])``).
-Each metric is reported as mean, standard deviation and a 95% confidence interval of the mean
-(Student's t), in the terminal and as JSON/CSV files.
+Each metric is reported as mean, standard deviation (ddof = 1) and a 95% confidence interval
+of the mean (Student's t, clipped to the metric's range: ``baselines.stats``), in the terminal
+and as JSON/CSV files.
 
     from baselines import PotentialFieldPolicy
     from baselines.evaluate import evaluate
@@ -26,51 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from baselines.policies import VARIANTS, PotentialFieldPolicy, RandomPolicy, ZeroPolicy
+from baselines.stats import summarize_rows
 from swarm_env.core import SwarmCore, make_config
-from swarm_env.metrics import METRIC_NAMES
+from swarm_env.metrics import METRIC_NAMES, METRIC_UNITS
 
 __all__ = ["EvalResult", "evaluate", "make_policy", "summarize", "jsonable", "POLICY_NAMES"]
 
 POLICY_NAMES = ("potential-field", "random", "zero")
-
-# two-sided 95% Student-t quantiles for 1..30 degrees of freedom; 1.96 beyond
-_T95 = [
-    12.706,
-    4.303,
-    3.182,
-    2.776,
-    2.571,
-    2.447,
-    2.365,
-    2.306,
-    2.262,
-    2.228,
-    2.201,
-    2.179,
-    2.160,
-    2.145,
-    2.131,
-    2.120,
-    2.110,
-    2.101,
-    2.093,
-    2.086,
-    2.080,
-    2.074,
-    2.069,
-    2.064,
-    2.060,
-    2.056,
-    2.052,
-    2.048,
-    2.045,
-    2.042,
-]
-
-
-def _t95(dof: int) -> float:
-    return _T95[dof - 1] if 1 <= dof <= len(_T95) else 1.96
-
 
 @dataclass
 class EvalResult:
@@ -89,16 +52,28 @@ class EvalResult:
         return f"{self.scenario} | {self.policy}" + (f" | {self.variant}" if self.variant else "")
 
     def table(self) -> str:
-        """A plain-text table: metric, mean, std, 95% CI, n."""
-        lines = [self.label, f"{'metric':<22} {'mean':>10} {'std':>10} {'95% CI':>23} {'n':>3}"]
+        """A plain-text table: metric [unit], mean, std (ddof = 1), 95% interval of the mean, n.
+
+        Intervals come from ``baselines.stats`` and stay inside the metric's range (marked
+        ``*`` when clipped); values are rounded to 4 significant digits, so round-off noise
+        (a std of 6e-14 for identical values) prints as 0."""
+        head = f"{'metric [unit]':<34} {'mean':>9} {'std':>9} {'95% CI of the mean':>23} {'n':>3}"
+        lines = [f"{self.label}  ({len(self.seeds)} seeds)", head]
+        clipped = False
         for name, s in self.summary.items():
+            label = f"{name} [{METRIC_UNITS.get(name, '-')}]"
             if s["n"] == 0:
-                lines.append(f"{name:<22} {'-':>10} {'-':>10} {'-':>23} {0:>3}")
+                lines.append(f"{label:<34} {'-':>9} {'-':>9} {'-':>23} {0:>3}")
                 continue
-            lo, hi = s["ci95_low"], s["ci95_high"]
-            lines.append(
-                f"{name:<22} {s['mean']:>10.4g} {s['std']:>10.3g} {f'[{lo:.4g}, {hi:.4g}]':>23} {s['n']:>3}"
-            )
+            mean, std = s["mean"], s["std"]
+            scale = max(abs(mean), 1.0)
+            std_text = "-" if std is None else _num(std if std > 1e-9 * scale else 0.0)
+            mark = "*" if "clipped" in str(s.get("interval", "")) else " "
+            clipped |= mark == "*"
+            ci = f"[{_num(s['ci95_low'], scale)}, {_num(s['ci95_high'], scale)}]{mark}"
+            lines.append(f"{label:<34} {_num(mean, scale):>9} {std_text:>9} {ci:>23} {s['n']:>3}")
+        if clipped:
+            lines.append("* interval clipped to the metric's range")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
@@ -149,25 +124,38 @@ def jsonable(obj, digits: int | None = None):
     return obj
 
 
-def summarize(per_seed: list[dict]) -> dict[str, dict[str, float | int | None]]:
-    """Mean, std (ddof = 1), 95% t-interval and count of every metric over the seeds.
+def summarize(per_seed: list[dict]) -> dict[str, dict[str, float | int | str | None]]:
+    """Mean, std (ddof = 1), 95% interval of the mean and count of every metric over the seeds,
+    as ``baselines.stats.summarize`` makes them (the interval clipped to the metric's range,
+    ``interval`` saying how it was made).
 
     None values (e.g. ``all_inside_time`` when never all inside) are left out of that metric's
-    statistics, so ``n`` says for how many seeds it exists; booleans count as 0/1.
+    statistics, so ``n`` says for how many seeds it exists; booleans count as 0/1. Undefined
+    numbers (no values; the std of one value) are None.
     """
     names = [k for k in per_seed[0] if k != "seed"]
     out = {}
-    for name in names:
-        vals = np.array([float(r[name]) for r in per_seed if r[name] is not None], dtype=np.float64)
-        n = len(vals)
-        if n == 0:
-            out[name] = {"mean": None, "std": None, "ci95_low": None, "ci95_high": None, "n": 0}
-            continue
-        mean = float(vals.mean())
-        std = float(vals.std(ddof=1)) if n > 1 else 0.0
-        half = _t95(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
-        out[name] = {"mean": mean, "std": std, "ci95_low": mean - half, "ci95_high": mean + half, "n": n}
+    for name, s in summarize_rows(per_seed, names).items():
+        out[name] = {
+            "mean": _finite(s.mean),
+            "std": _finite(s.std),
+            "ci95_low": _finite(s.low),
+            "ci95_high": _finite(s.high),
+            "n": s.n,
+            "interval": s.method,
+        }
     return out
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _num(x: float, scale: float | None = None) -> str:
+    """4 significant digits; |x| below 1e-9 of ``scale`` (round-off) prints as 0."""
+    if scale is not None and abs(x) < 1e-9 * scale:
+        x = 0.0
+    return f"{x:.4g}"
 
 
 def make_policy(policy: str, env, seed: int = 0):

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MetricsTracker", "METRIC_NAMES"]
+__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS"]
 
 METRIC_NAMES = (
     "inside_fraction",
@@ -38,6 +38,22 @@ METRIC_NAMES = (
     "control_effort",
     "time",
 )
+
+#: the unit of each metric, for tables ("0-1": a fraction; "count": events per episode)
+METRIC_UNITS = {
+    "inside_fraction": "0-1",
+    "inside_fraction_tail": "0-1",
+    "all_inside_time": "s",
+    "converged": "0-1",
+    "min_separation": "m",
+    "collisions": "count",
+    "obstacle_contacts": "count",
+    "uniformity": "std/mean",
+    "mean_path_length": "m",
+    "control_effort": "m a_max",
+    "time": "s",
+    "mean_return": "reward",
+}
 
 
 class MetricsTracker:

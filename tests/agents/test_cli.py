@@ -58,7 +58,7 @@ def test_demo_prints_the_metrics_table_and_writes_a_figure(tmp_path, capsys):
     assert len(lines) == 4
     # the paper's contrast: eq. 40 leaves nobody at the triangle, eq. 41 brings robots in
     assert lines[0].split()[2] == "0.00" and float(lines[1].split()[2]) > 0.2
-    assert (tmp_path / "demo_obstacles_escape.png").stat().st_size > 10_000
+    assert (tmp_path / "demo_obstacles_modified.png").stat().st_size > 10_000
 
 
 # ---------------------------------------------------------------- a trained run on the CLI

@@ -93,3 +93,25 @@ def test_cli_writes_json_and_csv(tmp_path, capsys):
     data = json.loads((tmp_path / "transition_potential-field_field.json").read_text())
     assert data["seeds"] == [0, 1] and len(data["per_seed"]) == 2
     assert (tmp_path / "transition_potential-field_field.csv").read_text().count("\n") == 3
+
+
+def test_the_table_keeps_intervals_in_range_and_prints_no_round_off_noise():
+    rows = [
+        {"seed": k, "inside_fraction": v, "collisions": c, "time": 300.0 + 1e-13 * k}
+        for k, (v, c) in enumerate([(1.0, 0), (1.0, 0), (0.5, 1), (1.0, 0)])
+    ]
+    from baselines.evaluate import EvalResult
+
+    r = EvalResult("convergence", "potential-field", None, [0, 1, 2, 3], {}, rows, summarize(rows))
+    assert (
+        r.summary["inside_fraction"]["ci95_high"] == 1.0
+        and "clipped" in r.summary["inside_fraction"]["interval"]
+    )
+    assert r.summary["collisions"]["ci95_low"] == 0.0
+    lines = {
+        line.split()[0]: line for line in r.table().splitlines()[2:] if line and not line.startswith("*")
+    }
+    assert lines["inside_fraction"].split()[1] == "[0-1]" and "1]*" in lines["inside_fraction"]
+    assert lines["time"].split()[2:4] == ["300", "0"]  # no 5.99e-14
+    assert "e-" not in r.table()
+    assert r.table().splitlines()[-1] == "* interval clipped to the metric's range"
