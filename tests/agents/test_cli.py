@@ -69,7 +69,7 @@ def test_evaluate_a_run_without_scenario_uses_the_scenario_it_was_trained_on(obs
         == 0
     )
     printed = capsys.readouterr()
-    assert printed.out.splitlines()[0] == f"obstacles | {obstacles_run}"
+    assert printed.out.splitlines()[0] == f"obstacles | {obstacles_run}  (2 seeds)"
     assert "scenario 'obstacles'" in printed.err
     saved = json.loads(next(out.glob("*.json")).read_text())
     assert saved["scenario"] == "obstacles"
