@@ -471,7 +471,14 @@ class World:
             self.pressure = np.zeros(self.num_worlds)
         else:
             self.pressure = self._channel_pressure()
-        self.deformation = self.deformation @ self._phi.T + self.pressure[:, None] * self._gamma
+        # x <- Phi x + Gamma F_C, written out per component: a matrix product over the batch
+        # (deformation @ Phi.T) rounds differently with E (BLAS picks its kernel by the row
+        # count), so a world's result would depend on how many worlds are stepped together.
+        (p00, p01), (p10, p11) = self._phi
+        g0, g1 = self._gamma
+        x0, x1 = self.deformation[:, 0], self.deformation[:, 1]
+        f = self.pressure
+        self.deformation = np.stack([(p00 * x0 + p01 * x1) + f * g0, (p10 * x0 + p11 * x1) + f * g1], axis=-1)
 
     def _channel_pressure(self) -> np.ndarray:
         """F_C (E,) from the channel ahead of the formation (eq. 58)."""
