@@ -325,6 +325,7 @@ class SwarmCore:
             applied_force=u_applied,
             max_force=self.max_force,
             weights=self.config.rewards,
+            actions=a,
         )
         terminated = self._converged()
         truncated = (self.steps >= self.max_cycles) & ~terminated

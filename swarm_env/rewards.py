@@ -10,6 +10,8 @@
 |             | or wall]                                                         |                |
 | effort      | -w * ||a_i||^2, a_i the applied force / (m a_max) (in [0, 1])    | 0.01           |
 | team        | w * (fraction of the robots of this world inside)                | 0.1            |
+| residual_effort | -w * ||c_i||^2, c_i the agent's action in [-1, 1]^2: with        | 0.0            |
+|             | ``residual=True`` the correction itself, not the applied force   |                |
 
 The collision distance is the operational diameter d_t, or two body radii when d_t = 0.
 The reward is the sum of the weighted terms; ``reward_terms`` returns each one.
@@ -38,6 +40,7 @@ class RewardWeights:
     obstacle: float = 1.0
     effort: float = 0.01
     team: float = 0.1
+    residual_effort: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -69,6 +72,7 @@ def reward_terms(
     applied_force: np.ndarray,
     max_force: float,
     weights: RewardWeights,
+    actions: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Each weighted term, (E, N) float64.
 
@@ -81,6 +85,7 @@ def reward_terms(
         applied_force: (E, N, 2) the force the robots applied (after the actuator limit), N.
         max_force: m a_max (N).
         weights: the weights.
+        actions: (E, N, 2) the agents' actions in [-1, 1] (for ``residual_effort``; None: 0).
     """
     w = weights
     sq = applied_force * applied_force
@@ -94,7 +99,15 @@ def reward_terms(
         "obstacle": -w.obstacle * obstacle_contact,
         "effort": -w.effort * a2,
         "team": team,
+        "residual_effort": _residual_effort(w.residual_effort, actions, inside.shape),
     }
+
+
+def _residual_effort(weight: float, actions: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+    """-w ||c||^2 of the agents' own actions (the residual correction when residual=True)."""
+    if actions is None or weight == 0.0:
+        return np.zeros(shape)
+    return -weight * (actions[..., 0] * actions[..., 0] + actions[..., 1] * actions[..., 1])
 
 
 def total_reward(terms: dict[str, np.ndarray]) -> np.ndarray:

@@ -529,3 +529,6 @@ register(
         horizon=320.0,
     )
 )
+
+# FormationBench's task scenarios (bench_chatter, bench_trap, ...), registered with the paper's
+from swarm_env import bench_scenarios as _bench_scenarios  # noqa: E402, F401

@@ -1,0 +1,120 @@
+"""FormationBench's arms: the paper's controller, PPO from scratch, and residual PPO with the
+levers the residual-RL literature uses, each named so that the ablation can compare them.
+
+| arm               | applied force                         | what differs                                 |
+|-------------------|---------------------------------------|----------------------------------------------|
+| controller        | the controller's (a zero residual)    | no learning; evaluated once                  |
+| ppo               | a m a_max                             | PPO from scratch, log std 0                  |
+| residual          | controller + s a m a_max, s = 1       | zero-initialised action mean, log std -1.5,  |
+|                   |                                       | 10% critic warm-up, residual effort 0.1      |
+| residual_s0.3     | s = 0.3                               | otherwise as ``residual``                    |
+| residual_ramp     | s grows 0.3 -> 1 over half the budget | otherwise as ``residual``                    |
+| residual_nowarmup | no critic warm-up                     | otherwise as ``residual``                    |
+| residual_noeffort | residual effort 0                     | otherwise as ``residual``                    |
+| residual_plain    | s = 1, SB3's default initialisation   | what benchmarks/residual.py ran: no zero     |
+|                   | (gain 0.01), log std -1, no warm-up,  | init, no warm-up, no residual effort         |
+|                   | no residual effort                    |                                              |
+
+The levers, as Residual Policy Learning (Silver et al. 2018) and residual RL (Johannink et al.
+2019) use them:
+- *zero-initialised last layer*: the action mean's weights and bias are 0, so before any update
+  the deterministic policy *is* the controller, bit for bit;
+- *small initial exploration*: log std -1.5 (std 0.22 of s m a_max);
+- *residual scale* s, fixed or ramped (``scale_ramp``: s grows linearly from the first to the
+  second value over that fraction of the budget);
+- *critic warm-up* (RPL's burn-in): for the first ``critic_warmup`` fraction of the budget
+  only the value function learns (the actor's parameters are frozen), on rollouts of the
+  controller with the small exploration noise;
+- *residual effort*: the reward term ``residual_effort`` = -w ||c||^2 on the correction c
+  itself (``swarm_env.rewards``), not on the applied force.
+
+Settings were chosen on training seeds only (the ablation, ``swarm-env bench --ablation``),
+never on the held-out evaluation seeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+__all__ = ["Arm", "ARMS", "ABLATION_ARMS", "get_arm", "arm_names"]
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One way of controlling the swarm.
+
+    Attributes:
+        name: the arm's name.
+        learns: False for the scripted controller.
+        residual: the action is a correction on top of the controller.
+        residual_scale: s, the correction's share of m a_max (the final one with a ramp).
+        scale_ramp: (s0, fraction): s grows linearly from s0 to ``residual_scale`` over that
+            fraction of the budget; None keeps s fixed.
+        zero_init: zero the action mean's last layer (the policy starts as the controller).
+        log_std_init: initial log standard deviation of the Gaussian policy.
+        critic_warmup: fraction of the budget with the actor frozen (value function only).
+        residual_effort: weight of the reward term -||c||^2 on the correction c.
+    """
+
+    name: str
+    learns: bool = True
+    residual: bool = True
+    residual_scale: float = 1.0
+    scale_ramp: tuple[float, float] | None = None
+    zero_init: bool = True
+    log_std_init: float = -1.5
+    critic_warmup: float = 0.1
+    residual_effort: float = 0.1
+
+    def env_kwargs(self) -> dict:
+        """The env options this arm needs (residual flag and scale, the residual effort weight
+        is merged into the task's reward weights by the protocol)."""
+        if not self.residual:
+            return {"residual": False}
+        start = self.scale_ramp[0] if self.scale_ramp else self.residual_scale
+        return {"residual": True, "residual_scale": float(start)}
+
+    def scale_at(self, timesteps: int, budget: int) -> float:
+        """s after ``timesteps`` of a run of ``budget`` (the ramp, or the fixed scale)."""
+        if self.scale_ramp is None:
+            return self.residual_scale
+        s0, frac = self.scale_ramp
+        x = min(1.0, timesteps / max(1.0, frac * budget))
+        return float(s0 + (self.residual_scale - s0) * x)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+_RESIDUAL = Arm("residual")
+ARMS: dict[str, Arm] = {
+    "controller": Arm("controller", learns=False, residual=True, critic_warmup=0.0, residual_effort=0.0),
+    "ppo": Arm("ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0.0, residual_effort=0.0),
+    "residual": _RESIDUAL,
+}
+ABLATION_ARMS: dict[str, Arm] = {
+    "residual_s0.3": Arm("residual_s0.3", residual_scale=0.3),
+    "residual_ramp": Arm("residual_ramp", scale_ramp=(0.3, 0.5)),
+    "residual_nowarmup": Arm("residual_nowarmup", critic_warmup=0.0),
+    "residual_noeffort": Arm("residual_noeffort", residual_effort=0.0),
+    "residual_plain": Arm(
+        "residual_plain", zero_init=False, log_std_init=-1.0, critic_warmup=0.0, residual_effort=0.0
+    ),
+}
+
+
+def arm_names(ablation: bool = False) -> list[str]:
+    return list(ARMS) + (list(ABLATION_ARMS) if ablation else [])
+
+
+def get_arm(name: str) -> Arm:
+    """The arm called ``name`` (a main arm or an ablation arm); unknown names raise."""
+    found = ARMS.get(name) or ABLATION_ARMS.get(name)
+    if found is None:
+        import difflib
+
+        valid = arm_names(ablation=True)
+        near = difflib.get_close_matches(name, valid, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise ValueError(f"unknown arm {name!r}{hint}; arms: {valid}")
+    return found

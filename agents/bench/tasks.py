@@ -1,0 +1,207 @@
+"""FormationBench's tasks: each a registered scenario, one score in [0, 1] and the reason it exists.
+
+Every task is named for a failure of the paper's controller documented in PAPER.md and
+docs/reproduce (the README's reproduction table), and was kept only because the controller
+leaves real room on it (score <= 0.8, or a safety failure): the controller's own scores are
+measured by ``swarm-env bench --arms controller`` and listed in docs/bench/results.md.
+
+| task       | scenario        | score (one episode)                                          |
+|------------|-----------------|--------------------------------------------------------------|
+| chatter    | bench_chatter   | mean fraction inside over the last 50 s (t in (50, 100] s)  |
+| crowd      | bench_crowd     | mean fraction inside over the last 50 s                      |
+| trap       | bench_trap      | fraction of robots inside at every step of the last 20 s     |
+| corridor   | bench_corridor  | fraction of robots through the channel with no collision    |
+|            |                 | and no wall contact                                          |
+| pursuit    | bench_pursuit   | mean fraction inside over the second half (t in (50, 100])   |
+| reform     | bench_reform    | mean over the three phases of the fraction inside at the     |
+|            |                 | end of each phase                                            |
+| generalize | bench_generalize| trained on shapes, radii and swarm sizes drawn per episode;  |
+|            |                 | scored on held-out shapes and sizes (see ``GENERALIZE``)    |
+
+The safety metrics reported beside every score are the env's own: collision onsets,
+minimum separation and obstacle contacts (``swarm_env.metrics``).
+
+Training and evaluation use the same env per task (the scenario and ``REWARD_WEIGHTS``);
+the held-out evaluation seeds (``HELD_OUT_SEEDS``) are never used for training or for
+choosing settings.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from agents.bench.scores import PhaseEndsInside, ReachAndStay, ThroughClean, WindowInside
+from swarm_env.scenarios import Scenario, make_scenario
+
+__all__ = ["Task", "EvalCase", "TASKS", "task_names", "get_task", "REWARD_WEIGHTS", "HELD_OUT_SEEDS"]
+
+#: The same reward for every task, fixed before any training (the residual benchmark's):
+#: being inside is the measure itself; progress lets the from-scratch arm find the shape;
+#: a collision costs ten steps of being inside; the team term only adds noise to
+#: independent credit.
+REWARD_WEIGHTS = {"inside": 1.0, "progress": 1.0, "collision": 10.0, "obstacle": 1.0, "effort": 0.01, "team": 0.0}
+
+#: Evaluation seeds: 20 episodes, never seen in training (training worlds use seeds < 1000).
+HELD_OUT_SEEDS = tuple(range(100_000, 100_020))
+
+
+@dataclass(frozen=True)
+class EvalCase:
+    """One evaluation setting of a task: a scenario and overrides (held-out shape or size)."""
+
+    name: str
+    scenario: str
+    overrides: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Task:
+    """A benchmark task.
+
+    Attributes:
+        name: the task's name (``swarm-env bench --tasks NAME``).
+        scenario: the registered scenario trained on.
+        failure: the controller's failure this task targets, and where it is documented.
+        layout: why this layout (and not another) was chosen.
+        score_doc: the score's definition, fixed before any training.
+        make_score: scenario -> a fresh recorder for ``baselines.rollout.rollout``.
+        train_overrides: env options for training on top of the scenario (generalize's
+            per-episode shape distribution).
+        eval_cases: the evaluation settings (default: the scenario itself); the task's score
+            is their mean.
+    """
+
+    name: str
+    scenario: str
+    failure: str
+    layout: str
+    score_doc: str
+    make_score: Callable[[Scenario], object]
+    train_overrides: dict = field(default_factory=dict)
+    eval_cases: tuple[EvalCase, ...] = ()
+
+    def cases(self) -> tuple[EvalCase, ...]:
+        return self.eval_cases or (EvalCase("default", self.scenario, {}),)
+
+    def env_kwargs(self, **extra) -> dict:
+        """Training env options: the reward, the task's training overrides and ``extra``."""
+        return {"reward_weights": dict(REWARD_WEIGHTS), **self.train_overrides, **extra}
+
+    def scenario_of(self, case: EvalCase) -> Scenario:
+        return make_scenario(case.scenario, **case.overrides)
+
+
+def _last(seconds: float) -> Callable[[Scenario], WindowInside]:
+    return lambda sc: WindowInside(sc.horizon - seconds, sc.horizon)
+
+
+def _second_half(sc: Scenario) -> WindowInside:
+    return WindowInside(sc.horizon / 2, sc.horizon)
+
+
+def _stay(seconds: float) -> Callable[[Scenario], ReachAndStay]:
+    return lambda sc: ReachAndStay(seconds, sc.horizon)
+
+
+def _through_channel(sc: Scenario) -> ThroughClean:
+    ch = sc.channel
+    return ThroughClean(float(ch.center[1]) + ch.length / 2)
+
+
+def _phase_ends(sc: Scenario) -> PhaseEndsInside:
+    switches = tuple(float(t) for t, _ in sc.schedule[1:])
+    return PhaseEndsInside((*switches, sc.horizon))
+
+
+_TASKS: tuple[Task, ...] = (
+    Task(
+        name="chatter",
+        scenario="bench_chatter",
+        failure="eq. 9's push away from the contour vanishes at the contour, so robots inside push "
+        "newcomers back out and some ride the contour (README 'Convergence'; residual benchmark: "
+        "about 59% inside at R = 50 m)",
+        layout="the residual benchmark's case (square R = 50 m, 30 robots) with a 100 s horizon: "
+        "the controller's tail score is the same at 100 s and 150 s (0.60 / 0.59 on 10 seeds), "
+        "and the shorter episode halves the cost of evaluation",
+        score_doc="mean fraction of robots inside over the last 50 s",
+        make_score=_last(50.0),
+    ),
+    Task(
+        name="crowd",
+        scenario="bench_crowd",
+        failure="more robots than the controller packs: the member repulsion asks for more room "
+        "than the shape has, so robots stay on or outside the contour and collide (README "
+        "'Channel': 15 robots do not fit in R = 30 m at the spacing their repulsion asks for)",
+        layout="60 robots in a square R = 60 m with our field repulsion, so that chatter is "
+        "fixed and only crowding remains (0.64 inside, 5.3 collision onsets per episode on 10 "
+        "seeds; 80 robots gave 0.60 and 7.5)",
+        score_doc="mean fraction of robots inside over the last 50 s",
+        make_score=_last(50.0),
+    ),
+    Task(
+        name="trap",
+        scenario="bench_trap",
+        failure="eq. 41 turns every robot the same way along an obstacle, so a concave obstacle "
+        "facing the swarm holds it at its bottom (README 'Obstacles': the five-block field "
+        "strands 2 of 15)",
+        layout="a U-shaped cup 50 m wide and 35 m deep opening towards robots that start in a "
+        "40 m box below it; the target is a square R = 40 m (large enough for 15 robots: the "
+        "paper's triangle R = 25 m cannot hold them still) 140 m away; field repulsion so that "
+        "chatter does not hide the trap. The controller strands most robots (score 0.11 on 10 "
+        "seeds, about 1,260 collision onsets in the jam); without the cup it scores 0.66",
+        score_doc="fraction of robots inside the target at every step of the last 20 s",
+        make_score=_stay(20.0),
+    ),
+    Task(
+        name="corridor",
+        scenario="bench_corridor",
+        failure="in the channel case all robots pass, but with 41-79 collision onsets per run "
+        "(README 'Channel'): the clipped attraction of the robots riding the contour beats the "
+        "bounded member repulsion",
+        layout="the paper's channel case with the square at 1 m/s instead of 0.5 m/s, so the "
+        "episode is 170 s instead of 320 s; the controller still takes all 15 through (score "
+        "0.26: 74% of robots collide on the way; 0.09 at 0.5 m/s)",
+        score_doc="fraction of robots that cross the channel's far end with no collision and no "
+        "wall contact during the episode",
+        make_score=_through_channel,
+    ),
+    Task(
+        name="pursuit",
+        scenario="bench_pursuit",
+        failure="the controller lags a moving target (README 'Moving target': the centre 8.9 m "
+        "behind at 0.5 m/s); it has no feed-forward of the target's velocity",
+        layout="a square R = 40 m at 2 m/s (half the robots' top speed) turning at 0.05 rad/s: "
+        "0.57 inside over the second half (1.5 m/s and 0.03 rad/s: 0.59; 2.5 m/s: 0.50)",
+        score_doc="mean fraction of robots inside over the second half of the episode",
+        make_score=_second_half,
+    ),
+    Task(
+        name="reform",
+        scenario="bench_reform",
+        failure="the paper's transitions are easy because every shape shares the middle (README "
+        "'Transition'); between shapes of different sizes the swarm must compress quickly",
+        layout="20 robots, triangle R = 80 -> square R = 30 -> pentagon R = 60 m, 20 s each: the "
+        "small square holds about half of them at its phase's end (score 0.75 on 10 seeds; 10 "
+        "robots: 0.84)",
+        score_doc="mean over the three phases of the fraction inside at the last step of each phase",
+        make_score=_phase_ends,
+    ),
+)
+
+TASKS: dict[str, Task] = {t.name: t for t in _TASKS}
+
+
+def task_names() -> list[str]:
+    return list(TASKS)
+
+
+def get_task(name: str) -> Task:
+    """The task called ``name``; an unknown name raises with the valid ones."""
+    if name not in TASKS:
+        import difflib
+
+        near = difflib.get_close_matches(name, TASKS, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise ValueError(f"unknown task {name!r}{hint}; tasks: {task_names()}")
+    return TASKS[name]

@@ -1,0 +1,113 @@
+"""FormationBench's task scenarios: layouts where the paper's controller fails in known ways.
+
+Registered under ``bench_<task>`` (``formation_v0.parallel_env(scenario="bench_trap")``), so a
+saved run names its physics in full. The tasks built on them, with their scores and the reason
+each layout was chosen, are in ``agents.bench.tasks``; the controller's measured scores are in
+docs/bench/results.md.
+
+| name             | from          | robots | what is changed, and the failure it targets                       |
+|------------------|---------------|--------|-------------------------------------------------------------------|
+| bench_chatter    | convergence   | 30     | square R = 50 m, 100 s: eq. 9's vanishing boundary push, robots   |
+|                  |               |        | ride the contour (about 60% inside)                                |
+| bench_crowd      | convergence   | 60     | square R = 60 m, our "field" repulsion, 100 s: more robots than   |
+|                  |               |        | the controller packs (about 64% inside, 5 collision onsets)        |
+| bench_trap       | obstacles     | 15     | a U-shaped obstacle opening towards the swarm, square R = 40 m at  |
+|                  |               |        | (0, 140), "field" repulsion, robots from a 40 m box, 120 s: eq. 41 |
+|                  |               |        | strands most of them in the cup                                     |
+| bench_corridor   | channel       | 15     | the channel case with the target at 1 m/s, 170 s: all pass, most   |
+|                  |               |        | collide on the way                                                  |
+| bench_pursuit    | moving        | 10     | square R = 40 m at 2 m/s turning 0.05 rad/s, 100 s: the swarm lags |
+| bench_reform     | transition    | 20     | triangle R = 80 -> square R = 30 -> pentagon R = 60 every 20 s:    |
+|                  |               |        | the small square cannot be filled in 20 s                           |
+
+All use K = 256 contour samples (about 1.1-1.9 m apart; the paper's integral changes by under
+1% from K = 128 to 1024, tests/swarm_env/test_forces.py), which halves the cost of a step on
+these contours against the default spacing of 0.5 m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from swarm_env.scenarios import Layout, Scenario, make_scenario, register
+from swarm_env.shapes import make_shape
+from swarm_env.world import TargetMotion
+
+__all__ = ["BENCH_SCENARIOS", "cup"]
+
+BENCH_K = 256
+
+
+def cup(x0: float, x1: float, y0: float, y1: float, thickness: float) -> tuple[tuple[float, float], ...]:
+    """A U-shaped obstacle opening towards -y: outer box [x0, x1] x [y0, y1], walls ``thickness``
+    thick (one simple, concave polygon, counter-clockwise)."""
+    t = float(thickness)
+    if not (x1 - x0 > 2 * t and y1 - y0 > t and t > 0):
+        raise ValueError(f"cup walls of {t} m do not fit in [{x0}, {x1}] x [{y0}, {y1}]")
+    return ((x0, y0), (x0 + t, y0), (x0 + t, y1 - t), (x1 - t, y1 - t), (x1 - t, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def _named(base: str, name: str, description: str, **overrides) -> Scenario:
+    sc = make_scenario(base, num_contour_points=BENCH_K, **overrides)
+    return register(dataclasses.replace(sc, name=name, description=description))
+
+
+def _schedule(*phases: tuple[float, str, float]) -> tuple:
+    """(start time, shape name, circumradius) -> the schedule's (time, vertices) entries."""
+    return tuple((t, tuple(map(tuple, make_shape(s, r)))) for t, s, r in phases)
+
+
+BENCH_SCENARIOS: tuple[Scenario, ...] = (
+    _named(
+        "convergence",
+        "bench_chatter",
+        "FormationBench chatter: 30 robots into a square R = 50 m (paper repulsion), 100 s.",
+        radius=50.0,
+        num_robots=30,
+        horizon=100.0,
+    ),
+    _named(
+        "convergence",
+        "bench_crowd",
+        "FormationBench crowd: 60 robots into a square R = 60 m with the field repulsion, 100 s.",
+        radius=60.0,
+        num_robots=60,
+        repulsion="field",
+        horizon=100.0,
+    ),
+    _named(
+        "obstacles",
+        "bench_trap",
+        "FormationBench trap: a U-shaped obstacle opening towards 15 robots, square R = 40 m beyond it.",
+        shape="square",
+        radius=40.0,
+        repulsion="field",
+        motion=TargetMotion(origin=(0.0, 140.0)),
+        layout=Layout("box", size=40.0, center=(0.0, 0.0)),
+        obstacles=(cup(-25.0, 25.0, 30.0, 65.0, 4.0),),
+        horizon=120.0,
+    ),
+    _named(
+        "channel",
+        "bench_corridor",
+        "FormationBench corridor: the channel case with the square moving at 1 m/s, 170 s.",
+        motion=TargetMotion(speed=1.0),
+        horizon=170.0,
+    ),
+    _named(
+        "moving",
+        "bench_pursuit",
+        "FormationBench pursuit: 10 robots track a square R = 40 m at 2 m/s turning 0.05 rad/s.",
+        radius=40.0,
+        motion=TargetMotion(speed=2.0, turn_rate=0.05),
+        horizon=100.0,
+    ),
+    _named(
+        "transition",
+        "bench_reform",
+        "FormationBench reform: 20 robots, triangle R = 80 -> square R = 30 -> pentagon R = 60 every 20 s.",
+        num_robots=20,
+        schedule=_schedule((0.0, "triangle", 80.0), (20.0, "square", 30.0), (40.0, "pentagon", 60.0)),
+        horizon=60.0,
+    ),
+)
