@@ -19,6 +19,8 @@ docs/bench/results.md.
 | bench_pursuit    | moving        | 10     | square R = 40 m at 2 m/s turning 0.05 rad/s, 100 s: the swarm lags |
 | bench_reform     | transition    | 20     | triangle R = 80 -> square R = 30 -> pentagon R = 60 every 20 s:    |
 |                  |               |        | the small square cannot be filled in 20 s                           |
+| bench_generalize | convergence   | 30     | a triangle, square or pentagon of circumradius 40-70 m drawn per   |
+|                  |               |        | episode (``shape_choices``, ``radius_range``), 100 s                |
 
 All use K = 256 contour samples (about 1.1-1.9 m apart; the paper's integral changes by under
 1% from K = 128 to 1024, tests/swarm_env/test_forces.py), which halves the cost of a step on
@@ -33,7 +35,7 @@ from swarm_env.scenarios import Layout, Scenario, make_scenario, register
 from swarm_env.shapes import make_shape
 from swarm_env.world import TargetMotion
 
-__all__ = ["BENCH_SCENARIOS", "cup"]
+__all__ = ["BENCH_SCENARIOS", "cup", "random_polygon", "GENERALIZE_TRAIN_SHAPES"]
 
 BENCH_K = 256
 
@@ -45,6 +47,26 @@ def cup(x0: float, x1: float, y0: float, y1: float, thickness: float) -> tuple[t
     if not (x1 - x0 > 2 * t and y1 - y0 > t and t > 0):
         raise ValueError(f"cup walls of {t} m do not fit in [{x0}, {x1}] x [{y0}, {y1}]")
     return ((x0, y0), (x0 + t, y0), (x0 + t, y1 - t), (x1 - t, y1 - t), (x1 - t, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def random_polygon(seed: int, num_vertices: int = 7) -> tuple[tuple[float, float], ...]:
+    """A random star-shaped (hence simple) polygon of circumradius 1: vertices at sorted random
+    angles (at least 20 degrees apart) with radii uniform in [0.5, 1], the largest set to 1."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    while True:
+        angles = np.sort(rng.uniform(0.0, 2 * np.pi, num_vertices))
+        gaps = np.diff(np.concatenate([angles, angles[:1] + 2 * np.pi]))
+        if gaps.min() >= np.radians(20.0):
+            break
+    radii = rng.uniform(0.5, 1.0, num_vertices)
+    radii /= radii.max()
+    return tuple((float(r * np.cos(a)), float(r * np.sin(a))) for r, a in zip(radii, angles, strict=True))
+
+
+#: generalize's training distribution: these shapes, circumradius uniform in 40-70 m
+GENERALIZE_TRAIN_SHAPES = ("triangle", "square", "pentagon")
 
 
 def _named(base: str, name: str, description: str, **overrides) -> Scenario:
@@ -109,5 +131,15 @@ BENCH_SCENARIOS: tuple[Scenario, ...] = (
         num_robots=20,
         schedule=_schedule((0.0, "triangle", 80.0), (20.0, "square", 30.0), (40.0, "pentagon", 60.0)),
         horizon=60.0,
+    ),
+    _named(
+        "convergence",
+        "bench_generalize",
+        "FormationBench generalize: 30 robots; triangle, square or pentagon of circumradius 40-70 m, "
+        "drawn per episode (paper repulsion), 100 s.",
+        num_robots=30,
+        shape_choices=GENERALIZE_TRAIN_SHAPES,
+        radius_range=(40.0, 70.0),
+        horizon=100.0,
     ),
 )

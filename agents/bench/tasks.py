@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from agents.bench.scores import PhaseEndsInside, ReachAndStay, ThroughClean, WindowInside
+from swarm_env.bench_scenarios import random_polygon
 from swarm_env.scenarios import Scenario, make_scenario
 
 __all__ = ["Task", "EvalCase", "TASKS", "task_names", "get_task", "REWARD_WEIGHTS", "HELD_OUT_SEEDS"]
@@ -186,6 +187,35 @@ _TASKS: tuple[Task, ...] = (
         "robots: 0.84)",
         score_doc="mean over the three phases of the fraction inside at the last step of each phase",
         make_score=_phase_ends,
+    ),
+)
+
+#: generalize's held-out cases: shapes never trained on (R = 55 m, the training range's middle)
+#: and swarm sizes never trained on (on a square R = 55 m)
+GENERALIZE_CASES = (
+    EvalCase("hexagon", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "hexagon"}),
+    EvalCase("star", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "star"}),
+    EvalCase("polygon_a", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": random_polygon(1)}),
+    EvalCase("polygon_b", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": random_polygon(2)}),
+    *(
+        EvalCase(f"N={n}", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "square", "num_robots": n})
+        for n in (10, 60, 100)
+    ),
+)
+
+_TASKS = (
+    *_TASKS,
+    Task(
+        name="generalize",
+        scenario="bench_generalize",
+        failure="none by itself: the controller needs no training, so a learnt policy must at least "
+        "match it on targets it never saw; the shapes are chatter-prone (paper repulsion)",
+        layout="trained on triangles, squares and pentagons of circumradius 40-70 m drawn per "
+        "episode and per world, with 30 robots; scored on a hexagon, a star and two random "
+        "polygons (R = 55 m), and on 10, 60 and 100 robots in a square R = 55 m",
+        score_doc="mean over the held-out cases of the mean fraction inside over the last 50 s",
+        make_score=_last(50.0),
+        eval_cases=GENERALIZE_CASES,
     ),
 )
 

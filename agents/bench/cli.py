@@ -1,0 +1,131 @@
+"""``swarm-env bench``: run FormationBench (or a part of it) and write its report.
+
+    swarm-env bench --quick --out /tmp/bench          # CI smoke: one task, one seed, a few thousand steps
+    swarm-env bench --out docs/bench                  # every task x arm x 3 seeds to 2 M timesteps
+    swarm-env bench --tasks chatter,trap --arms controller,residual --train-seeds 1
+    swarm-env bench --ablation --out docs/bench/ablation   # the residual levers, on training seeds
+    swarm-env bench --report-only --out docs/bench    # rebuild the report from the runs on disk
+
+Units (task, arm, seed) are independent and resumable: rerunning the same command skips what
+is done and continues an interrupted unit from its newest evaluated checkpoint. ``--workers``
+processes run units side by side (default 2, one per core, torch at one thread each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import sys
+import time
+from pathlib import Path
+
+from agents.bench.arms import ABLATION_ARMS, ARMS, get_arm
+from agents.bench.tasks import HELD_OUT_SEEDS, get_task, task_names
+
+__all__ = ["build_parser", "main", "plan_units"]
+
+QUICK_BUDGETS = (2_048, 4_096)
+#: the ablation chooses settings on these seeds, never on the held-out ones
+ABLATION_EVAL_SEEDS = tuple(range(5_000, 5_010))
+ABLATION_TASKS = ("chatter", "corridor")
+
+
+def _csv(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    p = parser or argparse.ArgumentParser(prog="swarm-env bench", description=__doc__.split("\n")[0])
+    p.add_argument("--tasks", type=_csv, default=None, help=f"comma-separated tasks (default: all: {','.join(task_names())})")
+    p.add_argument("--arms", type=_csv, default=None, help=f"comma-separated arms (default: {','.join(ARMS)})")
+    p.add_argument("--train-seeds", type=int, default=3, help="training seeds per learning arm (default 3)")
+    p.add_argument("--budget", type=int, default=2_000_000, help="largest budget in timesteps (default 2,000,000)")
+    p.add_argument("--eval-seeds", type=int, default=len(HELD_OUT_SEEDS), help="held-out episodes per evaluation (default 20)")
+    p.add_argument("--workers", type=int, default=2, help="processes running units side by side (default 2)")
+    p.add_argument("--quick", action="store_true", help="one task, one seed, a few thousand steps (CI smoke run)")
+    p.add_argument("--ablation", action="store_true", help="the residual levers on training seeds (chatter, corridor)")
+    p.add_argument("--runs", default=None, help="where units are trained (default runs/bench, runs/bench-quick)")
+    p.add_argument("--out", default="docs/bench", help="report folder: results.md, results.json, figures")
+    p.add_argument("--report-only", action="store_true", help="only rebuild the report from the runs on disk")
+    return p
+
+
+def plan_units(args: argparse.Namespace) -> list:
+    """The units of a run, cheapest first: the controller, then seed by seed over tasks."""
+    from agents.bench.protocol import BUDGETS, Unit
+
+    if args.train_seeds < 1:
+        raise ValueError(f"--train-seeds must be >= 1, got {args.train_seeds}")
+    if args.eval_seeds < 1:
+        raise ValueError(f"--eval-seeds must be >= 1, got {args.eval_seeds}")
+    if args.budget < 1:
+        raise ValueError(f"--budget must be >= 1 timestep, got {args.budget}")
+    if args.ablation:
+        tasks = args.tasks or list(ABLATION_TASKS)
+        arms = args.arms or ["controller", "residual", *ABLATION_ARMS]
+        eval_seeds = ABLATION_EVAL_SEEDS
+        budgets = (200_000, min(args.budget, 1_000_000))
+    elif args.quick:
+        tasks = args.tasks or ["chatter"]
+        arms = args.arms or list(ARMS)
+        eval_seeds = HELD_OUT_SEEDS[:2]
+        budgets = QUICK_BUDGETS
+    else:
+        tasks = args.tasks or task_names()
+        arms = args.arms or list(ARMS)
+        eval_seeds = HELD_OUT_SEEDS[: args.eval_seeds]
+        budgets = tuple(b for b in BUDGETS if 0 < b <= args.budget) or (args.budget,)
+        if budgets[-1] != args.budget:
+            budgets = (*budgets, args.budget)
+    for t in tasks:
+        get_task(t)
+    for a in arms:
+        get_arm(a)
+    seeds = range(1 if args.quick else args.train_seeds)
+    units = [Unit(t, "controller", 0, (0,), eval_seeds) for t in tasks if "controller" in arms]
+    learners = [a for a in arms if get_arm(a).learns]
+    units += [Unit(t, a, s, budgets, eval_seeds) for s in seeds for t in tasks for a in learners]
+    return units
+
+
+def _run(job: tuple) -> str:
+    unit, runs = job
+    from agents.bench.protocol import run_unit
+
+    try:
+        run_unit(unit, runs, log=lambda msg: print(msg, flush=True))
+    except Exception as err:  # one failed unit must not stop the others; the report says which
+        print(f"FAILED {unit.task} {unit.arm} s{unit.seed}: {type(err).__name__}: {err}", flush=True)
+        return f"{unit.task}/{unit.arm}/s{unit.seed}: {type(err).__name__}: {err}"
+    return ""
+
+
+def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) -> int:
+    if args is None:
+        args = build_parser().parse_args(argv)
+    runs = Path(args.runs or ("runs/bench-quick" if args.quick else "runs/bench-ablation" if args.ablation else "runs/bench"))
+    units = plan_units(args)
+    failures: list[str] = []
+    if not args.report_only:
+        t0 = time.perf_counter()
+        print(f"bench: {len(units)} units in {runs} with {args.workers} worker(s)", flush=True)
+        jobs = [(u, str(runs)) for u in units]
+        if args.workers <= 1:
+            failures = [f for f in map(_run, jobs) if f]
+        else:
+            with mp.get_context("spawn").Pool(args.workers, maxtasksperchild=1) as pool:
+                failures = [f for f in pool.imap_unordered(_run, jobs) if f]
+        print(f"bench: done in {time.perf_counter() - t0:.0f} s", flush=True)
+    from agents.bench.report import write_report
+
+    paths = write_report(units, runs, Path(args.out), command=" ".join(["swarm-env", "bench", *(sys.argv[1:] if argv is None else argv)]))
+    for p in paths:
+        print(f"wrote {p}")
+    if failures:
+        print("bench: failed units:\n  " + "\n  ".join(failures), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
