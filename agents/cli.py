@@ -268,6 +268,15 @@ def _cmd_train(args) -> int:
     return train_main(args.rest)
 
 
+def _cmd_bench(args) -> int:
+    require("torch", "rl", "swarm-env bench")
+    require("stable_baselines3", "rl", "swarm-env bench")
+    require("rliable", "bench", "swarm-env bench")
+    from agents.bench.cli import main as bench_main
+
+    return bench_main(args.rest)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog=PROG,
@@ -316,6 +325,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp.set_defaults(func=_cmd_reproduce)
     t = sub.add_parser("train", help="train a (residual) policy with Stable-Baselines3", add_help=False)
     t.set_defaults(func=_cmd_train)
+    b = sub.add_parser(
+        "bench", help="FormationBench: RL vs the paper's controller on tasks where it fails", add_help=False
+    )
+    b.set_defaults(func=_cmd_bench)
     return p
 
 
@@ -340,9 +353,9 @@ def main(argv: list[str] | None = None) -> int:
     if not debug:
         warnings.showwarning = _show_warning
     try:
-        if argv and argv[0] in ("reproduce", "train"):  # these parse their own arguments
-            func = _cmd_reproduce if argv[0] == "reproduce" else _cmd_train
-            return int(func(argparse.Namespace(rest=argv[1:])) or 0)
+        own = {"reproduce": _cmd_reproduce, "train": _cmd_train, "bench": _cmd_bench}
+        if argv and argv[0] in own:  # these parse their own arguments
+            return int(own[argv[0]](argparse.Namespace(rest=argv[1:])) or 0)
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
     except (UsageError, ValueError, TypeError, FileNotFoundError, ImportError) as err:

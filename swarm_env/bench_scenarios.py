@@ -49,9 +49,10 @@ def cup(x0: float, x1: float, y0: float, y1: float, thickness: float) -> tuple[t
     return ((x0, y0), (x0 + t, y0), (x0 + t, y1 - t), (x1 - t, y1 - t), (x1 - t, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
-def random_polygon(seed: int, num_vertices: int = 7) -> tuple[tuple[float, float], ...]:
-    """A random star-shaped (hence simple) polygon of circumradius 1: vertices at sorted random
-    angles (at least 20 degrees apart) with radii uniform in [0.5, 1], the largest set to 1."""
+def random_polygon(seed: int, num_vertices: int = 7, radius: float = 1.0) -> tuple[tuple[float, float], ...]:
+    """A random star-shaped (hence simple) polygon, vertices in metres round the target frame's
+    origin: at sorted random angles (at least 20 degrees apart), at distances uniform in
+    [radius / 2, radius] with the largest set to ``radius``."""
     import numpy as np
 
     rng = np.random.default_rng(seed)
@@ -61,7 +62,7 @@ def random_polygon(seed: int, num_vertices: int = 7) -> tuple[tuple[float, float
         if gaps.min() >= np.radians(20.0):
             break
     radii = rng.uniform(0.5, 1.0, num_vertices)
-    radii /= radii.max()
+    radii *= radius / radii.max()
     return tuple((float(r * np.cos(a)), float(r * np.sin(a))) for r, a in zip(radii, angles, strict=True))
 
 

@@ -22,6 +22,8 @@ rliable is in the ``bench`` extra (``pip install "swarm-formation-env[bench]"``)
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 __all__ = ["iqm", "iqm_interval", "normalise", "performance_profile", "first_budget_at_least", "BOOTSTRAP_REPS"]
@@ -31,13 +33,13 @@ _SEED = 0
 
 
 def _rliable():
-    try:
-        from rliable import library, metrics
-    except ImportError as err:  # pragma: no cover - exercised by a core-only install
-        raise ImportError(
-            'FormationBench statistics need rliable: pip install "swarm-formation-env[bench]" '
-            '(from a source checkout: pip install -e ".[bench]")'
-        ) from err
+    from swarm_env.extras import require
+
+    # arch (under rliable) warns that RandomState is deprecated; we pass one on purpose, for
+    # reproducible intervals
+    warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+    library = require("rliable.library", "bench", "FormationBench statistics")
+    metrics = require("rliable.metrics", "bench", "FormationBench statistics")
     return library, metrics
 
 

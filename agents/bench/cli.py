@@ -27,7 +27,7 @@ __all__ = ["build_parser", "main", "plan_units"]
 QUICK_BUDGETS = (2_048, 4_096)
 #: the ablation chooses settings on these seeds, never on the held-out ones
 ABLATION_EVAL_SEEDS = tuple(range(5_000, 5_010))
-ABLATION_TASKS = ("chatter", "corridor")
+ABLATION_TASKS = ("chatter", "trap")
 
 
 def _csv(text: str) -> list[str]:
@@ -43,7 +43,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p.add_argument("--eval-seeds", type=int, default=len(HELD_OUT_SEEDS), help="held-out episodes per evaluation (default 20)")
     p.add_argument("--workers", type=int, default=2, help="processes running units side by side (default 2)")
     p.add_argument("--quick", action="store_true", help="one task, one seed, a few thousand steps (CI smoke run)")
-    p.add_argument("--ablation", action="store_true", help="the residual levers on training seeds (chatter, corridor)")
+    p.add_argument("--ablation", action="store_true", help="the residual levers on training seeds (chatter, trap; 200k and 500k timesteps)")
     p.add_argument("--runs", default=None, help="where units are trained (default runs/bench, runs/bench-quick)")
     p.add_argument("--out", default="docs/bench", help="report folder: results.md, results.json, figures")
     p.add_argument("--report-only", action="store_true", help="only rebuild the report from the runs on disk")
@@ -52,7 +52,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 def plan_units(args: argparse.Namespace) -> list:
     """The units of a run, cheapest first: the controller, then seed by seed over tasks."""
-    from agents.bench.protocol import BUDGETS, Unit
+    from agents.bench.protocol import BUDGETS, PPOSettings, Unit
 
     if args.train_seeds < 1:
         raise ValueError(f"--train-seeds must be >= 1, got {args.train_seeds}")
@@ -64,7 +64,7 @@ def plan_units(args: argparse.Namespace) -> list:
         tasks = args.tasks or list(ABLATION_TASKS)
         arms = args.arms or ["controller", "residual", *ABLATION_ARMS]
         eval_seeds = ABLATION_EVAL_SEEDS
-        budgets = (200_000, min(args.budget, 1_000_000))
+        budgets = (200_000, min(args.budget, 500_000))
     elif args.quick:
         tasks = args.tasks or ["chatter"]
         arms = args.arms or list(ARMS)
@@ -82,10 +82,21 @@ def plan_units(args: argparse.Namespace) -> list:
     for a in arms:
         get_arm(a)
     seeds = range(1 if args.quick else args.train_seeds)
+    # the quick run's PPO collects small rollouts (2 worlds x 32 steps), so it stops near its budgets
+    ppo = PPOSettings(num_worlds=2, n_steps=32) if args.quick else PPOSettings()
     units = [Unit(t, "controller", 0, (0,), eval_seeds) for t in tasks if "controller" in arms]
     learners = [a for a in arms if get_arm(a).learns]
-    units += [Unit(t, a, s, budgets, eval_seeds) for s in seeds for t in tasks for a in learners]
+    units += [Unit(t, a, s, _task_budgets(t, budgets), eval_seeds, ppo) for s in seeds for t in tasks for a in learners]
     return units
+
+
+def _task_budgets(task: str, budgets: tuple[int, ...]) -> tuple[int, ...]:
+    """The run's budgets, restricted to the task's own evaluation points when it has them."""
+    own = get_task(task).budgets
+    if own is None:
+        return budgets
+    kept = tuple(b for b in budgets if b in own)
+    return kept or (budgets[-1],)
 
 
 def _run(job: tuple) -> str:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.bench.aggregate import first_budget_at_least, iqm_interval, normalise, performance_profile
+from agents.bench.aggregate import first_budget_at_least, iqm_interval, normalise
 from agents.bench.arms import get_arm
 from agents.bench.protocol import read_evals, unit_dir
 from agents.bench.tasks import get_task

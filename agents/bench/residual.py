@@ -22,9 +22,7 @@ def zero_action_mean(model) -> None:
 
 def _cores(vec) -> list:
     """The SwarmCores behind an ``agents.sb3.SwarmVecEnv`` (several with num_robots_choices)."""
-    if hasattr(vec, "cores"):
-        return list(vec.cores)
-    return [vec.venv.core]
+    return [v.core for v in vec.venvs]
 
 
 def set_residual_scale(vec, scale: float) -> None:

@@ -71,6 +71,8 @@ class Task:
             per-episode shape distribution).
         eval_cases: the evaluation settings (default: the scenario itself); the task's score
             is their mean.
+        budgets: the evaluation budgets when not the protocol's all (generalize: its seven
+            evaluation cases cost seven evaluations each, so it is evaluated at fewer points).
     """
 
     name: str
@@ -81,6 +83,7 @@ class Task:
     make_score: Callable[[Scenario], object]
     train_overrides: dict = field(default_factory=dict)
     eval_cases: tuple[EvalCase, ...] = ()
+    budgets: tuple[int, ...] | None = None
 
     def cases(self) -> tuple[EvalCase, ...]:
         return self.eval_cases or (EvalCase("default", self.scenario, {}),)
@@ -195,8 +198,8 @@ _TASKS: tuple[Task, ...] = (
 GENERALIZE_CASES = (
     EvalCase("hexagon", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "hexagon"}),
     EvalCase("star", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "star"}),
-    EvalCase("polygon_a", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": random_polygon(1)}),
-    EvalCase("polygon_b", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": random_polygon(2)}),
+    EvalCase("polygon_a", "bench_generalize", {"shape_choices": None, "radius_range": None, "shape": random_polygon(1, 7, 55.0)}),
+    EvalCase("polygon_b", "bench_generalize", {"shape_choices": None, "radius_range": None, "shape": random_polygon(2, 7, 55.0)}),
     *(
         EvalCase(f"N={n}", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "square", "num_robots": n})
         for n in (10, 60, 100)
@@ -211,11 +214,14 @@ _TASKS = (
         failure="none by itself: the controller needs no training, so a learnt policy must at least "
         "match it on targets it never saw; the shapes are chatter-prone (paper repulsion)",
         layout="trained on triangles, squares and pentagons of circumradius 40-70 m drawn per "
-        "episode and per world, with 30 robots; scored on a hexagon, a star and two random "
+        "episode and per world, with 20, 30 or 40 robots (the training worlds split between the "
+        "three sizes); scored on a hexagon, a star and two random "
         "polygons (R = 55 m), and on 10, 60 and 100 robots in a square R = 55 m",
         score_doc="mean over the held-out cases of the mean fraction inside over the last 50 s",
         make_score=_last(50.0),
+        train_overrides={"num_robots_choices": (20, 30, 40)},
         eval_cases=GENERALIZE_CASES,
+        budgets=(200_000, 1_000_000, 2_000_000),
     ),
 )
 

@@ -1,0 +1,138 @@
+"""FormationBench: tasks, arms, rliable aggregation on synthetic scores, and the quick run end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from agents.bench.aggregate import first_budget_at_least, iqm, iqm_interval, normalise, performance_profile
+from agents.bench.arms import ARMS, get_arm
+from agents.bench.tasks import HELD_OUT_SEEDS, TASKS, get_task
+from baselines.rollout import make_core
+from swarm_env.scenarios import scenario_names
+
+
+def test_every_task_is_a_registered_scenario_with_a_score():
+    assert len(TASKS) >= 7
+    for name, task in TASKS.items():
+        assert task.scenario in scenario_names(), name
+        for case in task.cases():
+            sc = task.scenario_of(case)
+            rec = task.make_score(sc)
+            assert hasattr(rec, "start") and hasattr(rec, "finish"), name
+        assert task.failure and task.layout and task.score_doc
+
+
+def test_held_out_seeds_are_not_training_seeds():
+    # training worlds are seeded 100 * seed + e (< 1000 for the seeds a run uses)
+    assert min(HELD_OUT_SEEDS) >= 100_000 and len(HELD_OUT_SEEDS) == 20
+
+
+def test_unknown_task_and_arm_say_what_is_valid():
+    with pytest.raises(ValueError, match="did you mean 'chatter'"):
+        get_task("chater")
+    with pytest.raises(ValueError, match="arms:"):
+        get_arm("nope")
+
+
+def test_generalize_holds_out_shapes_and_sizes():
+    task = get_task("generalize")
+    names = [c.name for c in task.cases()]
+    assert {"hexagon", "star", "N=10", "N=60", "N=100"} <= set(names)
+    train = make_core(task.scenario, num_worlds=4)
+    train.reset(seeds=[0, 1, 2, 3])
+    assert len(set(np.round(train.world.radius, 6))) == 4  # a radius drawn per world
+    hexagon = make_core(task.cases()[0].scenario, num_worlds=1, **task.cases()[0].overrides)
+    assert hexagon.scenario.shape == "hexagon" and hexagon.scenario.shape_choices is None
+
+
+def test_residual_ramp_and_env_options():
+    ramp = get_arm("residual_ramp")
+    assert ramp.env_kwargs() == {"residual": True, "residual_scale": 0.3}
+    assert ramp.scale_at(0, 1000) == 0.3 and ramp.scale_at(500, 1000) == 1.0
+    assert ramp.scale_at(250, 1000) == pytest.approx(0.65)
+    assert ARMS["ppo"].env_kwargs() == {"residual": False}
+
+
+def test_zero_initialised_residual_is_the_controller_bit_for_bit():
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.bench.residual import zero_action_mean
+    from agents.sb3 import SwarmVecEnv
+    from baselines.policies import ZeroPolicy
+    from baselines.rollout import rollout
+
+    torch.set_num_threads(1)
+    kwargs = {"num_robots": 4, "radius": 20.0, "max_cycles": 30, "residual": True, "residual_scale": 1.0}
+    vec = SwarmVecEnv(1, "convergence", seed=0, **kwargs)
+    model = PPO("MlpPolicy", vec, n_steps=8, batch_size=32, seed=0, device="cpu")
+    zero_action_mean(model)
+    core_a, core_b = make_core("convergence", 2, **kwargs), make_core("convergence", 2, **kwargs)
+    learnt = rollout(core_a, model, seeds=[3, 4])
+    controller = rollout(core_b, ZeroPolicy(core_b), seeds=[3, 4])
+    assert learnt == controller
+
+
+def test_iqm_and_bootstrap_on_known_scores():
+    runs = np.arange(1.0, 9.0)  # IQM of 1..8 = mean of 3, 4, 5, 6
+    assert iqm(runs) == pytest.approx(4.5)
+    point, (lo, hi) = iqm_interval(runs)
+    assert point == pytest.approx(4.5) and lo < 4.5 < hi and lo >= 1.0 and hi <= 8.0
+    assert iqm_interval(runs) == iqm_interval(runs)  # a fixed random state: reproducible
+    same = np.full((5, 3), 0.7)
+    assert iqm_interval(same) == (pytest.approx(0.7), (pytest.approx(0.7), pytest.approx(0.7)))
+
+
+def test_normalise_and_profile_on_known_scores():
+    scores = np.array([[0.5, 1.0], [0.75, 0.5]])
+    norm = normalise(scores, controller=np.array([0.5, 0.5]))
+    assert norm.tolist() == [[0.0, 1.0], [0.5, 0.0]]
+    with pytest.raises(ValueError, match="no room"):
+        normalise(scores, np.array([1.0, 0.5]))
+    taus, prof, (lo, hi) = performance_profile(norm, taus=[-0.5, 0.25, 0.75])
+    assert prof.tolist() == [1.0, 0.5, 0.25]
+    assert np.all(lo <= prof) and np.all(prof <= hi)
+    assert first_budget_at_least([1, 2, 3], [0.1, 0.5, 0.9], 0.5) == 2
+    assert first_budget_at_least([1, 2, 3], [0.1, 0.5, 0.9], 0.5, strict=True) == 3
+    assert first_budget_at_least([1], [0.1], 0.5) is None
+
+
+def test_bad_score_matrices_raise():
+    with pytest.raises(ValueError, match="finite"):
+        iqm([0.1, np.nan])
+    with pytest.raises(ValueError, match="non-empty"):
+        iqm(np.zeros((0, 2)))
+
+
+def test_bench_quick_runs_end_to_end(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    out, runs = tmp_path / "report", tmp_path / "runs"
+    cmd = [sys.executable, "-m", "agents.cli", "bench", "--quick", "--workers", "1", "--runs", str(runs), "--out", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    results = json.loads((out / "results.json").read_text())
+    chatter = results["tasks"]["chatter"]
+    assert 0.0 <= chatter["controller"]["score"] <= 1.0
+    assert set(chatter["arms"]) == {"ppo", "residual"}
+    assert all(cell["seeds"] == 1 for cell in chatter["arms"]["ppo"].values())
+    md = (out / "results.md").read_text()
+    assert "| chatter |" in md and "swarm-env bench --quick" in md
+    assert (out / "learning_curves.png").stat().st_size > 0
+    # a rerun resumes: nothing left to train, the same evaluations
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0
+    assert json.loads((out / "results.json").read_text())["tasks"] == results["tasks"]
+
+
+def test_bench_bad_arguments_are_one_line_errors():
+    proc = subprocess.run(
+        [sys.executable, "-m", "agents.cli", "bench", "--quick", "--tasks", "chater"], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "did you mean 'chatter'" in proc.stderr
