@@ -3,8 +3,10 @@ evaluate it at every budget on the held-out seeds, batched, through the one roll
 
 A *unit* is one (task, arm, seed). Its folder ``RUNS/<task>/<arm>/s<seed>/`` holds
 
-    config.json                what the unit is (task, arm, seed, budgets, PPO settings, env)
-    model_<T>.zip              the policy after T timesteps (atomic writes)
+    config.json                what the unit is (task, arm, seed, budgets, PPO settings), in
+                               the shape ``agents.resolve`` reads (``args``, ``env_kwargs``), so
+                               ``swarm-env evaluate --policy RUNS/<task>/<arm>/s<seed>`` works
+    model_<T>.zip              the policy after T timesteps (atomic writes); model.zip the last
     vecnormalize_<T>.pkl       VecNormalize's reward statistics at the same point
     evals.jsonl                one line per evaluation: budget, timesteps reached, per-case
                                per-episode scores and safety metrics
@@ -100,13 +102,12 @@ def evaluate_policy_on_task(task: Task, arm: Arm, policy, seeds=HELD_OUT_SEEDS, 
         {"cases": {case: {"episodes": [{seed, score, collisions, ...}], "score": mean}},
          "score": the mean of the cases' scores}
     """
-    kwargs = env_kwargs_for(task, arm)
-    if residual_scale is not None and arm.residual:
-        kwargs["residual_scale"] = float(residual_scale)
+    kwargs = eval_env_kwargs(task, arm)
+    if arm.residual:
+        kwargs["residual_scale"] = float(arm.residual_scale if residual_scale is None else residual_scale)
     cases = {}
     for case in task.cases():
-        case_kwargs = {k: v for k, v in kwargs.items() if k not in task.train_overrides}
-        core = make_core(case.scenario, num_worlds=len(seeds), **case.overrides, **case_kwargs)
+        core = make_core(case.scenario, num_worlds=len(seeds), **{**kwargs, **case.overrides})
         score = task.make_score(core.scenario)
         p = policy(core) if isinstance(policy, type) or not hasattr(policy, "predict") else policy
         rows = rollout(core, p, seeds, recorders=[score])
@@ -125,12 +126,13 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
     folder = unit_dir(runs, unit)
     folder.mkdir(parents=True, exist_ok=True)
     with RunLock(folder):
-        _write_config(folder, unit)
+        task, arm = get_task(unit.task), get_arm(unit.arm)
+        _write_config(folder, unit, task, arm)
         done = {e["budget"] for e in read_evals(folder)}
         todo = [b for b in unit.budgets if b not in done]
         if not todo:
+            _publish_final_model(folder, unit)
             return read_evals(folder)
-        task, arm = get_task(unit.task), get_arm(unit.arm)
         if not arm.learns:
             t0 = time.perf_counter()
             result = evaluate_policy_on_task(task, arm, ZeroPolicy, unit.eval_seeds)
@@ -138,18 +140,48 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
             log(f"{unit.task} {unit.arm}: score {result['score']:.3f}")
             return read_evals(folder)
         _train(unit, task, arm, folder, todo, log)
+        _publish_final_model(folder, unit)
     return read_evals(folder)
 
 
-def _write_config(folder: Path, unit: Unit) -> None:
+def _publish_final_model(folder: Path, unit: Unit) -> None:
+    """model.zip = the model of the largest budget (what resolving the folder loads)."""
+    import shutil
+
+    final = folder / f"model_{max(unit.budgets)}.zip"
+    if get_arm(unit.arm).learns and final.exists():
+        atomic_save(folder / "model.zip", lambda p: shutil.copyfile(final, p))
+
+
+def eval_env_kwargs(task: Task, arm: Arm) -> dict:
+    """The env a trained policy of (task, arm) is evaluated in (``agents.resolve`` reads it
+    from config.json): training-only options dropped, the final residual scale."""
+    kwargs = {k: v for k, v in env_kwargs_for(task, arm).items() if k not in task.train_overrides}
+    if arm.residual:
+        kwargs["residual_scale"] = float(arm.residual_scale)
+    return kwargs
+
+
+def _write_config(folder: Path, unit: Unit, task: Task, arm: Arm) -> None:
     path = folder / "config.json"
     new = unit.describe()
+    # what agents.resolve reads: the algorithm, the scenario and the env options
+    new["args"] = {"scenario": task.scenario, "algo": "ppo", "norm_obs": False, "backend": "sb3"}
+    new["env_kwargs"] = eval_env_kwargs(task, arm)
     if path.exists():
         old = json.loads(path.read_text())
         if {k: old.get(k) for k in ("task", "arm", "seed")} != {k: new[k] for k in ("task", "arm", "seed")}:
             raise ValueError(f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}")
         new["budgets"] = sorted(set(old.get("budgets", [])) | set(new["budgets"]))
-    atomic_write_text(path, json.dumps(new, indent=2, default=list))
+    atomic_write_text(path, json.dumps(new, indent=2, default=_jsonable))
+
+
+def _jsonable(value):
+    if isinstance(value, (tuple, set, frozenset)):
+        return list(value)
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"cannot write {value!r} to config.json")
 
 
 def _record(folder, unit, budget, reached, result, eval_seconds, train_seconds) -> None:

@@ -124,6 +124,13 @@ def test_bench_quick_runs_end_to_end(tmp_path):
     md = (out / "results.md").read_text()
     assert "| chatter |" in md and "swarm-env bench --quick" in md
     assert (out / "learning_curves.png").stat().st_size > 0
+    # a unit folder is a run agents.resolve understands: its own scenario, residual flag and scale
+    from agents.resolve import resolve
+
+    unit = runs / "chatter" / "residual" / "s0"
+    resolved = resolve(unit)
+    assert resolved.scenario == "bench_chatter" and resolved.model_path.name == "model.zip"
+    assert resolved.env_kwargs["residual"] is True and resolved.env_kwargs["residual_scale"] == 1.0
     # a rerun resumes: nothing left to train, the same evaluations
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0
