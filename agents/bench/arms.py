@@ -12,6 +12,7 @@ levers the residual-RL literature uses, each named so that the ablation can comp
 | residual_ramp     | s grows 0.3 -> 1 over half the budget | otherwise as ``residual``                    |
 | residual_nowarmup | no critic warm-up                     | otherwise as ``residual``                    |
 | residual_noeffort | residual effort 0                     | otherwise as ``residual``                    |
+| residual_explore  | log std 0 (std 1, as scratch PPO)     | otherwise as ``residual``                    |
 | residual_plain    | s = 1, SB3's default initialisation   | what benchmarks/residual.py ran: no zero     |
 |                   | (gain 0.01), log std -1, no warm-up,  | init, no warm-up, no residual effort         |
 |                   | no residual effort                    |                                              |
@@ -100,6 +101,7 @@ ABLATION_ARMS: dict[str, Arm] = {
     "residual_ramp": Arm("residual_ramp", scale_ramp=(0.3, 0.5)),
     "residual_nowarmup": Arm("residual_nowarmup", critic_warmup=0.0),
     "residual_noeffort": Arm("residual_noeffort", residual_effort=0.0),
+    "residual_explore": Arm("residual_explore", log_std_init=0.0),
     "residual_plain": Arm(
         "residual_plain", zero_init=False, log_std_init=-1.0, critic_warmup=0.0, residual_effort=0.0
     ),

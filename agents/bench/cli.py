@@ -129,7 +129,10 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
         print(f"bench: done in {time.perf_counter() - t0:.0f} s", flush=True)
     from agents.bench.report import write_report
 
-    paths = write_report(units, runs, Path(args.out), command=" ".join(["swarm-env", "bench", *(sys.argv[1:] if argv is None else argv)]))
+    given = list(sys.argv[1:] if argv is None else argv)
+    # the report names the command that produces the runs (a --report-only rebuild reads them)
+    command = " ".join(["swarm-env", "bench", *(a for a in given if a != "--report-only")])
+    paths = write_report(units, runs, Path(args.out), command=command)
     for p in paths:
         print(f"wrote {p}")
     if failures:

@@ -31,7 +31,7 @@ def _cell(cell, c=None) -> str:
 def summary_table(analysis, tasks, arms, budgets, at=(200_000, 2_000_000)) -> list[str]:
     """task x arm at the given budgets: score IQM [95% CI] and collision onsets per episode."""
     learners = [a for a in arms if get_arm(a).learns]
-    at = [b for b in at if b in budgets] or [budgets[-1]]
+    at = list(dict.fromkeys([b for b in at if b in budgets] + [budgets[-1]]))
     head = ["task", "controller"] + [f"{a} @ {_k(b)}" for b in at for a in learners]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for t in tasks:
@@ -132,6 +132,15 @@ def _targets_lines(analysis) -> list[str]:
     return out
 
 
+def _seeds(seeds: list[int]) -> str:
+    from agents.bench.tasks import HELD_OUT_SEEDS
+
+    span = f"seeds {seeds[0]}..{seeds[-1]}"
+    if set(seeds) <= set(HELD_OUT_SEEDS):
+        return f"{span} (held out: never used for training or for choosing settings)"
+    return f"{span} (not the held-out seeds {HELD_OUT_SEEDS[0]}..{HELD_OUT_SEEDS[-1]}: these choose settings)"
+
+
 def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
     seeds = ", ".join(str(s) for s in meta["train_seeds"])
     lines = [
@@ -139,8 +148,8 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
         "",
         f"Produced by `{meta['command']}` at commit {meta['commit']} ({meta['date']}). Budgets "
         f"{', '.join(_k(b) for b in budgets)} timesteps (robot-steps); training seeds {seeds}; "
-        f"{'/'.join(str(n) for n in meta['eval_episodes'])} held-out evaluation episodes per point "
-        "(seeds 100000+, never trained on). Scores: IQM over training seeds with a stratified-bootstrap "
+        f"{'/'.join(str(n) for n in meta['eval_episodes'])} evaluation episodes per point, {_seeds(meta['eval_seeds'])}. "
+        "Scores: IQM over training seeds with a stratified-bootstrap "
         "95% interval (rliable); the controller: mean over its episodes with a t95 interval clipped to "
         "[0, 1] (baselines.stats). (+)/(-): the arm's interval lies wholly above/below the controller's. "
         "n = training seeds in the cell (a partial suite has fewer than asked).",

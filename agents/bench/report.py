@@ -197,6 +197,7 @@ def write_report(units, runs: str | Path, out: Path, command: str) -> list[Path]
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "budgets": budgets,
         "eval_episodes": sorted({len(u.eval_seeds) for u in units}),
+        "eval_seeds": sorted({s for u in units for s in u.eval_seeds}),
         "train_seeds": sorted({u.seed for u in units if get_arm(u.arm).learns}),
         "arms": {a: get_arm(a).to_dict() for a in arms},
     }
