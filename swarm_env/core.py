@@ -27,13 +27,13 @@ import numpy as np
 
 from swarm_env import geometry
 from swarm_env.controller import potential_field_force
-from swarm_env.forces import limit_norm
+from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
 from swarm_env.scenarios import Scenario, make_scenario
-from swarm_env.validation import check_number
-from swarm_env.world import World
+from swarm_env.validation import NonFiniteStateError, check_int, check_memory, check_number, estimate_bytes
+from swarm_env.world import RobotParams, World
 
 __all__ = ["EnvConfig", "SwarmCore", "make_config", "ENV_OPTION_NAMES"]
 
@@ -140,7 +140,15 @@ class SwarmCore:
         self.config = config
         sc = config.scenario
         self.scenario = sc
-        self.world = World(sc.world_config(), num_worlds)
+        num_worlds = check_int("num_worlds", num_worlds)
+        wc = sc.world_config()
+        window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
+        check_memory(
+            estimate_bytes(num_worlds, sc.num_robots, wc.num_contour_points, metric_window=window),
+            context=f"num_worlds={num_worlds}, num_robots={sc.num_robots}, "
+            f"num_contour_points={wc.num_contour_points}, dt={sc.dt:g}",
+        )
+        self.world = World(wc, num_worlds)
         self.num_worlds = self.world.num_worlds
         self.num_robots = sc.num_robots
         self.layout = ObservationLayout(
@@ -237,6 +245,7 @@ class SwarmCore:
         self.steps[idx] = 0
         self._settled_for[idx] = 0.0
         self._compute_joint()
+        self._check_finite()
         self.metrics.reset(idx)
         self.metrics.observe_start(
             idx,
@@ -342,7 +351,41 @@ class SwarmCore:
             collision_pairs=self.collision_pairs,
         )
         info = {"reward_terms": terms, "applied_force": u_applied}
-        return self.observations(), total_reward(terms), terminated, truncated, info
+        rewards = total_reward(terms)
+        self._check_finite(rewards)
+        return self.observations(), rewards, terminated, truncated, info
+
+    def _check_finite(self, rewards: np.ndarray | None = None) -> None:
+        """Raise NonFiniteStateError naming the configuration if a world's state, controller
+        force or reward is NaN or infinite (parameters in range can still overflow together,
+        e.g. a large d_t with a large beta_m in eq. 38)."""
+        w = self.world
+        parts = {
+            "positions": np.isfinite(w.positions).all(axis=(1, 2)),
+            "velocities": np.isfinite(w.velocities).all(axis=(1, 2)),
+            "controller force": np.isfinite(self.controller_force).all(axis=(1, 2)),
+        }
+        if rewards is not None:
+            parts["rewards"] = np.isfinite(rewards).all(axis=1)
+        ok = np.logical_and.reduce(list(parts.values()))
+        if ok.all():
+            return
+        raise NonFiniteStateError(
+            f"the state of world(s) {np.flatnonzero(~ok).tolist()} became non-finite at step "
+            f"{int(self.steps.max())} ({', '.join(k for k, v in parts.items() if not v.all())}): the "
+            f"configuration overflows float64; its non-default parameters: {self._non_default_parameters()}"
+        )
+
+    def _non_default_parameters(self) -> str:
+        sc = self.scenario
+        out = []
+        for current, default in ((sc.params, ForceParams()), (sc.robot, RobotParams())):
+            for f in dataclasses.fields(current):
+                value = getattr(current, f.name)
+                if value != getattr(default, f.name):
+                    out.append(f"{f.name}={value!r}")
+        out += [f"dt={sc.dt!r}", f"substeps={sc.substeps!r}", f"radius={sc.radius!r}"]
+        return ", ".join(out)
 
     def _converged(self) -> np.ndarray:
         cfg = self.config

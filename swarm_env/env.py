@@ -16,6 +16,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from swarm_env.core import EnvConfig, SwarmCore, make_config
+from swarm_env.validation import check_points, check_seed
 
 __all__ = ["FormationEnv"]
 
@@ -147,18 +148,25 @@ class FormationEnv(ParallelEnv):
                 chosen robot state instead of the scenario's layout (velocities default to
                 zero). Other keys are ignored, as PettingZoo's API checker expects.
         """
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise TypeError(f"seed must be an integer or None, got {seed!r} ({type(seed).__name__})")
-        if seed is not None and seed < 0:
-            raise ValueError(f"seed must be >= 0, got {seed!r}")
+        seed = check_seed(seed)
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
         options = dict(options or {})
         if "velocities" in options and "positions" not in options:
             raise ValueError("reset option 'velocities' needs 'positions' too")
+        pos = vel = None
+        if "positions" in options:  # checked before anything changes
+            N = self.core.num_robots
+            pos = check_points("reset option 'positions'", options["positions"], N)[None]
+            if options.get("velocities") is not None:
+                vel = check_points(
+                    "reset option 'velocities'",
+                    options["velocities"],
+                    N,
+                    max_abs=self.core.scenario.robot.v_max,
+                )[None]
         obs = self.core.reset(seeds=[seed])[0]
-        if "positions" in options:
-            pos = np.asarray(options["positions"], dtype=np.float64)[None]
-            vel = options.get("velocities")
-            vel = None if vel is None else np.asarray(vel, dtype=np.float64)[None]
+        if pos is not None:
             obs = self.core.set_state(pos, vel)[0]
         self.agents = list(self.possible_agents)
         self._needs_reset = False
@@ -276,6 +284,13 @@ class FormationEnv(ParallelEnv):
             return self._renderer.rgb_array()
         self._renderer.show(fps=self.metadata["render_fps"])  # paced to real time
         return None
+
+    def __getstate__(self) -> dict:
+        """Pickle and deepcopy without the renderer (it holds pygame surfaces and modules): a
+        copy builds its own on its first ``render()``, starting its trails from there."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm_env.validation import check_int, check_number
+
 __all__ = ["ObservationConfig", "ObservationLayout", "squash", "observe"]
 
 
@@ -49,14 +51,12 @@ class ObservationConfig:
     distance_scale: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("num_neighbours", "num_obstacle_points"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or int(v) != v or v < 0:
-                raise ValueError(f"{name} must be an integer >= 0, got {v!r}")
+        for name in ("num_neighbours", "num_obstacle_points"):  # normalised: 6.0 -> 6
+            object.__setattr__(self, name, check_int(name, getattr(self, name), minimum=0))
         for name in ("sensing_radius", "distance_scale"):
             v = getattr(self, name)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive number of metres, got {v!r}")
+            if v is not None:
+                check_number(name, v, positive=True)
 
 
 class ObservationLayout:

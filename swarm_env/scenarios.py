@@ -38,6 +38,7 @@ from swarm_env import geometry
 from swarm_env.controller import Variants
 from swarm_env.forces import ForceParams
 from swarm_env.shapes import circumradius, make_shape
+from swarm_env.validation import MAX_CONTOUR_POINTS, check_int, check_number
 from swarm_env.world import Channel, ContourController, RobotParams, TargetMotion, WorldConfig
 
 __all__ = [
@@ -131,12 +132,20 @@ class Scenario:
     radius_range: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.horizon) and self.horizon > 0):
-            raise ValueError(f"horizon must be a positive number of seconds, got {self.horizon!r}")
-        if not (np.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be a positive number of seconds, got {self.dt!r}")
-        if int(self.num_robots) != self.num_robots or self.num_robots < 1:
-            raise ValueError(f"num_robots must be a positive integer, got {self.num_robots!r}")
+        check_number("horizon", self.horizon, positive=True)
+        check_number("dt", self.dt, positive=True)
+        for name in ("num_robots", "substeps"):  # normalised: 30.0 -> 30
+            object.__setattr__(self, name, check_int(name, getattr(self, name)))
+        check_number("radius", self.radius, positive=True)
+        check_number("lambda_c", self.lambda_c)
+        if self.num_contour_points is not None:
+            object.__setattr__(
+                self,
+                "num_contour_points",
+                check_int("num_contour_points", self.num_contour_points, minimum=3),
+            )
+        if not isinstance(self.contour_controller, (bool, np.bool_)):
+            raise TypeError(f"contour_controller must be True or False, got {self.contour_controller!r}")
         Variants(self.attraction, self.repulsion, self.obstacle)  # validates the names
         # normalised to nested tuples, so that the frozen dataclass compares and hashes
         object.__setattr__(self, "shape_choices", _check_shape_choices(self.shape_choices))
@@ -249,7 +258,8 @@ def default_num_contour_points(shapes: list[np.ndarray]) -> int:
     """K for a schedule of shapes (M, 2): samples CONTOUR_SPACING apart on the longest
     contour, at least MIN_CONTOUR_POINTS (PAPER.md "Scale": K = c_l / 0.5, at least 256)."""
     longest = max(float(geometry.perimeter(v)) for v in shapes)
-    return max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING)))
+    # capped: beyond MAX_CONTOUR_POINTS the spacing grows with the contour (bounded cost per step)
+    return min(MAX_CONTOUR_POINTS, max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING))))
 
 
 def _as_shape(shape):
@@ -404,9 +414,9 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
     elif "shape" in overrides:
         overrides.setdefault("schedule", ())
     if max_cycles is not None:
-        if int(max_cycles) != max_cycles or max_cycles < 1:
-            raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}")
-        overrides["horizon"] = int(max_cycles) * overrides.get("dt", base.dt)
+        max_cycles = check_int("max_cycles", max_cycles)
+        dt = overrides.get("dt", base.dt)
+        overrides["horizon"] = max_cycles * check_number("dt", dt, positive=True)
     return dataclasses.replace(base, **overrides)
 
 

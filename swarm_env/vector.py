@@ -20,6 +20,7 @@ import numpy as np
 from gymnasium import spaces
 
 from swarm_env.core import SwarmCore, make_config
+from swarm_env.validation import check_int, check_seed
 
 __all__ = ["SwarmVectorEnv"]
 
@@ -34,6 +35,8 @@ class SwarmVectorEnv:
     """
 
     def __init__(self, num_worlds: int = 1, scenario="convergence", seed: int | None = None, **overrides):
+        check_seed(seed)
+        check_int("num_worlds", num_worlds)
         self.config = make_config(scenario, **overrides)
         self.core = SwarmCore(self.config, num_worlds)
         self.num_worlds = self.core.num_worlds
@@ -54,7 +57,7 @@ class SwarmVectorEnv:
 
     def seed(self, seed: int | None) -> None:
         """Seed world i with seed + i at the next ``reset()``."""
-        self._seed = seed
+        self._seed = check_seed(seed)
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         """Reset every world (world i seeded seed + i; None keeps or draws generators).
@@ -62,7 +65,7 @@ class SwarmVectorEnv:
         Returns:
             obs (E, N, D) float32.
         """
-        s = self._seed if seed is None else seed
+        s = self._seed if seed is None else check_seed(seed)
         seeds = [None] * self.num_worlds if s is None else [int(s) + i for i in range(self.num_worlds)]
         self._seed = None  # later resets continue the generators
         self._started = True

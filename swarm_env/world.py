@@ -33,7 +33,7 @@ import numpy as np
 
 from swarm_env import geometry
 from swarm_env.shapes import polygon
-from swarm_env.validation import check_number
+from swarm_env.validation import MAX_CONTOUR_POINTS, check_int, check_integrator, check_number
 
 __all__ = [
     "RobotParams",
@@ -263,13 +263,14 @@ class WorldConfig:
     shape_choices: tuple[np.ndarray, ...] = ()
 
     def __post_init__(self) -> None:
-        if int(self.num_robots) != self.num_robots or self.num_robots < 1:
-            raise ValueError(f"num_robots must be a positive integer, got {self.num_robots!r}")
+        object.__setattr__(self, "num_robots", check_int("num_robots", self.num_robots))
         check_number("dt", self.dt, positive=True)
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {self.substeps!r}")
-        if int(self.num_contour_points) != self.num_contour_points or self.num_contour_points < 3:
-            raise ValueError(f"num_contour_points must be an integer >= 3, got {self.num_contour_points!r}")
+        object.__setattr__(self, "substeps", check_int("substeps", self.substeps))
+        object.__setattr__(
+            self, "num_contour_points", check_int("num_contour_points", self.num_contour_points, minimum=3)
+        )
+        r = self.robot
+        check_integrator(r.mass, r.friction, self.dt, int(self.substeps))
         if self.shape_choices:
             if self.shapes:
                 raise ValueError(
@@ -334,7 +335,11 @@ class World:
         if obstacles:
             pts, wts = [], []
             for v in obstacles:
-                k = max(8, int(math.ceil(geometry.perimeter(v) / config.obstacle_spacing)))
+                # obstacle_spacing apart, at most MAX_CONTOUR_POINTS per obstacle (the spacing grows)
+                k = min(
+                    MAX_CONTOUR_POINTS,
+                    max(8, int(math.ceil(geometry.perimeter(v) / config.obstacle_spacing))),
+                )
                 p, w = geometry.sample_contour(v, k)
                 pts.append(p)
                 wts.append(w)
