@@ -243,7 +243,13 @@ def overrides(draw):
     return out
 
 
-@settings(max_examples=120, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=120,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(overrides(), st.one_of(st.none(), st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5)))
 def test_fuzzed_overrides_raise_our_errors_or_run_finite(kw, start_scale):
     if (
