@@ -1,30 +1,50 @@
 # Two commands: `make demo` runs the main job, `make test` runs the whole suite.
-# Each creates (or reuses) .venv and installs the project with what it needs.
+# Each creates (or reuses) .venv and installs what it needs, pinned by constraints.txt:
+#   make demo   the core + the viz extra (numpy, gymnasium, pettingzoo, matplotlib, imageio,
+#               pygame): no torch, about 150 MB
+#   make test   adds the rl, video, bench and dev extras (torch CPU, Stable-Baselines3,
+#               tensorboard, imageio-ffmpeg, rliable, pytest, ...)
+# pip prints what it collects and installs (no -q), so a first install shows its progress.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+# the constraints also apply inside pip's isolated build of the editable install
+export PIP_CONSTRAINT := $(CURDIR)/constraints.txt
+PIP := $(PY) -m pip install --progress-bar on -c constraints.txt
+CORE := $(VENV)/.installed-core-viz
+FULL := $(VENV)/.installed-all
 
 .PHONY: demo test lint bench reproduce clean
 
-$(STAMP): pyproject.toml constraints.txt
+$(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -c constraints.txt -e ".[rl,viz,bench,dev]"
-	touch $(STAMP)
+	$(PIP) --upgrade pip
 
-demo: $(STAMP)
+$(CORE): pyproject.toml constraints.txt | $(PY)
+	@echo "== installing swarm-formation-env with the viz extra (no torch) =="
+	$(PIP) -e ".[viz]"
+	touch $@
+
+$(FULL): $(CORE)
+	@echo "== installing the rl, video, bench and dev extras (torch CPU, SB3, ffmpeg, rliable, pytest) =="
+	$(PIP) -e ".[rl,video,bench,dev]"
+	touch $@
+
+demo: $(CORE)
 	$(VENV)/bin/swarm-env demo
 
-test: $(STAMP)
+test: $(FULL)
 	$(PY) -m ruff check .
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider
 
-bench: $(STAMP)
+lint: $(FULL)
+	$(PY) -m ruff check .
+
+bench: $(FULL)
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/env.py
 
-reproduce: $(STAMP)
+reproduce: $(CORE)
 	$(VENV)/bin/swarm-env reproduce --out docs/reproduce
 
 clean:

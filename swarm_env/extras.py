@@ -1,8 +1,9 @@
 """Optional dependencies: import one, or say which extra installs it.
 
-The core (``swarm_env``, ``baselines``) needs only numpy, gymnasium and pettingzoo. Figures and
-animations need the ``viz`` extra (matplotlib, imageio, pygame); training and loading trained
-policies need the ``rl`` extra (torch, Stable-Baselines3, tensorboard).
+The core (``swarm_env``, ``baselines``) needs only numpy, gymnasium and pettingzoo. Figures,
+frames and GIF animations need the ``viz`` extra (matplotlib, imageio, pillow, pygame); MP4
+animations the ``video`` extra (viz + imageio-ffmpeg, which bundles an ffmpeg binary); training
+and loading trained policies the ``rl`` extra (torch, Stable-Baselines3, tensorboard).
 
     from swarm_env.extras import require
     imageio = require("imageio.v2", "viz", "swarm-env render")
@@ -21,8 +22,10 @@ DISTRIBUTION = "swarm-formation-env"
 
 # what each extra provides (pyproject.toml's [project.optional-dependencies])
 EXTRAS = {
-    "viz": "figures and animations (matplotlib, imageio, imageio-ffmpeg, pygame)",
+    "viz": "figures, frames and GIF animations (matplotlib, imageio, pillow, pygame)",
+    "video": "MP4 animations (the viz extra and imageio-ffmpeg, about 165 MB)",
     "rl": "training and trained policies (torch, stable-baselines3, tensorboard)",
+    "bench": "FormationBench statistics (rliable, pandas < 3)",
     "dev": "the test suite (pytest, hypothesis, ruff)",
 }
 

@@ -43,8 +43,8 @@ __all__ = ["Renderer", "AnimationWriter", "ANIMATION_FORMATS", "scale_bar_length
 # SDL video drivers that show nothing; used only when asked for by SDL_VIDEODRIVER
 _HEADLESS_DRIVERS = ("dummy", "offscreen")
 
-# the animation formats AnimationWriter writes, and the module each needs (all in the viz extra)
-ANIMATION_FORMATS = {".gif": "PIL", ".mp4": "imageio_ffmpeg"}
+# the animation formats AnimationWriter writes: the module each needs and the extra that has it
+ANIMATION_FORMATS = {".gif": ("PIL", "viz"), ".mp4": ("imageio_ffmpeg", "video")}
 
 BACKGROUND = (255, 255, 255)
 CONTOUR_FILL = (214, 230, 250)
@@ -363,7 +363,8 @@ class Renderer:
 
 
 class AnimationWriter:
-    """Streams frames to an animated ``.gif`` (Pillow) or ``.mp4`` (imageio-ffmpeg) file.
+    """Streams frames to an animated ``.gif`` (Pillow; the viz extra) or ``.mp4`` (imageio-ffmpeg;
+    the video extra) file.
 
     Frames are written as they come, never held in memory. The format and its writer are
     checked when the writer is made, before anything is simulated.
@@ -397,7 +398,8 @@ class AnimationWriter:
         self.frames = 0
         self._file: Any = None
         self._mp4: Any = None
-        require(ANIMATION_FORMATS[suffix], "viz", f"writing {suffix} animations")
+        module, extra = ANIMATION_FORMATS[suffix]
+        require(module, extra, f"writing {suffix} animations")
 
     def __enter__(self) -> AnimationWriter:
         return self

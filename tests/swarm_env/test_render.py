@@ -209,7 +209,7 @@ def test_animation_writer_checks_format_and_writer_before_anything(tmp_path, mon
     with pytest.raises(ValueError, match="fps must be a positive"):
         AnimationWriter(tmp_path / "a.gif", fps=0)
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
-    with pytest.raises(MissingExtraError, match=r'imageio-ffmpeg .*pip install "swarm-formation-env\[viz\]"'):
+    with pytest.raises(MissingExtraError, match=r'imageio-ffmpeg .*pip install "swarm-formation-env\[video\]"'):
         AnimationWriter(tmp_path / "a.mp4")
     assert not list(tmp_path.iterdir())
 
@@ -243,3 +243,18 @@ def test_human_mode_without_a_display_raises(monkeypatch):
     r.reset()
     with pytest.raises(RuntimeError, match="needs a display"):
         r.show()
+
+
+def test_animation_writer_writes_an_mp4(tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    import imageio.v2 as imageio
+
+    from swarm_env.render import AnimationWriter
+
+    path = tmp_path / "a.mp4"
+    with AnimationWriter(path, fps=10) as writer:
+        for k in range(6):
+            writer.append(np.full((48, 64, 3), 40 * k, np.uint8))
+    frames = imageio.mimread(path)
+    assert len(frames) == 6 and frames[0].shape == (48, 64, 3)
+    assert abs(int(frames[-1].mean()) - 200) <= 3  # lossy, but the grey level survives
