@@ -1,4 +1,4 @@
-"""Reproduce the paper's experiments (PAPER.md section 7): figures, a results table, notes.
+"""Reproduce the paper's experiments (docs/model.md section 8): figures, a results table, notes.
 
     swarm-env reproduce [--out docs/reproduce] [--quick] [--seeds 5] [--cases convergence ...]
     python -m baselines.reproduce --quick --out /tmp/reproduce
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from baselines.evaluate import jsonable
 from baselines.experiments import EXPERIMENTS, Settings
-from baselines.experiments.report import results_markdown, results_table
+from baselines.experiments.report import results_markdown, terminal_table
 from swarm_env.world import RobotParams
 
 __all__ = ["CASES", "TASK_ORDER", "Settings", "tasks", "reproduce", "main"]
@@ -136,7 +136,7 @@ def reproduce(
     robot = RobotParams()
     (out / "results.md").write_text(results_markdown(report, robot.collision_distance, robot.body_radius))
     if verbose:
-        print(results_table(rows))
+        print(terminal_table(rows))
         print(f"\nwrote {len(figures)} figures, results.md and results.json to {out} in {elapsed:.0f} s")
     return report
 
@@ -154,7 +154,7 @@ class _Now:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="swarm-env reproduce",
-        description="Run the paper's experiments (PAPER.md section 7): figures, results.md, results.json.",
+        description="Run the paper's experiments (docs/model.md section 8): figures, results.md, results.json.",
     )
     p.add_argument("--out", default="docs/reproduce", help="output folder (default docs/reproduce)")
     p.add_argument("--quick", action="store_true", help="fewer seeds, shorter horizons (~2-3 min)")

@@ -4,7 +4,7 @@
 |-------------------------|-----------------------------------------------------------------------------|
 | inside_fraction         | fraction of robots inside the target now (at episode end: the final one)    |
 | inside_fraction_tail    | mean inside fraction over the last ``tail_seconds`` (50 s) of the episode    |
-|                         | (PAPER.md's measure), or over the episode so far when shorter               |
+|                         | (the reproduction's measure, docs/model.md section 8), or the episode so far |
 | all_inside_time         | first time (s) every robot was inside at once, or None                      |
 | converged               | all inside and slower than the threshold for the settling time (episode end) |
 | min_separation          | smallest distance (m) between two robots of the world over the episode      |

@@ -1,4 +1,4 @@
-"""The paper's experiments (section 5) as data, at the scale of PAPER.md's "Scale" section.
+"""The paper's experiments (section 5) as data, at the scale of docs/model.md section 7.
 
 A ``Scenario`` is a frozen dataclass: robots, initial layout, shape schedule, target motion,
 obstacles, channel, parameters and horizon. ``make_scenario(name, **overrides)`` looks one up
@@ -250,13 +250,13 @@ class Scenario:
         return self.layout.sample(rng, int(self.num_robots), vertices_world)
 
 
-CONTOUR_SPACING = 0.5  # m between contour samples by default (PAPER.md "Scale")
+CONTOUR_SPACING = 0.5  # m between contour samples by default (docs/model.md section 7)
 MIN_CONTOUR_POINTS = 256
 
 
 def default_num_contour_points(shapes: list[np.ndarray]) -> int:
     """K for a schedule of shapes (M, 2): samples CONTOUR_SPACING apart on the longest
-    contour, at least MIN_CONTOUR_POINTS (PAPER.md "Scale": K = c_l / 0.5, at least 256)."""
+    contour, at least MIN_CONTOUR_POINTS (docs/model.md section 7: K = c_l / 0.5, at least 256)."""
     longest = max(float(geometry.perimeter(v)) for v in shapes)
     # capped: beyond MAX_CONTOUR_POINTS the spacing grows with the contour (bounded cost per step)
     return min(MAX_CONTOUR_POINTS, max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING))))

@@ -47,7 +47,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class RobotParams:
-    """The robot (PAPER.md section 1 and Scale): mass m (kg), friction b = k_f (N s/m), actuator
+    """The robot (docs/model.md sections 1 and 7): mass m (kg), friction b = k_f (N s/m), actuator
     limit a_max (m/s^2, eq. 43), speed limit v_max (m/s, eq. 44), body radius (m), and the
     operational diameter d_t = tau_t l_m (m, eq. 38; 0 selects eq. 10)."""
 

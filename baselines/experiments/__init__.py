@@ -1,4 +1,4 @@
-"""The paper's experiments (PAPER.md section 7), one module per case.
+"""The paper's experiments (docs/model.md section 8), one module per case.
 
 | case        | module          | paper      | runs                                                     |
 |-------------|-----------------|------------|----------------------------------------------------------|

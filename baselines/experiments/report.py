@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import textwrap
+
 from baselines.experiments.common import FIRST_SEED, TAIL_SECONDS
 
-__all__ = ["results_table", "results_markdown"]
+__all__ = ["results_table", "results_markdown", "terminal_table"]
 
 
 def _fmt(stat: dict, digits: int = 2, integer: bool = False) -> str:
@@ -36,11 +38,31 @@ def results_table(rows: list[dict]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+def terminal_table(rows: list[dict], width: int = 100) -> str:
+    """The standard metrics for a terminal: one aligned line per run (mean ± std over seeds),
+    the case-specific numbers wrapped below it, no line longer than ``width``."""
+    head = (
+        f"{'case':<13} {'variant':<22} {'runs':>4} {'inside tail':>13} {'inside end':>13} "
+        f"{'collisions':>11} {'min sep m':>11}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        st = r["stats"]
+        lines.append(
+            f"{str(r['case'])[:13]:<13} {str(r['variant'])[:22]:<22} {r['runs']:>4} "
+            f"{_fmt(st['inside_fraction_tail'], 3):>13} {_fmt(st['inside_fraction'], 3):>13} "
+            f"{_fmt(st['collisions'], 1, True):>11} {_fmt(st['min_separation'], 2):>11}"
+        )
+        if r.get("extra_text"):
+            lines.extend(textwrap.wrap(str(r["extra_text"]), width, initial_indent="    ", subsequent_indent="    "))
+    return "\n".join(lines) + "\n"
+
+
 def results_markdown(report: dict, collision_distance: float, contact_distance: float) -> str:
     """results.md: the command, settings, the table, the notes and the figures."""
     s = report["settings"]
     lines = [
-        "# Reproducing Qin et al. 2013 (PAPER.md section 7)",
+        "# Reproducing Qin et al. 2013 (docs/model.md section 8)",
         "",
         f"Produced by `{report['command']}` in {report['runtime_s']:.0f} s ({report['jobs']} worker processes).",
         "",

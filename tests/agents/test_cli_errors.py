@@ -6,8 +6,10 @@ are simulated by blocking their import (``sys.modules[name] = None``) before the
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -79,9 +81,11 @@ def test_importing_the_sb3_bridge_without_sb3_says_which_extra():
     assert "MissingExtraError" in last and 'pip install "swarm-formation-env[rl]"' in last
 
 
-def test_core_only_install_runs_the_readme_snippet_and_hints_at_the_rest():
-    """With every extra blocked, the README's Python snippet runs, and the demo says what the
-    figure would need instead of failing."""
+def test_core_only_install_runs_the_readme_snippet_and_hints_at_the_rest(tmp_path):
+    """With every extra blocked, the README's first Python snippet runs as written (its episode
+    shortened to 5 steps), and the demo says what its figure would need instead of failing."""
+    readme = Path(__file__).resolve().parents[2] / "README.md"
+    snippet = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)[0]
     extras = (
         "matplotlib",
         "imageio",
@@ -94,19 +98,14 @@ def test_core_only_install_runs_the_readme_snippet_and_hints_at_the_rest():
         "rich",
     )
     code = (
-        "import sys\n"
+        "import sys, functools\n"
         + "".join(f"sys.modules[{m!r}] = None\n" for m in extras)
-        + (
-            "from swarm_env import formation_v0\n"
-            "from baselines import PotentialFieldPolicy\n"
-            "env = formation_v0.parallel_env(scenario='convergence', shape='pentagon', repulsion='field', max_cycles=5)\n"
-            "policy = PotentialFieldPolicy(env)\n"
-            "obs, infos = env.reset(seed=0)\n"
-            "while env.agents:\n"
-            "    obs, rewards, terminations, truncations, infos = env.step(policy(obs))\n"
-            "print(env.unwrapped.metrics()['time'])\n"
-        )
+        + "from swarm_env import formation_v0\n"
+        + "formation_v0.parallel_env = functools.partial(formation_v0.parallel_env, max_cycles=5)\n"
+        + snippet
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "0.25"
+    assert "'time': 0.25" in proc.stdout
+    demo = swarm_env("render", "--max-cycles", "2", "--out", "x.gif", block=extras, cwd=tmp_path)
+    assert 'pip install "swarm-formation-env[viz]"' in one_line_error(demo)

@@ -50,7 +50,8 @@ def test_reproduce_quick_subset_writes_figures_and_table(tmp_path, capsys):
         p["F_a_eq8_at_plus_1m"] > p["actuator_limit_N"] and p["F_a_eq45_at_plus_1m"] > p["actuator_limit_N"]
     )
     printed = capsys.readouterr().out
-    assert "| transition | static |" in printed
+    assert any(line.split()[:2] == ["transition", "static"] for line in printed.splitlines())
+    assert max(len(line) for line in printed.splitlines() if str(out) not in line) <= 100  # fits a terminal
 
 
 def test_reproduce_rejects_unknown_cases(tmp_path):

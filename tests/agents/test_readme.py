@@ -1,0 +1,27 @@
+"""The README's Python examples run as written (the SB3 one with its small sizes)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def _python_blocks() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def test_the_readme_sb3_example_trains_and_evaluates():
+    (block,) = [b for b in _python_blocks() if "SwarmVecEnv" in b and "PPO" in b]
+    out = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stderr
+    assert re.fullmatch(r"mean return per robot -?\d+\.\d\d \+- \d+\.\d\d\n", out.stdout)
+
+
+def test_the_readme_points_to_the_model_it_cites():
+    text = README.read_text()
+    assert "docs/model.md" in text and (README.parent / "docs" / "model.md").exists()
+    assert "PAPER.md" not in text
