@@ -29,7 +29,7 @@ import warnings
 from pathlib import Path
 
 from swarm_env.extras import MissingExtraError, require
-from swarm_env.overrides import add_set_argument, parse_overrides
+from swarm_env.overrides import OneLineParser, add_set_argument, parse_overrides
 
 __all__ = ["main", "build_parser", "parse_overrides", "UsageError"]
 
@@ -40,11 +40,8 @@ class UsageError(ValueError):
     """A mistake in the command line; printed as one line, exit status 2."""
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors: ``swarm-env: error: ...`` and exit status 2."""
-
-    def error(self, message: str):  # noqa: D102 - argparse's hook
-        self.exit(2, f"{PROG}: error: {message} (see {self.prog} --help)\n")
+class _Parser(OneLineParser):
+    """The swarm-env parser: one-line errors (``swarm_env.overrides.OneLineParser``)."""
 
 
 def _did_you_mean(word: str, choices, what: str) -> str:

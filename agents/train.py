@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_env.overrides import add_set_argument, parse_overrides
+from swarm_env.overrides import OneLineParser, add_set_argument, parse_overrides
 
 __all__ = [
     "TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs", "validate",
@@ -495,7 +495,7 @@ def _field_help() -> dict[str, str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """argparse over TrainArgs: --field-name for each field, --set key=value for overrides."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="swarm-env train",
         description="Train a shared SB3 policy (PPO or SAC) for every robot; see agents/train.py.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,

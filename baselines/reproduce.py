@@ -25,6 +25,7 @@ from pathlib import Path
 from baselines.evaluate import jsonable
 from baselines.experiments import EXPERIMENTS, Settings
 from baselines.experiments.report import results_markdown, terminal_table
+from swarm_env.overrides import OneLineParser
 from swarm_env.world import RobotParams
 
 __all__ = ["CASES", "TASK_ORDER", "Settings", "tasks", "reproduce", "main"]
@@ -152,7 +153,7 @@ class _Now:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="swarm-env reproduce",
         description="Run the paper's experiments (docs/model.md section 8): figures, results.md, results.json.",
     )

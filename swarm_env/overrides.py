@@ -17,6 +17,9 @@ Several items may follow one ``--set`` and ``--set`` may be repeated: ``--set a=
 ``--set a=1 --set b=2`` are the same. A key given twice is an error. Importing this module
 needs nothing beyond the standard library (no torch, no numpy).
 
+``OneLineParser`` is the ``argparse.ArgumentParser`` of every ``swarm-env`` command: a usage
+error prints one line, ``<prog>: error: ... (see <prog> --help)``, and exits with status 2.
+
     from swarm_env.overrides import parse_overrides
     parse_overrides(["radius=50", "residual=True", 'reward_weights={"collision": 30}'])
     # {'radius': 50, 'residual': True, 'reward_weights': {'collision': 30}}
@@ -30,7 +33,7 @@ import re
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["parse_overrides", "parse_override", "parse_value", "add_set_argument", "LITERALS"]
+__all__ = ["parse_overrides", "parse_override", "parse_value", "add_set_argument", "OneLineParser", "LITERALS"]
 
 # the non-JSON spellings accepted (Python's, and a lower-case none)
 LITERALS: dict[str, Any] = {"True": True, "False": False, "None": None, "none": None}
@@ -100,3 +103,10 @@ def add_set_argument(parser: argparse.ArgumentParser, help: str = "scenario/env 
         help=help + " (JSON values; --set a=1 b=2 or --set a=1 --set b=2; see swarm_env/overrides.py)",
         **kw,
     )
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``<prog>: error: <message> (see <prog> --help)``, exit 2."""
+
+    def error(self, message: str):  # argparse's hook for usage errors
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

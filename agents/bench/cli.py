@@ -21,6 +21,7 @@ from pathlib import Path
 
 from agents.bench.arms import ABLATION_ARMS, ARMS, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, get_task, task_names
+from swarm_env.overrides import OneLineParser
 
 __all__ = ["build_parser", "main", "plan_units"]
 
@@ -35,7 +36,7 @@ def _csv(text: str) -> list[str]:
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
-    p = parser or argparse.ArgumentParser(prog="swarm-env bench", description=__doc__.split("\n")[0])
+    p = parser or OneLineParser(prog="swarm-env bench", description=__doc__.split("\n")[0])
     p.add_argument("--tasks", type=_csv, default=None, help=f"comma-separated tasks (default: all: {','.join(task_names())})")
     p.add_argument("--arms", type=_csv, default=None, help=f"comma-separated arms (default: {','.join(ARMS)})")
     p.add_argument("--train-seeds", type=int, default=3, help="training seeds per learning arm (default 3)")

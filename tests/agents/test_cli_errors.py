@@ -26,7 +26,7 @@ def one_line_error(proc: subprocess.CompletedProcess) -> str:
     assert proc.returncode == 2, (proc.returncode, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("swarm-env: error: ")
+    assert lines[0].startswith("swarm-env") and ": error: " in lines[0]
     assert "Traceback" not in proc.stderr
     return lines[0]
 
@@ -52,6 +52,9 @@ def one_line_error(proc: subprocess.CompletedProcess) -> str:
         (("render", "--out", "x.avi"), "the animation formats are ['.gif', '.mp4']"),
         (("render", "--max-cycles", "2", "--set", "horizon=3"), "horizon"),
         (("frobnicate",), "invalid choice: 'frobnicate'"),
+        (("train", "--algo", "dqn"), "swarm-env train: error: argument --algo: invalid choice: 'dqn'"),
+        (("train", "--set", "radius"), "swarm-env train: error: argument --set: --set expects key=value"),
+        (("reproduce", "--cases", "nope"), "swarm-env reproduce: error: argument --cases: invalid choice"),
     ],
 )
 def test_user_errors_are_one_line_with_exit_status_2(argv, expected, tmp_path):
