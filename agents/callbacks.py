@@ -30,6 +30,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
 from agents.runfiles import append_jsonl, atomic_save
+from baselines.stats import summarize_rows
 
 __all__ = [
     "EpisodeMetrics",
@@ -46,13 +47,9 @@ METRICS_LOGGED = ("inside_fraction_tail", "inside_fraction", "collisions", "min_
 
 
 def summarise(metrics: list[dict]) -> dict[str, float]:
-    """Mean over worlds of the logged metrics (None values, e.g. no min_separation, skipped)."""
-    out = {}
-    for name in METRICS_LOGGED:
-        values = [float(m[name]) for m in metrics if m.get(name) is not None]
-        if values:
-            out[name] = float(np.mean(values))
-    return out
+    """Mean over worlds of the logged metrics (``baselines.stats``; None values, e.g. no
+    min_separation, skipped; a metric with no value at all is left out)."""
+    return {name: s.mean for name, s in summarize_rows(metrics, METRICS_LOGGED).items() if s.n}
 
 
 def _append_jsonl(path: Path | None, record: dict) -> None:

@@ -3,8 +3,8 @@
 One path for scripted, RL and residual policies: anything with SB3's
 ``predict(observation, state, episode_start, deterministic)`` is run on all seeds of a
 scenario at once (one batched ``SwarmCore`` with a world per seed; world i reset with seed
-``seeds[i]``, which reproduces ``formation_v0.parallel_env(...).reset(seed=seeds[i])``).
-Each metric is reported as mean, standard deviation (ddof = 1) and a 95% confidence interval
+``seeds[i]``, which reproduces ``formation_v0.parallel_env(...).reset(seed=seeds[i])``), in
+the one loop ``baselines.rollout.rollout``. Each metric is reported as mean, standard deviation (ddof = 1) and a 95% confidence interval
 of the mean (Student's t, clipped to the metric's range: ``baselines.stats``), in the terminal
 and as JSON/CSV files.
 
@@ -27,9 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from baselines.policies import VARIANTS, PotentialFieldPolicy, RandomPolicy, ZeroPolicy
+from baselines.rollout import rollout
 from baselines.stats import summarize_rows
 from swarm_env.core import SwarmCore, make_config
-from swarm_env.metrics import METRIC_NAMES, METRIC_UNITS
+from swarm_env.metrics import METRIC_UNITS
 
 __all__ = ["EvalResult", "evaluate", "make_policy", "summarize", "jsonable", "POLICY_NAMES"]
 
@@ -223,31 +224,8 @@ def evaluate(
         agent = policy
     else:
         agent = policy(core)
-    obs = core.reset(seeds=seeds)
-    E, N = core.num_worlds, core.num_robots
-    returns = np.zeros((E, N))
-    finished = np.zeros(E, dtype=bool)
-    rows: list[dict | None] = [None] * E
-    bar = _progress(core.max_cycles, progress, f"{scenario} {policy_name} {variant or ''}".strip())
-    episode_start = np.ones(E * N, dtype=bool)
-    while not finished.all():
-        actions, _ = agent.predict(obs.reshape(E * N, -1), None, episode_start, deterministic)
-        episode_start[:] = False
-        obs, rewards, terminated, truncated, _ = core.step(np.asarray(actions).reshape(E, N, 2))
-        returns += np.where(finished[:, None], 0.0, rewards)
-        done = (terminated | truncated) & ~finished
-        for e in np.flatnonzero(done):
-            rows[e] = {
-                "seed": seeds[e],
-                **core.metrics.summary(int(e)),
-                "mean_return": float(returns[e].mean()),
-            }
-        finished |= done
-        if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    per_seed = [r for r in rows if r is not None]
+    label = f"{scenario} {policy_name} {variant or ''}".strip()
+    per_seed = rollout(core, agent, seeds, deterministic=deterministic, progress=label if progress else False)
     return EvalResult(
         scenario=scenario if isinstance(scenario, str) else scenario.name,
         policy=policy_name,
@@ -257,17 +235,3 @@ def evaluate(
         per_seed=per_seed,
         summary=summarize(per_seed),
     )
-
-
-def _progress(total: int, enabled: bool, desc: str):
-    if not enabled:
-        return None
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, desc=desc, unit="step", leave=False)
-
-
-def metric_names() -> tuple[str, ...]:
-    return (*METRIC_NAMES, "mean_return")

@@ -79,7 +79,7 @@ class Summary:
         return asdict(self)
 
     def format(self, digits: int = 3) -> str:
-        """"mean [low, high]" rounded to ``digits`` decimals (no float noise like 5.99e-14)."""
+        """ "mean [low, high]" rounded to ``digits`` decimals (no float noise like 5.99e-14)."""
         if self.n == 0:
             return "--"
         f = f"{{:.{digits}f}}"

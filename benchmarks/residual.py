@@ -54,6 +54,7 @@ import torch
 
 from agents.evaluate import evaluate_metrics, load_policy, policy_env_kwargs
 from agents.train import TrainArgs, train
+from baselines.stats import summarize_rows
 
 SCENARIO = "convergence"
 CASE = {"radius": 50.0, "num_robots": 30}
@@ -102,11 +103,11 @@ def _curve(run: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
 
 
 def _stats(results: list[dict]) -> dict:
+    """``baselines.stats`` summaries (mean, std with ddof = 1, 95% interval) plus min and max."""
     out = {}
-    for name in METRICS:
-        v = np.array([np.nan if r[name] is None else float(r[name]) for r in results])
-        out[name] = {"mean": float(np.nanmean(v)), "std": float(np.nanstd(v)), "min": float(np.nanmin(v)),
-                     "max": float(np.nanmax(v))}  # fmt: skip
+    for name, summary in summarize_rows(results, METRICS).items():
+        v = [float(r[name]) for r in results if r[name] is not None]
+        out[name] = {**summary.to_dict(), "min": min(v, default=None), "max": max(v, default=None)}
     out["episodes_with_collision"] = int(sum(r["collisions"] > 0 for r in results))
     return out
 
@@ -118,7 +119,7 @@ def _markdown(summary: dict) -> str:
         "",
         f"Convergence, square R = {CASE['radius']:g} m, N = {CASE['num_robots']} robots, horizon {s['horizon_s']:g} s "
         f"(max_cycles {s['max_cycles']}, the same for training and for all three in evaluation), "
-        f"{len(HELD_OUT)} held-out seeds {HELD_OUT[0]}..{HELD_OUT[-1]}. Mean +- std over seeds; "
+        f"{len(HELD_OUT)} held-out seeds {HELD_OUT[0]}..{HELD_OUT[-1]}. Mean +- std (ddof = 1) over seeds; "
         "inside_fraction_tail is the mean fraction inside over the last 50 s of the horizon.",
         "",
         "| policy | timesteps | inside_fraction_tail | inside_fraction (end) | collisions / episode | "

@@ -3,12 +3,19 @@
 Layers, bottom to top (nothing lower imports anything higher): geometry -> shapes -> forces
 -> world -> controller -> scenarios -> observations / rewards / metrics -> core -> env
 (formation_v0) and vector. No torch, no SB3 here.
+
+The package imports its modules lazily: ``import swarm_env.geometry`` loads numpy and the
+geometry, not PettingZoo. ``swarm_env.formation_v0`` (the PettingZoo env) registers
+``"swarm/formation-v0"`` with PettingZoo's registry when it is first imported -- and at once if
+PettingZoo was already imported before ``swarm_env`` -- so that
+``pettingzoo.make("parallel", "swarm/formation-v0")`` works after ``import swarm_env.formation_v0``.
 """
 
-import pettingzoo as _pettingzoo
+from __future__ import annotations
 
-from swarm_env import forces, formation_v0, geometry, shapes
-from swarm_env.scenarios import SCENARIOS, Scenario, make_scenario, scenario_names
+import importlib
+import sys
+from typing import Any
 
 __all__ = [
     "forces",
@@ -19,11 +26,37 @@ __all__ = [
     "Scenario",
     "make_scenario",
     "scenario_names",
+    "register_with_pettingzoo",
 ]
 __version__ = "0.1.0"
 
 ENV_ID = "swarm/formation-v0"
-if ENV_ID not in _pettingzoo.parallel_registry:
-    _pettingzoo.register("parallel", ENV_ID, entry_point="swarm_env.formation_v0:parallel_env")
-if ENV_ID not in _pettingzoo.aec_registry:
-    _pettingzoo.register("aec", ENV_ID, entry_point="swarm_env.formation_v0:env")
+_MODULES = ("forces", "formation_v0", "geometry", "shapes")
+_SCENARIO_NAMES = ("SCENARIOS", "Scenario", "make_scenario", "scenario_names")
+
+
+def register_with_pettingzoo() -> None:
+    """Register ``ENV_ID`` (parallel and AEC) with PettingZoo's registry; idempotent."""
+    import pettingzoo
+
+    if ENV_ID not in pettingzoo.parallel_registry:
+        pettingzoo.register("parallel", ENV_ID, entry_point="swarm_env.formation_v0:parallel_env")
+    if ENV_ID not in pettingzoo.aec_registry:
+        pettingzoo.register("aec", ENV_ID, entry_point="swarm_env.formation_v0:env")
+
+
+def __getattr__(name: str) -> Any:
+    """Lazy access to the submodules and the scenario registry (PEP 562)."""
+    if name in _MODULES:
+        return importlib.import_module(f"swarm_env.{name}")
+    if name in _SCENARIO_NAMES:
+        return getattr(importlib.import_module("swarm_env.scenarios"), name)
+    raise AttributeError(f"module 'swarm_env' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if "pettingzoo" in sys.modules:  # PettingZoo is loaded anyway: register at once, as before
+    register_with_pettingzoo()

@@ -4,7 +4,7 @@
     env = formation_v0.parallel_env(scenario="convergence", render_mode=None, **overrides)
     aec = formation_v0.env(scenario="obstacles")      # AEC, by PettingZoo's conversion
 
-Also registered with PettingZoo's registry: ``pettingzoo.make("parallel", "swarm/formation-v0")``
+Importing this module registers it with PettingZoo: ``pettingzoo.make("parallel", "swarm/formation-v0")``
 and ``pettingzoo.make("aec", "swarm/formation-v0")``. See ``swarm_env.env.FormationEnv`` for
 spaces, rewards and episode end.
 """
@@ -28,3 +28,12 @@ def parallel_env(scenario="convergence", render_mode: str | None = None, **kwarg
 def env(scenario="convergence", render_mode: str | None = None, **kwargs):
     """The AEC environment: PettingZoo's ``parallel_to_aec`` of ``parallel_env``."""
     return parallel_to_aec(parallel_env(scenario=scenario, render_mode=render_mode, **kwargs))
+
+
+def _register() -> None:
+    from swarm_env import register_with_pettingzoo
+
+    register_with_pettingzoo()
+
+
+_register()

@@ -1,16 +1,18 @@
 """What every experiment shares: the settings, one batched run of the paper's controller, the
 standard metrics over seeds, and the figure helpers.
 
-Every run drives the paper's controller through the environment: the action is
-``SwarmCore.controller_actions()`` (the controller's force after the actuator limit, over
-m a_max, in float64), so the applied force is exactly the paper's controller. All seeds of a
-run are one batched ``SwarmCore`` with E = seeds (world i seeded ``FIRST_SEED + i``).
+Every run drives the paper's controller through the environment, in the one loop
+``baselines.rollout.rollout``: the action is ``SwarmCore.controller_actions()`` (the
+controller's force after the actuator limit, over m a_max, in float64), so the applied force is
+exactly the paper's controller. All seeds of a run are one batched ``SwarmCore`` with
+E = seeds (world i seeded ``FIRST_SEED + i``).
 Episodes run the full horizon (``converge_speed = 0`` disables the env's early termination on
 convergence, an RL convenience), so that "inside over the last 50 s" is PAPER.md's measure.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,9 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from baselines.rollout import make_core, rollout
+from baselines.stats import METRIC_RANGES, summarize
 from swarm_env import geometry
 from swarm_env.controller import potential_field_components
-from swarm_env.vector import SwarmVectorEnv
 
 __all__ = [
     "FIRST_SEED",
@@ -30,6 +33,8 @@ __all__ = [
     "Settings",
     "Run",
     "simulate",
+    "ExactController",
+    "StateRecorder",
     "first_true",
     "mean_std",
     "summarise",
@@ -117,8 +122,74 @@ class Run:
 PROBE_FORCES = ("attraction", "repulsion", "member", "obstacle", "total")
 
 
+class ExactController:
+    """The paper's controller as a policy for ``baselines.rollout``: the core's own float64
+    ``controller_actions()`` (``PotentialFieldPolicy`` reads the same force from the float32
+    observation; the experiments keep the full precision)."""
+
+    def __init__(self, core) -> None:
+        self.core = core
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        return self.core.controller_actions().reshape(-1, 2), state
+
+
+class StateRecorder:
+    """A ``baselines.rollout`` recorder of the whole state of every world at every step (see
+    ``Run``), and optionally the force components of one (world, robot)."""
+
+    def __init__(self, core, probe: tuple[int, int] | None = None) -> None:
+        T, E, N = core.max_cycles, core.num_worlds, core.num_robots
+        M = core.world.contour_vertices.shape[1]
+        self.probe = probe
+        self.k = 0
+        self.times = np.empty(T + 1)
+        self.arrays = {
+            "positions": np.empty((T + 1, E, N, 2)),
+            "inside": np.empty((T + 1, E, N), dtype=bool),
+            "contact": np.empty((T + 1, E, N), dtype=bool),
+            "contours": np.empty((T + 1, E, M, 2)),
+            "origin": np.empty((T + 1, E, 2)),
+            "velocity": np.empty((T + 1, E, 2)),
+            "compression": np.empty((T + 1, E)),
+            "pressure": np.empty((T + 1, E)),
+        }
+        self.forces = {k: np.empty(T + 1) for k in PROBE_FORCES} if probe is not None else {}
+
+    def start(self, core) -> None:
+        self.k = 0
+        self._record(core)
+
+    def step(self, core, active: np.ndarray) -> None:
+        self.k += 1
+        self._record(core)
+
+    def finish(self, core, world: int) -> dict:
+        return {}
+
+    def _record(self, core) -> None:
+        k, w, rec = self.k, core.world, self.arrays
+        self.times[k] = w.time[0]
+        rec["positions"][k] = w.positions
+        rec["inside"][k] = w.inside
+        rec["contact"][k] = core.obstacle_contact
+        rec["contours"][k] = w.contour_vertices
+        rec["origin"][k] = w.origin
+        rec["velocity"][k] = w.target_velocity
+        rec["compression"][k] = w.compression
+        rec["pressure"][k] = w.pressure
+        if self.probe is not None:
+            e, r = self.probe
+            comps = potential_field_components(w, core.scenario.params, core.scenario.variants)
+            for name in PROBE_FORCES[:-1]:
+                self.forces[name][k] = np.linalg.norm(comps[name][e, r])
+            self.forces["total"][k] = np.linalg.norm(sum(comps[n][e, r] for n in comps))
+
+
 def simulate(scenario: str, seeds: int, probe: tuple[int, int] | None = None, **overrides) -> Run:
     """Run the paper's controller on ``seeds`` worlds of a scenario for its whole horizon.
+
+    One ``baselines.rollout.rollout`` of ``ExactController`` with a ``StateRecorder``.
 
     Args:
         scenario: a registered scenario name.
@@ -127,59 +198,21 @@ def simulate(scenario: str, seeds: int, probe: tuple[int, int] | None = None, **
         overrides: scenario overrides (shape, horizon, attraction, ...).
     """
     start = time.perf_counter()
-    venv = SwarmVectorEnv(
-        num_worlds=seeds, scenario=scenario, seed=FIRST_SEED, converge_speed=0.0, **overrides
+    core = make_core(scenario, seeds, converge_speed=0.0, **overrides)
+    recorder = StateRecorder(core, probe)
+    metrics = rollout(
+        core, ExactController(core), range(FIRST_SEED, FIRST_SEED + seeds), recorders=[recorder]
     )
-    venv.reset()
-    core, world = venv.core, venv.world
-    sc = core.scenario
-    T, E, N = core.max_cycles, world.num_worlds, world.num_robots
-    M = world.contour_vertices.shape[1]
-    rec = {
-        "positions": np.empty((T + 1, E, N, 2)),
-        "inside": np.empty((T + 1, E, N), dtype=bool),
-        "contact": np.empty((T + 1, E, N), dtype=bool),
-        "contours": np.empty((T + 1, E, M, 2)),
-        "origin": np.empty((T + 1, E, 2)),
-        "velocity": np.empty((T + 1, E, 2)),
-        "compression": np.empty((T + 1, E)),
-        "pressure": np.empty((T + 1, E)),
-    }
-    probe_rec = {k: np.empty(T + 1) for k in PROBE_FORCES} if probe is not None else {}
-    times = np.empty(T + 1)
-
-    def record(k: int) -> None:
-        times[k] = world.time[0]
-        rec["positions"][k] = world.positions
-        rec["inside"][k] = world.inside
-        rec["contact"][k] = core.obstacle_contact
-        rec["contours"][k] = world.contour_vertices
-        rec["origin"][k] = world.origin
-        rec["velocity"][k] = world.target_velocity
-        rec["compression"][k] = world.compression
-        rec["pressure"][k] = world.pressure
-        if probe is not None:
-            e, r = probe
-            comps = potential_field_components(world, sc.params, sc.variants)
-            for name in PROBE_FORCES[:-1]:
-                probe_rec[name][k] = np.linalg.norm(comps[name][e, r])
-            probe_rec["total"][k] = np.linalg.norm(sum(comps[n][e, r] for n in comps))
-
-    record(0)
-    for k in range(1, T + 1):
-        core.step(venv.controller_actions())
-        record(k)
-    metrics = [core.metrics.summary(e) for e in range(E)]
-    final_forces = potential_field_components(world, sc.params, sc.variants)  # (E, N, 2) each
+    world, sc = core.world, core.scenario
     return Run(
         scenario=sc,
-        times=times,
+        times=recorder.times,
         metrics=metrics,
         obstacles=[np.array(o) for o in world.obstacle_polygons],
-        probe=probe_rec,
-        final_forces=final_forces,
+        probe=recorder.forces,
+        final_forces=potential_field_components(world, sc.params, sc.variants),  # (E, N, 2) each
         seconds=time.perf_counter() - start,
-        **rec,
+        **recorder.arrays,
     )
 
 
@@ -195,13 +228,15 @@ def subsampled(positions: np.ndarray) -> np.ndarray:
     return np.concatenate([positions[::PLOT_EVERY], positions[-1:]])
 
 
-# ====================================================================== statistics
-def mean_std(values) -> dict[str, Any]:
-    """Mean and (population) std over the runs whose value is defined, and how many those are."""
-    v = np.array([float(x) for x in values if x is not None and np.isfinite(float(x))])
-    if len(v) == 0:
-        return {"mean": None, "std": None, "n": 0, "of": len(values)}
-    return {"mean": float(v.mean()), "std": float(v.std()), "n": int(len(v)), "of": len(values)}
+# ====================================================================== statistics (baselines.stats)
+def mean_std(values, low: float | None = None, high: float | None = None) -> dict[str, Any]:
+    """``baselines.stats.summarize`` of the runs whose value is defined (None and non-finite
+    values left out), as a JSON-ready dict: mean, std (ddof = 1; None for one run), n, the 95%
+    interval low/high clipped to [low, high], its method, and ``of``, the number of runs."""
+    kept = [None if v is None or not math.isfinite(float(v)) else float(v) for v in values]
+    d = summarize(kept, low=low, high=high).to_dict()
+    d["of"] = len(kept)
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in d.items()}
 
 
 STANDARD_METRICS = (
@@ -216,8 +251,12 @@ STANDARD_METRICS = (
 
 
 def summarise(metrics: list[dict]) -> dict[str, dict]:
-    """The standard metrics over seeds: name -> {"mean", "std", "n", "of"}."""
-    return {name: mean_std([m[name] for m in metrics]) for name in STANDARD_METRICS}
+    """The standard metrics over seeds (``mean_std``, intervals clipped to each metric's range
+    from ``baselines.stats.METRIC_RANGES``): name -> {"mean", "std", "n", "low", "high", ...}."""
+    return {
+        name: mean_std([m[name] for m in metrics], *METRIC_RANGES.get(name, (None, None)))
+        for name in STANDARD_METRICS
+    }
 
 
 def row(case: str, variant: str, run: Run, extra: dict[str, Any], note: str = "") -> dict[str, Any]:

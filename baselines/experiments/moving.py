@@ -91,10 +91,11 @@ def run(settings: Settings) -> dict:
             if gap < 0
             else "robots cross the contour"
         )
+        lag_stat = extra["lag_second_half_m"]
+        spread = "" if lag_stat["std"] is None else f" ± {lag_stat['std']:.1f}"
         note = (
             f"inside over the second half {extra['inside_second_half']['mean']:.3f}; swarm centre "
-            f"{extra['lag_second_half_m']['mean']:.1f} ± {extra['lag_second_half_m']['std']:.1f} m behind "
-            f"the shape's; {where}"
+            f"{lag_stat['mean']:.1f}{spread} m behind the shape's; {where}"
         )
         rows.append(row(CASE, label, r, extra, note))
         k_mid = len(r.times) // 2

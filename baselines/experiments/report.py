@@ -10,10 +10,11 @@ __all__ = ["results_table", "results_markdown", "terminal_table"]
 
 
 def _fmt(stat: dict, digits: int = 2, integer: bool = False) -> str:
+    """ "mean ± std" (std with ddof = 1); the mean alone for one run or, for a count, no spread."""
     if stat["mean"] is None:
         return "--"
-    if integer and stat["std"] == 0:
-        return f"{stat['mean']:.0f}"
+    if stat["std"] is None or (integer and stat["std"] == 0):
+        return f"{stat['mean']:.{0 if integer else digits}f}"
     return f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}"
 
 
@@ -72,7 +73,7 @@ def results_markdown(report: dict, collision_distance: float, contact_distance: 
         f"{s['moving_horizon']:.0f}, channel {s['channel_horizon']:.0f}."
         + (" **Quick run: short horizons, not results.**" if s["quick"] else ""),
         "",
-        f'Table: mean ± std over seeds. "inside, last {TAIL_SECONDS:.0f} s" is the mean fraction of robots inside '
+        f'Table: mean ± std over seeds (sample std, ddof = 1, from `baselines.stats`; a single run shows its value). "inside, last {TAIL_SECONDS:.0f} s" is the mean fraction of robots inside '
         f'the target over the last {TAIL_SECONDS:.0f} s of the horizon; "all inside" counts the runs in which every '
         "robot was inside at some instant and the mean first such time; collisions are onsets of two robots "
         f"closer than {collision_distance:g} m; min sep is the closest two robots came, from t = 0 (so often the "
