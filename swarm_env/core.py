@@ -31,7 +31,7 @@ from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
-from swarm_env.scenarios import Scenario, make_scenario
+from swarm_env.scenarios import Scenario, UnknownOverrideError, make_scenario
 from swarm_env.validation import NonFiniteStateError, check_int, check_memory, check_number, estimate_bytes
 from swarm_env.world import RobotParams, World
 
@@ -99,7 +99,8 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
     ``converge_speed``, ``settle_time``, ``num_neighbours``, ``num_obstacle_points``,
     ``sensing_radius``, ``distance_scale``) and any scenario override (num_robots, shape,
     radius, obstacles, horizon, max_cycles, dt, force parameters, attraction, obstacle,
-    repulsion, ...). Unknown names raise ValueError listing the valid ones.
+    repulsion, ...). Unknown names raise ``UnknownOverrideError`` (a ValueError) listing the
+    valid ones.
     """
     if isinstance(scenario, EnvConfig):
         if kwargs:
@@ -108,15 +109,8 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
     env_kwargs = {k: kwargs.pop(k) for k in list(kwargs) if k in ENV_OPTION_NAMES}
     try:
         sc = make_scenario(scenario, **kwargs)
-    except ValueError as err:
-        if "unknown override" in str(err):
-            from swarm_env.scenarios import override_names
-
-            unknown = sorted(set(kwargs) - set(override_names()))
-            raise ValueError(
-                f"unknown keyword argument(s) {unknown}; valid: {sorted(set(override_names()) | set(ENV_OPTION_NAMES))}"
-            ) from None
-        raise
+    except UnknownOverrideError as err:
+        raise UnknownOverrideError(err.unknown, [*err.valid, *ENV_OPTION_NAMES], "keyword argument") from None
     obs = ObservationConfig(**{k: env_kwargs.pop(k) for k in list(env_kwargs) if k in _OBS_FIELDS})
     rewards = RewardWeights.from_dict(env_kwargs.pop("reward_weights", None))
     return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)

@@ -38,8 +38,15 @@ from swarm_env import geometry
 from swarm_env.controller import Variants
 from swarm_env.forces import ForceParams
 from swarm_env.shapes import circumradius, make_shape
-from swarm_env.validation import MAX_CONTOUR_POINTS, check_int, check_number
-from swarm_env.world import Channel, ContourController, RobotParams, TargetMotion, WorldConfig
+from swarm_env.validation import check_int, check_number
+from swarm_env.world import (
+    Channel,
+    ContourController,
+    RobotParams,
+    TargetMotion,
+    WorldConfig,
+    default_num_contour_points,
+)
 
 __all__ = [
     "Layout",
@@ -49,6 +56,10 @@ __all__ = [
     "make_scenario",
     "scenario_names",
     "default_num_contour_points",
+    "override_names",
+    "OVERRIDE_ROUTES",
+    "UnknownOverrideError",
+    "UnknownScenarioError",
 ]
 
 
@@ -100,8 +111,14 @@ class Layout:
 @dataclass(frozen=True)
 class Scenario:
     """One experiment. ``shape``/``radius`` give the target unless ``schedule`` lists
-    (start_time, shape) pairs; ``num_contour_points`` None means max(256, c_l / 0.5) for the
-    longest contour the scenario can draw.
+    (start_time, shape) pairs; ``num_contour_points`` None means
+    ``world.default_num_contour_points`` of the largest contours the scenario can draw.
+
+    The configurations of the layers below are held, not copied: ``params`` (ForceParams),
+    ``robot`` (RobotParams), ``variants`` (Variants: attraction, repulsion, obstacle) and
+    ``contour`` (ContourController: lambda_c, enabled). ``make_scenario`` routes the flat
+    override names users pass (``k_a``, ``mass``, ``attraction``, ``lambda_c``,
+    ``contour_controller``, ...) into them through ``OVERRIDE_ROUTES``.
 
     ``shape_choices`` (a tuple of shapes) and ``radius_range`` ((lo, hi) metres) draw the
     target per episode and per world (see the module docstring); None keeps it fixed.
@@ -117,17 +134,14 @@ class Scenario:
     motion: TargetMotion = field(default_factory=TargetMotion)
     obstacles: tuple = ()
     channel: Channel | None = None
-    contour_controller: bool = True
-    lambda_c: float = 15.0
+    contour: ContourController = field(default_factory=ContourController)
     params: ForceParams = field(default_factory=ForceParams)
     robot: RobotParams = field(default_factory=RobotParams)
+    variants: Variants = field(default_factory=Variants)
     dt: float = 0.05
     substeps: int = 1
     horizon: float = 300.0
     num_contour_points: int | None = None
-    attraction: str = "modified"
-    repulsion: str = "paper"
-    obstacle: str = "escape"
     shape_choices: tuple | None = None
     radius_range: tuple[float, float] | None = None
 
@@ -137,16 +151,22 @@ class Scenario:
         for name in ("num_robots", "substeps"):  # normalised: 30.0 -> 30
             object.__setattr__(self, name, check_int(name, getattr(self, name)))
         check_number("radius", self.radius, positive=True)
-        check_number("lambda_c", self.lambda_c)
         if self.num_contour_points is not None:
             object.__setattr__(
                 self,
                 "num_contour_points",
                 check_int("num_contour_points", self.num_contour_points, minimum=3),
             )
-        if not isinstance(self.contour_controller, (bool, np.bool_)):
-            raise TypeError(f"contour_controller must be True or False, got {self.contour_controller!r}")
-        Variants(self.attraction, self.repulsion, self.obstacle)  # validates the names
+        for name, kind in (
+            ("contour", ContourController),
+            ("params", ForceParams),
+            ("robot", RobotParams),
+            ("variants", Variants),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if not isinstance(self.contour.enabled, (bool, np.bool_)):
+            raise TypeError(f"contour_controller must be True or False, got {self.contour.enabled!r}")
         # normalised to nested tuples, so that the frozen dataclass compares and hashes
         object.__setattr__(self, "shape_choices", _check_shape_choices(self.shape_choices))
         object.__setattr__(self, "radius_range", _check_radius_range(self.radius_range))
@@ -164,10 +184,6 @@ class Scenario:
     def max_cycles(self) -> int:
         """Steps per episode: ceil(horizon / dt)."""
         return int(math.ceil(self.horizon / self.dt - 1e-9))
-
-    @property
-    def variants(self) -> Variants:
-        return Variants(self.attraction, self.repulsion, self.obstacle)
 
     @property
     def has_static_final_target(self) -> bool:
@@ -243,23 +259,11 @@ class Scenario:
             motion=self.motion,
             obstacles=tuple(np.asarray(o, dtype=np.float64) for o in self.obstacles),
             channel=self.channel,
-            contour=ContourController(self.lambda_c, self.contour_controller),
+            contour=self.contour,
         )
 
     def initial_positions(self, rng: np.random.Generator, vertices_world: np.ndarray) -> np.ndarray:
         return self.layout.sample(rng, int(self.num_robots), vertices_world)
-
-
-CONTOUR_SPACING = 0.5  # m between contour samples by default (docs/model.md section 7)
-MIN_CONTOUR_POINTS = 256
-
-
-def default_num_contour_points(shapes: list[np.ndarray]) -> int:
-    """K for a schedule of shapes (M, 2): samples CONTOUR_SPACING apart on the longest
-    contour, at least MIN_CONTOUR_POINTS (docs/model.md section 7: K = c_l / 0.5, at least 256)."""
-    longest = max(float(geometry.perimeter(v)) for v in shapes)
-    # capped: beyond MAX_CONTOUR_POINTS the spacing grows with the contour (bounded cost per step)
-    return min(MAX_CONTOUR_POINTS, max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING))))
 
 
 def _as_shape(shape):
@@ -335,14 +339,49 @@ def scenario_names() -> list[str]:
     return sorted(SCENARIOS)
 
 
+class UnknownScenarioError(ValueError):
+    """A scenario name that is not registered; ``name`` and ``registered`` say which."""
+
+    def __init__(self, name: str, registered: list[str]) -> None:
+        self.name, self.registered = name, list(registered)
+        super().__init__(f"unknown scenario {name!r}; registered: {self.registered}")
+
+
+class UnknownOverrideError(ValueError):
+    """Keyword(s) no configuration takes; ``unknown`` and ``valid`` list them. Callers that
+    accept more keywords (``swarm_env.core.make_config``) catch this type, not its text."""
+
+    def __init__(self, unknown: list[str], valid: list[str], what: str = "override") -> None:
+        self.unknown, self.valid = sorted(unknown), sorted(valid)
+        super().__init__(f"unknown {what}(s) {self.unknown}; valid: {self.valid}")
+
+
 _SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "name")
-_FORCE_FIELDS = ForceParams.field_names()
-_ROBOT_FIELDS = tuple(f.name for f in dataclasses.fields(RobotParams))
+
+#: Flat override name -> (the Scenario field holding a configuration, that configuration's field).
+OVERRIDE_ROUTES: dict[str, tuple[str, str]] = {
+    **{name: ("params", name) for name in ForceParams.field_names()},
+    **{f.name: ("robot", f.name) for f in dataclasses.fields(RobotParams)},
+    **{f.name: ("variants", f.name) for f in dataclasses.fields(Variants)},
+    "lambda_c": ("contour", "lambda_c"),
+    "contour_controller": ("contour", "enabled"),
+}
 
 
 def override_names() -> list[str]:
     """Every keyword ``make_scenario`` accepts."""
-    return sorted(set(_SCENARIO_FIELDS) | set(_FORCE_FIELDS) | set(_ROBOT_FIELDS) | {"max_cycles", "origin"})
+    return sorted(set(_SCENARIO_FIELDS) | set(OVERRIDE_ROUTES) | {"max_cycles", "origin"})
+
+
+def _route(base: Scenario, overrides: dict) -> None:
+    """Replace the flat names of ``OVERRIDE_ROUTES`` in ``overrides`` by the configurations
+    they change (built from ``overrides``' own configuration, if given, else ``base``'s)."""
+    routed: dict[str, dict] = {}
+    for name in [k for k in overrides if k in OVERRIDE_ROUTES]:
+        holder, attr = OVERRIDE_ROUTES[name]
+        routed.setdefault(holder, {})[attr] = overrides.pop(name)
+    for holder, changes in routed.items():
+        overrides[holder] = dataclasses.replace(overrides.get(holder, getattr(base, holder)), **changes)
 
 
 def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scenario:
@@ -359,7 +398,8 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
     becomes their circumradius, and giving ``radius`` too raises.
 
     Raises:
-        ValueError: unknown scenario or override name (the message lists the valid ones);
+        UnknownScenarioError, UnknownOverrideError (both ValueError): an unknown scenario or
+            override name (listing the valid ones);
             ``shape`` with ``shape_choices`` or ``radius`` with ``radius_range``; ``horizon``
             with ``max_cycles``; ``radius`` with vertex ``shape``; a bad ``origin``; an
             invalid value (named in the message).
@@ -368,21 +408,19 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
         base = scenario
     elif isinstance(scenario, str):
         if scenario not in SCENARIOS:
-            raise ValueError(f"unknown scenario {scenario!r}; registered: {scenario_names()}")
+            raise UnknownScenarioError(scenario, scenario_names())
         base = SCENARIOS[scenario]
     else:
         raise TypeError(f"scenario must be a name or a Scenario, got {type(scenario).__name__}")
     unknown = sorted(set(overrides) - set(override_names()))
     if unknown:
-        raise ValueError(f"unknown override(s) {unknown}; valid: {override_names()}")
+        raise UnknownOverrideError(unknown, override_names())
     for fixed, drawn in (("shape", "shape_choices"), ("radius", "radius_range")):
         if fixed in overrides and overrides.get(drawn) is not None:
             raise ValueError(
                 f"{fixed}={overrides[fixed]!r} and {drawn}={overrides[drawn]!r} both given: {drawn} draws the "
                 f"{fixed} per episode, so pass one of them"
             )
-    force = {k: overrides.pop(k) for k in list(overrides) if k in _FORCE_FIELDS}
-    robot = {k: overrides.pop(k) for k in list(overrides) if k in _ROBOT_FIELDS}
     max_cycles = overrides.pop("max_cycles", None)
     if max_cycles is not None and "horizon" in overrides:
         raise ValueError(
@@ -395,10 +433,7 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
             raise ValueError(f"origin must be a finite (x, y) in metres, got {origin.tolist()!r}")
         motion = overrides.get("motion", base.motion)
         overrides["motion"] = dataclasses.replace(motion, origin=(float(origin[0]), float(origin[1])))
-    if force:
-        overrides["params"] = overrides.get("params", base.params).replace(**force)
-    if robot:
-        overrides["robot"] = dataclasses.replace(overrides.get("robot", base.robot), **robot)
+    _route(base, overrides)
     if "obstacles" in overrides:
         overrides["obstacles"] = tuple(np.asarray(o, dtype=np.float64) for o in overrides["obstacles"])
     if "shape" in overrides and not isinstance(overrides["shape"], str):

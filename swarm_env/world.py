@@ -42,6 +42,7 @@ __all__ = [
     "ContourController",
     "WorldConfig",
     "World",
+    "default_num_contour_points",
 ]
 
 
@@ -238,13 +239,27 @@ class ContourController:
         return x_inf * (1.0 + (p2 * np.exp(p1 * t) - p1 * np.exp(p2 * t)) / (p1 - p2))
 
 
+CONTOUR_SPACING = 0.5  # m between contour samples by default (docs/model.md section 7)
+MIN_CONTOUR_POINTS = 256
+
+
+def default_num_contour_points(shapes: list[np.ndarray]) -> int:
+    """The default K for shapes (M, 2) an episode can hold: samples CONTOUR_SPACING apart on
+    the longest contour, at least MIN_CONTOUR_POINTS (docs/model.md section 7: K = c_l / 0.5, at
+    least 256). The one place this rule is written."""
+    longest = max(float(geometry.perimeter(v)) for v in shapes)
+    # capped: beyond MAX_CONTOUR_POINTS the spacing grows with the contour (bounded cost per step)
+    return min(MAX_CONTOUR_POINTS, max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING))))
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Everything the world needs: robots, time step, target shapes over time, motion,
     obstacles and an optional channel.
 
     ``shapes`` is a tuple of (start_time, vertices (M, 2) in the shape frame); the first must
-    start at 0. ``num_contour_points`` K samples every shape (eqs. 33-34). ``shape_choices``
+    start at 0. ``num_contour_points`` K samples every shape (eqs. 33-34); None applies
+    ``default_num_contour_points`` to the shapes (the one default and its rule). ``shape_choices``
     instead (a tuple of vertices (M, 2), with ``shapes`` empty) gives each world one shape of
     the table per episode, chosen at ``World.reset`` (per-episode target randomisation).
     """
@@ -254,7 +269,7 @@ class WorldConfig:
     robot: RobotParams = field(default_factory=RobotParams)
     dt: float = 0.05
     substeps: int = 1
-    num_contour_points: int = 256
+    num_contour_points: int | None = None
     motion: TargetMotion = field(default_factory=TargetMotion)
     obstacles: tuple[np.ndarray, ...] = ()
     channel: Channel | None = None
@@ -266,6 +281,10 @@ class WorldConfig:
         object.__setattr__(self, "num_robots", check_int("num_robots", self.num_robots))
         check_number("dt", self.dt, positive=True)
         object.__setattr__(self, "substeps", check_int("substeps", self.substeps))
+        if self.num_contour_points is None:  # the one default: the rule below, over the shapes
+            given = [v for _, v in self.shapes] or list(self.shape_choices)
+            if given:
+                object.__setattr__(self, "num_contour_points", default_num_contour_points(given))
         object.__setattr__(
             self, "num_contour_points", check_int("num_contour_points", self.num_contour_points, minimum=3)
         )

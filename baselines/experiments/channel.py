@@ -127,7 +127,7 @@ def _numbers(r: Run, shape: str, enabled: bool) -> tuple[dict[str, Any], str, np
     )
     if not enabled:
         return extra, note, None
-    analytic = analytic_compression(r.times, r.pressure, ContourController(r.scenario.lambda_c))
+    analytic = analytic_compression(r.times, r.pressure, r.scenario.contour)
     extra["max_abs_a_minus_eq60"] = float(np.max(np.abs(a - analytic)))
     extra["a_steady_expected"] = ch.width / float(2 * r.scenario.radius)
     note += (
@@ -251,7 +251,7 @@ def notes(result: dict) -> list[str]:
     if not rows:
         return []
     sc = make_scenario(SCENARIOS["square"])
-    ctl = ContourController(sc.lambda_c)
+    ctl = sc.contour
     with_ctl = [r for r in rows if r["variant"] == "controller"]
     deforms = bool(with_ctl) and all(_controller_holds(r) for r in with_ctl)
     all_pass = bool(with_ctl) and all(

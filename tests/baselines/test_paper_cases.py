@@ -14,7 +14,6 @@ from baselines.experiments.channel import analytic_compression, passage
 from baselines.experiments.common import simulate
 from baselines.experiments.obstacles import obstacle_numbers
 from baselines.policies import VARIANTS
-from swarm_env.world import ContourController
 
 # ---------------------------------------------------------------- obstacles (Figs. 3, 8)
 
@@ -57,7 +56,7 @@ def test_channel_square_passes_with_the_contour_controller():
     np.testing.assert_allclose(a * (1.0 / a), 1.0, rtol=0, atol=1e-12)
     d = 2 * run.scenario.radius
     assert a.min() == pytest.approx(ch.width / d, abs=1e-6)  # steady state a = w_c / d
-    analytic = analytic_compression(run.times, run.pressure, ContourController(run.scenario.lambda_c))
+    analytic = analytic_compression(run.times, run.pressure, run.scenario.contour)
     np.testing.assert_allclose(a, analytic[:, 0], rtol=0, atol=1e-9)
 
 

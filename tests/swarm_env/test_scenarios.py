@@ -201,3 +201,59 @@ def test_register_a_user_scenario():
         assert make_scenario(sc) == sc
     finally:
         SCENARIOS.pop("_test_user_case", None)
+
+
+def test_flat_overrides_land_in_the_held_configurations():
+    """An override walks from parallel_env(**kwargs) through make_config and make_scenario into
+    the one configuration object that owns it, and from there into the world."""
+    from swarm_env.core import SwarmCore, make_config
+    from swarm_env.scenarios import OVERRIDE_ROUTES
+
+    cfg = make_config(
+        "channel",
+        k_a=2.0,
+        mass=4.0,
+        attraction="basic",
+        lambda_c=9.0,
+        contour_controller=False,
+        residual=True,
+    )
+    sc = cfg.scenario
+    assert sc.params.k_a == 2.0 and sc.robot.mass == 4.0 and sc.variants.attraction == "basic"
+    assert (sc.contour.lambda_c, sc.contour.enabled) == (9.0, False) and cfg.residual is True
+    core = SwarmCore(cfg)
+    assert core.world.config.contour is sc.contour and core.world.config.robot is sc.robot
+    assert core.variants is sc.variants
+    assert OVERRIDE_ROUTES["contour_controller"] == ("contour", "enabled")
+    # every route names a real field of the configuration it points into
+    for holder, attr in OVERRIDE_ROUTES.values():
+        assert hasattr(getattr(sc, holder), attr)
+
+
+def test_unknown_names_raise_typed_errors():
+    from swarm_env.core import make_config
+    from swarm_env.scenarios import UnknownOverrideError, UnknownScenarioError
+
+    with pytest.raises(UnknownOverrideError) as err:
+        make_scenario("convergence", radiuss=5)
+    assert err.value.unknown == ["radiuss"] and "radius" in err.value.valid
+    with pytest.raises(UnknownOverrideError, match="unknown keyword argument") as err:
+        make_config("convergence", radiuss=5)
+    assert "residual" in err.value.valid and "radius" in err.value.valid  # env options and overrides
+    with pytest.raises(UnknownScenarioError) as err:
+        make_scenario("no-such-case")
+    assert err.value.name == "no-such-case" and "convergence" in err.value.registered
+    assert issubclass(UnknownOverrideError, ValueError) and issubclass(UnknownScenarioError, ValueError)
+    with pytest.raises(ValueError, match="sideways"):  # a bad value inside a held configuration
+        make_scenario("convergence", attraction="sideways")
+
+
+def test_one_default_for_num_contour_points():
+    from swarm_env.world import WorldConfig, default_num_contour_points
+
+    big = shapes.make_shape("square", 100.0)
+    assert WorldConfig(num_robots=1, shapes=((0.0, big),)).num_contour_points == default_num_contour_points(
+        [big]
+    )
+    assert make_scenario("convergence").world_config().num_contour_points == default_num_contour_points([big])
+    assert WorldConfig(num_robots=1, shapes=((0.0, big),), num_contour_points=64).num_contour_points == 64
