@@ -216,7 +216,8 @@ class FormationEnv(ParallelEnv):
         raise ValueError("the episode is over (or never started): call reset() before step()")
 
     def _action_batch(self, actions: dict) -> np.ndarray:
-        """(1, N, 2) float64 from {agent: action}; every problem raises naming the agent."""
+        """(1, N, 2) from {agent: action}: which agents act and the shape of each action, raising
+        naming the agent; the values are checked once, by ``SwarmCore.validate_actions``."""
         agents = self.agents
         if len(actions) != len(agents) or not all(a in actions for a in agents):
             unknown = [a for a in actions if a not in self._index]
@@ -241,11 +242,7 @@ class FormationEnv(ParallelEnv):
                         f"action for {agent} must be a numeric array of shape (2,), got {action!r}"
                     )
             raise ValueError(f"actions could not be stacked: {actions!r}")  # pragma: no cover
-        batch = batch.astype(np.float64)
-        if not np.isfinite(batch).all():
-            i = int(np.flatnonzero(~np.isfinite(batch).all(axis=-1))[0])
-            raise ValueError(f"action for {agents[i]} is not finite: {actions[agents[i]]!r}")
-        return batch[None]
+        return batch[None]  # values (NaN, inf) and bounds: SwarmCore.validate_actions, the one check
 
     def state(self) -> np.ndarray:
         """The global state (positions, velocities, target pose, deformation, time).

@@ -53,6 +53,7 @@ __all__ = [
     "Scenario",
     "SCENARIOS",
     "register",
+    "derive",
     "make_scenario",
     "scenario_names",
     "default_num_contour_points",
@@ -335,6 +336,16 @@ def register(scenario: Scenario) -> Scenario:
     return scenario
 
 
+def derive(base: str | Scenario, name: str, description: str = "", **overrides) -> Scenario:
+    """A new scenario: ``base`` (a registered name or a Scenario) with ``overrides`` applied as
+    ``make_scenario`` applies them, under a new name. Register it with ``register``::
+
+        register(derive("convergence", "convergence_small", "R = 50 m", radius=50.0, num_robots=20))
+    """
+    scenario = make_scenario(base, **overrides)
+    return dataclasses.replace(scenario, name=name, description=description or scenario.description)
+
+
 def scenario_names() -> list[str]:
     return sorted(SCENARIOS)
 
@@ -486,16 +497,11 @@ register(
     )
 )
 register(
-    Scenario(
-        name="transition_moving",
-        description="Fig. 7: the transition schedule on a target moving at 0.5 m/s along +y.",
-        num_robots=10,
-        radius=80.0,
-        schedule=_TRANSITION,
-        # a 160 m box round the centre: about two thirds start outside the first triangle
-        layout=Layout("box", size=160.0),
+    derive(
+        "transition",
+        "transition_moving",
+        "Fig. 7: the transition schedule on a target moving at 0.5 m/s along +y.",
         motion=TargetMotion(speed=0.5),
-        horizon=60.0,
     )
 )
 register(
@@ -513,14 +519,10 @@ register(
     )
 )
 register(
-    Scenario(
-        name="obstacles_field",
-        description="Fig. 8: 15 robots on a line, five blocks with gaps >= 20 m, triangle at (0, 130).",
-        num_robots=15,
-        shape="triangle",
-        radius=25.0,
-        layout=Layout("line", center=(0.0, 0.0)),
-        motion=TargetMotion(origin=(0.0, 130.0)),
+    derive(
+        "obstacles",
+        "obstacles_field",
+        "Fig. 8: 15 robots on a line, five blocks with gaps >= 20 m, triangle at (0, 130).",
         obstacles=(
             _rect(-60, -30, 40, 55),
             _rect(-10, 10, 40, 55),
@@ -528,8 +530,6 @@ register(
             _rect(-36, -12, 75, 90),
             _rect(12, 36, 75, 90),
         ),
-        params=_OBSTACLE_PARAMS,
-        horizon=150.0,
     )
 )
 register(
@@ -561,18 +561,7 @@ register(
     )
 )
 register(
-    Scenario(
-        name="channel_triangle",
-        description="Fig. 9b-d: the channel case with a triangle (R = 30 m).",
-        num_robots=15,
-        shape="triangle",
-        radius=30.0,
-        layout=Layout("shape"),
-        motion=TargetMotion(speed=0.5),
-        channel=_CHANNEL,
-        params=_OBSTACLE_PARAMS,
-        horizon=320.0,
-    )
+    derive("channel", "channel_triangle", "Fig. 9b-d: the channel case with a triangle (R = 30 m).", shape="triangle")
 )
 
 # FormationBench's task scenarios (bench_chatter, bench_trap, ...), registered with the paper's

@@ -86,10 +86,22 @@ def test_random_policy_is_seeded_and_bounded_and_zero_is_zero():
 
 
 def test_policy_works_through_the_aec_env():
+    """Through PettingZoo's AEC conversion the policy acts as in the parallel env: the same
+    episode, to the metrics."""
     aec = formation_v0.env(scenario="transition", max_cycles=3)
     aec.reset(seed=0)
     policy = PotentialFieldPolicy(aec)
+    acted = 0
     for _agent in aec.agent_iter():
         obs, _, term, trunc, _ = aec.last()
         action = None if term or trunc else policy.predict(obs)[0]
+        if action is not None:
+            assert aec.action_space(_agent).contains(action)
+            acted += 1
         aec.step(action)
+    par = formation_v0.parallel_env(scenario="transition", max_cycles=3)
+    obs, _ = par.reset(seed=0)
+    while par.agents:
+        obs, *_ = par.step(PotentialFieldPolicy(par)(obs))
+    assert acted == 3 * len(par.possible_agents)
+    assert aec.unwrapped.metrics() == par.unwrapped.metrics()

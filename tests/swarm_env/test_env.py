@@ -4,7 +4,6 @@ episode end, inspection helpers."""
 from __future__ import annotations
 
 import functools
-import importlib.util
 import types
 import warnings
 
@@ -78,12 +77,9 @@ def test_state(scenario):
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_render(scenario, monkeypatch):
-    if importlib.util.find_spec("swarm_env.render") is None or importlib.util.find_spec("pygame") is None:
-        pytest.skip("swarm_env.render (or pygame) is not available yet")
-    try:
-        from swarm_env.render import Renderer  # noqa: F401
-    except ImportError as exc:  # pragma: no cover - depends on the other package being ready
-        pytest.skip(f"swarm_env.render is not importable: {exc}")
+    pytest.importorskip("pygame")  # the viz extra; our own render module must import without a skip
+    import swarm_env.render  # noqa: F401
+
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # "human" mode opens a window: no display here
     render_test(functools.partial(formation_v0.env, scenario, **FAST))
 
@@ -210,7 +206,20 @@ def test_out_of_box_actions_are_bounded_not_rejected(small_env):
 
 
 def test_integer_and_list_actions_accepted(small_env):
-    small_env.step({"robot_0": [0, 1], "robot_1": (0.5, 0.5), "robot_2": np.array([1, 0], dtype=np.int8)})
+    """Lists, tuples and integer arrays act exactly as the same float32 actions do."""
+    twin = formation_v0.parallel_env("transition", num_robots=3, max_cycles=4)
+    twin.reset(seed=0)
+    obs, rewards, *_ = small_env.step(
+        {"robot_0": [0, 1], "robot_1": (0.5, 0.5), "robot_2": np.array([1, 0], dtype=np.int8)}
+    )
+    as_float = {
+        a: np.asarray(v, dtype=np.float32)
+        for a, v in {"robot_0": [0, 1], "robot_1": [0.5, 0.5], "robot_2": [1, 0]}.items()
+    }
+    obs2, rewards2, *_ = twin.step(as_float)
+    assert np.array_equal(small_env.unwrapped.positions, twin.unwrapped.positions)
+    assert rewards == rewards2 and all(np.array_equal(obs[a], obs2[a]) for a in obs)
+    assert not np.array_equal(small_env.unwrapped.velocities[0], np.zeros(2))  # the action took effect
 
 
 # ------------------------------------------------------------------ episode end
