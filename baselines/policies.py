@@ -60,10 +60,12 @@ class _ArrayPolicy:
 
     def __init__(self, env) -> None:
         self.config = find_env_config(env)
+        from swarm_env.core import observation_size
         from swarm_env.observations import ObservationLayout
 
         obs_cfg = self.config.observation
         self.layout = ObservationLayout(obs_cfg.num_neighbours, obs_cfg.num_obstacle_points)
+        self.size = observation_size(self.config)  # the layout, then any extra observation terms
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -71,11 +73,9 @@ class _ArrayPolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3-style: actions with the observation's leading shape, and ``state`` (None)."""
         obs = np.asarray(observation, dtype=np.float32)
-        if obs.shape[-1] != self.layout.size:
-            raise ValueError(
-                f"observation has {obs.shape[-1]} features, this env's layout has {self.layout.size}"
-            )
-        flat = obs.reshape(-1, self.layout.size)
+        if obs.shape[-1] != self.size:
+            raise ValueError(f"observation has {obs.shape[-1]} features, this env's layout has {self.size}")
+        flat = obs.reshape(-1, self.size)
         actions = self._act(flat).astype(np.float32)
         return actions.reshape(obs.shape[:-1] + (2,)), state
 

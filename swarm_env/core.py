@@ -21,11 +21,12 @@ states for tests and analyses) and keeps each world's current target.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm_env import geometry
+from swarm_env import geometry, terms
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
@@ -35,7 +36,7 @@ from swarm_env.scenarios import Scenario, UnknownOverrideError, make_scenario
 from swarm_env.validation import NonFiniteStateError, check_int, check_memory, check_number, estimate_bytes
 from swarm_env.world import RobotParams, World
 
-__all__ = ["EnvConfig", "SwarmCore", "make_config", "ENV_OPTION_NAMES"]
+__all__ = ["EnvConfig", "SwarmCore", "make_config", "observation_size", "ENV_OPTION_NAMES"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,9 @@ class EnvConfig:
         residual_scale: s, the correction's share of m a_max.
         converge_speed: robots slower than this (m/s) and all inside count as settled.
         settle_time: settled for this long (s) terminates the episode (static final targets).
+        extra_observations: names of registered observation terms (``swarm_env.terms``),
+            appended in this order after the built-in layout.
+        extra_rewards: registered reward term name -> weight (>= 0), added to the reward.
     """
 
     scenario: Scenario
@@ -59,12 +63,28 @@ class EnvConfig:
     residual_scale: float = 0.3
     converge_speed: float = 0.5
     settle_time: float = 5.0
+    extra_observations: tuple[str, ...] = ()
+    extra_rewards: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.residual, (bool, np.bool_)):
             raise TypeError(f"residual must be True or False, got {self.residual!r}")
         for name in ("residual_scale", "converge_speed", "settle_time"):
             check_number(name, getattr(self, name))
+        # normalised to tuples (the frozen config compares and hashes); unknown names raise
+        extra_obs = self.extra_observations
+        if isinstance(extra_obs, str):
+            raise TypeError(f"extra_observations must be a list of term names, got the string {extra_obs!r}")
+        object.__setattr__(
+            self, "extra_observations", tuple(terms.observation_term(n).name for n in extra_obs)
+        )
+        extra_rew = self.extra_rewards
+        if not isinstance(extra_rew, Mapping):
+            extra_rew = dict(extra_rew)
+        for name, weight in extra_rew.items():
+            terms.reward_term(name)
+            check_number(f"extra_rewards[{name!r}]", weight)
+        object.__setattr__(self, "extra_rewards", tuple((n, float(w)) for n, w in extra_rew.items()))
 
     @property
     def sensing_radius(self) -> float:
@@ -89,7 +109,16 @@ ENV_OPTION_NAMES = (
     "residual_scale",
     "converge_speed",
     "settle_time",
+    "extra_observations",
+    "extra_rewards",
 ) + _OBS_FIELDS
+
+
+def observation_size(config: EnvConfig) -> int:
+    """D, the features per robot: the built-in layout's, then the extra observation terms'."""
+    obs = config.observation
+    extra = sum(terms.observation_term(n).size for n in config.extra_observations)
+    return ObservationLayout(obs.num_neighbours, obs.num_obstacle_points).size + extra
 
 
 def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) -> EnvConfig:
@@ -148,7 +177,9 @@ class SwarmCore:
         self.layout = ObservationLayout(
             config.observation.num_neighbours, config.observation.num_obstacle_points
         )
-        self.observation_size = self.layout.size
+        self._extra_observations = [terms.observation_term(n) for n in config.extra_observations]
+        self._extra_rewards = [(terms.reward_term(n), w) for n, w in config.extra_rewards]
+        self.observation_size = observation_size(config)
         self.state_size = 4 * self.num_robots + 8
         robot = sc.robot
         self.max_force = robot.max_force
@@ -319,7 +350,7 @@ class SwarmCore:
         self.world.step(u)
         self.steps += 1
         self._compute_joint()
-        terms = reward_terms(
+        reward_parts = reward_terms(
             outside_distance_before=outside_before,
             outside_distance_after=np.maximum(self.signed_distance, 0.0),
             inside=self.world.inside,
@@ -344,8 +375,10 @@ class SwarmCore:
             converged=terminated,
             collision_pairs=self.collision_pairs,
         )
-        info = {"reward_terms": terms, "applied_force": u_applied}
-        rewards = total_reward(terms)
+        for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
+            reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self)
+        info = {"reward_terms": reward_parts, "applied_force": u_applied}
+        rewards = total_reward(reward_parts)
         self._check_finite(rewards)
         return self.observations(), rewards, terminated, truncated, info
 
@@ -413,9 +446,10 @@ class SwarmCore:
         }
 
     def observations(self) -> np.ndarray:
-        """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``)."""
+        """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``), then
+        the env's ``extra_observations`` terms (``swarm_env.terms``)."""
         w = self.world
-        return observe(
+        obs = observe(
             positions=w.positions,
             velocities=w.velocities,
             nearest_contour=self.nearest_contour,
@@ -431,6 +465,12 @@ class SwarmCore:
             distance_scale=self.distance_scale,
             v_max=self.scenario.robot.v_max,
         )
+        if not self._extra_observations:
+            return obs
+        extra = [
+            terms.evaluate_observation_term(t, self).astype(np.float32) for t in self._extra_observations
+        ]
+        return np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
 
     def controller_actions(self) -> np.ndarray:
         """The paper's controller as actions in [-1, 1] (E, N, 2): its force after the
