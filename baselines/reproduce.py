@@ -46,6 +46,20 @@ def tasks(settings: Settings, cases: Sequence[str]) -> list[tuple[str, Settings]
     return out
 
 
+def _check(quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: int | None):
+    """The chosen cases, the settings and the worker count; bad values raise ValueError."""
+    chosen = list(CASES) if not cases else list(cases)
+    unknown = sorted(set(chosen) - set(CASES))
+    if unknown:
+        raise ValueError(f"unknown case(s) {unknown}; choose from {list(CASES)}")
+    if seeds is not None and (int(seeds) != seeds or seeds < 1):
+        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
+    jobs = min(2, os.cpu_count() or 1) if jobs is None else int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    return chosen, Settings.for_mode(quick, seeds), jobs
+
+
 def _run(case: str, settings: Settings) -> tuple[dict, float]:
     start = time.perf_counter()
     return EXPERIMENTS[case].run(settings), time.perf_counter() - start
@@ -82,16 +96,7 @@ def reproduce(
         The results dict written to results.json.
     """
     out = Path(out)
-    chosen = list(CASES) if not cases else list(cases)
-    unknown = sorted(set(chosen) - set(CASES))
-    if unknown:
-        raise ValueError(f"unknown case(s) {unknown}; choose from {list(CASES)}")
-    if seeds is not None and (int(seeds) != seeds or seeds < 1):
-        raise ValueError(f"seeds must be a positive integer, got {seeds!r}")
-    settings = Settings.for_mode(quick, seeds)
-    jobs = min(2, os.cpu_count() or 1) if jobs is None else int(jobs)
-    if jobs < 1:
-        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    chosen, settings, jobs = _check(quick, seeds, cases, jobs)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     pieces = tasks(settings, chosen)

@@ -163,7 +163,7 @@ def _markdown(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--minutes", type=float, default=30.0, help="wall-clock training time of both arms together"
@@ -190,7 +190,34 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="docs/residual", help="folder for results.md/json and the figures")
     parser.add_argument("--runs", default="runs/residual", help="folder for the two training runs")
     parser.add_argument("--no-progress-bar", action="store_true")
-    opts = parser.parse_args(argv)
+    return parser
+
+
+def _learning_curves(out: Path, run_a: Path, run_b: Path, env_a: dict, opts) -> None:
+    """learning_curve*.png from the periodic evaluations (same eval seeds for both arms)."""
+    from agents.plots import plot_learning_curves
+
+    baseline_eval = evaluate_metrics("zero", range(10_000, 10_000 + opts.eval_worlds), SCENARIO, **env_a)
+    for metric, path, ylabel in (
+        ("inside_fraction_tail", out / "learning_curve.png", "fraction inside, last 50 s (eval worlds)"),
+        ("collisions", out / "learning_curve_collisions.png", "collisions per episode (eval worlds)"),
+    ):
+        curves = {}
+        top = 1.0
+        for name, run in (("residual PPO", run_a), ("PPO from scratch", run_b)):
+            steps, values = _curve(run)
+            if len(steps):
+                curves[name] = (steps, values[metric])
+                top = max(top, float(steps[-1]))
+        b = np.mean([float(m[metric]) for m in baseline_eval])
+        curves["controller (zero residual)"] = (np.array([0.0, top]), np.array([b, b]))
+        plot_learning_curves(
+            curves, ylabel, path, title=f"convergence, R = 50 m, N = 30, horizon {opts.horizon:g} s"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    opts = _parser().parse_args(argv)
     REWARD_WEIGHTS["collision"] = opts.collision_weight
     torch.set_num_threads(1)
     out = Path(opts.out)
@@ -239,27 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "results.json").write_text(json.dumps(summary, indent=2))
     (out / "results.md").write_text(_markdown(summary))
 
-    # ---- learning curves from the periodic evaluations (same eval seeds for both arms)
-    from agents.plots import plot_learning_curves
-
-    baseline_eval = evaluate_metrics("zero", range(10_000, 10_000 + opts.eval_worlds), SCENARIO, **env_a)
-    for metric, path, ylabel in (
-        ("inside_fraction_tail", out / "learning_curve.png", "fraction inside, last 50 s (eval worlds)"),
-        ("collisions", out / "learning_curve_collisions.png", "collisions per episode (eval worlds)"),
-    ):
-        curves = {}
-        top = 1.0
-        for name, run in (("residual PPO", run_a), ("PPO from scratch", run_b)):
-            steps, values = _curve(run)
-            if len(steps):
-                curves[name] = (steps, values[metric])
-                top = max(top, float(steps[-1]))
-        b = np.mean([float(m[metric]) for m in baseline_eval])
-        curves["controller (zero residual)"] = (np.array([0.0, top]), np.array([b, b]))
-        plot_learning_curves(
-            curves, ylabel, path, title=f"convergence, R = 50 m, N = 30, horizon {opts.horizon:g} s"
-        )
-
+    _learning_curves(out, run_a, run_b, env_a, opts)
     print(_markdown(summary))
     print(f"wrote {out / 'results.md'}, {out / 'results.json'}, {out / 'learning_curve.png'}")
     return 0

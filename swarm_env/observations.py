@@ -147,6 +147,38 @@ def _nearest_k(dist: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.
     return idx, valid
 
 
+def _neighbour_block(positions, velocities, pair_distances, k: int, sensing_radius: float, v_max: float):
+    """(E, N, 5 k): the k nearest robots within the sensing radius, relative position / R_obs,
+    relative velocity / (2 v_max) and a mask, zero-padded."""
+    E, N, _ = positions.shape
+    idx, valid = _nearest_k(pair_distances, k, sensing_radius)  # (E, N, k)
+    state = np.concatenate([positions, velocities], axis=-1)  # (E, N, 4)
+    flat = idx + (np.arange(E) * N)[:, None, None]  # robot j of world e is row e N + j
+    rel = state.reshape(E * N, 4).take(flat, axis=0) - state[:, :, None, :]  # (E, N, k, 4)
+    block = np.empty((E, N, k, 5))
+    block[..., :2] = rel[..., :2] / sensing_radius
+    block[..., 2:4] = rel[..., 2:] / (2.0 * v_max)
+    block[..., 4] = 1.0
+    block *= valid[..., None]
+    return block.reshape(E, N, 5 * k)
+
+
+def _obstacle_block(positions, obstacle_points, m: int, sensing_radius: float):
+    """(E, N, 3 m): the m nearest obstacle samples within the sensing radius, relative
+    position / R_obs and a mask, zero-padded."""
+    E, N, _ = positions.shape
+    ox = obstacle_points[:, 0] - positions[..., 0, None]  # (E, N, P)
+    oy = obstacle_points[:, 1] - positions[..., 1, None]
+    d2 = ox * ox + oy * oy
+    idx, valid = _nearest_k(d2, m, sensing_radius * sensing_radius)  # (E, N, m)
+    block = np.zeros((E, N, m, 3))
+    block[..., 0] = _take_last(ox, idx) / sensing_radius
+    block[..., 1] = _take_last(oy, idx) / sensing_radius
+    block[..., 2] = 1.0
+    block *= valid[..., None]
+    return block.reshape(E, N, 3 * m)
+
+
 def observe(
     *,
     positions: np.ndarray,
@@ -208,32 +240,14 @@ def observe(
     obs[..., L.signed_distance.start] = np.tanh(signed_distance / D)
     obs[..., L.inside.start] = inside
 
-    k = layout.num_neighbours
-    if k:
-        idx, valid = _nearest_k(pair_distances, k, sensing_radius)  # (E, N, k)
-        state = np.concatenate([positions, velocities], axis=-1)  # (E, N, 4)
-        flat = idx + (np.arange(E) * N)[:, None, None]  # robot j of world e is row e N + j
-        rel = state.reshape(E * N, 4).take(flat, axis=0) - state[:, :, None, :]  # (E, N, k, 4)
-        block = np.empty((E, N, k, 5))
-        block[..., :2] = rel[..., :2] / sensing_radius
-        block[..., 2:4] = rel[..., 2:] / (2.0 * v_max)
-        block[..., 4] = 1.0
-        block *= valid[..., None]
-        obs[..., L.neighbours] = block.reshape(E, N, 5 * k)
-
-    m = layout.num_obstacle_points
-    if m and len(obstacle_points):
-        ox = obstacle_points[:, 0] - positions[..., 0, None]  # (E, N, P)
-        oy = obstacle_points[:, 1] - positions[..., 1, None]
-        d2 = ox * ox + oy * oy
-        idx, valid = _nearest_k(d2, m, sensing_radius * sensing_radius)  # (E, N, m)
-        block = np.zeros((E, N, m, 3))
-        block[..., 0] = _take_last(ox, idx) / sensing_radius
-        block[..., 1] = _take_last(oy, idx) / sensing_radius
-        block[..., 2] = 1.0
-        block *= valid[..., None]
-        obs[..., L.obstacles] = block.reshape(E, N, 3 * m)
-
+    if layout.num_neighbours:
+        obs[..., L.neighbours] = _neighbour_block(
+            positions, velocities, pair_distances, layout.num_neighbours, sensing_radius, v_max
+        )
+    if layout.num_obstacle_points and len(obstacle_points):
+        obs[..., L.obstacles] = _obstacle_block(
+            positions, obstacle_points, layout.num_obstacle_points, sensing_radius
+        )
     obs[..., L.controller] = controller_action
     # float rounding can put a value a hair outside [-1, 1]; everything is bounded by design.
     np.clip(obs, -1.0, 1.0, out=obs)

@@ -100,6 +100,24 @@ def as_series(name: str, values: Any, length: int | None = None) -> np.ndarray:
     return a
 
 
+def _trajectory_inputs(trajectories, contour_vertices, contour_labels, inside):
+    """Validated (T, N, 2) paths, closed contours and the end markers' colours (red: outside)."""
+    traj = np.asarray(trajectories, dtype=np.float64)
+    if traj.ndim != 3 or traj.shape[2] != 2 or len(traj) < 1:
+        raise ValueError(f"trajectories must have shape (T, N, 2) with T >= 1, got {traj.shape}")
+    contours = [_polygon(c, f"contour_vertices[{k}]") for k, c in enumerate(_polygon_list(contour_vertices))]
+    if contour_labels is not None and len(contour_labels) != len(contours):
+        raise ValueError(f"contour_labels has {len(contour_labels)} names for {len(contours)} contours")
+    N = traj.shape[1]
+    end_colour = np.array(["tab:blue"] * N, dtype=object)
+    if inside is not None:
+        inside = np.asarray(inside, dtype=bool)
+        if inside.shape != (N,):
+            raise ValueError(f"inside must have shape ({N},), got {inside.shape}")
+        end_colour[~inside] = "tab:red"
+    return traj, contours, end_colour
+
+
 def draw_trajectories(
     ax: Any,
     trajectories: np.ndarray,
@@ -131,19 +149,8 @@ def draw_trajectories(
     Returns:
         ``ax``.
     """
-    traj = np.asarray(trajectories, dtype=np.float64)
-    if traj.ndim != 3 or traj.shape[2] != 2 or len(traj) < 1:
-        raise ValueError(f"trajectories must have shape (T, N, 2) with T >= 1, got {traj.shape}")
-    contours = [_polygon(c, f"contour_vertices[{k}]") for k, c in enumerate(_polygon_list(contour_vertices))]
-    if contour_labels is not None and len(contour_labels) != len(contours):
-        raise ValueError(f"contour_labels has {len(contour_labels)} names for {len(contours)} contours")
+    traj, contours, end_colour = _trajectory_inputs(trajectories, contour_vertices, contour_labels, inside)
     N = traj.shape[1]
-    end_colour = np.array(["tab:blue"] * N, dtype=object)
-    if inside is not None:
-        inside = np.asarray(inside, dtype=bool)
-        if inside.shape != (N,):
-            raise ValueError(f"inside must have shape ({N},), got {inside.shape}")
-        end_colour[~inside] = "tab:red"
     scale = 0.85 if compact else 1.0
     for k, obs in enumerate(obstacles):
         o = _polygon(obs, f"obstacles[{k}]")
@@ -213,13 +220,11 @@ def plot_trajectories(
     Returns:
         The matplotlib Figure.
     """
-    traj = np.asarray(trajectories, dtype=np.float64)
-    if traj.ndim != 3 or traj.shape[2] != 2 or len(traj) < 1:
-        raise ValueError(f"trajectories must have shape (T, N, 2) with T >= 1, got {traj.shape}")
+    _trajectory_inputs(trajectories, contour_vertices, contour_labels, inside)  # before any figure
     fig = new_figure(figsize, dpi)
     draw_trajectories(
         fig.add_subplot(),
-        traj,
+        trajectories,
         contour_vertices,
         obstacles,
         title=title,
