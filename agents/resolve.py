@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -193,9 +194,11 @@ def _load_sb3(model_path: Path, run_dir: Path, config: dict, device: str):
 
 def _vecnormalize_for(model_path: Path, run_dir: Path) -> Path | None:
     """The VecNormalize statistics saved with ``model_path``: a checkpoint's own, else the run's."""
-    if model_path.parent.name == "checkpoints":
-        name = model_path.name.replace("rl_model_", "rl_model_vecnormalize_")
-        p = model_path.with_name(name).with_suffix(".pkl")
+    from agents.callbacks import checkpoint_paths  # the one naming of a checkpoint set's files
+
+    found = re.fullmatch(r"rl_model_(\d+)_steps\.zip", model_path.name)
+    if model_path.parent.name == "checkpoints" and found:
+        p = checkpoint_paths(model_path.parent, int(found.group(1)))["vecnormalize"]
         if p.exists():
             return p
     p = run_dir / "vecnormalize.pkl"

@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.evaluate import jsonable
 from swarm_env.overrides import OneLineParser, add_set_argument, parse_overrides
 
 __all__ = [
@@ -184,16 +185,6 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
 _RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")
 
 
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.integer, np.floating, np.bool_)):
-        return value.item()
-    if isinstance(value, tuple):
-        return list(value)
-    raise TypeError(f"cannot write {value!r} to config.json")
-
-
 class RunExistsError(FileExistsError):
     """The run folder already holds a run and neither --resume nor --overwrite was given."""
 
@@ -288,7 +279,7 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
     algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
     use_vecnorm = args.norm_obs or args.norm_reward
     config_path = run / "config.json"
-    new_args = json.loads(json.dumps(dataclasses.asdict(args), default=_jsonable))
+    new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
 
     # ---- run folder: refuse, overwrite, or resume ------------------------------------------
     existing = [name for name in RUN_ARTEFACTS if (run / name).exists()]
@@ -333,7 +324,7 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
             "sb3": stable_baselines3.__version__,
         },
     }
-    atomic_write_text(config_path, json.dumps(config, indent=2, default=_jsonable))
+    atomic_write_text(config_path, json.dumps(jsonable(config), indent=2))
 
     # ---- seeding -----------------------------------------------------------------------------
     # One seed for everything. A resumed run draws fresh but reproducible streams from
