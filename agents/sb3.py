@@ -386,11 +386,7 @@ class SwarmVecEnv(VecEnv):
         if self.render_mode is None:
             warnings.warn("render() called with render_mode=None; pass render_mode='rgb_array'", stacklevel=2)
             return None
-        renderer = self._renderer(world)
-        if self.render_mode == "rgb_array":
-            return renderer.rgb_array()
-        renderer.show()
-        return None
+        return self._renderer(world).frame(self.render_mode, fps=self.env_metadata["render_fps"])
 
     def render(self, mode: str | None = None) -> np.ndarray | None:
         """World 0's frame (not a tiling of all E * N slots)."""

@@ -277,10 +277,7 @@ class FormationEnv(ParallelEnv):
 
             self._renderer = Renderer(self.core.world, 0, sensing_radius=None)
             self._renderer.record()
-        if self.render_mode == "rgb_array":
-            return self._renderer.rgb_array()
-        self._renderer.show(fps=self.metadata["render_fps"])  # paced to real time
-        return None
+        return self._renderer.frame(self.render_mode, fps=self.metadata["render_fps"])  # human: real time
 
     def __getstate__(self) -> dict:
         """Pickle and deepcopy without the renderer (it holds pygame surfaces and modules): a

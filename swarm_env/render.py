@@ -314,6 +314,17 @@ class Renderer:
         buf = self._pygame.image.tobytes(surf, "RGB")
         return np.frombuffer(buf, dtype=np.uint8).reshape(self.height, self.width, 3).copy()
 
+    def frame(self, mode: str, fps: float | None = None) -> np.ndarray | None:
+        """The one render-mode dispatch of the envs (``FormationEnv.render``,
+        ``agents.sb3.SwarmVecEnv.render_world``): "rgb_array" returns the frame, "human" shows
+        it (paced to ``fps``) and returns None."""
+        if mode == "rgb_array":
+            return self.rgb_array()
+        if mode == "human":
+            self.show(fps=fps)
+            return None
+        raise ValueError(f"unknown render mode {mode!r}; use 'rgb_array' or 'human'")
+
     # ----------------------------------------------------------------- window
     def show(self, fps: float | None = None) -> None:
         """Draw the current frame into a window (render_mode "human"); opens it on first call.
