@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_env.plots import as_series, finish_figure, new_figure
+from swarm_env.plots import as_series, finish_figure, label_axes, new_figure
 
 __all__ = ["plot_learning_curves"]
 
@@ -51,10 +51,5 @@ def plot_learning_curves(
         (line,) = ax.plot(x, v.mean(axis=0), lw=1.4, label=str(name))
         if len(v) > 1:
             ax.fill_between(x, v.min(axis=0), v.max(axis=0), color=line.get_color(), alpha=0.2, lw=0)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title)
-    ax.grid(True, lw=0.3, alpha=0.5)
-    ax.legend(loc="best", fontsize="small")
+    label_axes(ax, xlabel, ylabel, title)
     return finish_figure(fig, path)

@@ -32,6 +32,7 @@ __all__ = [
     "new_figure",
     "finish_figure",
     "as_series",
+    "label_axes",
 ]
 
 _VIZ_HINT = "pip install swarm-formation-env[viz]"
@@ -249,13 +250,18 @@ def _line_plot(
     ax = fig.add_subplot()
     for name, values in series.items():
         ax.plot(x, as_series(str(name), values, len(x)), lw=1.3, label=str(name))
+    return fig, label_axes(ax, xlabel, ylabel, title)
+
+
+def label_axes(ax: Any, xlabel: str, ylabel: str, title: str = "") -> Any:
+    """The house style of a line plot's axes: labels, optional title, a light grid, a legend."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
     ax.grid(True, lw=0.3, alpha=0.5)
     ax.legend(loc="best", fontsize="small")
-    return fig, ax
+    return ax
 
 
 def plot_force_along_path(
