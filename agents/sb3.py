@@ -159,7 +159,7 @@ class SwarmVecEnv(VecEnv):
             ValueError.
 
     Attributes:
-        venvs: the underlying ``SwarmVectorEnv`` of each size, in order.
+        venvs: the underlying ``SwarmVectorEnv`` of each size, in order; cores: their cores.
         venv: the one ``SwarmVectorEnv`` (one size only).
         num_worlds (E), num_robots (N, one size only), num_envs (sum of N over worlds).
         slot_world: (num_envs,) world of each slot; world_num_robots: (E,) N of each world;
@@ -231,6 +231,11 @@ class SwarmVecEnv(VecEnv):
                 f"this SwarmVecEnv has swarm sizes {self.sizes}: use world_num_robots / world_first_slot"
             )
         return self.venvs[0].num_robots
+
+    @property
+    def cores(self) -> list:
+        """The ``SwarmCore`` of each swarm size, in slot order (one with a single size)."""
+        return [v.core for v in self.venvs]
 
     @property
     def sizes(self) -> list[int]:

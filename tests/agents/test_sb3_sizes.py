@@ -35,6 +35,7 @@ def test_worlds_are_split_evenly_and_slots_concatenated():
     assert vec.get_attr("robot_index", [3, 4, 13]) == [1, 0, 3]
     assert vec.get_attr("num_robots", [0, 4, 13]) == [2, 3, 4]  # each slot's own vector env
     assert all(v.single_observation_space == vec.observation_space for v in vec.venvs)
+    assert [c.num_robots for c in vec.cores] == [2, 3, 4] and vec.cores[1] is vec.venvs[1].core
     assert vec.seed(100) == [100 + w for w in vec.slot_world]
     with pytest.raises(AttributeError, match="swarm sizes"):
         _ = vec.num_robots
