@@ -196,7 +196,7 @@ class SwarmCore:
             lo, hi = sc.radius_range
             self.world.reset(
                 self.world.positions,
-                scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circle_radius[0]),
+                scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]),
             )
         self._compute_joint()
 
@@ -226,15 +226,16 @@ class SwarmCore:
         """One world's target for its next episode: (index into the shape table, scale).
 
         With ``shape_choices`` a shape uniformly from them, then with ``radius_range`` a
-        circumradius uniformly in [lo, hi] (the scale brings the shape's smallest enclosing
-        circle to it); without either, nothing is drawn and the fixed target is kept.
+        circumradius uniformly in [lo, hi] (the scale brings the shape's largest vertex
+        distance from the target frame's origin, ``shapes.circumradius``, to it); without
+        either, nothing is drawn and the fixed target is kept.
         """
         sc = self.scenario
         if sc.shape_choices is not None:
             shape = int(rng.integers(len(sc.shape_choices)))
         if sc.radius_range is not None:
             lo, hi = sc.radius_range
-            scale = float(rng.uniform(lo, hi)) / float(self.world.shape_circle_radius[shape])
+            scale = float(rng.uniform(lo, hi)) / float(self.world.shape_circumradius[shape])
         return shape, scale
 
     def set_state(

@@ -8,7 +8,8 @@ Per-episode target randomisation (the overrides ``shape_choices`` and ``radius_r
 every reset each world draws its own target from its own reset Generator -- first a shape
 uniformly from ``shape_choices`` (registered names or (M, 2) vertex arrays in the target
 frame), then a circumradius uniformly in ``radius_range`` = (lo, hi) metres (a vertex array is
-scaled about the target frame's origin so that its smallest enclosing circle has that radius).
+scaled about the target frame's origin so that its largest vertex distance from that origin,
+``shapes.circumradius``, is that radius).
 Without ``radius_range`` the radius is ``radius`` (vertex arrays are used as ``shape`` uses
 them); without ``shape_choices`` the shape is ``shape``. Neither combines with a shape
 schedule (``schedule``): a transition already fixes the shapes, so giving both raises. Both
@@ -237,7 +238,7 @@ class Scenario:
         out = [v for _, v in self.target_choices()]
         if self.radius_range is not None:
             hi = float(self.radius_range[1])
-            out = [v * (hi / geometry.smallest_enclosing_circle(v)[1]) for v in out]
+            out = [v * (hi / circumradius(v)) for v in out]
         return out
 
     def world_config(self) -> WorldConfig:

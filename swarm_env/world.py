@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_env import geometry
-from swarm_env.shapes import polygon
+from swarm_env.shapes import circumradius, polygon
 from swarm_env.validation import MAX_CONTOUR_POINTS, check_int, check_integrator, check_number
 
 __all__ = [
@@ -316,7 +316,8 @@ class World:
         deformation: (E, 2) state (x1, x2) of the contour controller.
         shape_index: (E,) index into the shape table (the schedule, or the shape choices).
         shape_scale: (E,) factor on the table's shape (1 unless ``reset`` set another).
-        radius: (E,) circumradius of each world's target now (its smallest enclosing circle).
+        radius: (E,) circumradius of each world's target now: its largest vertex distance from
+            the target frame's origin (``shapes.circumradius``; a named shape's ``radius``).
         contour_points, contour_weights: (E, K, 2), (E, K) world-frame samples now.
         contour_vertices: (E, M, 2) world-frame polygon now (padded).
         inside: (E, N) bool, n(l, p_i).
@@ -344,6 +345,7 @@ class World:
         circles = [geometry.smallest_enclosing_circle(v) for v in shapes]
         self.shape_circle_centre = np.stack([c for c, _ in circles])  # (S, 2)
         self.shape_circle_radius = np.array([r for _, r in circles])  # (S,)
+        self.shape_circumradius = np.array([circumradius(v) for v in shapes])  # (S,), about the origin
         self.shape_perimeter = np.array([geometry.perimeter(v) for v in shapes])
         self._phi, self._gamma = config.contour.discretize(config.dt)
 
@@ -395,8 +397,10 @@ class World:
 
     @property
     def radius(self) -> np.ndarray:
-        """R (E,): circumradius (smallest enclosing circle) of each world's current shape."""
-        return self.shape_circle_radius[self.shape_index] * self.shape_scale
+        """(E,) circumradius of each world's current shape about the target frame's origin
+        (``shapes.circumradius``: a named shape's ``radius``). The channel pressure uses the
+        smallest enclosing circle instead (``shape_circle_radius``, section 4's R)."""
+        return self.shape_circumradius[self.shape_index] * self.shape_scale
 
     def shape_frame_vertices(self, world: int) -> list[np.ndarray]:
         """The shapes world ``world`` can hold this episode, (M, 2) each in the shape frame,
@@ -512,7 +516,7 @@ class World:
         centre = geometry.pose_to_world(
             (self.shape_circle_centre[s] * scale[:, None])[:, None, :], self.origin, self.theta
         )[:, 0]
-        radius = self.radius
+        radius = self.shape_circle_radius[s] * scale
         active = ch.pressure_active(centre, radius)
         return np.where(active, self.config.contour.pressure(2 * radius, ch.width), 0.0)
 

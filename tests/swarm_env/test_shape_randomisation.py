@@ -11,6 +11,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 from swarm_env import formation_v0, geometry
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.scenarios import Layout
+from swarm_env.shapes import circumradius
 from swarm_env.vector import SwarmVectorEnv
 
 TRI = [[0.0, 0.0], [4.0, 0.0], [1.0, 3.0]]  # a custom polygon, not centred on the origin
@@ -46,14 +47,13 @@ def test_worlds_of_one_batch_hold_their_own_contours():
     assert w.contour_vertices.shape[0] == E and w.contour_vertices.shape[2] == 2
     for e in range(E):
         shape, radius = venv.core.target(e)["shape"], venv.core.target(e)["radius"]
-        verts = w.target_vertices(e)
-        # the world's own polygon: the drawn shape, scaled to the drawn circumradius
-        _, enclosing = geometry.smallest_enclosing_circle(verts)
-        assert enclosing == pytest.approx(radius, rel=1e-9)
+        verts = w.target_vertices(e)  # world frame; the static target's frame is the world's
+        # the world's own polygon: the drawn shape, scaled to the drawn circumradius (the largest
+        # vertex distance from the target frame's origin, as for shape= vertices)
+        assert circumradius(verts) == pytest.approx(radius, rel=1e-12)
         assert len(verts) == {"triangle": 3, "hexagon": 6, "star": 10, "custom_3": 3}[shape]
         if shape == "custom_3":  # the vertex array scaled about the target frame's origin
-            scale = radius / geometry.smallest_enclosing_circle(np.array(TRI))[1]
-            assert np.allclose(verts, np.array(TRI) * scale)
+            assert np.allclose(verts, np.array(TRI) * (radius / 4.0))
         # samples lie on that polygon and the weights sum to its perimeter (eq. 33)
         _, dist = geometry.nearest_on_contour(w.contour_points[e][None], verts[None])
         assert dist.max() < 1e-9
