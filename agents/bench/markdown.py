@@ -64,7 +64,11 @@ def _aggregate_table(analysis, arms, budgets) -> list[str]:
     lines = ["| arm | " + " | ".join(_k(b) for b in budgets) + " |", "|---|" + "---|" * len(budgets)]
     for a in learners:
         agg = analysis["aggregate"].get(a, {})
-        cells = [f"{agg[str(b)]['iqm']:+.2f} [{agg[str(b)]['low']:+.2f}, {agg[str(b)]['high']:+.2f}]" if str(b) in agg else "--" for b in budgets]
+        cells = [
+            f"{agg[str(b)]['iqm']:+.2f} [{agg[str(b)]['low']:+.2f}, {agg[str(b)]['high']:+.2f}] "
+            f"({len(agg[str(b)]['tasks'])} tasks x {agg[str(b)]['runs']})" if str(b) in agg else "--"
+            for b in budgets
+        ]
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
     return lines
 
@@ -73,9 +77,14 @@ def _efficiency_table(analysis, arms) -> list[str]:
     learners = [a for a in arms if get_arm(a).learns]
     head = ["task"] + [f"{a}: > controller at" for a in learners] + [f"{a}: 90% of best final at" for a in learners]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    def when(row, a, key):
+        if a not in row:
+            return "--"
+        return "never" if row[a][key] is None else _k(row[a][key])
+
     for t, row in analysis["efficiency"].items():
-        cells = [t] + [_k(row[a]["exceeds_controller_at"]) if row[a]["exceeds_controller_at"] is not None else "never" for a in learners]
-        cells += [_k(row[a]["reaches_90pct_best_at"]) if row[a]["reaches_90pct_best_at"] is not None else "never" for a in learners]
+        cells = [t] + [when(row, a, "exceeds_controller_at") for a in learners]
+        cells += [when(row, a, "reaches_90pct_best_at") for a in learners]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -166,7 +175,8 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
         "",
         "## Aggregate over tasks: IQM of the controller-normalised score (score - controller) / (1 - controller)",
         "",
-        "0 is the controller, 1 a perfect score; over the runs x tasks every arm has at that budget.",
+        "0 is the controller, 1 a perfect score; (k tasks x n runs): the tasks the arm has at that "
+        "budget, with as many runs as its least-run task (rliable needs a full runs x tasks matrix).",
         "",
         *_aggregate_table(analysis, arms, budgets),
         "",

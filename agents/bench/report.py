@@ -110,21 +110,25 @@ def _analyse(data, tasks, arms, budgets) -> dict:
 
 
 def _aggregate(data, tasks, learners, budgets, controller) -> dict:
-    """IQM of the controller-normalised score over (seeds x tasks) per arm and budget, on the
-    tasks and seeds every arm has (rliable needs a full runs x tasks matrix)."""
+    """IQM of the controller-normalised score over (seeds x tasks) per arm and budget.
+
+    rliable needs a full runs x tasks matrix: at each budget an arm is aggregated over the
+    tasks it has that budget on (generalize is evaluated at fewer budgets; a partial suite
+    may miss some), with as many runs as its least-run task has; both counts are recorded."""
     tasks = [t for t in tasks if t in controller and controller[t] < 1.0]
     agg: dict = {}
     for a in learners:
         agg[a] = {}
         for b in budgets:
-            cols = [[r[b]["score"] for r in data[t].get(a, {}).values() if b in r] for t in tasks]
-            n = min((len(c) for c in cols), default=0)
-            if n == 0:
+            cols = {t: [r[b]["score"] for r in data[t].get(a, {}).values() if b in r] for t in tasks}
+            cols = {t: c for t, c in cols.items() if c}
+            if not cols:
                 continue
-            m = np.array([c[:n] for c in cols]).T  # (runs, tasks)
-            norm = normalise(m, np.array([controller[t] for t in tasks]))
+            n = min(len(c) for c in cols.values())
+            m = np.array([c[:n] for c in cols.values()]).T  # (runs, tasks)
+            norm = normalise(m, np.array([controller[t] for t in cols]))
             point, (lo, hi) = iqm_interval(norm)
-            agg[a][str(b)] = {"iqm": point, "low": lo, "high": hi, "runs": n, "tasks": tasks, "normalised": norm.tolist()}
+            agg[a][str(b)] = {"iqm": point, "low": lo, "high": hi, "runs": n, "tasks": list(cols), "normalised": norm.tolist()}
     return agg
 
 
@@ -140,6 +144,8 @@ def _efficiency(task_rows, learners, budgets, controller) -> dict:
             cells = row["arms"][a]
             bs = [b for b in budgets if str(b) in cells]
             means = [cells[str(b)]["iqm"] for b in bs]
+            if not bs:
+                continue
             out[t][a] = {
                 "exceeds_controller_at": first_budget_at_least(bs, means, controller[t], strict=True),
                 "reaches_90pct_best_at": None if best is None else first_budget_at_least(bs, means, 0.9 * best),

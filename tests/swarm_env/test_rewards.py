@@ -174,3 +174,21 @@ def test_residual_action_adds_scaled_correction():
     norms = np.linalg.norm(expected, axis=-1, keepdims=True)
     expected = np.where(norms > core.max_force, expected * core.max_force / norms, expected)
     assert np.allclose(info["applied_force"], expected, rtol=1e-12, atol=1e-12)
+
+
+def test_residual_effort_is_on_the_correction_not_the_applied_force():
+    """residual_effort = -w ||c||^2 of the agent's own action; a zero correction costs nothing
+    although the controller's applied force is large, and the default weight 0 adds nothing."""
+    from swarm_env.core import SwarmCore, make_config
+
+    kw = {"num_robots": 3, "radius": 20.0, "max_cycles": 5, "residual": True}
+    core = SwarmCore(make_config("convergence", reward_weights={"residual_effort": 0.5}, **kw), 1)
+    core.reset(seeds=[0])
+    actions = np.array([[[0.0, 0.0], [0.6, 0.8], [-1.0, 0.0]]])
+    _, _, _, _, info = core.step(actions)
+    assert info["reward_terms"]["residual_effort"][0].tolist() == pytest.approx([0.0, -0.5, -0.5])
+    assert np.abs(info["applied_force"][0, 0]).max() > 0  # the controller still pushes robot 0
+    plain = SwarmCore(make_config("convergence", **kw), 1)
+    plain.reset(seeds=[0])
+    _, _, _, _, info0 = plain.step(actions)
+    assert not info0["reward_terms"]["residual_effort"].any()
