@@ -29,9 +29,7 @@ these contours against the default spacing of 0.5 m.
 
 from __future__ import annotations
 
-import dataclasses
-
-from swarm_env.scenarios import Layout, Scenario, make_scenario, register
+from swarm_env.scenarios import Layout, Scenario, derive, register
 from swarm_env.shapes import make_shape
 from swarm_env.world import TargetMotion
 
@@ -71,8 +69,7 @@ GENERALIZE_TRAIN_SHAPES = ("triangle", "square", "pentagon")
 
 
 def _named(base: str, name: str, description: str, **overrides) -> Scenario:
-    sc = make_scenario(base, num_contour_points=BENCH_K, **overrides)
-    return register(dataclasses.replace(sc, name=name, description=description))
+    return register(derive(base, name, description, num_contour_points=BENCH_K, **overrides))
 
 
 def _schedule(*phases: tuple[float, str, float]) -> tuple:
