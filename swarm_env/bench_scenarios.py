@@ -8,9 +8,9 @@ docs/bench/results.md.
 | name             | from          | robots | what is changed, and the failure it targets                       |
 |------------------|---------------|--------|-------------------------------------------------------------------|
 | bench_chatter    | convergence   | 30     | square R = 50 m, 100 s: eq. 9's vanishing boundary push, robots   |
-|                  |               |        | ride the contour (about 60% inside)                                |
+|                  |               |        | ride the contour                                                 |
 | bench_crowd      | convergence   | 60     | square R = 60 m, our "field" repulsion, 100 s: more robots than   |
-|                  |               |        | the controller packs (about 64% inside, 5 collision onsets)        |
+|                  |               |        | the controller packs and collide                                   |
 | bench_trap       | obstacles     | 15     | a U-shaped obstacle opening towards the swarm, square R = 40 m at  |
 |                  |               |        | (0, 140), "field" repulsion, robots from a 40 m box, 120 s: eq. 41 |
 |                  |               |        | strands most of them in the cup                                     |

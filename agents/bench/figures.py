@@ -8,6 +8,7 @@ import numpy as np
 
 from agents.bench.aggregate import performance_profile
 from agents.bench.arms import get_arm
+from swarm_env.plots import finish_figure, new_figure
 
 __all__ = ["write_figures", "ARM_COLOURS"]
 
@@ -19,29 +20,25 @@ def _colour(arm: str, i: int) -> str:
     return ARM_COLOURS.get(arm, _OTHER[i % len(_OTHER)])
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+def _save(fig, path: Path) -> Path:
+    finish_figure(fig, path)
+    return path
 
 
 def write_figures(data, analysis, tasks, arms, budgets, out: Path) -> list[Path]:
-    plt = _plt()
     learners = [a for a in arms if get_arm(a).learns]
-    paths = [_learning_curves(plt, data, analysis, tasks, learners, out)]
+    paths = [_save(_learning_curves(data, analysis, tasks, learners), out / "learning_curves.png")]
     if any(analysis["aggregate"].get(a) for a in learners):
-        paths.append(_aggregate_curve(plt, analysis, learners, budgets, out))
+        paths.append(_save(_aggregate_curve(analysis, learners, budgets), out / "aggregate.png"))
         final = str(budgets[-1])
         if any(final in analysis["aggregate"].get(a, {}) for a in learners):
-            paths.append(_profile(plt, analysis, learners, final, out))
+            paths.append(_save(_profile(analysis, learners, final), out / "performance_profile.png"))
     return paths
 
 
-def _learning_curves(plt, data, analysis, tasks, learners, out: Path) -> Path:
-    fig, axes = plt.subplots(2, len(tasks), figsize=(3.2 * len(tasks), 5.6), squeeze=False, sharex=True)
+def _learning_curves(data, analysis, tasks, learners):
+    fig = new_figure((3.2 * len(tasks), 5.6), 110)
+    axes = fig.subplots(2, len(tasks), squeeze=False, sharex=True)
     for j, t in enumerate(tasks):
         ax, axc = axes[0, j], axes[1, j]
         c = analysis["tasks"][t]["controller"]
@@ -71,15 +68,12 @@ def _learning_curves(plt, data, analysis, tasks, learners, out: Path) -> Path:
             ax.set_ylabel("score (IQM over seeds, 95% CI)")
             axc.set_ylabel("collision onsets / episode")
             ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    path = out / "learning_curves.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
-def _aggregate_curve(plt, analysis, learners, budgets, out: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+def _aggregate_curve(analysis, learners, budgets):
+    fig = new_figure((5.5, 3.8), 110)
+    ax = fig.subplots()
     for i, a in enumerate(learners):
         agg = analysis["aggregate"].get(a, {})
         bs = [b for b in budgets if str(b) in agg]
@@ -94,15 +88,12 @@ def _aggregate_curve(plt, analysis, learners, budgets, out: Path) -> Path:
     ax.set_ylabel("IQM of (score - controller) / (1 - controller)")
     ax.set_title("FormationBench, all tasks (stratified bootstrap 95% CI)", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "aggregate.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
-def _profile(plt, analysis, learners, final: str, out: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+def _profile(analysis, learners, final: str):
+    fig = new_figure((5.5, 3.8), 110)
+    ax = fig.subplots()
     taus = np.linspace(-1.0, 1.0, 41)
     for i, a in enumerate(learners):
         agg = analysis["aggregate"].get(a, {}).get(final)
@@ -117,8 +108,4 @@ def _profile(plt, analysis, learners, final: str, out: Path) -> Path:
     ax.set_ylabel("fraction of runs x tasks > tau")
     ax.set_title(f"performance profile at {int(final):,} timesteps", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "performance_profile.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig

@@ -36,6 +36,7 @@ import numpy as np
 from agents.bench.arms import Arm, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, Task, get_task
 from agents.runfiles import RunLock, append_jsonl, atomic_save, atomic_write_text, read_jsonl
+from baselines.evaluate import jsonable
 from baselines.policies import ZeroPolicy
 from baselines.rollout import make_core, rollout
 
@@ -173,15 +174,7 @@ def _write_config(folder: Path, unit: Unit, task: Task, arm: Arm) -> None:
         if {k: old.get(k) for k in ("task", "arm", "seed")} != {k: new[k] for k in ("task", "arm", "seed")}:
             raise ValueError(f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}")
         new["budgets"] = sorted(set(old.get("budgets", [])) | set(new["budgets"]))
-    atomic_write_text(path, json.dumps(new, indent=2, default=_jsonable))
-
-
-def _jsonable(value):
-    if isinstance(value, (tuple, set, frozenset)):
-        return list(value)
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    raise TypeError(f"cannot write {value!r} to config.json")
+    atomic_write_text(path, json.dumps(jsonable(new), indent=2))
 
 
 def _record(folder, unit, budget, reached, result, eval_seconds, train_seconds) -> None:

@@ -126,8 +126,8 @@ _TASKS: tuple[Task, ...] = (
         "newcomers back out and some ride the contour (README 'Convergence'; residual benchmark: "
         "about 59% inside at R = 50 m)",
         layout="the residual benchmark's case (square R = 50 m, 30 robots) with a 100 s horizon: "
-        "the controller's tail score is the same at 100 s and 150 s (0.60 / 0.59 on 10 seeds), "
-        "and the shorter episode halves the cost of evaluation",
+        "the controller's tail score was about the same at 100 s and 150 s in a probe, and the "
+        "shorter episode halves the cost of evaluation",
         score_doc="mean fraction of robots inside over the last 50 s",
         make_score=_last(50.0),
     ),
@@ -138,8 +138,7 @@ _TASKS: tuple[Task, ...] = (
         "than the shape has, so robots stay on or outside the contour and collide (README "
         "'Channel': 15 robots do not fit in R = 30 m at the spacing their repulsion asks for)",
         layout="60 robots in a square R = 60 m with our field repulsion, so that chatter is "
-        "fixed and only crowding remains (0.64 inside, 5.3 collision onsets per episode on 10 "
-        "seeds; 80 robots gave 0.60 and 7.5)",
+        "fixed and only crowding remains",
         score_doc="mean fraction of robots inside over the last 50 s",
         make_score=_last(50.0),
     ),
@@ -152,8 +151,8 @@ _TASKS: tuple[Task, ...] = (
         layout="a U-shaped cup 50 m wide and 35 m deep opening towards robots that start in a "
         "40 m box below it; the target is a square R = 40 m (large enough for 15 robots: the "
         "paper's triangle R = 25 m cannot hold them still) 140 m away; field repulsion so that "
-        "chatter does not hide the trap. The controller strands most robots (score 0.11 on 10 "
-        "seeds, about 1,260 collision onsets in the jam); without the cup it scores 0.66",
+        "chatter does not hide the trap; the controller strands most robots in the cup and "
+        "they jam",
         score_doc="fraction of robots inside the target at every step of the last 20 s",
         make_score=_stay(20.0),
     ),
@@ -164,8 +163,8 @@ _TASKS: tuple[Task, ...] = (
         "(README 'Channel'): the clipped attraction of the robots riding the contour beats the "
         "bounded member repulsion",
         layout="the paper's channel case with the square at 1 m/s instead of 0.5 m/s, so the "
-        "episode is 170 s instead of 320 s; the controller still takes all 15 through (score "
-        "0.26: 74% of robots collide on the way; 0.09 at 0.5 m/s)",
+        "episode is 170 s instead of 320 s; the controller still takes all 15 through, most of "
+        "them colliding on the way",
         score_doc="fraction of robots that cross the channel's far end with no collision and no "
         "wall contact during the episode",
         make_score=_through_channel,
@@ -175,8 +174,8 @@ _TASKS: tuple[Task, ...] = (
         scenario="bench_pursuit",
         failure="the controller lags a moving target (README 'Moving target': the centre 8.9 m "
         "behind at 0.5 m/s); it has no feed-forward of the target's velocity",
-        layout="a square R = 40 m at 2 m/s (half the robots' top speed) turning at 0.05 rad/s: "
-        "0.57 inside over the second half (1.5 m/s and 0.03 rad/s: 0.59; 2.5 m/s: 0.50)",
+        layout="a square R = 40 m at 2 m/s (half the robots' top speed) turning at 0.05 rad/s, "
+        "fast enough that the controller keeps only about half the robots inside",
         score_doc="mean fraction of robots inside over the second half of the episode",
         make_score=_second_half,
     ),
@@ -186,8 +185,7 @@ _TASKS: tuple[Task, ...] = (
         failure="the paper's transitions are easy because every shape shares the middle (README "
         "'Transition'); between shapes of different sizes the swarm must compress quickly",
         layout="20 robots, triangle R = 80 -> square R = 30 -> pentagon R = 60 m, 20 s each: the "
-        "small square holds about half of them at its phase's end (score 0.75 on 10 seeds; 10 "
-        "robots: 0.84)",
+        "small square holds about half of them at its phase's end",
         score_doc="mean over the three phases of the fraction inside at the last step of each phase",
         make_score=_phase_ends,
     ),
