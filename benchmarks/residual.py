@@ -5,9 +5,10 @@
     python benchmarks/residual.py --timesteps 5000000   # a fixed budget per arm instead
 
 The case: convergence, square of circumradius R = 50 m, N = 30 robots (m = 3 kg), modified
-attraction (eq. 45), paper repulsion (eq. 9): PAPER.md measured that the controller keeps
-only about 58-66% of the robots inside over the last 50 s here, because the boundary
-repulsion vanishes at the contour and robots ride it. A residual policy sees everything a
+attraction (eq. 45), paper repulsion (eq. 9): an independent implementation of the same
+specification (docs/model.md section 8) measured that the controller keeps only about 58-66%
+of the robots inside over the last 50 s here, because the boundary repulsion vanishes at the
+contour and robots ride it. A residual policy sees everything a
 fix needs (signed distance, nearest contour point, neighbours, the controller's own force).
 
 Arms, the same budget each:
@@ -156,7 +157,7 @@ def _markdown(summary: dict) -> str:
             for k, v in tr.items()
         ),
         "",
-        "PAPER.md's independent implementation measured 0.58-0.66 for the controller at R = 50 (300 s horizon).",
+        "An independent implementation (docs/model.md section 8) measured 0.58-0.66 for the controller at R = 50 (300 s horizon).",
         "Figures: learning_curve.png (eval inside_fraction_tail), learning_curve_collisions.png.",
         "",
     ]

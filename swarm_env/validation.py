@@ -56,7 +56,7 @@ LIMITS: dict[str, tuple[float, float]] = {
     **{k: (0.0, 1e9) for k in ("k_a", "k_ac", "k_r", "k_m", "k_o")},
     **{b: (0.0, 1e3) for b in ("beta_a", "beta_ac", "beta_r", "beta_m", "beta_o")},
     "R_s": (1e-6, 1e6),
-    # the robot (PAPER.md "Scale": 3 kg, b = 5 N s/m, 7 m/s^2, 4 m/s)
+    # the robot (docs/model.md section 7, "Scale": 3 kg, b = 5 N s/m, 7 m/s^2, 4 m/s)
     "mass": (1e-6, 1e9),
     "friction": (0.0, 1e9),
     "a_max": (1e-9, 1e12),

@@ -1,6 +1,6 @@
 """FormationBench's tasks: each a registered scenario, one score in [0, 1] and the reason it exists.
 
-Every task is named for a failure of the paper's controller documented in PAPER.md and
+Every task is named for a failure of the paper's controller documented in docs/model.md (section 8) and
 docs/reproduce (the README's reproduction table), and was kept only because the controller
 leaves real room on it (score <= 0.8, or a safety failure): the controller's own scores are
 measured by ``swarm-env bench --arms controller`` and listed in docs/bench/results.md.

@@ -7,7 +7,7 @@ controller's force after the actuator limit, over m a_max, in float64), so the a
 exactly the paper's controller. All seeds of a run are one batched ``SwarmCore`` with
 E = seeds (world i seeded ``FIRST_SEED + i``).
 Episodes run the full horizon (``converge_speed = 0`` disables the env's early termination on
-convergence, an RL convenience), so that "inside over the last 50 s" is PAPER.md's measure.
+convergence, an RL convenience), so that "inside over the last 50 s" is the measure of docs/model.md section 8.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Moving target (Fig. 9a): a square moving and turning, tracked from inside and from outside.
 
-The paper: the swarm tracks the moving shape. PAPER.md's independent run: about 88 % inside
-over the second half, the swarm's centre about 18 m behind the shape's. Run from the
+The paper (Qin et al. 2013, section 5, Fig. 9a): the swarm tracks the moving shape. An independent
+implementation of the same specification (docs/model.md section 8): about 88 % inside over the
+second half, the swarm's centre about 18 m behind the shape's. Run from the
 scenario's start (a box at the square's centre) and, as a check of what the start does, from
 a box below the square (the robots must first cross the contour, as in Fig. 6).
 
@@ -37,11 +38,11 @@ STARTS = {
     "start inside": None,  # the scenario's own layout: a box at the square's centre
     "start outside": Layout("below", size=60.0, gap=60.0),  # ours: a 60 m box 60 m below it
 }
-PAPER_INSIDE = 0.88  # PAPER.md's independent run: fraction inside over the second half
-PAPER_LAG_M = 18.0  # ... and the swarm centre's distance behind the shape's
+REFERENCE_INSIDE = 0.88  # the independent run of docs/model.md section 8: inside over the second half
+REFERENCE_LAG_M = 18.0  # ... and the swarm centre's distance behind the shape's
 TRACKS = 0.85  # the swarm "tracks" when at least this fraction is inside over the second half
 DEPTHS_M = (5.0, 12.0)  # where eq. 9's push inside the square is quoted
-MATCH = 0.02  # a start "reproduces" PAPER_INSIDE when within this of it
+MATCH = 0.02  # a start "reproduces" REFERENCE_INSIDE when within this of it
 
 
 def _lag(r: Run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -158,7 +159,7 @@ def figures(result: dict, out: Path) -> list[str]:
 
 
 def notes(result: dict) -> list[str]:
-    """Tracking against PAPER.md's numbers, and why the lag is small from an inside start."""
+    """Tracking against the independent run's numbers (docs/model.md section 8), and why the lag is small from an inside start."""
     rows = result["rows"]
     if not rows:
         return []
@@ -170,11 +171,11 @@ def notes(result: dict) -> list[str]:
         f"{v}: {inside[v]:.3f} inside over the second half, centre {lags[v]:.1f} m behind the shape's"
         for v in inside
     ]
-    smaller = all(lag < PAPER_LAG_M for lag in lags.values())
+    smaller = all(lag < REFERENCE_LAG_M for lag in lags.values())
     text = (
         f"**Moving target (Fig. 9a) {'tracks' if tracks else 'does not track'}** (at least {TRACKS:.0%} inside "
         f"over the second half from every start), with a {'smaller' if smaller else 'different'} lag than "
-        f"PAPER.md's independent run ({PAPER_INSIDE:.0%} inside, {PAPER_LAG_M:.0f} m behind, riding the rear "
+        f"the independent run of docs/model.md section 8 ({REFERENCE_INSIDE:.0%} inside, {REFERENCE_LAG_M:.0f} m behind, riding the rear "
         "edge). " + "; ".join(parts) + "."
     )
     first = next(iter(STARTS))
@@ -187,9 +188,9 @@ def notes(result: dict) -> list[str]:
             f"and keeping up at {sc.motion.speed:g} m/s takes only b v = {drag:g} N per robot, so a few metres "
             "of offset towards the rear edge suffice."
         )
-    close = [v for v in inside if abs(inside[v] - PAPER_INSIDE) <= MATCH]
+    close = [v for v in inside if abs(inside[v] - REFERENCE_INSIDE) <= MATCH]
     text += (
         f" {'None' if not close else ', '.join(close)} of the starts reproduce{'s' if len(close) == 1 else ''} the "
-        f"{PAPER_INSIDE:.0%} (within {MATCH:g}); PAPER.md does not say where that run started."
+        f"{REFERENCE_INSIDE:.0%} (within {MATCH:g}); docs/model.md does not say where that run started."
     )
     return [text]

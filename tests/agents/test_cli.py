@@ -161,3 +161,30 @@ def test_set_takes_several_items_or_repeats_and_json_values(capsys, tmp_path):
         saved = json.loads(next(out.glob("*.json")).read_text())
         assert saved["env_kwargs"] == {"max_cycles": 5, "num_robots": 3}
         assert saved["per_seed"][0]["time"] == pytest.approx(0.25)
+
+
+def test_evaluate_writes_json_and_csv(tmp_path, capsys):
+    code = main(
+        [
+            "evaluate",
+            "--scenario",
+            "transition",
+            "--policy",
+            "potential-field",
+            "--variant",
+            "field",
+            "--seeds",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "max_cycles=40",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "inside_fraction" in out and "95% CI" in out
+    data = json.loads((tmp_path / "transition_potential-field_field.json").read_text())
+    assert data["seeds"] == [0, 1] and len(data["per_seed"]) == 2
+    assert (tmp_path / "transition_potential-field_field.csv").read_text().count("\n") == 3

@@ -1,13 +1,14 @@
-"""The evaluation harness: reproducible numbers, every metric, files, CLI."""
+"""The evaluation harness through its own API: reproducible numbers, every metric, files
+(the ``swarm-env evaluate`` command line is tested in tests/agents/test_cli.py)."""
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
 import pytest
 
-from agents.cli import main as cli_main
 from baselines import PotentialFieldPolicy
 from baselines.evaluate import evaluate, summarize
 from swarm_env import formation_v0
@@ -68,31 +69,18 @@ def test_variant_and_bad_inputs():
         evaluate("zero", "no-such-scenario", seeds=[0], progress=False)
 
 
-def test_cli_writes_json_and_csv(tmp_path, capsys):
-    code = cli_main(
-        [
-            "evaluate",
-            "--scenario",
-            "transition",
-            "--policy",
-            "potential-field",
-            "--variant",
-            "field",
-            "--seeds",
-            "2",
-            "--out",
-            str(tmp_path),
-            "--set",
-            "max_cycles=40",
-            "--no-progress",
-        ]
-    )
-    assert code == 0
-    out = capsys.readouterr().out
-    assert "inside_fraction" in out and "95% CI" in out
-    data = json.loads((tmp_path / "transition_potential-field_field.json").read_text())
-    assert data["seeds"] == [0, 1] and len(data["per_seed"]) == 2
-    assert (tmp_path / "transition_potential-field_field.csv").read_text().count("\n") == 3
+def test_save_writes_json_and_csv_that_read_back(tmp_path):
+    result = evaluate("potential-field", "transition", seeds=[0, 1], variant="field", progress=False, max_cycles=40)
+    jpath, cpath = result.save(tmp_path)
+    assert (jpath.name, cpath.name) == ("transition_potential-field_field.json", "transition_potential-field_field.csv")
+    data = json.loads(jpath.read_text())
+    assert data["seeds"] == [0, 1] and data["variant"] == "field"
+    assert data["per_seed"] == json.loads(json.dumps(result.per_seed))
+    assert data["summary"]["inside_fraction"]["n"] == 2
+    with cpath.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["seed"]) for r in rows] == [0, 1]
+    assert [float(r["inside_fraction"]) for r in rows] == [row["inside_fraction"] for row in result.per_seed]
 
 
 def test_the_table_keeps_intervals_in_range_and_prints_no_round_off_noise():

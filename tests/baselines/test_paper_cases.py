@@ -1,4 +1,4 @@
-"""The paper's cases (PAPER.md section 7) where they reproduce -- and where they do not.
+"""The paper's cases (Qin et al. 2013, section 5; docs/model.md section 8) where they reproduce -- and where they do not.
 
 Each test runs the paper's controller through the environment (``baselines.experiments.common.simulate``:
 ``SwarmVectorEnv.controller_actions()`` as the action) with fixed seeds and capped horizons.

@@ -36,7 +36,7 @@ def unit(v):
 
 
 # ----------------------------------------------------------------------------- reference
-# Straight transcriptions of PAPER.md, one robot and one sample at a time (slow, obviously right).
+# Straight transcriptions of Qin et al. 2013, eqs. 8-10, 38-41 and 45 (docs/model.md section 2), one robot and one sample at a time (slow, obviously right).
 
 
 def ref_attraction(p, z, w, inside, prm, variant):
