@@ -42,10 +42,10 @@ from swarm_env.shapes import circumradius, make_shape
 from swarm_env.validation import check_int, check_number
 from swarm_env.world import (
     Channel,
-    ContourController,
     RobotParams,
     TargetMotion,
     WorldConfig,
+    WorldParams,
     default_num_contour_points,
 )
 
@@ -110,65 +110,45 @@ class Layout:
         return centre + rng.uniform(-self.size / 2, self.size / 2, size=(n, 2))
 
 
-@dataclass(frozen=True)
-class Scenario:
+@dataclass(frozen=True, kw_only=True)
+class Scenario(WorldParams):
     """One experiment. ``shape``/``radius`` give the target unless ``schedule`` lists
-    (start_time, shape) pairs; ``num_contour_points`` None means
-    ``world.default_num_contour_points`` of the largest contours the scenario can draw.
+    (start_time, shape) pairs.
 
-    The configurations of the layers below are held, not copied: ``params`` (ForceParams),
-    ``robot`` (RobotParams), ``variants`` (Variants: attraction, repulsion, obstacle) and
-    ``contour`` (ContourController: lambda_c, enabled). ``make_scenario`` routes the flat
+    The configurations of the layers below are held, not copied. The world's fields are
+    inherited from ``world.WorldParams`` (declared there once): ``num_robots``, ``robot``
+    (RobotParams), ``dt``, ``substeps``, ``num_contour_points`` (None: the default rule over
+    the largest contours the scenario can draw), ``motion``, ``obstacles``, ``channel``,
+    ``contour`` (ContourController: lambda_c, enabled) and ``obstacle_spacing``; ``world_config``
+    passes them on and adds the shapes. The scenario adds ``params`` (ForceParams) and
+    ``variants`` (Variants: attraction, repulsion, obstacle). ``make_scenario`` routes the flat
     override names users pass (``k_a``, ``mass``, ``attraction``, ``lambda_c``,
     ``contour_controller``, ...) into them through ``OVERRIDE_ROUTES``.
 
     ``shape_choices`` (a tuple of shapes) and ``radius_range`` ((lo, hi) metres) draw the
     target per episode and per world (see the module docstring); None keeps it fixed.
+    All fields are keywords: ``Scenario(name="mine", num_robots=8, shape="triangle", ...)``.
     """
 
     name: str
     description: str = ""
-    num_robots: int = 30
     shape: str | tuple = "square"
     radius: float = 100.0
     schedule: tuple[tuple[float, str | tuple], ...] = ()
     layout: Layout = field(default_factory=Layout)
-    motion: TargetMotion = field(default_factory=TargetMotion)
-    obstacles: tuple = ()
-    channel: Channel | None = None
-    contour: ContourController = field(default_factory=ContourController)
     params: ForceParams = field(default_factory=ForceParams)
-    robot: RobotParams = field(default_factory=RobotParams)
     variants: Variants = field(default_factory=Variants)
-    dt: float = 0.05
-    substeps: int = 1
     horizon: float = 300.0
-    num_contour_points: int | None = None
     shape_choices: tuple | None = None
     radius_range: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()  # the world's fields (WorldParams)
         check_number("horizon", self.horizon, positive=True)
-        check_number("dt", self.dt, positive=True)
-        for name in ("num_robots", "substeps"):  # normalised: 30.0 -> 30
-            object.__setattr__(self, name, check_int(name, getattr(self, name)))
         check_number("radius", self.radius, positive=True)
-        if self.num_contour_points is not None:
-            object.__setattr__(
-                self,
-                "num_contour_points",
-                check_int("num_contour_points", self.num_contour_points, minimum=3),
-            )
-        for name, kind in (
-            ("contour", ContourController),
-            ("params", ForceParams),
-            ("robot", RobotParams),
-            ("variants", Variants),
-        ):
+        for name, kind in (("layout", Layout), ("params", ForceParams), ("variants", Variants)):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
-        if not isinstance(self.contour.enabled, (bool, np.bool_)):
-            raise TypeError(f"contour_controller must be True or False, got {self.contour.enabled!r}")
         # normalised to nested tuples, so that the frozen dataclass compares and hashes
         object.__setattr__(self, "shape_choices", _check_shape_choices(self.shape_choices))
         object.__setattr__(self, "radius_range", _check_radius_range(self.radius_range))
@@ -242,6 +222,9 @@ class Scenario:
         return out
 
     def world_config(self) -> WorldConfig:
+        """The world of this scenario: its ``WorldParams`` fields as they are, the shapes (the
+        schedule, or the choices drawn per episode) and K (``num_contour_points``, else the
+        default rule over ``_contour_shapes``)."""
         if self.randomises_target:
             shapes: tuple = ()
             choices = tuple(v for _, v in self.target_choices())
@@ -250,19 +233,8 @@ class Scenario:
         k = self.num_contour_points
         if k is None:
             k = default_num_contour_points(self._contour_shapes())
-        return WorldConfig(
-            num_robots=int(self.num_robots),
-            shapes=shapes,
-            shape_choices=choices,
-            robot=self.robot,
-            dt=self.dt,
-            substeps=self.substeps,
-            num_contour_points=int(k),
-            motion=self.motion,
-            obstacles=tuple(np.asarray(o, dtype=np.float64) for o in self.obstacles),
-            channel=self.channel,
-            contour=self.contour,
-        )
+        params = {**self.world_params(), "num_contour_points": k}
+        return WorldConfig(**params, shapes=shapes, shape_choices=choices)
 
     def initial_positions(self, rng: np.random.Generator, vertices_world: np.ndarray) -> np.ndarray:
         return self.layout.sample(rng, int(self.num_robots), vertices_world)

@@ -26,6 +26,7 @@ M vertices (``geometry.pad_vertices``), so the per-world arrays stay (E, K, 2), 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -40,6 +41,7 @@ __all__ = [
     "TargetMotion",
     "Channel",
     "ContourController",
+    "WorldParams",
     "WorldConfig",
     "World",
     "default_num_contour_points",
@@ -253,43 +255,87 @@ def default_num_contour_points(shapes: list[np.ndarray]) -> int:
 
 
 @dataclass(frozen=True)
-class WorldConfig:
-    """Everything the world needs: robots, time step, target shapes over time, motion,
-    obstacles and an optional channel.
+class WorldParams:
+    """What a world is made of besides its target shapes: robots, time step, contour sampling,
+    target motion, obstacles, an optional channel and the contour controller.
 
-    ``shapes`` is a tuple of (start_time, vertices (M, 2) in the shape frame); the first must
-    start at 0. ``num_contour_points`` K samples every shape (eqs. 33-34); None applies
-    ``default_num_contour_points`` to the shapes (the one default and its rule). ``shape_choices``
-    instead (a tuple of vertices (M, 2), with ``shapes`` empty) gives each world one shape of
-    the table per episode, chosen at ``World.reset`` (per-episode target randomisation).
+    The fields are declared here once. ``WorldConfig`` adds the shapes; a scenario
+    (``swarm_env.scenarios.Scenario``) inherits these fields, so ``num_robots=``, ``dt=``,
+    ``motion=``, ``obstacles=`` ... are scenario overrides, and ``world_params()`` hands them to
+    the ``WorldConfig`` it builds, unchanged.
+
+    Fields:
+        num_robots: N robots per world.
+        robot: the robot (RobotParams: mass, friction, limits, body radius, d_t).
+        dt: the step (s); ``substeps`` semi-implicit Euler sub-steps of dt / substeps each.
+        num_contour_points: K samples of every contour (eqs. 33-34); None applies
+            ``default_num_contour_points`` to the largest contours the world can hold.
+        motion: the target frame's trajectory (section 3.3).
+        obstacles: polygons (M, 2) in the world frame (eqs. 40-41).
+        channel: two walls and the contour controller's pressure F_C (section 4), or None.
+        contour: the contour controller (eqs. 57-60); ``enabled=False`` keeps a = 1.
+        obstacle_spacing: metres between the samples of an obstacle's boundary.
     """
 
-    num_robots: int
-    shapes: tuple[tuple[float, np.ndarray], ...]
+    num_robots: int = 30
     robot: RobotParams = field(default_factory=RobotParams)
     dt: float = 0.05
     substeps: int = 1
     num_contour_points: int | None = None
     motion: TargetMotion = field(default_factory=TargetMotion)
-    obstacles: tuple[np.ndarray, ...] = ()
+    obstacles: tuple = ()
     channel: Channel | None = None
     contour: ContourController = field(default_factory=ContourController)
     obstacle_spacing: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("num_robots", "substeps"):  # normalised: 30.0 -> 30
+            object.__setattr__(self, name, check_int(name, getattr(self, name)))
+        check_number("dt", self.dt, positive=True)
+        if self.num_contour_points is not None:
+            object.__setattr__(
+                self, "num_contour_points", check_int("num_contour_points", self.num_contour_points, minimum=3)
+            )
+        for name, kind in (("robot", RobotParams), ("motion", TargetMotion), ("contour", ContourController)):
+            if not isinstance(getattr(self, name), kind):
+                raise TypeError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.channel is not None and not isinstance(self.channel, Channel):
+            raise TypeError(f"channel must be a Channel or None, got {self.channel!r}")
+        if not isinstance(self.contour.enabled, (bool, np.bool_)):
+            raise TypeError(f"contour_controller must be True or False, got {self.contour.enabled!r}")
+        check_integrator(self.robot.mass, self.robot.friction, self.dt, int(self.substeps))
+        check_number("obstacle_spacing", self.obstacle_spacing, positive=True)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """The names of WorldParams' own fields (those a scenario passes to its world)."""
+        return tuple(f.name for f in dataclasses.fields(WorldParams))
+
+    def world_params(self) -> dict:
+        """These fields by name, to build a ``WorldConfig`` (``WorldConfig(**p.world_params(),
+        shapes=...)``)."""
+        return {name: getattr(self, name) for name in WorldParams.field_names()}
+
+
+@dataclass(frozen=True, kw_only=True)
+class WorldConfig(WorldParams):
+    """Everything the world needs: ``WorldParams`` (robots, time step, motion, obstacles, channel,
+    contour controller) and the target's shapes.
+
+    ``shapes`` is a tuple of (start_time, vertices (M, 2) in the shape frame); the first must
+    start at 0. ``num_contour_points`` None applies ``default_num_contour_points`` to these
+    shapes (the one default and its rule). ``shape_choices`` instead (a tuple of vertices
+    (M, 2), with ``shapes`` empty) gives each world one shape of the table per episode, chosen
+    at ``World.reset`` (per-episode target randomisation). Obstacles are stored as float64
+    arrays (M, 2).
+    """
+
+    shapes: tuple[tuple[float, np.ndarray], ...]
     shape_choices: tuple[np.ndarray, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "num_robots", check_int("num_robots", self.num_robots))
-        check_number("dt", self.dt, positive=True)
-        object.__setattr__(self, "substeps", check_int("substeps", self.substeps))
-        if self.num_contour_points is None:  # the one default: the rule below, over the shapes
-            given = [v for _, v in self.shapes] or list(self.shape_choices)
-            if given:
-                object.__setattr__(self, "num_contour_points", default_num_contour_points(given))
-        object.__setattr__(
-            self, "num_contour_points", check_int("num_contour_points", self.num_contour_points, minimum=3)
-        )
-        r = self.robot
-        check_integrator(r.mass, r.friction, self.dt, int(self.substeps))
+        super().__post_init__()
+        object.__setattr__(self, "obstacles", tuple(np.asarray(o, dtype=np.float64) for o in self.obstacles))
         if self.shape_choices:
             if self.shapes:
                 raise ValueError(
@@ -303,7 +349,9 @@ class WorldConfig:
         times = [s[0] for s in self.shapes]
         if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise ValueError(f"shape schedule times must increase, got {times}")
-        check_number("obstacle_spacing", self.obstacle_spacing, positive=True)
+        if self.num_contour_points is None:  # the one default: the rule below, over the shapes
+            given = [v for _, v in self.shapes] or list(self.shape_choices)
+            object.__setattr__(self, "num_contour_points", default_num_contour_points(given))
 
 
 class World:

@@ -204,3 +204,15 @@ def test_zero_residual_reproduces_the_controller():
         np.testing.assert_allclose(
             residual.venv.world.velocities, controller.world.velocities, rtol=0, atol=1e-9
         )
+
+
+def test_world_and_held_overrides_reach_the_world():
+    """The flat names (a world field, a robot field, a variant) work on SwarmVecEnv as on
+    parallel_env: each lands in the configuration that owns it."""
+    vec = SwarmVecEnv(1, "obstacles", num_robots=3, dt=0.04, mass=2.0, obstacle_spacing=2.0, attraction="basic")
+    core = vec.venvs[0].core
+    cfg = core.world.config
+    assert (vec.num_envs, cfg.num_robots, cfg.dt, cfg.robot.mass, cfg.obstacle_spacing) == (3, 3, 0.04, 2.0, 2.0)
+    assert core.variants.attraction == "basic"
+    with pytest.raises(ValueError, match="obstacle_spacing"):
+        SwarmVecEnv(1, "obstacles", obstacle_spacing=-1.0)

@@ -257,3 +257,48 @@ def test_one_default_for_num_contour_points():
     )
     assert make_scenario("convergence").world_config().num_contour_points == default_num_contour_points([big])
     assert WorldConfig(num_robots=1, shapes=((0.0, big),), num_contour_points=64).num_contour_points == 64
+
+
+def test_the_world_fields_are_declared_once_and_reach_the_world_from_every_front_end():
+    """Scenario inherits world.WorldParams' fields (it does not re-declare them) and passes each
+    on to the world unchanged, whichever front end the flat override comes through."""
+    from swarm_env import formation_v0
+    from swarm_env.vector import SwarmVectorEnv
+    from swarm_env.world import ContourController, RobotParams, TargetMotion, WorldParams
+
+    assert issubclass(Scenario, WorldParams)
+    own = set(Scenario.__dataclass_fields__) - set(WorldParams.__dataclass_fields__)
+    assert own.isdisjoint(WorldParams.field_names())
+    wall = [[-20.0, 40.0], [20.0, 40.0], [20.0, 44.0], [-20.0, 44.0]]
+    given = dict(
+        num_robots=4,
+        robot=RobotParams(mass=2.0),
+        dt=0.04,
+        substeps=2,
+        num_contour_points=300,
+        motion=TargetMotion(origin=(0.0, 120.0), speed=0.3),
+        obstacles=[wall],
+        channel=None,
+        contour=ContourController(lambda_c=7.0),
+        obstacle_spacing=2.0,
+    )
+    assert set(given) == set(WorldParams.field_names())  # every world field is tried here
+    worlds = {
+        "parallel_env": formation_v0.parallel_env("obstacles", **given).unwrapped.core.world,
+        "SwarmVectorEnv": SwarmVectorEnv(2, "obstacles", **given).core.world,
+    }
+    for front, world in worlds.items():
+        cfg = world.config
+        for name, value in given.items():
+            if name == "obstacles":
+                assert len(cfg.obstacles) == 1 and np.array_equal(cfg.obstacles[0], wall), front
+            else:
+                assert getattr(cfg, name) == value, (front, name)
+        assert world.num_robots == 4 and world.obstacle_points.shape == (88 // 2, 2), front  # perimeter 88 m, 2 m apart
+    # the default spacing (0.5 m) samples the same wall four times as densely
+    dense = formation_v0.parallel_env("obstacles", obstacles=[wall]).unwrapped.core.world
+    assert dense.obstacle_points.shape == (176, 2)
+    with pytest.raises(ValueError, match="obstacle_spacing"):
+        formation_v0.parallel_env("obstacles", obstacle_spacing=0.0)
+    with pytest.raises(TypeError, match="motion must be a TargetMotion"):
+        make_scenario("moving", motion={"speed": 1.0})
