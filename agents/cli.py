@@ -6,6 +6,7 @@
     swarm-env reproduce [--quick] [--out docs/reproduce]
     swarm-env render --scenario channel --policy potential-field --out channel.gif
     swarm-env train --scenario convergence --algo ppo --residual --timesteps 200000 --out runs/NAME
+    swarm-env train --backend rllib --num-env-runners 2 [--address auto] --residual --out runs/NAME
 
 A trained policy (``--policy`` a run folder or a model file in one) runs on the scenario and
 options of its run's config.json (``agents.resolve``); ``--scenario`` and ``--set`` override
@@ -259,7 +260,8 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_train(args) -> int:
     require("torch", "rl", "swarm-env train")
-    require("stable_baselines3", "rl", "swarm-env train")
+    if "rllib" not in args.rest and "--backend=rllib" not in args.rest:  # the RLlib backend needs no SB3
+        require("stable_baselines3", "rl", "swarm-env train")
     from agents.train import main as train_main
 
     return train_main(args.rest)
@@ -320,7 +322,10 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce", help="the paper's experiments: figures and a results table", add_help=False
     )
     rp.set_defaults(func=_cmd_reproduce)
-    t = sub.add_parser("train", help="train a (residual) policy with Stable-Baselines3", add_help=False)
+    t = sub.add_parser(
+        "train", help="train a (residual) policy with Stable-Baselines3 (or --backend rllib: Ray RLlib)",
+        add_help=False,
+    )  # fmt: skip
     t.set_defaults(func=_cmd_train)
     b = sub.add_parser(
         "bench", help="FormationBench: RL vs the paper's controller on tasks where it fails", add_help=False

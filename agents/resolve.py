@@ -7,7 +7,7 @@
 | ``resolve_env(resolved, scenario=None, | the (scenario, env_kwargs) to build the env with: the run's    |
 | **overrides) -> (scenario, kwargs)``   | options with the user's explicit overrides on top; raises on a |
 |                                        | combination the policy cannot work with                        |
-| ``register_backend(name, loader)``     | teach ``resolve`` a new backend (e.g. RLlib)                   |
+| ``register_backend(name, loader)``     | teach ``resolve`` a new backend; "sb3" and "rllib" are built in |
 
     from agents.resolve import resolve, resolve_env
     from baselines.evaluate import evaluate
@@ -18,7 +18,9 @@
 A path is a run folder (holding ``config.json``) or a model file inside one: the folder's
 ``model.zip`` (else its newest ``checkpoints/rl_model_<t>_steps.zip``), a checkpoint, or
 ``best/best_model.zip``; the run folder is the file's own folder or the one above
-``checkpoints/`` / ``best/``. ``config.json`` (written by ``agents.train``) says the backend
+``checkpoints/`` / ``best/``. An RLlib run (``"backend": "rllib"``, ``agents.rllib.train``)
+loads its newest complete ``checkpoints/rllib_<t>_steps/`` folder, or the one given, as an
+``agents.rllib.policy.RLlibPolicy``. ``config.json`` (written by ``agents.train``) says the backend
 (``config["backend"]`` or ``config["args"]["backend"]``; the SB3 algorithms "ppo"/"sac" of
 ``config["args"]["algo"]`` mean "sb3"), the scenario (``config["args"]["scenario"]``) and the
 env options (``config["env_kwargs"]``: residual, residual_scale and the scenario overrides).
@@ -132,20 +134,30 @@ def _model_path(path: Path, run_dir: Path) -> Path:
 
 # ---------------------------------------------------------------------------------- backends
 _BACKENDS: dict[str, Loader] = {}
+_FINDERS: dict[str, Callable[[Path, Path], Path]] = {}
 _ALGO_BACKEND = {"ppo": "sb3", "sac": "sb3"}
 
 
-def register_backend(name: str, loader: Loader, algos: tuple[str, ...] = ()) -> None:
+def register_backend(
+    name: str,
+    loader: Loader,
+    algos: tuple[str, ...] = (),
+    find_model: Callable[[Path, Path], Path] | None = None,
+) -> None:
     """Make ``resolve`` load runs of backend ``name`` with ``loader(model_path, run_dir,
     config, device) -> policy``; ``algos`` are the ``config["args"]["algo"]`` values that
-    mean this backend when the config does not name one."""
+    mean this backend when the config does not name one; ``find_model(path, run_dir)`` picks
+    the model to load for a path (default: SB3's model.zip / newest checkpoint zip)."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"backend name must be a non-empty string, got {name!r}")
     if not callable(loader):
         raise TypeError(
             f"loader must be callable (model_path, run_dir, config, device) -> policy, got {loader!r}"
         )
+    if find_model is not None and not callable(find_model):
+        raise TypeError(f"find_model must be callable (path, run_dir) -> model path, got {find_model!r}")
     _BACKENDS[name] = loader
+    _FINDERS[name] = find_model or _model_path
     for algo in algos:
         _ALGO_BACKEND[str(algo)] = name
 
@@ -208,6 +220,32 @@ def _vecnormalize_for(model_path: Path, run_dir: Path) -> Path | None:
 register_backend("sb3", _load_sb3, algos=("ppo", "sac"))
 
 
+def _rllib_model_path(path: Path, run_dir: Path) -> Path:
+    """An RLlib run's model: the checkpoint folder given, else the run's newest complete one."""
+    from agents.rllib.checkpoints import is_checkpoint, latest_checkpoint  # Ray-free
+
+    if path.resolve() != run_dir.resolve():
+        if is_checkpoint(path):
+            return path
+        raise FileNotFoundError(f"{path} is not a complete RLlib checkpoint (checkpoints/rllib_<t>_steps/)")
+    found = latest_checkpoint(run_dir)
+    if found is None:
+        raise FileNotFoundError(f"{run_dir} holds no complete RLlib checkpoint (checkpoints/rllib_<t>_steps/)")
+    return found[0]
+
+
+def _load_rllib(model_path: Path, run_dir: Path, config: dict, device: str):
+    from swarm_env.extras import require
+
+    require("ray.rllib", "ray", "loading a trained RLlib policy")
+    from agents.rllib.policy import load
+
+    return load(model_path, run_dir, config, device)
+
+
+register_backend("rllib", _load_rllib, find_model=_rllib_model_path)
+
+
 # ---------------------------------------------------------------------------------- resolve
 def resolve(path: str | Path, device: str = "cpu") -> ResolvedPolicy:
     """Load the policy at ``path`` (a run folder or a model file in one) with its run's
@@ -221,10 +259,10 @@ def resolve(path: str | Path, device: str = "cpu") -> ResolvedPolicy:
     path = Path(path)
     run_dir = run_dir_of(path)
     config = json.loads((run_dir / "config.json").read_text())
-    model_path = _model_path(path, run_dir)
     backend = backend_of(config)
     if backend not in _BACKENDS:
         raise ValueError(f"{run_dir}/config.json: unknown backend {backend!r}; known: {sorted(_BACKENDS)}")
+    model_path = _FINDERS[backend](path, run_dir)
     policy = _BACKENDS[backend](model_path, run_dir, config, device)
     resolved = ResolvedPolicy(
         policy=policy,

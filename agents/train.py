@@ -61,7 +61,8 @@ from swarm_env.overrides import OneLineParser, add_set_argument, parse_overrides
 
 __all__ = [
     "TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs", "validate",
-    "ppo_batch_size", "planned_timesteps", "RunExistsError", "RUN_ARTEFACTS",
+    "ppo_batch_size", "planned_timesteps", "RunExistsError", "RUN_ARTEFACTS", "field_parser",
+    "split_backend", "BACKENDS",
 ]  # fmt: skip
 
 
@@ -466,10 +467,10 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
 
 
 # ---------------------------------------------------------------------------------- the CLI
-def _field_help() -> dict[str, str]:
-    """The docstring under each TrainArgs field, for --help."""
+def _field_help(cls=None) -> dict[str, str]:
+    """The docstring under each field of a dataclass (default TrainArgs), for --help."""
     try:
-        tree = ast.parse(inspect.getsource(TrainArgs))
+        tree = ast.parse(inspect.getsource(cls or TrainArgs))
     except (OSError, TypeError):  # pragma: no cover - source unavailable
         return {}
     body = tree.body[0].body
@@ -488,12 +489,20 @@ def build_parser() -> argparse.ArgumentParser:
     """argparse over TrainArgs: --field-name for each field, --set key=value for overrides."""
     parser = OneLineParser(
         prog="swarm-env train",
-        description="Train a shared SB3 policy (PPO or SAC) for every robot; see agents/train.py.",
+        description="Train a shared SB3 policy (PPO or SAC) for every robot; see agents/train.py. "
+        "--backend rllib trains with Ray RLlib instead (see agents/rllib/train.py and "
+        "swarm-env train --backend rllib --help).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    helps = _field_help()
-    hints = typing.get_type_hints(TrainArgs)
-    for f in dataclasses.fields(TrainArgs):
+    return field_parser(parser, TrainArgs)
+
+
+def field_parser(parser: argparse.ArgumentParser, cls) -> argparse.ArgumentParser:
+    """Add --field-name for each field of the dataclass ``cls`` (its docstring as help; bools
+    as --x/--no-x; ``overrides`` as --set KEY=VALUE; ``net_arch`` comma-separated)."""
+    helps = _field_help(cls)
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
         help_text = helps.get(f.name, "")
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         if f.name == "overrides":
@@ -530,11 +539,49 @@ def _user_error(err: Exception) -> int:
     return 2
 
 
+BACKENDS = ("sb3", "rllib")
+
+
+def split_backend(argv: list[str]) -> tuple[str, list[str]]:
+    """(the ``--backend`` value, default "sb3"; the other arguments). Raises ValueError for an
+    unknown backend or a missing value."""
+    argv, rest, backend = list(argv), [], "sb3"
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--backend" or a.startswith("--backend="):
+            if "=" in a:
+                backend = a.split("=", 1)[1]
+            elif i + 1 < len(argv):
+                backend, i = argv[i + 1], i + 1
+            else:
+                raise ValueError(f"--backend needs a value: one of {', '.join(BACKENDS)}")
+        else:
+            rest.append(a)
+        i += 1
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown --backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    return backend, rest
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``swarm-env train`` / ``python -m agents.train``: parse, train, print the run folder."""
+    """``swarm-env train`` / ``python -m agents.train``: parse, train, print the run folder.
+
+    ``--backend rllib`` hands the arguments to ``agents.rllib.train.main`` (Ray RLlib)."""
     from agents.resume import ResumeError
     from agents.runfiles import RunLockedError
 
+    try:
+        backend, argv = split_backend(sys.argv[1:] if argv is None else argv)
+    except ValueError as err:
+        return _user_error(err)
+    if backend == "rllib":
+        from swarm_env.extras import require
+
+        require("ray.rllib", "ray", "swarm-env train --backend rllib")
+        from agents.rllib.train import main as rllib_main
+
+        return rllib_main(argv)
     try:
         args = parse_args(argv)
         validate(args)

@@ -26,6 +26,7 @@ EXTRAS = {
     "video": "MP4 animations (the viz extra and imageio-ffmpeg, about 165 MB)",
     "rl": "training and trained policies (torch, stable-baselines3, tensorboard)",
     "bench": "FormationBench statistics (rliable, pandas < 3)",
+    "ray": "distributed training on Ray RLlib (ray[rllib]; with the rl extra's torch)",
     "dev": "the test suite (pytest, hypothesis, ruff)",
 }
 
@@ -36,6 +37,7 @@ _DISTRIBUTIONS = {
     "imageio_ffmpeg": "imageio-ffmpeg",
     "stable_baselines3": "stable-baselines3",
     "sb3_contrib": "sb3-contrib",
+    "ray": "ray[rllib]",
 }
 
 

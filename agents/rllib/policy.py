@@ -1,0 +1,108 @@
+"""A trained RLlib run as a batched policy with SB3's ``predict``: ``RLlibPolicy``.
+
+| name                                     | what it does                                           |
+|------------------------------------------|--------------------------------------------------------|
+| ``RLlibPolicy(module)``                  | an RLModule as a policy over observations (..., D)     |
+| ``RLlibPolicy.from_checkpoint(path)``    | the shared policy's RLModule of an Algorithm checkpoint|
+| ``module_path(checkpoint)``              | where that RLModule lives inside the checkpoint        |
+| ``load(model_path, run_dir, config, device)`` | the loader ``agents.resolve`` uses for "rllib" runs |
+
+The module is loaded from its own component of the checkpoint
+(``learner_group/learner/rl_module/<policy id>``) with ``RLModule.from_checkpoint`` -- no Ray
+instance, no env runners. ``predict`` runs ``forward_inference`` on the batch and takes the
+action distribution's deterministic action (the Gaussian's mean) when ``deterministic`` (the
+default, as in evaluation), a sample otherwise; actions are clipped to the action space
+[-1, 1], which the env applies anyway. So ``swarm-env evaluate --policy runs/NAME`` compares
+RLlib, SB3 and scripted policies through the one harness.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from agents.policies import _flatten
+from swarm_env.extras import require
+
+__all__ = ["RLlibPolicy", "module_path", "load", "POLICY_ID"]
+
+#: the id of the one policy every robot is mapped to
+POLICY_ID = "shared_policy"
+
+
+def module_path(checkpoint: str | Path, policy_id: str = POLICY_ID) -> Path:
+    """The RLModule component of an Algorithm checkpoint folder (or the folder itself if it
+    already is a module checkpoint)."""
+    checkpoint = Path(checkpoint)
+    if (checkpoint / "module_state.pkl").exists() or (checkpoint / "module_state").exists():
+        return checkpoint
+    path = checkpoint / "learner_group" / "learner" / "rl_module" / policy_id
+    if not path.is_dir():
+        raise FileNotFoundError(
+            f"{checkpoint} is not an RLlib checkpoint with policy {policy_id!r} (no {path.relative_to(checkpoint)})"
+        )
+    return path
+
+
+class RLlibPolicy:
+    """An RLlib RLModule (continuous actions) as a batched policy.
+
+    Args:
+        module: a torch RLModule whose ``forward_inference`` returns action distribution inputs.
+        env_kwargs: the env options it was trained with; informational.
+        scenario: the scenario it was trained on; informational.
+    """
+
+    def __init__(self, module, env_kwargs: dict | None = None, scenario: str | None = None) -> None:
+        self.module = module
+        self.module.eval()
+        self.env_kwargs = dict(env_kwargs or {})
+        self.scenario = scenario
+        self.observation_space = module.observation_space
+        self.action_space = module.action_space
+        self._dist_cls = module.get_inference_action_dist_cls()
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, env_kwargs: dict | None = None, scenario: str | None = None):
+        """Load the shared policy of an Algorithm checkpoint (or an RLModule checkpoint)."""
+        rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
+        module = rl_module.RLModule.from_checkpoint(str(module_path(path).resolve()))
+        return cls(module, env_kwargs=env_kwargs, scenario=scenario)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """Actions (..., 2) float32 in [-1, 1] for observations (..., D)."""
+        import torch
+
+        obs, lead = _flatten(observation)
+        expected = self.observation_space.shape[0]
+        if obs.shape[-1] != expected:
+            raise ValueError(
+                f"observation has {obs.shape[-1]} features per robot, the RLlib module expects {expected}; "
+                "build the env with the run's options (agents.resolve.resolve_env)"
+            )
+        with torch.no_grad():
+            out = self.module.forward_inference({"obs": torch.from_numpy(np.ascontiguousarray(obs))})
+            dist = self._dist_cls.from_logits(out["action_dist_inputs"])
+            if deterministic:
+                dist = dist.to_deterministic()
+            actions = dist.sample().cpu().numpy()
+        actions = np.clip(actions.astype(np.float32), -1.0, 1.0)
+        return actions.reshape(*lead, 2), state
+
+    def __call__(self, observation):
+        """Deterministic actions: an array (..., D) -> (..., 2); a dict {agent: obs} -> {agent: action}."""
+        if isinstance(observation, dict):
+            agents = list(observation)
+            actions = self.predict(np.stack([observation[a] for a in agents]))[0]
+            return {a: actions[j] for j, a in enumerate(agents)}
+        return self.predict(observation)[0]
+
+
+def load(model_path: Path, run_dir: Path, config: dict, device: str = "cpu") -> RLlibPolicy:
+    """``agents.resolve``'s loader for runs whose config.json says ``"backend": "rllib"``."""
+    if device != "cpu":
+        raise ValueError(f"the RLlib policy loader runs on the CPU only, got device {device!r}")
+    return RLlibPolicy.from_checkpoint(
+        model_path, env_kwargs=config.get("env_kwargs"), scenario=config["args"]["scenario"]
+    )

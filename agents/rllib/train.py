@@ -1,0 +1,467 @@
+"""Train one shared policy for every robot with Ray RLlib's PPO (new API stack), on one machine or a cluster.
+
+    swarm-env train --backend rllib --scenario convergence --residual --set num_robots=30 \\
+        --num-env-runners 2 --timesteps 500000 --out runs/rllib-r50
+    swarm-env train --backend rllib --out runs/rllib-r50 --resume --timesteps 1000000   # continue
+    swarm-env train --backend rllib ... --address auto          # join a running Ray cluster
+
+The same scenario, ``--residual`` / ``--residual-scale``, ``--set KEY=VALUE`` and run-folder
+options (``--out``, ``--resume``, ``--overwrite``, ``--max-minutes``, ``--seed``) as the SB3
+backend (``agents.train``). Without ``--address`` a local Ray instance is started with the
+machine's CPU count (``--num-cpus`` to change it) and shut down at the end; ``--address`` joins
+an existing cluster (``ray start --head`` on one node, ``ray start --address=HEAD:6379`` on the
+others, then ``--address auto`` on a node of it).
+
+RLlib's pieces, as they are: the env creator ``agents.rllib.env.make_env`` registered by name
+(every env runner builds its own formation_v0), every robot mapped to one policy
+``"shared_policy"`` (``.multi_agent(policies=..., policy_mapping_fn=...)``), PPO sampling
+``train_batch_size`` robot-steps per iteration (``count_steps_by="agent_steps"``) from
+``num_env_runners`` EnvRunner actors, the RLModule ``agents.rllib.module.SwarmPPOTorchRLModule``,
+and ``agents.rllib.callbacks.SwarmMetricsCallback`` putting the env's episode metrics in the
+results. Timesteps count robot-steps, as in ``agents.train``; a run stops at the first whole
+iteration past ``--timesteps``.
+
+The run folder:
+
+| path                               | what                                                   |
+|------------------------------------|--------------------------------------------------------|
+| config.json                        | ``"backend": "rllib"``, the arguments, env options, versions |
+| checkpoints/rllib_<t>_steps/       | ``Algorithm.save_to_path`` every ``checkpoint_freq`` robot-steps and at the end |
+| train_metrics.jsonl                | one line per iteration: timesteps, episode return, the swarm metrics, throughput |
+| train_summary.json                 | timesteps, wall time, throughput                       |
+| tb/rllib_ppo/                      | TensorBoard: every numeric entry of RLlib's results    |
+| .lock                              | held by the one process writing here                   |
+
+``--resume`` continues from the newest complete checkpoint (``Algorithm.restore_from_path``:
+the RLModule, the optimizer and the connectors' state), requires the same scenario, options
+and network, and drops what was logged after it (``agents.resume.drop_discarded_branch``).
+``swarm-env evaluate --policy runs/NAME`` loads the newest checkpoint's RLModule
+(``agents.rllib.policy``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from baselines.evaluate import jsonable
+from swarm_env.overrides import OneLineParser, parse_overrides
+
+__all__ = [
+    "RLlibTrainArgs", "train", "main", "validate", "build_algorithm_config", "parse_args", "RUN_ARTEFACTS",
+]  # fmt: skip
+
+# What a run writes into its folder; --overwrite deletes these and nothing else.
+RUN_ARTEFACTS = ("config.json", "checkpoints", "train_metrics.jsonl", "train_summary.json", "tb")
+# Fields that must match when resuming (they define the env, the data and the network).
+_RESUME_KEYS = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")
+
+
+@dataclass
+class RLlibTrainArgs:
+    """Everything an RLlib training run depends on; written to ``config.json``."""
+
+    scenario: str = "convergence"
+    """the registered scenario to train on"""
+    residual: bool = True
+    """learn a correction on top of the paper's controller (False: the force from scratch)"""
+    residual_scale: float = 0.3
+    """the correction's share of m a_max (residual only)"""
+    timesteps: int = 1_000_000
+    """total robot-steps to train for (a resumed run counts from its checkpoint)"""
+    max_minutes: float | None = None
+    """stop after the first iteration past this many minutes even if ``timesteps`` is not reached"""
+    seed: int = 0
+    """seeds RLlib (env runners, torch) and so the training worlds"""
+    overrides: dict = field(default_factory=dict)
+    """env options, e.g. {"radius": 50, "num_robots": 30, "reward_weights": {...}}"""
+    out: str | None = None
+    """the run folder (default runs/<scenario>-rllib-<residual|scratch>-s<seed>)"""
+    resume: bool = False
+    """continue from the newest complete checkpoint in ``out``"""
+    overwrite: bool = False
+    """replace the run already in ``out``"""
+    num_env_runners: int = 1
+    """EnvRunner actors sampling in parallel (each one CPU); 0 samples in the driver"""
+    num_envs_per_env_runner: int = 1
+    """formation_v0 worlds each env runner steps"""
+    address: str | None = None
+    """join this Ray cluster ("auto", or HEAD:6379); default: start a local Ray instance"""
+    num_cpus: int | None = None
+    """CPUs of the local Ray instance (default: the machine's); ignored with ``address``"""
+    adapter: str = "pettingzoo"
+    """the env adapter: "pettingzoo" (RLlib's ParallelPettingZooEnv) or "core" (agents.rllib.env)"""
+    train_batch_size: int = 30_720
+    """robot-steps sampled per PPO iteration (SB3's rollout: 128 steps x 8 worlds x 30 robots)"""
+    minibatch_size: int = 2048
+    """robot-steps per SGD minibatch"""
+    num_epochs: int = 5
+    """passes over each iteration's batch"""
+    learning_rate: float = 3e-4
+    """Adam learning rate"""
+    gamma: float = 0.99
+    """discount factor"""
+    gae_lambda: float = 0.95
+    """GAE lambda (SB3's default)"""
+    clip_param: float = 0.2
+    """PPO's clip range"""
+    ent_coef: float = 0.0
+    """entropy bonus"""
+    net_arch: tuple[int, ...] = (64, 64)
+    """hidden layers of the actor and of the critic"""
+    log_std_init: float | None = None
+    """initial log std of the Gaussian policy (default -1 for residual, 0 from scratch)"""
+    checkpoint_freq: int = 500_000
+    """save a checkpoint every this many robot-steps (0: only at the end)"""
+    torch_threads: int = 1
+    """torch.set_num_threads in the driver and in every env runner"""
+    verbose: int = 1
+    """1: one line per iteration; 0: quiet"""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.overrides, dict):
+            raise TypeError(f"overrides must be a dict of env options, got {type(self.overrides).__name__}")
+        for name in ("timesteps", "num_envs_per_env_runner", "train_batch_size", "minibatch_size",
+                     "num_epochs", "torch_threads"):  # fmt: skip
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        for name in ("num_env_runners", "checkpoint_freq"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.minibatch_size > self.train_batch_size:
+            raise ValueError(
+                f"minibatch_size ({self.minibatch_size}) must be <= train_batch_size ({self.train_batch_size})"
+            )
+        if self.num_cpus is not None and int(self.num_cpus) < 1:
+            raise ValueError(f"num_cpus must be >= 1 or None, got {self.num_cpus!r}")
+        if self.adapter not in ("pettingzoo", "core"):
+            raise ValueError(f"adapter must be 'pettingzoo' or 'core', got {self.adapter!r}")
+        if self.resume and self.overwrite:
+            raise ValueError("resume and overwrite exclude each other: continue the run or replace it")
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"max_minutes must be > 0 or None, got {self.max_minutes!r}")
+        self.net_arch = tuple(int(h) for h in self.net_arch)
+
+    @property
+    def run_dir(self) -> Path:
+        kind = "residual" if self.residual else "scratch"
+        return Path(self.out or f"runs/{self.scenario}-rllib-{kind}-s{self.seed}")
+
+    @property
+    def env_kwargs(self) -> dict:
+        """The env options: residual, residual_scale and the overrides."""
+        return {"residual": bool(self.residual), "residual_scale": float(self.residual_scale), **self.overrides}
+
+    @property
+    def initial_log_std(self) -> float:
+        if self.log_std_init is not None:
+            return float(self.log_std_init)
+        return -1.0 if self.residual else 0.0
+
+
+def build_algorithm_config(args: RLlibTrainArgs):
+    """RLlib's ``PPOConfig`` for ``args`` (new API stack: RLModule, EnvRunner, Learner)."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+    from agents.rllib.callbacks import SwarmMetricsCallback
+    from agents.rllib.env import ENV_NAME, register
+    from agents.rllib.module import SwarmPPOTorchRLModule, module_config
+    from agents.rllib.policy import POLICY_ID
+
+    register()
+    return (
+        PPOConfig()
+        .environment(
+            ENV_NAME,
+            env_config={"scenario": args.scenario, "env_kwargs": args.env_kwargs, "adapter": args.adapter},
+        )
+        .framework("torch")
+        .env_runners(
+            num_env_runners=int(args.num_env_runners),
+            num_envs_per_env_runner=int(args.num_envs_per_env_runner),
+            num_cpus_per_env_runner=1,
+            rollout_fragment_length="auto",
+        )
+        .multi_agent(
+            policies={POLICY_ID},
+            policy_mapping_fn=_shared_policy,
+            count_steps_by="agent_steps",
+        )
+        .rl_module(
+            rl_module_spec=MultiRLModuleSpec(
+                rl_module_specs={
+                    POLICY_ID: RLModuleSpec(
+                        module_class=SwarmPPOTorchRLModule,
+                        model_config=module_config(args.net_arch, args.initial_log_std),
+                    )
+                }
+            )
+        )
+        .training(
+            train_batch_size_per_learner=int(args.train_batch_size),
+            minibatch_size=int(args.minibatch_size),
+            num_epochs=int(args.num_epochs),
+            lr=float(args.learning_rate),
+            gamma=float(args.gamma),
+            lambda_=float(args.gae_lambda),
+            clip_param=float(args.clip_param),
+            entropy_coeff=float(args.ent_coef),
+            use_kl_loss=False,  # SB3's PPO: the clipped objective only
+            vf_clip_param=math.inf,  # SB3's PPO does not clip the value loss
+        )
+        .callbacks(SwarmMetricsCallback)
+        .learners(num_learners=0)  # the learner runs in the driver
+        .debugging(seed=int(args.seed), log_level="ERROR")
+        .reporting(metrics_num_episodes_for_smoothing=100)
+    )
+
+
+def _shared_policy(agent_id, episode=None, **kwargs) -> str:
+    """Every robot -> the one shared policy (parameter sharing)."""
+    return "shared_policy"
+
+
+def validate(args: RLlibTrainArgs):
+    """Check the env options before anything is written (ValueError/TypeError naming the problem)."""
+    from swarm_env.core import make_config
+
+    return make_config(args.scenario, **args.env_kwargs)
+
+
+def train(args: RLlibTrainArgs) -> Path:
+    """Train as ``args`` says; returns the run folder.
+
+    Raises:
+        RunLockedError: another process is writing the run folder.
+        RunExistsError: the folder holds a run and neither ``resume`` nor ``overwrite`` is set.
+        ResumeError: ``resume`` is set and the run cannot be resumed.
+        ValueError, TypeError: invalid env options.
+    """
+    from agents.runfiles import RunLock
+
+    validate(args)
+    with RunLock(args.run_dir):
+        return _train_locked(args, args.run_dir)
+
+
+def _start_ray(args: RLlibTrainArgs) -> bool:
+    """Connect to ``args.address`` or start a local instance; True if this call started Ray."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    threads = str(int(args.torch_threads))  # torch in every env runner: OMP/MKL thread count
+    env = {"env_vars": {"OMP_NUM_THREADS": threads, "MKL_NUM_THREADS": threads, "PYTHONPATH": _pythonpath()}}
+    if args.address:
+        ray.init(address=args.address, runtime_env=env, log_to_driver=False)
+    else:
+        ray.init(
+            num_cpus=int(args.num_cpus or os.cpu_count() or 1), include_dashboard=False,
+            runtime_env=env, log_to_driver=False,
+        )  # fmt: skip
+    return True
+
+
+def _pythonpath() -> str:
+    """The driver's import path for the workers (a source checkout need not be installed)."""
+    root = str(Path(__file__).resolve().parents[2])
+    parts = [root, *[p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]]
+    return os.pathsep.join(dict.fromkeys(parts))
+
+
+def _agent_steps(result: dict) -> int:
+    """Robot-steps sampled in this iteration (summed over the robots)."""
+    sampled = result.get("env_runners", {}).get("num_agent_steps_sampled", {})
+    if isinstance(sampled, dict):
+        return int(sum(float(v) for v in sampled.values()))
+    return int(sampled or 0)
+
+
+def _scalars(result: dict, prefix: str = "") -> dict[str, float]:
+    """Every finite numeric leaf of RLlib's (nested) result dict, keyed by its path."""
+    out = {}
+    for key, value in result.items():
+        name = f"{prefix}{key}"
+        if key == "config":
+            continue
+        if isinstance(value, dict):
+            out.update(_scalars(value, name + "/"))
+        elif isinstance(value, bool):
+            continue
+        elif isinstance(value, int | float) and math.isfinite(float(value)):
+            out[name] = float(value)
+    return out
+
+
+def _iteration_record(result: dict, timesteps: int, seconds: float, agent_steps: int) -> dict:
+    runners = result.get("env_runners", {})
+    return {
+        "timesteps": int(timesteps),
+        "iteration": int(result.get("training_iteration", 0)),
+        "episode_return_mean": runners.get("episode_return_mean"),
+        "episodes": runners.get("num_episodes"),
+        "swarm": dict(runners.get("swarm", {})),
+        "seconds": seconds,
+        "agent_steps_per_second": agent_steps / seconds if seconds > 0 else None,
+    }
+
+
+def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
+    import ray
+    import torch
+    from torch.utils.tensorboard import SummaryWriter
+
+    from agents.resume import ResumeError, check_same_run, drop_discarded_branch, read_run_config
+    from agents.rllib.checkpoints import atomic_save_dir, checkpoint_dir, latest_checkpoint
+    from agents.runfiles import append_jsonl, atomic_write_text
+    from agents.train import RunExistsError
+
+    config_path = run / "config.json"
+    new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
+    existing = [name for name in RUN_ARTEFACTS if (run / name).exists()]
+    resume_from, history = None, []
+    if args.resume:
+        if config_path.exists() or latest_checkpoint(run):
+            old = read_run_config(run)
+            if old.get("backend") != "rllib":
+                raise ResumeError(f"cannot resume {run} with --backend rllib: it is a {old.get('backend', 'sb3')!r} run")
+            check_same_run(old["args"], new_args, _RESUME_KEYS)
+            history = list(old.get("resumes") or [])
+        resume_from = latest_checkpoint(run)
+        if resume_from is None:
+            print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
+        for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
+            shutil.rmtree(stale, ignore_errors=True)
+        drop_discarded_branch(run, 0 if resume_from is None else resume_from[1])
+    elif existing:
+        if not args.overwrite:
+            raise RunExistsError(
+                f"{run} already holds a run ({', '.join(existing)}); pass --resume to continue it, "
+                "--overwrite to replace it, or choose another --out"
+            )
+        for name in existing:
+            path = run / name
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+
+    start = 0 if resume_from is None else resume_from[1]
+    if resume_from is not None:
+        history.append({"from": str(resume_from[0]), "steps": start})
+    config = {
+        "backend": "rllib",
+        "args": {**dataclasses.asdict(args), "algo": "ppo"},
+        "env_kwargs": args.env_kwargs,
+        "resumed_from": None if resume_from is None else str(resume_from[0]),
+        "resumes": history,
+        "versions": {"python": sys.version.split()[0], "torch": torch.__version__, "ray": ray.__version__},
+    }
+    atomic_write_text(config_path, json.dumps(jsonable(config), indent=2))
+
+    torch.set_num_threads(args.torch_threads)
+    started = _start_ray(args)
+    algo = None
+    writer = SummaryWriter(str(run / "tb" / "rllib_ppo"))
+    try:
+        algo = build_algorithm_config(args).build_algo()
+        if resume_from is not None:
+            algo.restore_from_path(str(resume_from[0].resolve()))
+            print(f"resuming {run} from {resume_from[0].name} at {start} timesteps")
+        timesteps, t0 = start, time.monotonic()
+        next_checkpoint = start + args.checkpoint_freq if args.checkpoint_freq else math.inf
+        while timesteps < args.timesteps:
+            t_iter = time.monotonic()
+            result = algo.train()
+            steps = _agent_steps(result)
+            timesteps += steps
+            record = _iteration_record(result, timesteps, time.monotonic() - t_iter, steps)
+            append_jsonl(run / "train_metrics.jsonl", record)
+            for name, value in _scalars(result).items():
+                writer.add_scalar(name, value, timesteps)
+            writer.flush()
+            if args.verbose:
+                swarm = record["swarm"]
+                ret = record["episode_return_mean"]
+                print(
+                    f"iter {record['iteration']}: {timesteps:,} timesteps, return "
+                    f"{'-' if ret is None else f'{ret:.2f}'}, inside {swarm.get('inside_fraction', float('nan')):.3f}, "
+                    f"collisions {swarm.get('collisions', float('nan')):.2f}, "
+                    f"{record['agent_steps_per_second']:.0f} robot-steps/s",
+                    flush=True,
+                )
+            if timesteps >= next_checkpoint and timesteps < args.timesteps:
+                atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
+                next_checkpoint = timesteps + args.checkpoint_freq
+            if args.max_minutes is not None and time.monotonic() - t0 > 60.0 * args.max_minutes:
+                print(f"stopping after {args.max_minutes} minutes at {timesteps:,} timesteps")
+                break
+        seconds = time.monotonic() - t0
+        if timesteps > start or resume_from is None:
+            atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
+        else:
+            print(f"{run}: already at {start} >= {args.timesteps} timesteps; nothing to train")
+        trained = timesteps - start
+        summary = {
+            "num_timesteps": int(timesteps),
+            "trained_timesteps": int(trained),
+            "timesteps_requested": int(args.timesteps),
+            "seconds": seconds,
+            "timesteps_per_second": trained / seconds if seconds > 0 else None,
+            "num_env_runners": int(args.num_env_runners),
+        }
+        atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
+    finally:
+        writer.close()
+        if algo is not None:
+            algo.stop()
+        if started:
+            ray.shutdown()
+    return run
+
+
+# ---------------------------------------------------------------------------------- the CLI
+def build_parser() -> argparse.ArgumentParser:
+    """argparse over RLlibTrainArgs: --field-name for each field, --set key=value for overrides."""
+    from agents.train import field_parser
+
+    parser = OneLineParser(
+        prog="swarm-env train --backend rllib",
+        description="Train a shared policy for every robot with Ray RLlib's PPO; see agents/rllib/train.py.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    field_parser(parser, RLlibTrainArgs)
+    return parser
+
+
+def parse_args(argv: list[str] | None = None) -> RLlibTrainArgs:
+    ns = vars(build_parser().parse_args(argv))
+    ns["overrides"] = parse_overrides(ns["overrides"])
+    return RLlibTrainArgs(**ns)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``swarm-env train --backend rllib``: parse, train, print the run folder."""
+    from agents.resume import ResumeError
+    from agents.runfiles import RunLockedError
+    from agents.train import RunExistsError, _user_error
+
+    try:
+        args = parse_args(argv)
+        validate(args)
+    except (TypeError, ValueError) as err:
+        return _user_error(err)
+    try:
+        run = train(args)
+    except (RunLockedError, RunExistsError, ResumeError) as err:
+        return _user_error(err)
+    print(f"saved {run / 'checkpoints'} (evaluate with: swarm-env evaluate --policy {run})")
+    return 0
+
