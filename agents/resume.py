@@ -168,9 +168,6 @@ def load_resume_point(
     Raises:
         ResumeError: there are checkpoints but none can be resumed from (as asked).
     """
-    from stable_baselines3.common.buffers import ReplayBuffer
-    from stable_baselines3.common.vec_env import VecNormalize
-
     run = Path(run)
     steps_list = checkpoint_steps(run)
     if not steps_list:
@@ -183,21 +180,7 @@ def load_resume_point(
         if problem is not None:
             skipped.append(f"{paths['model'].name}: {problem}")
             continue
-        missing = []
-        vec = None
-        if vecnormalize:
-            vec, why = _load_pickle(paths["vecnormalize"])
-            if why is None and not isinstance(vec, VecNormalize):
-                why = "not VecNormalize statistics"
-            if why is not None:
-                missing.append(f"{paths['vecnormalize'].name} {why}")
-        if replay_buffer:
-            buf, why = _load_pickle(paths["replay_buffer"])
-            if why is None and not isinstance(buf, ReplayBuffer):
-                why = "not a replay buffer"
-            if why is not None:
-                missing.append(f"{paths['replay_buffer'].name} {why}")
-            del buf
+        vec, missing = _load_extras(paths, vecnormalize=vecnormalize, replay_buffer=replay_buffer)
         if missing:
             skipped.append(f"{paths['model'].name}: {', '.join(missing)}")
             if partial_candidate is None:
@@ -208,9 +191,7 @@ def load_resume_point(
         except Exception as err:  # noqa: BLE001 -- a zip that does not load is a damaged set
             skipped.append(f"{paths['model'].name}: does not load ({type(err).__name__}: {err})")
             continue
-        if replay_buffer:
-            model.load_replay_buffer(paths["replay_buffer"])
-        point = ResumePoint(paths["model"], steps, model, vec, replay_buffer_loaded=replay_buffer)
+        point = _resume_point(paths, steps, model, vec, replay_buffer=replay_buffer)
         if skipped:
             point.warnings.append(
                 f"warning: skipping {len(skipped)} newer checkpoint(s) that cannot be resumed from "
@@ -218,28 +199,65 @@ def load_resume_point(
             )
         return point
     if partial and partial_candidate is not None:
-        steps, missing = partial_candidate
-        paths = checkpoint_paths(run / "checkpoints", steps)
-        model = algo_cls.load(paths["model"], device=device)
-        vec = None
-        if vecnormalize and not any("vecnormalize" in m for m in missing):
-            vec, _ = _load_pickle(paths["vecnormalize"])
-        loaded_buffer = False
-        if replay_buffer and not any("replay_buffer" in m for m in missing):
-            model.load_replay_buffer(paths["replay_buffer"])
-            loaded_buffer = True
-        point = ResumePoint(paths["model"], steps, model, vec, replay_buffer_loaded=loaded_buffer)
-        point.warnings.append(
-            f"warning: --resume-partial: resuming from {paths['model'].name} without "
-            f"{', '.join(missing)} (fresh statistics / empty buffer)"
-        )
-        return point
+        return _load_partial(run, *partial_candidate, algo_cls, device, vecnormalize, replay_buffer)
     hint = (
         "pass --resume-partial to resume without the missing pieces, or --overwrite to start over"
         if partial_candidate is not None and not partial
         else "use --overwrite to start over"
     )
     raise ResumeError(f"cannot resume {run}: no complete checkpoint ({'; '.join(skipped)}); {hint}")
+
+
+def _load_extras(
+    paths: dict[str, Path], *, vecnormalize: bool, replay_buffer: bool
+) -> tuple[Any | None, list[str]]:
+    """(the set's VecNormalize statistics or None, what of the pieces the run uses is missing
+    or unusable -- one "<file> <why>" each). The replay buffer is only checked here; it is
+    loaded into the model by ``_resume_point``."""
+    from stable_baselines3.common.buffers import ReplayBuffer
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    vec, missing = None, []
+    for used, key, kind, what in (
+        (vecnormalize, "vecnormalize", VecNormalize, "not VecNormalize statistics"),
+        (replay_buffer, "replay_buffer", ReplayBuffer, "not a replay buffer"),
+    ):
+        if not used:
+            continue
+        obj, why = _load_pickle(paths[key])
+        if why is None and not isinstance(obj, kind):
+            why = what
+        if why is not None:
+            missing.append(f"{paths[key].name} {why}")
+        elif key == "vecnormalize":
+            vec = obj
+    return vec, missing
+
+
+def _resume_point(paths: dict[str, Path], steps: int, model, vec, *, replay_buffer: bool) -> ResumePoint:
+    """The loaded set as a ResumePoint, its replay buffer loaded into ``model`` if asked."""
+    if replay_buffer:
+        model.load_replay_buffer(paths["replay_buffer"])
+    return ResumePoint(paths["model"], steps, model, vec, replay_buffer_loaded=replay_buffer)
+
+
+def _load_partial(
+    run: Path, steps: int, missing: list[str], algo_cls, device: str, vecnormalize: bool, replay_buffer: bool
+) -> ResumePoint:
+    """``--resume-partial``: the newest set whose model loads, with whichever of its
+    VecNormalize statistics and replay buffer are usable, and a warning naming the rest."""
+    paths = checkpoint_paths(run / "checkpoints", steps)
+    vec = None
+    if vecnormalize and not any("vecnormalize" in m for m in missing):
+        vec, _ = _load_pickle(paths["vecnormalize"])
+    model = algo_cls.load(paths["model"], device=device)
+    with_buffer = replay_buffer and not any("replay_buffer" in m for m in missing)
+    point = _resume_point(paths, steps, model, vec, replay_buffer=with_buffer)
+    point.warnings.append(
+        f"warning: --resume-partial: resuming from {paths['model'].name} without "
+        f"{', '.join(missing)} (fresh statistics / empty buffer)"
+    )
+    return point
 
 
 def _keep(t: float, steps: int) -> bool:

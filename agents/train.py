@@ -253,20 +253,36 @@ def train(args: TrainArgs) -> Path:
 
 
 def _train_locked(args: TrainArgs, run: Path) -> Path:
-    import stable_baselines3
-    import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    """The steps of ``train``, each its own function, in order: the run folder, the config,
+    the seeding block, the environments, the model, the callbacks, learning, saving."""
+    resume_from, history = _prepare_run_folder(args, run)
+    start_steps = 0 if resume_from is None else resume_from.steps
+    _write_config(args, run, resume_from, history)
+    seed = _seed_everything(args, resume_from)
+    vec, env, eval_env = _make_envs(args, seed, resume_from)
+    model = _make_model(args, run, env, vec.num_envs, seed, resume_from)
+    callbacks = _make_callbacks(args, run, vec, eval_env)
+    planned, seconds = _learn(args, run, model, vec.num_envs, callbacks, resumed=resume_from is not None)
+    _save_outputs(args, run, model, env, start_steps=start_steps, planned=planned, seconds=seconds)
+    env.close()
+    eval_env.close()
+    return run
 
-    from agents.callbacks import (
-        Checkpoints,
-        EpisodeMetrics,
-        SwarmEvalCallback,
-        WallClockLimit,
-        save_checkpoint,
-    )
-    from agents.policies import policy_kwargs
+
+def _algo_class(algo: str):
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def _uses_vecnormalize(args: TrainArgs) -> bool:
+    return bool(args.norm_obs or args.norm_reward)
+
+
+def _prepare_run_folder(args: TrainArgs, run: Path):
+    """Refuse, overwrite or resume the run in ``run``: returns (the ResumePoint or None, the
+    run's earlier resumes). Resuming checks config.json against ``args``, loads the newest
+    complete checkpoint set and drops what was logged after it."""
     from agents.resume import (
         check_same_run,
         checkpoint_steps,
@@ -274,35 +290,10 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
         load_resume_point,
         read_run_config,
     )
-    from agents.runfiles import atomic_save, atomic_write_text
-    from agents.sb3 import SwarmVecEnv
 
-    algo_cls = {"ppo": PPO, "sac": SAC}[args.algo]
-    use_vecnorm = args.norm_obs or args.norm_reward
-    config_path = run / "config.json"
-    new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
-
-    # ---- run folder: refuse, overwrite, or resume ------------------------------------------
     existing = [name for name in RUN_ARTEFACTS if (run / name).exists()]
-    resume_from = None
-    history: list = []
-    if args.resume:
-        if config_path.exists() or checkpoint_steps(run):
-            old = read_run_config(run)  # a missing or broken config.json is an error here
-            check_same_run(old["args"], new_args, _RESUME_KEYS)
-            history = list(old.get("resumes") or [])
-        resume_from = load_resume_point(
-            run, algo_cls, device=args.device, vecnormalize=use_vecnorm,
-            replay_buffer=args.algo == "sac", partial=args.resume_partial,
-        )  # fmt: skip
-        if resume_from is None:
-            print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-        else:
-            for line in resume_from.warnings:
-                print(line, file=sys.stderr)
-        drop_discarded_branch(run, 0 if resume_from is None else resume_from.steps)
-    elif existing:
-        if not args.overwrite:
+    if not args.resume:
+        if existing and not args.overwrite:
             raise RunExistsError(
                 f"{run} already holds a run ({', '.join(existing)}); pass --resume to continue it, "
                 "--overwrite to replace it, or choose another --out"
@@ -310,10 +301,35 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
         for name in existing:
             path = run / name
             shutil.rmtree(path) if path.is_dir() else path.unlink()
+        return None, []
+    history: list = []
+    if (run / "config.json").exists() or checkpoint_steps(run):
+        old = read_run_config(run)  # a missing or broken config.json is an error here
+        new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
+        check_same_run(old["args"], new_args, _RESUME_KEYS)
+        history = list(old.get("resumes") or [])
+    resume_from = load_resume_point(
+        run, _algo_class(args.algo), device=args.device, vecnormalize=_uses_vecnormalize(args),
+        replay_buffer=args.algo == "sac", partial=args.resume_partial,
+    )  # fmt: skip
+    if resume_from is None:
+        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
+    else:
+        for line in resume_from.warnings:
+            print(line, file=sys.stderr)
+    drop_discarded_branch(run, 0 if resume_from is None else resume_from.steps)
+    return resume_from, history
 
-    start_steps = 0 if resume_from is None else resume_from.steps
+
+def _write_config(args: TrainArgs, run: Path, resume_from, history: list) -> None:
+    """config.json: the arguments, env options, the resumes (this one appended) and versions."""
+    import stable_baselines3
+    import torch
+
+    from agents.runfiles import atomic_write_text
+
     if resume_from is not None:
-        history.append({"from": str(resume_from.checkpoint), "steps": start_steps})
+        history = [*history, {"from": str(resume_from.checkpoint), "steps": resume_from.steps}]
     config = {
         "args": dataclasses.asdict(args),
         "env_kwargs": env_kwargs(args),
@@ -325,29 +341,41 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
             "sb3": stable_baselines3.__version__,
         },
     }
-    atomic_write_text(config_path, json.dumps(jsonable(config), indent=2))
+    atomic_write_text(run / "config.json", json.dumps(jsonable(config), indent=2))
 
-    # ---- seeding -----------------------------------------------------------------------------
-    # One seed for everything. A resumed run draws fresh but reproducible streams from
-    # (seed, timesteps so far), so it does not replay the episodes of the first part.
+
+def _seed_everything(args: TrainArgs, resume_from) -> int:
+    """One seed for Python, numpy, torch and the training worlds; returns it.
+
+    A resumed run draws fresh but reproducible streams from (seed, timesteps so far), so it
+    does not replay the episodes of the first part. Training world e starts from seed + e;
+    eval world e from eval_seed + e at every evaluation."""
+    import torch
+
     seed = (
         args.seed
         if resume_from is None
-        else int(np.random.SeedSequence([args.seed, start_steps]).generate_state(1)[0])
+        else int(np.random.SeedSequence([args.seed, resume_from.steps]).generate_state(1)[0])
     )
     random.seed(seed)
     np.random.seed(seed)  # noqa: NPY002 -- SB3 and torch code may draw from the global numpy RNG
     torch.manual_seed(seed)
     torch.set_num_threads(args.torch_threads)
-    # training world e starts from seed + e; eval world e from eval_seed + e at every evaluation
+    return seed
 
-    # ---- environments ------------------------------------------------------------------------
+
+def _make_envs(args: TrainArgs, seed: int, resume_from):
+    """(the SwarmVecEnv, the training env wrapped in VecMonitor and VecNormalize -- the
+    checkpoint's statistics when resuming --, the evaluation env likewise)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.sb3 import SwarmVecEnv
+
     kwargs = env_kwargs(args)
     vec = SwarmVecEnv(args.num_worlds, args.scenario, seed=seed, **kwargs)
-    N = vec.num_robots
     env = VecMonitor(vec)
     eval_env = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
-    if use_vecnorm:
+    if _uses_vecnormalize(args):
         if resume_from is not None and resume_from.vecnormalize is not None:
             env = resume_from.vecnormalize
             env.set_venv(VecMonitor(vec))
@@ -357,8 +385,15 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
         eval_env = VecNormalize(
             eval_env, training=False, norm_obs=args.norm_obs, norm_reward=False, gamma=args.gamma
         )
+    return vec, env, eval_env
 
-    # ---- model -------------------------------------------------------------------------------
+
+def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resume_from):
+    """The checkpoint's model on ``env`` when resuming, else a new PPO or SAC."""
+    from stable_baselines3 import PPO, SAC
+
+    from agents.policies import policy_kwargs
+
     tb = str(run / "tb")
     if resume_from is not None:
         model = resume_from.model
@@ -366,38 +401,42 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
         model.tensorboard_log = tb
         model.set_random_seed(seed)
         print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
-    else:
-        log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
-        common = dict(
-            learning_rate=args.learning_rate,
-            gamma=args.gamma,
-            policy_kwargs=policy_kwargs(args.algo, args.net_arch, log_std),
-            tensorboard_log=tb,
-            seed=seed,
-            device=args.device,
-            verbose=args.verbose,
-        )
-        if args.algo == "ppo":
-            batch = args.batch_size or ppo_batch_size(args.n_steps * vec.num_envs)
-            model = PPO(
-                "MlpPolicy", env, n_steps=args.n_steps, batch_size=batch, n_epochs=args.n_epochs,
-                ent_coef=args.ent_coef, **common,
-            )  # fmt: skip
-        else:
-            model = SAC(
-                "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
-                batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
-            )  # fmt: skip
+        return model
+    log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
+    common = dict(
+        learning_rate=args.learning_rate,
+        gamma=args.gamma,
+        policy_kwargs=policy_kwargs(args.algo, args.net_arch, log_std),
+        tensorboard_log=tb,
+        seed=seed,
+        device=args.device,
+        verbose=args.verbose,
+    )
+    if args.algo == "ppo":
+        batch = args.batch_size or ppo_batch_size(args.n_steps * num_envs)
+        return PPO(
+            "MlpPolicy", env, n_steps=args.n_steps, batch_size=batch, n_epochs=args.n_epochs,
+            ent_coef=args.ent_coef, **common,
+        )  # fmt: skip
+    return SAC(
+        "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
+        batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
+    )  # fmt: skip
 
-    # ---- callbacks (frequencies are in robot-steps; SB3 counts vector-env steps) ------------
-    per_call = vec.num_envs
+
+def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
+    """Episode metrics, checkpoints, evaluations and the wall-clock limit, as ``args`` asks
+    (frequencies are in robot-steps; SB3 counts vector-env steps of ``vec.num_envs``)."""
+    from agents.callbacks import Checkpoints, EpisodeMetrics, SwarmEvalCallback, WallClockLimit
+
+    per_call, N = vec.num_envs, vec.num_robots
     callbacks = [EpisodeMetrics(N, run / "train_metrics.jsonl")]
     if args.checkpoint_freq:
         callbacks.append(
             Checkpoints(
                 save_freq=max(args.checkpoint_freq // per_call, 1),
                 save_path=str(run / "checkpoints"),
-                save_vecnormalize=use_vecnorm,
+                save_vecnormalize=_uses_vecnormalize(args),
                 save_replay_buffer=args.algo == "sac",
             )
         )
@@ -419,14 +458,22 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
         )
     if args.max_minutes is not None:
         callbacks.append(WallClockLimit(args.max_minutes * 60.0, verbose=1))
+    return callbacks
 
-    # ---- learn -------------------------------------------------------------------------------
-    planned, unit = planned_timesteps(args, vec.num_envs, model.num_timesteps)
+
+def _learn(
+    args: TrainArgs, run: Path, model, num_envs: int, callbacks: list, *, resumed: bool
+) -> tuple[int, float]:
+    """Train up to the budget rounded up to whole collection steps (said in one line);
+    returns (the planned timestep count, the seconds it took)."""
+    from stable_baselines3.common.callbacks import CallbackList
+
+    planned, unit = planned_timesteps(args, num_envs, model.num_timesteps)
     if planned != args.timesteps and planned > model.num_timesteps:
         what = (
-            f"rollouts of {args.n_steps} steps x {vec.num_envs} slots"
+            f"rollouts of {args.n_steps} steps x {num_envs} slots"
             if args.algo == "ppo"
-            else f"vector-env steps of {vec.num_envs} slots"
+            else f"vector-env steps of {num_envs} slots"
         )
         print(
             f"timesteps: {args.timesteps:,} rounded up to {planned:,} (whole {what} = {unit:,} robot-steps)"
@@ -437,7 +484,7 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
             total_timesteps=planned - model.num_timesteps,
             callback=CallbackList(callbacks),
             tb_log_name=args.algo,
-            reset_num_timesteps=resume_from is None,
+            reset_num_timesteps=not resumed,
             progress_bar=args.progress_bar,
         )
     else:
@@ -445,8 +492,18 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
     seconds = time.monotonic() - t0
     if getattr(model, "_logger", None) is not None:
         model.logger.close()  # flush TensorBoard's buffered events (SB3 leaves the writer open)
+    return planned, seconds
 
-    # ---- save (every file atomically; the checkpoint set's zip last) -------------------------
+
+def _save_outputs(
+    args: TrainArgs, run: Path, model, env, *, start_steps: int, planned: int, seconds: float
+) -> None:
+    """The final checkpoint set, vecnormalize.pkl, model.zip and train_summary.json, every
+    file atomically (the checkpoint set's zip last)."""
+    from agents.callbacks import save_checkpoint
+    from agents.runfiles import atomic_save, atomic_write_text
+
+    use_vecnorm = _uses_vecnormalize(args)
     save_checkpoint(model, run / "checkpoints", vecnormalize=use_vecnorm, replay_buffer=args.algo == "sac")
     if use_vecnorm:
         atomic_save(run / "vecnormalize.pkl", lambda tmp: env.save(str(tmp)))
@@ -461,9 +518,6 @@ def _train_locked(args: TrainArgs, run: Path) -> Path:
         "timesteps_per_second": trained / seconds if seconds > 0 else None,
     }
     atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
-    env.close()
-    eval_env.close()
-    return run
 
 
 # ---------------------------------------------------------------------------------- the CLI

@@ -293,9 +293,8 @@ class WorldParams:
             object.__setattr__(self, name, check_int(name, getattr(self, name)))
         check_number("dt", self.dt, positive=True)
         if self.num_contour_points is not None:
-            object.__setattr__(
-                self, "num_contour_points", check_int("num_contour_points", self.num_contour_points, minimum=3)
-            )
+            k = check_int("num_contour_points", self.num_contour_points, minimum=3)
+            object.__setattr__(self, "num_contour_points", k)
         for name, kind in (("robot", RobotParams), ("motion", TargetMotion), ("contour", ContourController)):
             if not isinstance(getattr(self, name), kind):
                 raise TypeError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")

@@ -1,30 +1,65 @@
-"""Shared fixtures for the agents tests: one tiny trained run, made once per session."""
+"""Shared fixtures for the agents tests: the sizes of a training run that takes seconds, and one
+tiny trained run, made once per session."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
+
 import pytest
 
-TINY_OBSTACLES = dict(
-    scenario="obstacles",
-    num_worlds=1,
-    overrides={"num_robots": 3, "max_cycles": 20},
-    timesteps=60,
-    n_steps=20,
-    batch_size=60,
+TINY_ROBOTS = 3
+#: TrainArgs of a run that takes seconds: 2 worlds of 3 robots, 20-step episodes, a rollout of
+#: 25 steps x 6 slots, evaluations and checkpoints every 150 robot-steps.
+TINY_TRAIN = dict(
+    num_worlds=2,
+    overrides={"num_robots": TINY_ROBOTS, "max_cycles": 20},
+    n_steps=25,
+    batch_size=50,
     n_epochs=1,
     net_arch=(8, 8),
-    eval_freq=0,
-    checkpoint_freq=0,
+    eval_freq=150,
+    eval_worlds=1,
+    checkpoint_freq=150,
     progress_bar=False,
 )
+#: The same sizes on the ``swarm-env train`` command line.
+TINY_ARGV = ["--num-worlds", "2", "--set", f"num_robots={TINY_ROBOTS}", "--set", "max_cycles=20",
+             "--n-steps", "25", "--batch-size", "50", "--n-epochs", "1", "--net-arch", "8,8",
+             "--eval-freq", "150", "--checkpoint-freq", "150", "--eval-worlds", "1",
+             "--no-progress-bar"]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TinyTraining:
+    """``tiny(out, **changes)``: the TrainArgs of ``TINY_TRAIN`` writing to ``out``; ``tiny.argv``
+    the same sizes as command-line arguments; ``tiny.num_robots`` the robots per world."""
+
+    num_robots: int = TINY_ROBOTS
+    argv: tuple[str, ...] = tuple(TINY_ARGV)
+
+    def __call__(self, out: str | Path, **changes):
+        from agents.train import TrainArgs
+
+        return TrainArgs(**{**TINY_TRAIN, "out": str(out), **changes})
+
+
+@pytest.fixture
+def tiny() -> TinyTraining:
+    """The tiny training run's arguments (see ``TinyTraining``), torch on one thread."""
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
+    return TinyTraining()
 
 
 @pytest.fixture(scope="session")
 def obstacles_run(tmp_path_factory):
-    """A residual PPO run trained for 60 robot-steps on ``obstacles`` (3 robots, 20 steps)."""
+    """A residual PPO run trained for 60 robot-steps on ``obstacles`` (3 robots, 20 steps): the
+    tiny sizes on one world, one rollout of 20 steps, no evaluation or checkpoint."""
     torch = pytest.importorskip("torch")
     torch.set_num_threads(1)
-    from agents.train import TrainArgs, train
+    from agents.train import train
 
     out = tmp_path_factory.mktemp("runs") / "obstacles-tiny"
-    return train(TrainArgs(**TINY_OBSTACLES, out=str(out)))
+    changes = dict(num_worlds=1, timesteps=60, n_steps=20, batch_size=60, eval_freq=0, checkpoint_freq=0)
+    return train(TinyTraining()(out, scenario="obstacles", **changes))

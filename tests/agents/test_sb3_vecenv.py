@@ -209,10 +209,13 @@ def test_zero_residual_reproduces_the_controller():
 def test_world_and_held_overrides_reach_the_world():
     """The flat names (a world field, a robot field, a variant) work on SwarmVecEnv as on
     parallel_env: each lands in the configuration that owns it."""
-    vec = SwarmVecEnv(1, "obstacles", num_robots=3, dt=0.04, mass=2.0, obstacle_spacing=2.0, attraction="basic")
+    vec = SwarmVecEnv(
+        1, "obstacles", num_robots=3, dt=0.04, mass=2.0, obstacle_spacing=2.0, attraction="basic"
+    )
     core = vec.venvs[0].core
     cfg = core.world.config
-    assert (vec.num_envs, cfg.num_robots, cfg.dt, cfg.robot.mass, cfg.obstacle_spacing) == (3, 3, 0.04, 2.0, 2.0)
+    got = (vec.num_envs, cfg.num_robots, cfg.dt, cfg.robot.mass, cfg.obstacle_spacing)
+    assert got == (3, 3, 0.04, 2.0, 2.0)
     assert core.variants.attraction == "basic"
     with pytest.raises(ValueError, match="obstacle_spacing"):
         SwarmVecEnv(1, "obstacles", obstacle_spacing=-1.0)

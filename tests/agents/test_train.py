@@ -16,29 +16,11 @@ from agents.train import TrainArgs, latest_checkpoint, main, parse_args, train
 
 torch.set_num_threads(1)
 
-N = 3
-TINY = dict(
-    num_worlds=2,
-    overrides={"num_robots": N, "max_cycles": 20},
-    n_steps=25,
-    batch_size=50,
-    n_epochs=2,
-    net_arch=(8, 8),
-    eval_freq=150,
-    eval_worlds=1,
-    checkpoint_freq=150,
-    progress_bar=False,
-)
-
-
-def _args(tmp_path, name, **kw) -> TrainArgs:
-    return TrainArgs(**{**TINY, "out": str(tmp_path / name), **kw})
-
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_tiny_run_trains_saves_loads_and_evaluates(tmp_path, algo):
+def test_tiny_run_trains_saves_loads_and_evaluates(tmp_path, algo, tiny):
     extra = {"learning_starts": 30, "buffer_size": 1000} if algo == "sac" else {}
-    run = train(_args(tmp_path, algo, algo=algo, timesteps=300, **extra))
+    run = train(tiny(tmp_path / algo, algo=algo, timesteps=300, **extra))
     for name in ("model.zip", "vecnormalize.pkl", "config.json", "train_summary.json", "eval/metrics.jsonl"):
         assert (run / name).exists(), name
     assert latest_checkpoint(run)[1] == 300
@@ -48,6 +30,7 @@ def test_tiny_run_trains_saves_loads_and_evaluates(tmp_path, algo):
     assert lines and "inside_fraction_tail" in json.loads(lines[0])
 
     kwargs = policy_env_kwargs(run)
+    N = tiny.num_robots
     assert kwargs == {"residual": True, "residual_scale": 0.3, "num_robots": N, "max_cycles": 20}
     assert policy_scenario(run / "model.zip") == "convergence"
     for path in (run, run / "model.zip", latest_checkpoint(run)[0], run / "best" / "best_model.zip"):
@@ -72,12 +55,12 @@ def test_tiny_run_trains_saves_loads_and_evaluates(tmp_path, algo):
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_resume_continues_the_step_count(tmp_path, algo):
+def test_resume_continues_the_step_count(tmp_path, algo, tiny):
     extra = {"algo": algo, "learning_starts": 30, "buffer_size": 1000} if algo == "sac" else {}
-    run = train(_args(tmp_path, "resume", timesteps=300, **extra))
+    run = train(tiny(tmp_path / "resume", timesteps=300, **extra))
     first = json.loads((run / "config.json").read_text())
     assert first["resumed_from"] is None
-    train(_args(tmp_path, "resume", timesteps=600, resume=True, **extra))
+    train(tiny(tmp_path / "resume", timesteps=600, resume=True, **extra))
     summary = json.loads((run / "train_summary.json").read_text())
     assert summary["num_timesteps"] == 600 and summary["trained_timesteps"] == 300
     assert latest_checkpoint(run)[1] == 600
@@ -102,10 +85,10 @@ def test_resume_continues_the_step_count(tmp_path, algo):
         model.load_replay_buffer(buffers[0])
         assert model.replay_buffer.size() * model.replay_buffer.n_envs == 600
     with pytest.raises(ValueError, match="residual"):
-        train(_args(tmp_path, "resume", timesteps=900, resume=True, residual=False, **extra))
+        train(tiny(tmp_path / "resume", timesteps=900, resume=True, residual=False, **extra))
 
 
-def test_cli(tmp_path):
+def test_cli(tmp_path, tiny):
     args = parse_args(["--algo", "sac", "--no-residual", "--set", "radius=50", "--set", "shape=triangle",
                        "--set", 'reward_weights={"inside": 1.0}', "--net-arch", "32,16", "--max-minutes", "2"])  # fmt: skip
     assert (
@@ -118,9 +101,9 @@ def test_cli(tmp_path):
     with pytest.raises(SystemExit):
         parse_args(["--set", "radius"])
     out = tmp_path / "cli"
-    argv = ["--out", str(out), "--timesteps", "150", "--num-worlds", "2", "--set", f"num_robots={N}",
-            "--set", "max_cycles=20", "--n-steps", "25", "--batch-size", "50", "--net-arch", "8",
-            "--eval-freq", "0", "--checkpoint-freq", "0"]  # fmt: skip
+    argv = ["--out", str(out), "--timesteps", "150", "--num-worlds", "2",
+            "--set", f"num_robots={tiny.num_robots}", "--set", "max_cycles=20", "--n-steps", "25",
+            "--batch-size", "50", "--net-arch", "8", "--eval-freq", "0", "--checkpoint-freq", "0"]  # fmt: skip
     assert main(argv) == 0  # with the progress bar (tqdm + rich)
     assert (out / "model.zip").exists() and latest_checkpoint(out)[1] == 150
 
@@ -135,13 +118,13 @@ def test_invalid_args_raise(tmp_path):
     assert not (tmp_path / "bad").exists()  # validated before anything is written
 
 
-def test_baselines_harness_evaluates_a_trained_run(tmp_path):
+def test_baselines_harness_evaluates_a_trained_run(tmp_path, tiny):
     """The batched harness (agents.resolve -> baselines.evaluate) gives the numbers of a plain
     PettingZoo episode driven by the loaded policy, seed by seed."""
     from agents.evaluate import evaluate_run
     from swarm_env import formation_v0
 
-    run = train(_args(tmp_path, "harness", timesteps=150, eval_freq=0, checkpoint_freq=0))
+    run = train(tiny(tmp_path / "harness", timesteps=150, eval_freq=0, checkpoint_freq=0))
     result = evaluate_run(run, seeds=[1000, 1001])
     policy = load_policy(run)
     for row in result.per_seed:

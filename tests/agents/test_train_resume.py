@@ -18,7 +18,6 @@ from agents.resume import ResumeError
 from agents.runfiles import RunLock, RunLockedError
 from agents.train import (
     RunExistsError,
-    TrainArgs,
     latest_checkpoint,
     main,
     planned_timesteps,
@@ -27,27 +26,6 @@ from agents.train import (
 )
 
 torch.set_num_threads(1)
-
-N = 3
-TINY = dict(
-    num_worlds=2,
-    overrides={"num_robots": N, "max_cycles": 20},
-    n_steps=25,
-    batch_size=50,
-    n_epochs=1,
-    net_arch=(8, 8),
-    eval_freq=150,
-    eval_worlds=1,
-    checkpoint_freq=150,
-    progress_bar=False,
-)
-TINY_ARGV = ["--num-worlds", "2", "--set", f"num_robots={N}", "--set", "max_cycles=20", "--n-steps", "25",
-             "--batch-size", "50", "--n-epochs", "1", "--net-arch", "8,8", "--eval-freq", "150",
-             "--checkpoint-freq", "150", "--eval-worlds", "1", "--no-progress-bar"]  # fmt: skip
-
-
-def _args(run, **kw) -> TrainArgs:
-    return TrainArgs(**{**TINY, "out": str(run), **kw})
 
 
 def _eval_steps(run) -> list[int]:
@@ -62,13 +40,13 @@ def _one_line_error(capsys) -> str:
 
 
 @pytest.mark.parametrize("damage", ["zero", "truncate"])
-def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys, damage):
-    run = train(_args(tmp_path / "run", timesteps=450))
+def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys, damage, tiny):
+    run = train(tiny(tmp_path / "run", timesteps=450))
     newest = run / "checkpoints" / "rl_model_450_steps.zip"
     data = newest.read_bytes()
     newest.write_bytes(b"" if damage == "zero" else data[: len(data) // 2])
     capsys.readouterr()
-    train(_args(run, timesteps=600, resume=True))
+    train(tiny(run, timesteps=600, resume=True))
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("warning: skipping 1 newer checkpoint")
     assert "rl_model_450_steps.zip" in err[0] and "resuming from rl_model_300_steps.zip" in err[0]
@@ -79,7 +57,7 @@ def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys, damage):
     assert _eval_steps(run) == [0, 150, 300, 450, 600]
     with np.load(run / "eval" / "evaluations.npz") as npz:
         assert list(npz["timesteps"]) == [0, 150, 300, 450, 600]
-        assert npz["results"].shape == (5, N)
+        assert npz["results"].shape == (5, tiny.num_robots)
     train_steps = [
         json.loads(line)["timesteps"] for line in (run / "train_metrics.jsonl").read_text().splitlines()
     ]
@@ -87,12 +65,12 @@ def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys, damage):
     assert not [p for p in run.rglob("*") if ".tmp-" in p.name]
 
 
-def test_tensorboard_keeps_no_step_of_the_discarded_branch(tmp_path):
+def test_tensorboard_keeps_no_step_of_the_discarded_branch(tmp_path, tiny):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    run = train(_args(tmp_path / "run", timesteps=450))
+    run = train(tiny(tmp_path / "run", timesteps=450))
     (run / "checkpoints" / "rl_model_450_steps.zip").write_bytes(b"")
-    train(_args(run, timesteps=600, resume=True))
+    train(tiny(run, timesteps=600, resume=True))
     (folder,) = (run / "tb").iterdir()
     acc = EventAccumulator(str(folder), purge_orphaned_data=False)  # no help from TensorBoard's purge
     acc.Reload()
@@ -100,23 +78,23 @@ def test_tensorboard_keeps_no_step_of_the_discarded_branch(tmp_path):
     assert steps == [0, 150, 300, 450, 600]  # 450 once: the discarded branch's point is gone
 
 
-def test_missing_vecnormalize_is_an_error_unless_resume_partial(tmp_path, capsys):
-    run = train(_args(tmp_path / "run", timesteps=300))
+def test_missing_vecnormalize_is_an_error_unless_resume_partial(tmp_path, capsys, tiny):
+    run = train(tiny(tmp_path / "run", timesteps=300))
     for p in (run / "checkpoints").glob("rl_model_vecnormalize_*_steps.pkl"):
         p.unlink()
     with pytest.raises(ResumeError, match="--resume-partial"):
-        train(_args(run, timesteps=450, resume=True))
+        train(tiny(run, timesteps=450, resume=True))
     capsys.readouterr()
-    train(_args(run, timesteps=450, resume=True, resume_partial=True))
+    train(tiny(run, timesteps=450, resume=True, resume_partial=True))
     assert "--resume-partial: resuming from rl_model_300_steps.zip without" in capsys.readouterr().err
     assert latest_checkpoint(run)[1] == 450
 
 
-def test_sac_falls_back_to_the_previous_set_with_its_replay_buffer(tmp_path, capsys):
+def test_sac_falls_back_to_the_previous_set_with_its_replay_buffer(tmp_path, capsys, tiny):
     sac = dict(algo="sac", learning_starts=30, buffer_size=1000, eval_freq=0)
-    run = train(_args(tmp_path / "run", timesteps=300, **sac))
+    run = train(tiny(tmp_path / "run", timesteps=300, **sac))
     (run / "checkpoints" / "rl_model_replay_buffer_300_steps.pkl").write_bytes(b"\x80\x04")  # torn
-    train(_args(run, timesteps=450, resume=True, **sac))
+    train(tiny(run, timesteps=450, resume=True, **sac))
     assert "resuming from rl_model_150_steps.zip" in capsys.readouterr().err
     from stable_baselines3 import SAC
 
@@ -127,9 +105,9 @@ def test_sac_falls_back_to_the_previous_set_with_its_replay_buffer(tmp_path, cap
     assert model.replay_buffer.size() * model.replay_buffer.n_envs == 444
 
 
-def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path):
+def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, tiny):
     run = tmp_path / "run"
-    argv = [sys.executable, "-m", "agents.train", "--out", str(run), "--timesteps", "100000", *TINY_ARGV]
+    argv = [sys.executable, "-m", "agents.train", "--out", str(run), "--timesteps", "100000", *tiny.argv]
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
@@ -139,7 +117,7 @@ def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path):
             assert time.monotonic() < deadline, "no checkpoint within 60 s"
             time.sleep(0.05)
         # a second writer while the first one runs: one line, exit 2, nothing touched
-        second = subprocess.run([*argv[:3], "--out", str(run), "--resume", *TINY_ARGV], env=env,
+        second = subprocess.run([*argv[:3], "--out", str(run), "--resume", *tiny.argv], env=env,
                                 capture_output=True, text=True, timeout=60)  # fmt: skip
         assert second.returncode == 2
         assert second.stderr.strip().splitlines() == [
@@ -152,7 +130,7 @@ def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path):
     killed_at = latest_checkpoint(run)[1]
     assert not (run / "model.zip").exists()
     (run / "checkpoints" / ".rl_model_999_steps.tmp-1-abcd.zip").write_bytes(b"half")  # a torn write
-    train(_args(run, timesteps=killed_at + 150, resume=True))
+    train(tiny(run, timesteps=killed_at + 150, resume=True))
     assert json.loads((run / "config.json").read_text())["resumes"][0]["steps"] <= killed_at
     assert latest_checkpoint(run)[1] >= killed_at + 150 and (run / "model.zip").exists()
     steps = _eval_steps(run)
@@ -160,12 +138,12 @@ def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path):
     assert not [p for p in run.rglob("*") if ".tmp-" in p.name]
 
 
-def test_a_locked_run_folder_gives_one_line(tmp_path, capsys):
+def test_a_locked_run_folder_gives_one_line(tmp_path, capsys, tiny):
     run = tmp_path / "run"
     with RunLock(run):
         with pytest.raises(RunLockedError, match="in use by another process"):
-            train(_args(run, timesteps=150))
-        assert main(["--out", str(run), "--timesteps", "150", *TINY_ARGV]) == 2
+            train(tiny(run, timesteps=150))
+        assert main(["--out", str(run), "--timesteps", "150", *tiny.argv]) == 2
     assert "in use by another process" in _one_line_error(capsys)
     assert not (run / "config.json").exists()
 
@@ -179,46 +157,46 @@ def test_a_locked_run_folder_gives_one_line(tmp_path, capsys):
         ("[1, 2]", "has no 'args' object"),
     ],
 )
-def test_broken_config_json_is_a_clear_error(tmp_path, capsys, content, message):
-    run = train(_args(tmp_path / "run", timesteps=150, eval_freq=0))
+def test_broken_config_json_is_a_clear_error(tmp_path, capsys, content, message, tiny):
+    run = train(tiny(tmp_path / "run", timesteps=150, eval_freq=0))
     if content is None:
         (run / "config.json").unlink()
     else:
         (run / "config.json").write_text(content)
     with pytest.raises(ResumeError, match=message):
-        train(_args(run, timesteps=300, resume=True))
-    assert main(["--out", str(run), "--timesteps", "300", "--resume", *TINY_ARGV]) == 2
+        train(tiny(run, timesteps=300, resume=True))
+    assert main(["--out", str(run), "--timesteps", "300", "--resume", *tiny.argv]) == 2
     assert message in _one_line_error(capsys)
     assert latest_checkpoint(run)[1] == 150  # nothing was trained or written
 
 
-def test_a_run_never_resumes_on_another_scenario(tmp_path, capsys):
-    run = train(_args(tmp_path / "run", timesteps=150, eval_freq=0))
+def test_a_run_never_resumes_on_another_scenario(tmp_path, capsys, tiny):
+    run = train(tiny(tmp_path / "run", timesteps=150, eval_freq=0))
     with pytest.raises(ResumeError, match="scenario"):
-        train(_args(run, timesteps=300, resume=True, scenario="moving"))
+        train(tiny(run, timesteps=300, resume=True, scenario="moving"))
     assert (
-        main(["--out", str(run), "--timesteps", "300", "--resume", "--scenario", "moving", *TINY_ARGV]) == 2
+        main(["--out", str(run), "--timesteps", "300", "--resume", "--scenario", "moving", *tiny.argv]) == 2
     )
     assert "'scenario'" in _one_line_error(capsys)
 
 
-def test_an_existing_run_is_not_overwritten_without_overwrite(tmp_path, capsys):
-    run = train(_args(tmp_path / "run", timesteps=300, eval_freq=0))
+def test_an_existing_run_is_not_overwritten_without_overwrite(tmp_path, capsys, tiny):
+    run = train(tiny(tmp_path / "run", timesteps=300, eval_freq=0))
     (run / "notes.txt").write_text("mine")
     with pytest.raises(RunExistsError, match="--resume to continue it, --overwrite to replace it"):
-        train(_args(run, timesteps=150))
-    assert main(["--out", str(run), "--timesteps", "150", *TINY_ARGV]) == 2
+        train(tiny(run, timesteps=150))
+    assert main(["--out", str(run), "--timesteps", "150", *tiny.argv]) == 2
     assert "already holds a run" in _one_line_error(capsys)
     assert latest_checkpoint(run)[1] == 300
-    train(_args(run, timesteps=150, eval_freq=0, overwrite=True))
+    train(tiny(run, timesteps=150, eval_freq=0, overwrite=True))
     assert latest_checkpoint(run)[1] == 150 and not (run / "checkpoints" / "rl_model_300_steps.zip").exists()
     assert (run / "notes.txt").read_text() == "mine"  # only the run's own files are replaced
     with pytest.raises(ValueError, match="exclude each other"):
-        _args(run, resume=True, overwrite=True)
+        tiny(run, resume=True, overwrite=True)
 
 
-def test_budget_rounding_is_said_and_the_bar_ends_at_the_total(tmp_path, capsys):
-    run = train(_args(tmp_path / "run", timesteps=200, eval_freq=150))
+def test_budget_rounding_is_said_and_the_bar_ends_at_the_total(tmp_path, capsys, tiny):
+    run = train(tiny(tmp_path / "run", timesteps=200, eval_freq=150))
     out = capsys.readouterr().out
     # a PPO rollout is 25 steps x 6 slots = 150 robot-steps: 200 becomes 300, and we say so
     assert "timesteps: 200 rounded up to 300 (whole rollouts of 25 steps x 6 slots = 150 robot-steps)" in out
@@ -231,8 +209,8 @@ def test_budget_rounding_is_said_and_the_bar_ends_at_the_total(tmp_path, capsys)
     assert all(
         "reward " in line and "inside_fraction_tail " in line and "collisions " in line for line in lines
     )
-    assert planned_timesteps(_args(run, timesteps=300), 6, 0) == (300, 150)
-    assert planned_timesteps(_args(run, timesteps=301, algo="sac"), 6, 0) == (306, 6)
+    assert planned_timesteps(tiny(run, timesteps=300), 6, 0) == (300, 150)
+    assert planned_timesteps(tiny(run, timesteps=301, algo="sac"), 6, 0) == (306, 6)
 
 
 @pytest.mark.parametrize("rollout", [128 * 8 * 30, 128 * 8 * 15, 128 * 4 * 7, 150, 97, 2048, 4096])
