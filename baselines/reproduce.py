@@ -25,6 +25,7 @@ from pathlib import Path
 from baselines.evaluate import jsonable
 from baselines.experiments import EXPERIMENTS, Settings
 from baselines.experiments.report import results_markdown, terminal_table
+from swarm_env.contour_field import CONTOUR_FORCE_MODES
 from swarm_env.overrides import OneLineParser
 from swarm_env.world import RobotParams
 
@@ -46,7 +47,7 @@ def tasks(settings: Settings, cases: Sequence[str]) -> list[tuple[str, Settings]
     return out
 
 
-def _check(quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: int | None):
+def _check(quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: int | None, contour_forces: str):
     """The chosen cases, the settings and the worker count; bad values raise ValueError."""
     chosen = list(CASES) if not cases else list(cases)
     unknown = sorted(set(chosen) - set(CASES))
@@ -57,7 +58,7 @@ def _check(quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: in
     jobs = min(2, os.cpu_count() or 1) if jobs is None else int(jobs)
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    return chosen, Settings.for_mode(quick, seeds), jobs
+    return chosen, Settings.for_mode(quick, seeds, contour_forces), jobs
 
 
 def _run(case: str, settings: Settings) -> tuple[dict, float]:
@@ -81,6 +82,7 @@ def reproduce(
     cases: Sequence[str] | None = None,
     jobs: int | None = None,
     verbose: bool = True,
+    contour_forces: str = "exact",
 ) -> dict:
     """Run the paper's cases, write figures, results.md and results.json into ``out``.
 
@@ -91,12 +93,13 @@ def reproduce(
         cases: a subset of ``CASES`` (default all).
         jobs: worker processes (default min(2, CPU count)); 1 runs everything in this process.
         verbose: print progress and the table.
+        contour_forces: "exact" or "grid" (how F_a and F_r are evaluated; the verdicts agree).
 
     Returns:
         The results dict written to results.json.
     """
     out = Path(out)
-    chosen, settings, jobs = _check(quick, seeds, cases, jobs)
+    chosen, settings, jobs = _check(quick, seeds, cases, jobs, contour_forces)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     pieces = tasks(settings, chosen)
@@ -129,6 +132,7 @@ def reproduce(
         + (" --quick" if quick else "")
         + f" --seeds {settings.seeds}"
         + (f" --cases {' '.join(chosen)}" if cases else "")
+        + (f" --contour-forces {contour_forces}" if contour_forces != "exact" else "")
         + f" --out {out}",
         "settings": asdict(settings),
         "runtime_s": round(elapsed, 1),
@@ -167,6 +171,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=None, help="worlds per run (default 5; 2 with --quick)")
     p.add_argument("--cases", nargs="+", choices=CASES, default=None, help="a subset of the cases")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default min(2, CPUs))")
+    p.add_argument(
+        "--contour-forces",
+        choices=CONTOUR_FORCE_MODES,
+        default="exact",
+        help="F_a and F_r from the exact K-point sums or the tabulated fields (default exact)",
+    )
     return p
 
 
@@ -177,7 +187,14 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--seeds must be >= 1, got {args.seeds}")
     if args.jobs is not None and args.jobs < 1:
         raise SystemExit(f"--jobs must be >= 1, got {args.jobs}")
-    reproduce(args.out, quick=args.quick, seeds=args.seeds, cases=args.cases, jobs=args.jobs)
+    reproduce(
+        args.out,
+        quick=args.quick,
+        seeds=args.seeds,
+        cases=args.cases,
+        jobs=args.jobs,
+        contour_forces=args.contour_forces,
+    )
     return 0
 
 

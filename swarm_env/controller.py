@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_env import forces
+from swarm_env import contour_field, forces
 from swarm_env.forces import ForceParams
+from swarm_env.validation import check_int
 from swarm_env.world import World
 
 __all__ = ["Variants", "potential_field_components", "potential_field_force"]
@@ -26,13 +27,32 @@ class Variants:
 
     attraction: "basic" (eq. 8) | "modified" (eq. 45); repulsion: "paper" (eq. 9) | "field"
     (ours); obstacle: "basic" (eq. 40) | "escape" (eq. 41).
+
+    And how F_a and F_r are evaluated: contour_forces "exact" (the K-point sums of eqs. 33-34)
+    or "grid" (tabulated fields interpolated per robot, exact where the tables cannot meet
+    their error bound; ``swarm_env.contour_field``), with ``grid_resolution`` nodes per axis
+    of each grid level.
     """
 
     attraction: str = "modified"
     repulsion: str = "paper"
     obstacle: str = "escape"
+    contour_forces: str = "exact"
+    grid_resolution: int = contour_field.DEFAULT_RESOLUTION
 
     def __post_init__(self) -> None:
+        if self.contour_forces not in contour_field.CONTOUR_FORCE_MODES:
+            raise ValueError(
+                f"unknown contour_forces {self.contour_forces!r}; choose one of "
+                f"{list(contour_field.CONTOUR_FORCE_MODES)}"
+            )
+        resolution = check_int(
+            "grid_resolution",
+            self.grid_resolution,
+            minimum=contour_field.MIN_RESOLUTION,
+            maximum=contour_field.MAX_RESOLUTION,
+        )
+        object.__setattr__(self, "grid_resolution", resolution)
         for name, allowed in (
             ("attraction", forces.ATTRACTION_VARIANTS),
             ("repulsion", forces.REPULSION_VARIANTS),
@@ -50,11 +70,18 @@ def potential_field_components(
     "member", "obstacle"."""
     pos = world.positions
     points, w, inside = world.contour_points, world.contour_weights, world.inside
-    out = {
+    if variants.contour_forces == "grid":
+        attraction, repulsion = contour_field.grid_contour_forces(
+            world, params, variants.attraction, variants.repulsion, variants.grid_resolution
+        )
+    else:
         # Each robot is either outside (eq. 8/45) or inside (eq. 9): the two sums run over
         # disjoint sets of robots, so nothing is computed twice.
-        "attraction": forces.shape_attraction(pos, points, w, inside, params, variants.attraction),
-        "repulsion": forces.shape_repulsion(pos, points, w, inside, params, variants.repulsion),
+        attraction = forces.shape_attraction(pos, points, w, inside, params, variants.attraction)
+        repulsion = forces.shape_repulsion(pos, points, w, inside, params, variants.repulsion)
+    out = {
+        "attraction": attraction,
+        "repulsion": repulsion,
         "member": forces.member_repulsion(pos, params, diameter=world.config.robot.diameter),
     }
     if len(world.obstacle_weights):

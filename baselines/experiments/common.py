@@ -23,6 +23,7 @@ import numpy as np
 from baselines.rollout import make_core, rollout
 from baselines.stats import METRIC_RANGES, summarize
 from swarm_env import geometry
+from swarm_env.contour_field import CONTOUR_FORCE_MODES
 from swarm_env.controller import potential_field_components
 
 __all__ = [
@@ -63,6 +64,8 @@ class Settings:
         shapes: the convergence shapes.
         channel_shapes: the shapes sent through the channel.
         dpi: resolution of the PNG figures.
+        contour_forces: "exact" (the K-point sums) or "grid" (the tabulated fields,
+            ``swarm_env.contour_field``); the verdicts must agree.
     """
 
     seeds: int = 5
@@ -75,21 +78,25 @@ class Settings:
     shapes: tuple[str, ...] = ("triangle", "square", "pentagon", "star")
     channel_shapes: tuple[str, ...] = ("square", "triangle")
     dpi: int = 90
+    contour_forces: str = "exact"
 
     @classmethod
-    def for_mode(cls, quick: bool = False, seeds: int | None = None) -> Settings:
+    def for_mode(cls, quick: bool = False, seeds: int | None = None, contour_forces: str = "exact") -> Settings:
         """The full settings, or the quick ones (2 seeds, horizons cut to about a third)."""
+        if contour_forces not in CONTOUR_FORCE_MODES:
+            raise ValueError(f"unknown contour_forces {contour_forces!r}; choose one of {list(CONTOUR_FORCE_MODES)}")
         if quick:
             return cls(
                 seeds=2 if seeds is None else int(seeds),
                 quick=True,
+                contour_forces=contour_forces,
                 convergence_horizon=60.0,
                 transition_horizon=60.0,
                 obstacles_horizon=120.0,
                 moving_horizon=100.0,
                 channel_horizon=280.0,
             )
-        return cls(seeds=5 if seeds is None else int(seeds))
+        return cls(seeds=5 if seeds is None else int(seeds), contour_forces=contour_forces)
 
 
 @dataclass

@@ -72,7 +72,9 @@ def run(settings: Settings) -> dict:
     """Both targets: rows, world 0's paths and each phase's last contour, curves over time."""
     rows, paths, curves = [], {}, {}
     for label, scenario in TARGETS.items():
-        r = simulate(scenario, settings.seeds, horizon=settings.transition_horizon)
+        r = simulate(
+            scenario, settings.seeds, horizon=settings.transition_horizon, contour_forces=settings.contour_forces
+        )
         frac = r.inside.mean(axis=-1)  # (T + 1, E)
         spacing = mean_nearest_distance(r.positions)  # (T + 1, E)
         phases = _phases(r, frac, spacing)

@@ -1,0 +1,396 @@
+"""Contour forces from a tabulated field (``contour_forces="grid"``): F_a and F_r in O(N).
+
+For one contour, the shape attraction (eqs. 8/45) and the shape repulsion (eq. 9, or our
+"field" variant) depend only on where the robot is relative to that contour. So each is
+tabulated once per contour -- once per shape of a schedule or of ``shape_choices``, shared by
+every world and every env holding that contour -- on grids in the contour's own frame, and each
+robot's force is then a bicubic interpolation of 4 x 4 nodes: O(N) per step, no K.
+
+What stays exact, and why:
+- inside / outside, n(l, p), is the world's point-in-polygon flag, never interpolated; an
+  outside robot reads the attraction table and an inside robot the repulsion table, so the
+  jump of the force at the contour is not smeared;
+- within ``band`` of the contour the discrete K-point sum ripples at the sample spacing h and
+  its smooth part bends on the scale of the distance: robots whose interpolation stencil
+  reaches into that band (about band + 3 grid spacings from the contour) get the exact sum;
+- a robot beyond the coarsest grid gets the exact sum;
+- a world whose contour is not a tabulated one gets the exact sum: a contour deformed by the
+  channel's contour controller (eq. 62; compression a != 1) or scaled per episode
+  (``radius_range``). Re-tabulating costs as much as many thousand exact steps (measured in
+  README, "Large swarms"), so the exact sum is the cheaper of the two.
+
+Grids: ``GRID_LEVELS`` nested square grids of ``resolution`` x ``resolution`` nodes, centred on
+the contour's bounding box; level 0 covers the box padded by a quarter of its half-extent (at
+least 4 nodes), each next level doubles the half-width (and the spacing). A robot uses the
+finest level whose stencil is complete; nodes a coarser level never needs (deep inside the
+finer one, or inside the band) are not computed. Tables live in a process-wide cache of
+``CACHE_SIZE`` entries keyed by the contour's samples, the variant and the parameters.
+
+The error against the exact sum is measured in ``tests/swarm_env/test_contour_field.py`` and
+``benchmarks/contour_field.py`` (README, "Large swarms").
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from swarm_env import forces, geometry
+from swarm_env.forces import ForceParams
+
+if TYPE_CHECKING:
+    from swarm_env.world import World
+
+__all__ = [
+    "CONTOUR_FORCE_MODES",
+    "DEFAULT_RESOLUTION",
+    "MIN_RESOLUTION",
+    "GRID_LEVELS",
+    "BAND_SPACINGS",
+    "FieldTable",
+    "build_table",
+    "tabulated",
+    "interpolate",
+    "clear_cache",
+    "grid_contour_forces",
+]
+
+CONTOUR_FORCE_MODES = ("exact", "grid")
+DEFAULT_RESOLUTION = 256
+MIN_RESOLUTION = 32
+MAX_RESOLUTION = 2048
+GRID_LEVELS = 4
+#: Exact sum within BAND_SPACINGS sample spacings (h = c_l / K) of the contour.
+BAND_SPACINGS = 4.0
+#: ... and within CORNER_BANDS bands of a vertex (the field bends on the scale of the distance
+#: to a corner, not to the contour).
+CORNER_BANDS = 3.0
+CACHE_SIZE = 64
+#: The error bound a tabulated force meets: FORCE_RTOL relative to the exact sum, forces below
+#: FORCE_FLOOR newtons (1/2000 of the default actuator limit m a_max = 21 N) compared in
+#: absolute terms (near a zero of the field no interpolation is relatively accurate).
+FORCE_RTOL = 1e-3
+FORCE_FLOOR = 1e-2
+#: Each level-0 cell is checked at its centre and its edge midpoints against the exact sum and
+#: dropped (exact there) if it misses by more than this fraction of the bound.
+CHECK_FRACTION = 0.25
+#: Vertices turning by more than this (radians) count as corners for CORNER_BANDS.
+SHARP_TURN = np.pi / 8
+
+# Catmull-Rom weights: value at t in [0, 1) of the cell between nodes 0 and 1 from nodes -1..2.
+_STENCIL = np.arange(-1, 3)
+
+
+@dataclass(frozen=True)
+class FieldTable:
+    """One force of one contour, tabulated.
+
+    Attributes:
+        lo: (L, 2) position of node (0, 0) of each level, contour frame (m).
+        spacing: (L,) node spacing of each level (m).
+        values: (L, n, n, 2) the force at node (i, j) = lo + spacing * (i, j), newtons
+            (zero where not computed).
+        usable: (L, n, n) bool: cell (i, j) -- [i, i + 1] x [j, j + 1] -- has its whole 4 x 4
+            stencil computed.
+        band: distance from the contour (m) inside which nodes are not computed.
+    """
+
+    lo: np.ndarray
+    spacing: np.ndarray
+    values: np.ndarray
+    usable: np.ndarray
+    band: float
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.values.nbytes + self.usable.nbytes)
+
+
+def _levels(vertices: np.ndarray, resolution: int) -> tuple[np.ndarray, np.ndarray]:
+    """(L, 2) lower-left nodes and (L,) spacings of the nested grids around ``vertices``."""
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    half = 0.5 * float(np.max(hi - lo))
+    n = resolution
+    # level 0: the box padded by a quarter of its half-extent and by 4 spacings
+    w0 = 1.25 * half
+    w0 = w0 + 4 * (2 * w0 / (n - 1))
+    widths = w0 * 2.0 ** np.arange(GRID_LEVELS)
+    spacing = 2 * widths / (n - 1)
+    return centre[None, :] - widths[:, None], spacing
+
+
+def _node_mask(sd: np.ndarray, kind: str, band: float, reach: float) -> np.ndarray:
+    """Which nodes a table needs: off the band, and on its own side or within a stencil's
+    reach of it (an outside robot's stencil may hold inside nodes, and vice versa)."""
+    off_band = np.abs(sd) >= band
+    if kind == "attraction":
+        return off_band & (sd > -reach)
+    return off_band & (sd < reach)
+
+
+def _complete_cells(computed: np.ndarray) -> np.ndarray:
+    """(n, n) bool: cell (i, j) whose nodes i-1..i+2 x j-1..j+2 are all computed."""
+    n = computed.shape[0]
+    out = np.zeros_like(computed)
+    c = computed
+    rows = c[:-3] & c[1:-2] & c[2:-1] & c[3:]  # (n-3, n): nodes i-1..i+2 for cell i = 1..n-3
+    both = rows[:, :-3] & rows[:, 1:-2] & rows[:, 2:-1] & rows[:, 3:]
+    out[1 : n - 2, 1 : n - 2] = both
+    return out
+
+
+def _sharp(vertices: np.ndarray) -> np.ndarray:
+    """(M,) bool: the vertices where the contour turns by more than SHARP_TURN."""
+    a = vertices - np.roll(vertices, 1, axis=0)
+    b = np.roll(vertices, -1, axis=0) - vertices
+    turn = np.abs(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], np.sum(a * b, axis=1)))
+    return turn > SHARP_TURN
+
+
+def _far_from_vertices(nodes: np.ndarray, vertices: np.ndarray, radius: float, sharp: np.ndarray) -> np.ndarray:
+    """(G,) bool: farther than ``radius`` from every sharp vertex (a loop over the vertices)."""
+    far = np.ones(len(nodes), dtype=bool)
+    for v in vertices[sharp]:
+        far &= np.sum((nodes - v) ** 2, axis=1) >= radius * radius
+    return far
+
+
+def _sample_distance(lo: np.ndarray, g: float, n: int, points: np.ndarray, reach: float) -> np.ndarray:
+    """(n * n,) distance from each node to its nearest contour sample, exact up to ``reach``
+    (inf beyond): every sample scans the nodes of the box of half-width ``reach`` round it
+    (O(K (reach / g)^2), not O(n^2 K))."""
+    r = int(np.ceil(reach / g)) + 1
+    offsets = np.arange(-r, r + 1)
+    base = np.floor((points - lo) / g).astype(np.int64)  # (K, 2)
+    ix = base[:, 0, None, None] + offsets[None, :, None]  # (K, 2r+1, 1)
+    iy = base[:, 1, None, None] + offsets[None, None, :]  # (K, 1, 2r+1)
+    ix, iy = np.broadcast_arrays(ix, iy)
+    valid = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n)
+    dx = lo[0] + g * ix - points[:, 0, None, None]
+    dy = lo[1] + g * iy - points[:, 1, None, None]
+    d = np.sqrt(dx * dx + dy * dy)
+    out = np.full(n * n, np.inf)
+    np.minimum.at(out, (ix * n + iy)[valid], d[valid])
+    return out
+
+
+def _inside(nodes: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """Point in polygon for many nodes, in chunks ((G, M) temporaries)."""
+    out = np.empty(len(nodes), dtype=bool)
+    step = max(1, (1 << 20) // max(len(vertices), 1))
+    for start in range(0, len(nodes), step):
+        out[start : start + step] = geometry.points_in_polygon(nodes[None, start : start + step], vertices)[0]
+    return out
+
+
+def _exact(kind: str, q: np.ndarray, points, weights, params, variant, select: np.ndarray) -> np.ndarray:
+    """The exact K-point sum at the selected points ``q`` (G, 2) (zero elsewhere), (G, 2)."""
+    if kind == "attraction":  # shape_attraction computes the points flagged outside
+        f = forces.shape_attraction(q[None], points, weights, ~select[None], params, variant)
+    else:
+        f = forces.shape_repulsion(q[None], points, weights, select[None], params, variant)
+    return f[0]
+
+
+def _checked(table_values, usable, lo, g, kind, points, weights, params, variant) -> np.ndarray:
+    """``usable`` without the cells whose interpolation misses the exact sum by more than
+    CHECK_FRACTION of the error bound (FORCE_RTOL relative, forces below FORCE_FLOOR in
+    absolute terms) at the cell's centre or at the midpoints of its edges (a midpoint is
+    shared with the neighbouring cell, which is dropped with it)."""
+    i, j = np.nonzero(usable)
+    out = usable.copy()
+    for t, neighbour in (((0.5, 0.5), None), ((0.0, 0.5), (-1, 0)), ((0.5, 0.0), (0, -1))):
+        at = lo + g * (np.stack([i, j], axis=1) + np.asarray(t))
+        exact = _exact(kind, at, points, weights, params, variant, np.ones(len(i), dtype=bool))
+        approx = _interpolate_cells(table_values, i, j, np.broadcast_to(np.asarray(t), (len(i), 2)))
+        err = np.linalg.norm(approx - exact, axis=1)
+        bound = CHECK_FRACTION * FORCE_RTOL * np.maximum(np.linalg.norm(exact, axis=1), FORCE_FLOOR)
+        bad = err > bound
+        out[i[bad], j[bad]] = False
+        if neighbour is not None:
+            out[i[bad] + neighbour[0], j[bad] + neighbour[1]] = False
+    return out
+
+
+def build_table(
+    points: np.ndarray,
+    weights: np.ndarray,
+    vertices: np.ndarray,
+    params: ForceParams,
+    kind: str,
+    variant: str,
+    resolution: int = DEFAULT_RESOLUTION,
+) -> FieldTable:
+    """Tabulate F_a (``kind="attraction"``, eqs. 8/45) or F_r (``"repulsion"``, eq. 9 or
+    "field") of one contour with the exact K-point sums of ``swarm_env.forces``.
+
+    Args:
+        points, weights: (K, 2) samples and (K,) arc-length weights, contour frame.
+        vertices: (M, 2) the polygon (the side of each node, and its corners).
+        params, variant: as for ``forces.shape_attraction`` / ``shape_repulsion``.
+        resolution: nodes per axis of each level.
+    """
+    if kind not in ("attraction", "repulsion"):
+        raise ValueError(f"kind must be 'attraction' or 'repulsion', got {kind!r}")
+    lo, spacing = _levels(vertices, resolution)
+    n = resolution
+    h = float(np.sum(weights) / max(np.count_nonzero(weights > 0), 1))
+    band = BAND_SPACINGS * h
+    grid = np.arange(n, dtype=np.float64)
+    values = np.zeros((GRID_LEVELS, n, n, 2))
+    usable = np.zeros((GRID_LEVELS, n, n), dtype=bool)
+    for level in range(GRID_LEVELS):  # a handful of levels, each computed batched
+        g = spacing[level]
+        xs, ys = lo[level, 0] + g * grid, lo[level, 1] + g * grid
+        nodes = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        need = np.ones(len(nodes), dtype=bool)
+        if level > 0:  # a robot inside the finer level never reads this one (see interpolate)
+            f_lo, f_hi = lo[level - 1], lo[level - 1] + spacing[level - 1] * (n - 1)
+            deep = np.all((nodes > f_lo + 3 * g) & (nodes < f_hi - 3 * g), axis=1)
+            need &= ~deep
+        reach = 3.0 * g
+        dist = _sample_distance(lo[level], g, n, points, max(band, reach))
+        sd = np.where(_inside(nodes, vertices), -dist, dist)  # signed, to the nearest sample
+        computed = need & _node_mask(sd, kind, band, reach)
+        computed &= _far_from_vertices(nodes, vertices, CORNER_BANDS * band, _sharp(vertices))
+        values[level] = _exact(kind, nodes, points, weights, params, variant, computed).reshape(n, n, 2)
+        usable[level] = _complete_cells(computed.reshape(n, n))
+        if level == 0:  # the contour lies inside level 0 only
+            usable[0] = _checked(values[0], usable[0], lo[0], g, kind, points, weights, params, variant)
+    return FieldTable(lo=lo, spacing=spacing, values=values, usable=usable, band=band)
+
+
+_CACHE: OrderedDict[tuple, FieldTable] = OrderedDict()
+
+
+def _digest(*arrays: np.ndarray) -> str:
+    h = hashlib.blake2b(digest_size=16)
+    for a in arrays:
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def tabulated(
+    points: np.ndarray,
+    weights: np.ndarray,
+    vertices: np.ndarray,
+    params: ForceParams,
+    kind: str,
+    variant: str,
+    resolution: int = DEFAULT_RESOLUTION,
+) -> FieldTable:
+    """``build_table`` through the process-wide cache (same contour, variant, parameters and
+    resolution -> the same table object)."""
+    key = (_digest(points, weights, vertices), kind, variant, params, int(resolution))
+    table = _CACHE.get(key)
+    if table is None:
+        table = build_table(points, weights, vertices, params, kind, variant, resolution)
+        _CACHE[key] = table
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    else:
+        _CACHE.move_to_end(key)
+    return table
+
+
+def clear_cache() -> None:
+    """Forget every tabulated field (they are rebuilt on demand)."""
+    _CACHE.clear()
+
+
+def _catmull_rom(t: np.ndarray) -> np.ndarray:
+    """(n,) -> (n, 4) weights of nodes -1, 0, 1, 2 at offset t in [0, 1]."""
+    t2, t3 = t * t, t * t * t
+    return 0.5 * np.stack(
+        [-t3 + 2 * t2 - t, 3 * t3 - 5 * t2 + 2, -3 * t3 + 4 * t2 + t, t3 - t2], axis=-1
+    )
+
+
+def _interpolate_cells(values: np.ndarray, i: np.ndarray, j: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Catmull-Rom bicubic of one level's ``values`` (n, n, 2) in cells (i, j) at offsets t."""
+    wx, wy = _catmull_rom(t[:, 0]), _catmull_rom(t[:, 1])  # (m, 4)
+    xi = i[:, None] + _STENCIL  # (m, 4)
+    yi = j[:, None] + _STENCIL
+    block = values[xi[:, :, None], yi[:, None, :]]  # (m, 4, 4, 2)
+    return np.einsum("mi,mj,mijc->mc", wx, wy, block)
+
+
+def interpolate(table: FieldTable, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tabulated force at contour-frame points ``q`` (n, 2).
+
+    Each point reads the finest level whose domain holds its whole stencil, and only that
+    one: where that level's cell is not usable (near the contour, a sharp corner, a failed
+    check) the point needs the exact sum, never a coarser level's larger error.
+
+    Returns:
+        force (n, 2) (zero where not available) and ok (n,) bool: False where the exact sum
+        is needed (near the contour, or beyond the coarsest grid).
+    """
+    n_pts = len(q)
+    L, n = table.values.shape[0], table.values.shape[1]
+    level = np.full(n_pts, -1, dtype=np.int64)
+    cell = np.zeros((n_pts, 2), dtype=np.int64)
+    frac = np.zeros((n_pts, 2))
+    for lv in range(L - 1, -1, -1):  # coarse to fine: the finest covering level wins
+        u = (q - table.lo[lv]) / table.spacing[lv]
+        i = np.floor(u).astype(np.int64)
+        inb = np.all((i >= 1) & (i <= n - 3), axis=1)
+        level[inb] = lv
+        cell[inb] = i[inb]
+        frac[inb] = (u - i)[inb]
+    covered = level >= 0
+    ok = covered.copy()
+    ok[covered] = table.usable[level[covered], cell[covered, 0], cell[covered, 1]]
+    out = np.zeros((n_pts, 2))
+    for lv in np.unique(level[ok]):  # at most GRID_LEVELS groups
+        m = ok & (level == lv)
+        out[m] = _interpolate_cells(table.values[lv], cell[m, 0], cell[m, 1], frac[m])
+    return out, ok
+
+
+def grid_contour_forces(
+    world: World, params: ForceParams, attraction: str, repulsion: str, resolution: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """F_a (eqs. 8/45) and F_r (eq. 9 / "field") of every robot, (E, N, 2) each, from the
+    tabulated fields where they meet the error bound and from the exact sums elsewhere.
+
+    A world's contour is tabulated when it is one of the world's shapes at its own size and
+    undeformed (scale 1, compression a = 1); the table is evaluated in the target frame,
+    q = R(theta)^T (p - o') (eq. 49), and the force turned back into the world frame.
+    """
+    pos, inside = world.positions, world.inside
+    E, N, _ = pos.shape
+    att, rep = np.zeros((E, N, 2)), np.zeros((E, N, 2))
+    exact = np.ones((E, N), dtype=bool)
+    s = world.shape_index
+    tabulable = (world.compression == 1.0) & (world.shape_scale == 1.0)
+    for shape in np.unique(s[tabulable]):  # one group per distinct shape (a few), batched
+        worlds = np.nonzero(tabulable & (s == shape))[0]
+        m = int(world.shape_vertex_counts[shape])
+        contour = (world.shape_points[shape], world.shape_weights[shape], world.shape_vertices[shape, :m])
+        q = geometry.world_to_pose(pos[worlds], world.origin[worlds], world.theta[worlds]).reshape(-1, 2)
+        flags = inside[worlds].reshape(-1)
+        f, ok = np.zeros_like(q), np.zeros(len(q), dtype=bool)
+        for kind, variant, side in (("attraction", attraction, ~flags), ("repulsion", repulsion, flags)):
+            if side.any():
+                table = tabulated(*contour, params, kind, variant, resolution)
+                f[side], ok[side] = interpolate(table, q[side])
+        zero = np.zeros((len(worlds), 2))
+        f = geometry.pose_to_world(f.reshape(len(worlds), N, 2), zero, world.theta[worlds])
+        ok = ok.reshape(len(worlds), N)
+        flags = flags.reshape(len(worlds), N)
+        att[worlds] = np.where((ok & ~flags)[..., None], f, 0.0)
+        rep[worlds] = np.where((ok & flags)[..., None], f, 0.0)
+        exact[worlds] = ~ok
+    if exact.any():  # the exact K-point sums, only for the robots the tables do not serve
+        points, weights = world.contour_points, world.contour_weights
+        att += forces.shape_attraction(pos, points, weights, inside | ~exact, params, attraction)
+        rep += forces.shape_repulsion(pos, points, weights, inside & exact, params, repulsion)
+    return att, rep
