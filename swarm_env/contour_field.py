@@ -33,6 +33,7 @@ The error against the exact sum is measured in ``tests/swarm_env/test_contour_fi
 from __future__ import annotations
 
 import hashlib
+import weakref
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -52,6 +53,7 @@ __all__ = [
     "GRID_LEVELS",
     "BAND_SPACINGS",
     "FieldTable",
+    "ContourTables",
     "build_table",
     "tabulated",
     "interpolate",
@@ -303,6 +305,7 @@ def tabulated(
 def clear_cache() -> None:
     """Forget every tabulated field (they are rebuilt on demand)."""
     _CACHE.clear()
+    _WORLD_TABLES.clear()
 
 
 def _catmull_rom(t: np.ndarray) -> np.ndarray:
@@ -355,6 +358,89 @@ def interpolate(table: FieldTable, q: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return out, ok
 
 
+@dataclass(frozen=True)
+class ContourTables:
+    """F_a and F_r of one contour, stacked for one batched lookup: index 0 is the attraction
+    table, 1 the repulsion table (both on the same grids)."""
+
+    lo: np.ndarray  # (L, 2)
+    spacing: np.ndarray  # (L,)
+    values: np.ndarray  # (2, L, n, n, 2)
+    usable: np.ndarray  # (2, L, n, n)
+    centre: np.ndarray  # (2,) centre of the nested grids
+    inner: float  # half-width of level 0's usable cells: |q - centre|_inf < inner * 2**level
+
+    @classmethod
+    def of(cls, attraction: FieldTable, repulsion: FieldTable) -> ContourTables:
+        n = attraction.values.shape[1]
+        g0 = float(attraction.spacing[0])
+        centre = attraction.lo[0] + 0.5 * g0 * (n - 1)
+        return cls(
+            lo=attraction.lo,
+            spacing=attraction.spacing,
+            values=np.stack([attraction.values, repulsion.values]),
+            usable=np.stack([attraction.usable, repulsion.usable]),
+            centre=centre,
+            inner=0.5 * g0 * (n - 1) - g0,
+        )
+
+    def lookup(self, q: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Forces (n, 2) at contour-frame points q (n, 2): attraction where ``inside`` is False,
+        repulsion where True; and ok (n,): False where the exact sum is needed. The same
+        result as ``interpolate`` on the two tables, in few array operations (this runs every
+        step): the level comes from the point's distance to the centre, the 16 nodes from one
+        flat gather."""
+        L, n = self.values.shape[1], self.values.shape[2]
+        d = q - self.centre
+        reach = np.maximum(np.abs(d[:, 0]), np.abs(d[:, 1])) * (1.0 / self.inner)
+        _, exponent = np.frexp(reach)  # reach < 2**exponent: the finest level that holds q
+        level = np.clip(exponent, 0, L - 1)
+        u = (q - self.lo[level]) / self.spacing[level][:, None]
+        cell = np.floor(u).astype(np.int64)
+        t = u - cell
+        # a point past the coarsest grid (or on a level's edge, by rounding) is clamped into
+        # a cell that is not its own: marked not ok, so it gets the exact sum
+        clamped = np.clip(cell, 1, n - 3)
+        base = ((inside.astype(np.int64) * L + level) * n + clamped[:, 0]) * n + clamped[:, 1]
+        ok = self._usable_flat[base] & np.all(clamped == cell, axis=1) & (exponent <= L - 1)
+        wx, wy = _catmull_rom(t[:, 0]), _catmull_rom(t[:, 1])
+        w = (wx[:, :, None] * wy[:, None, :]).reshape(len(q), 16)
+        block = self._values_flat[base[:, None] + self._offsets]  # (n, 16, 2)
+        out = np.einsum("mk,mkc->mc", w, block)
+        out[~ok] = 0.0
+        return out, ok
+
+    @property
+    def _values_flat(self) -> np.ndarray:
+        return self.values.reshape(-1, 2)
+
+    @property
+    def _usable_flat(self) -> np.ndarray:
+        return self.usable.reshape(-1)
+
+    @property
+    def _offsets(self) -> np.ndarray:
+        n = self.values.shape[2]
+        return (_STENCIL[:, None] * n + _STENCIL[None, :]).reshape(16)
+
+
+_WORLD_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _tables(world: World, shape: int, params: ForceParams, attraction: str, repulsion: str, resolution: int):
+    """The two tables of one of ``world``'s shapes, memoised per world (no hashing per step)."""
+    memo = _WORLD_TABLES.setdefault(world, {})
+    key = (shape, params, attraction, repulsion, resolution)
+    if key not in memo:
+        m = int(world.shape_vertex_counts[shape])
+        contour = (world.shape_points[shape], world.shape_weights[shape], world.shape_vertices[shape, :m])
+        memo[key] = ContourTables.of(
+            tabulated(*contour, params, "attraction", attraction, resolution),
+            tabulated(*contour, params, "repulsion", repulsion, resolution),
+        )
+    return memo[key]
+
+
 def grid_contour_forces(
     world: World, params: ForceParams, attraction: str, repulsion: str, resolution: int
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -371,26 +457,25 @@ def grid_contour_forces(
     exact = np.ones((E, N), dtype=bool)
     s = world.shape_index
     tabulable = (world.compression == 1.0) & (world.shape_scale == 1.0)
-    for shape in np.unique(s[tabulable]):  # one group per distinct shape (a few), batched
+    shapes = np.unique(s[tabulable]) if len(world.shape_vertex_counts) > 1 else np.zeros(int(tabulable.any()), int)
+    for shape in shapes:  # one group per distinct shape (a few), batched
         worlds = np.nonzero(tabulable & (s == shape))[0]
-        m = int(world.shape_vertex_counts[shape])
-        contour = (world.shape_points[shape], world.shape_weights[shape], world.shape_vertices[shape, :m])
-        q = geometry.world_to_pose(pos[worlds], world.origin[worlds], world.theta[worlds]).reshape(-1, 2)
-        flags = inside[worlds].reshape(-1)
-        f, ok = np.zeros_like(q), np.zeros(len(q), dtype=bool)
-        for kind, variant, side in (("attraction", attraction, ~flags), ("repulsion", repulsion, flags)):
-            if side.any():
-                table = tabulated(*contour, params, kind, variant, resolution)
-                f[side], ok[side] = interpolate(table, q[side])
-        zero = np.zeros((len(worlds), 2))
-        f = geometry.pose_to_world(f.reshape(len(worlds), N, 2), zero, world.theta[worlds])
+        tables = _tables(world, int(shape), params, attraction, repulsion, resolution)
+        sel = slice(None) if len(worlds) == E else worlds
+        q = geometry.world_to_pose(pos[sel], world.origin[sel], world.theta[sel]).reshape(-1, 2)
+        flags = inside[sel]
+        f, ok = tables.lookup(q, flags.reshape(-1))
+        c, sn = np.cos(world.theta[sel])[:, None], np.sin(world.theta[sel])[:, None]
+        f = f.reshape(len(worlds), N, 2)
+        f = np.stack([c * f[..., 0] - sn * f[..., 1], sn * f[..., 0] + c * f[..., 1]], axis=-1)
         ok = ok.reshape(len(worlds), N)
-        flags = flags.reshape(len(worlds), N)
-        att[worlds] = np.where((ok & ~flags)[..., None], f, 0.0)
-        rep[worlds] = np.where((ok & flags)[..., None], f, 0.0)
-        exact[worlds] = ~ok
+        att[sel] = np.where((ok & ~flags)[..., None], f, 0.0)
+        rep[sel] = np.where((ok & flags)[..., None], f, 0.0)
+        exact[sel] = ~ok
     if exact.any():  # the exact K-point sums, only for the robots the tables do not serve
         points, weights = world.contour_points, world.contour_weights
-        att += forces.shape_attraction(pos, points, weights, inside | ~exact, params, attraction)
-        rep += forces.shape_repulsion(pos, points, weights, inside & exact, params, repulsion)
+        if (exact & ~inside).any():
+            att += forces.shape_attraction(pos, points, weights, inside | ~exact, params, attraction)
+        if (exact & inside).any():
+            rep += forces.shape_repulsion(pos, points, weights, inside & exact, params, repulsion)
     return att, rep
