@@ -303,17 +303,43 @@ def _scalars(result: dict, prefix: str = "") -> dict[str, float]:
     return out
 
 
+def _finite(value) -> float | None:
+    """A number, or None for NaN / missing (RLlib reports NaN when no episode ended)."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
 def _iteration_record(result: dict, timesteps: int, seconds: float, agent_steps: int) -> dict:
+    """One line of train_metrics.jsonl. An iteration in which no episode ended (episodes longer
+    than a batch) has no episode metrics: ``episode_return_mean`` None and ``swarm`` {}."""
     runners = result.get("env_runners", {})
+    swarm = {k: _finite(v) for k, v in dict(runners.get("swarm", {})).items()}
     return {
         "timesteps": int(timesteps),
         "iteration": int(result.get("training_iteration", 0)),
-        "episode_return_mean": runners.get("episode_return_mean"),
-        "episodes": runners.get("num_episodes"),
-        "swarm": dict(runners.get("swarm", {})),
+        "episode_return_mean": _finite(runners.get("episode_return_mean")),
+        "episodes": int(runners.get("num_episodes") or 0),
+        "swarm": {k: v for k, v in swarm.items() if v is not None},
         "seconds": seconds,
         "agent_steps_per_second": agent_steps / seconds if seconds > 0 else None,
     }
+
+
+def _progress_line(record: dict) -> str:
+    swarm, ret = record["swarm"], record["episode_return_mean"]
+    episodes = (
+        f"{record['episodes']} episodes: return {ret:.2f}, inside {swarm.get('inside_fraction', 0.0):.3f}, "
+        f"collisions {swarm.get('collisions', 0.0):.2f}"
+        if ret is not None and swarm
+        else "no episode ended"
+    )
+    return (
+        f"iter {record['iteration']}: {record['timesteps']:,} timesteps, {episodes}, "
+        f"{record['agent_steps_per_second']:.0f} robot-steps/s"
+    )
 
 
 def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
@@ -388,15 +414,7 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
                 writer.add_scalar(name, value, timesteps)
             writer.flush()
             if args.verbose:
-                swarm = record["swarm"]
-                ret = record["episode_return_mean"]
-                print(
-                    f"iter {record['iteration']}: {timesteps:,} timesteps, return "
-                    f"{'-' if ret is None else f'{ret:.2f}'}, inside {swarm.get('inside_fraction', float('nan')):.3f}, "
-                    f"collisions {swarm.get('collisions', float('nan')):.2f}, "
-                    f"{record['agent_steps_per_second']:.0f} robot-steps/s",
-                    flush=True,
-                )
+                print(_progress_line(record), flush=True)
             if timesteps >= next_checkpoint and timesteps < args.timesteps:
                 atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
                 next_checkpoint = timesteps + args.checkpoint_freq

@@ -106,7 +106,12 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
         assert 0.0 <= r["swarm"]["inside_fraction"] <= 1.0
         assert r["swarm"]["collisions"] >= 0.0
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["rllib_400_steps", "rllib_800_steps"]
-    assert list((run / "tb" / "rllib_ppo").glob("events.out.tfevents.*"))
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tb = EventAccumulator(str(run / "tb" / "rllib_ppo")).Reload()
+    tags = tb.Tags()["scalars"]
+    assert "env_runners/swarm/inside_fraction" in tags and "env_runners/swarm/collisions" in tags
+    assert [e.step for e in tb.Scalars("env_runners/episode_return_mean")] == [400, 800]
     config = json.loads((run / "config.json").read_text())
     assert config["backend"] == "rllib" and config["env_kwargs"]["num_robots"] == 5
 
