@@ -17,17 +17,22 @@ What stays exact, and why:
 - a world whose contour is not a tabulated one gets the exact sum: a contour deformed by the
   channel's contour controller (eq. 62; compression a != 1) or scaled per episode
   (``radius_range``). Re-tabulating costs as much as many thousand exact steps (measured in
-  README, "Large swarms"), so the exact sum is the cheaper of the two.
+  README, "Contour forces: exact or grid"), so the exact sum is the cheaper of the two.
 
 Grids: ``GRID_LEVELS`` nested square grids of ``resolution`` x ``resolution`` nodes, centred on
 the contour's bounding box; level 0 covers the box padded by a quarter of its half-extent (at
-least 4 nodes), each next level doubles the half-width (and the spacing). A robot uses the
-finest level whose stencil is complete; nodes a coarser level never needs (deep inside the
-finer one, or inside the band) are not computed. Tables live in a process-wide cache of
-``CACHE_SIZE`` entries keyed by the contour's samples, the variant and the parameters.
+least 4 nodes), each next level doubles the half-width (and the spacing). A robot reads the
+finest level whose domain holds its stencil, Catmull-Rom bicubic over 4 x 4 nodes; where that
+cell is not usable it gets the exact sum, never a coarser level's larger error. Nodes are not
+computed inside the band, within CORNER_BANDS bands of a vertex turning by more than
+SHARP_TURN, or where a coarser level is never read (deep inside the finer one). Every level-0
+cell is then checked at its centre and edge midpoints against the exact sum and dropped if it
+misses CHECK_FRACTION of the bound there. Tables live in a process-wide cache of
+``CACHE_SIZE`` entries keyed by the contour's samples, the variant and the parameters, and are
+memoised per world.
 
 The error against the exact sum is measured in ``tests/swarm_env/test_contour_field.py`` and
-``benchmarks/contour_field.py`` (README, "Large swarms").
+``benchmarks/contour_field.py`` (README, "Contour forces: exact or grid").
 """
 
 from __future__ import annotations

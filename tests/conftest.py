@@ -1,0 +1,40 @@
+"""Suite-wide options.
+
+``pytest --contour-forces grid`` runs every test with the registered scenarios switched to
+``contour_forces="grid"`` (tabulated F_a / F_r), to check that the suite passes in both modes;
+tests that pin the exact K-point sums bit for bit are marked ``exact_sums`` and skipped then.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--contour-forces",
+        choices=("exact", "grid"),
+        default="exact",
+        help="contour_forces of every registered scenario (default exact)",
+    )
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "exact_sums: pins the exact K-point sums bit for bit (skipped with grid)")
+    if config.getoption("--contour-forces") == "grid":
+        from swarm_env import scenarios
+
+        for name, sc in list(scenarios.SCENARIOS.items()):
+            variants = dataclasses.replace(sc.variants, contour_forces="grid")
+            scenarios.SCENARIOS[name] = dataclasses.replace(sc, variants=variants)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--contour-forces") != "grid":
+        return
+    skip = pytest.mark.skip(reason="pins the exact K-point sums; not run with --contour-forces grid")
+    for item in items:
+        if "exact_sums" in item.keywords:
+            item.add_marker(skip)
