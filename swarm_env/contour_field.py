@@ -314,7 +314,7 @@ def clear_cache() -> None:
 
 
 def _catmull_rom(t: np.ndarray) -> np.ndarray:
-    """(n,) -> (n, 4) weights of nodes -1, 0, 1, 2 at offset t in [0, 1]."""
+    """(...) -> (..., 4) weights of nodes -1, 0, 1, 2 at offsets t in [0, 1]."""
     t2, t3 = t * t, t * t * t
     return 0.5 * np.stack(
         [-t3 + 2 * t2 - t, 3 * t3 - 5 * t2 + 2, -3 * t3 + 4 * t2 + t, t3 - t2], axis=-1
@@ -408,8 +408,8 @@ class ContourTables:
         clamped = np.clip(cell, 1, n - 3)
         base = ((inside.astype(np.int64) * L + level) * n + clamped[:, 0]) * n + clamped[:, 1]
         ok = self._usable_flat[base] & np.all(clamped == cell, axis=1) & (exponent <= L - 1)
-        wx, wy = _catmull_rom(t[:, 0]), _catmull_rom(t[:, 1])
-        w = (wx[:, :, None] * wy[:, None, :]).reshape(len(q), 16)
+        wt = _catmull_rom(t)  # (n, 2, 4): x and y weights at once
+        w = (wt[:, 0, :, None] * wt[:, 1, None, :]).reshape(len(q), 16)
         block = self._values_flat[base[:, None] + self._offsets]  # (n, 16, 2)
         out = np.einsum("mk,mkc->mc", w, block)
         out[~ok] = 0.0
@@ -467,12 +467,18 @@ def grid_contour_forces(
         worlds = np.nonzero(tabulable & (s == shape))[0]
         tables = _tables(world, int(shape), params, attraction, repulsion, resolution)
         sel = slice(None) if len(worlds) == E else worlds
-        q = geometry.world_to_pose(pos[sel], world.origin[sel], world.theta[sel]).reshape(-1, 2)
-        flags = inside[sel]
-        f, ok = tables.lookup(q, flags.reshape(-1))
         c, sn = np.cos(world.theta[sel])[:, None], np.sin(world.theta[sel])[:, None]
+        d = pos[sel] - world.origin[sel][:, None, :]
+        q = np.empty_like(d)  # R(theta)^T (p - o'), eq. 49
+        q[..., 0] = c * d[..., 0] + sn * d[..., 1]
+        q[..., 1] = c * d[..., 1] - sn * d[..., 0]
+        flags = inside[sel]
+        f, ok = tables.lookup(q.reshape(-1, 2), flags.reshape(-1))
         f = f.reshape(len(worlds), N, 2)
-        f = np.stack([c * f[..., 0] - sn * f[..., 1], sn * f[..., 0] + c * f[..., 1]], axis=-1)
+        turned = np.empty_like(f)  # back into the world frame: R(theta) f
+        turned[..., 0] = c * f[..., 0] - sn * f[..., 1]
+        turned[..., 1] = sn * f[..., 0] + c * f[..., 1]
+        f = turned
         ok = ok.reshape(len(worlds), N)
         att[sel] = np.where((ok & ~flags)[..., None], f, 0.0)
         rep[sel] = np.where((ok & flags)[..., None], f, 0.0)
