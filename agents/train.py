@@ -62,7 +62,7 @@ from swarm_env.overrides import OneLineParser, add_set_argument, parse_overrides
 __all__ = [
     "TrainArgs", "train", "main", "latest_checkpoint", "env_kwargs", "validate",
     "ppo_batch_size", "planned_timesteps", "RunExistsError", "RUN_ARTEFACTS", "field_parser",
-    "split_backend", "BACKENDS",
+    "split_backend", "BACKENDS", "clear_for_new_run",
 ]  # fmt: skip
 
 
@@ -279,6 +279,21 @@ def _uses_vecnormalize(args: TrainArgs) -> bool:
     return bool(args.norm_obs or args.norm_reward)
 
 
+def clear_for_new_run(run: Path, artefacts: tuple[str, ...], *, overwrite: bool) -> None:
+    """Make ``run`` ready for a new run (of either backend): delete the ``artefacts`` it holds
+    if ``overwrite``, else raise RunExistsError naming them. Nothing else in the folder is
+    touched."""
+    existing = [name for name in artefacts if (run / name).exists()]
+    if existing and not overwrite:
+        raise RunExistsError(
+            f"{run} already holds a run ({', '.join(existing)}); pass --resume to continue it, "
+            "--overwrite to replace it, or choose another --out"
+        )
+    for name in existing:
+        path = run / name
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+
+
 def _prepare_run_folder(args: TrainArgs, run: Path):
     """Refuse, overwrite or resume the run in ``run``: returns (the ResumePoint or None, the
     run's earlier resumes). Resuming checks config.json against ``args``, loads the newest
@@ -291,16 +306,8 @@ def _prepare_run_folder(args: TrainArgs, run: Path):
         read_run_config,
     )
 
-    existing = [name for name in RUN_ARTEFACTS if (run / name).exists()]
     if not args.resume:
-        if existing and not args.overwrite:
-            raise RunExistsError(
-                f"{run} already holds a run ({', '.join(existing)}); pass --resume to continue it, "
-                "--overwrite to replace it, or choose another --out"
-            )
-        for name in existing:
-            path = run / name
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
+        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
         return None, []
     history: list = []
     if (run / "config.json").exists() or checkpoint_steps(run):

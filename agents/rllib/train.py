@@ -343,45 +343,71 @@ def _progress_line(record: dict) -> str:
 
 
 def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
+    """The steps of ``train``, in order: the run folder, the config, Ray and the algorithm,
+    the training loop, the final checkpoint and summary."""
     import ray
     import torch
-    from torch.utils.tensorboard import SummaryWriter
 
-    from agents.resume import ResumeError, check_same_run, drop_discarded_branch, read_run_config
-    from agents.rllib.checkpoints import atomic_save_dir, checkpoint_dir, latest_checkpoint
-    from agents.runfiles import append_jsonl, atomic_write_text
-    from agents.train import RunExistsError
-
-    config_path = run / "config.json"
-    new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
-    existing = [name for name in RUN_ARTEFACTS if (run / name).exists()]
-    resume_from, history = None, []
-    if args.resume:
-        if config_path.exists() or latest_checkpoint(run):
-            old = read_run_config(run)
-            if old.get("backend") != "rllib":
-                raise ResumeError(f"cannot resume {run} with --backend rllib: it is a {old.get('backend', 'sb3')!r} run")
-            check_same_run(old["args"], new_args, _RESUME_KEYS)
-            history = list(old.get("resumes") or [])
-        resume_from = latest_checkpoint(run)
-        if resume_from is None:
-            print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-        for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
-            shutil.rmtree(stale, ignore_errors=True)
-        drop_discarded_branch(run, 0 if resume_from is None else resume_from[1])
-    elif existing:
-        if not args.overwrite:
-            raise RunExistsError(
-                f"{run} already holds a run ({', '.join(existing)}); pass --resume to continue it, "
-                "--overwrite to replace it, or choose another --out"
-            )
-        for name in existing:
-            path = run / name
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
-
+    resume_from, history = _prepare_run_folder(args, run)
     start = 0 if resume_from is None else resume_from[1]
+    _write_config(args, run, resume_from, history)
+    torch.set_num_threads(args.torch_threads)
+    started = _start_ray(args)
+    algo = None
+    try:
+        algo = build_algorithm_config(args).build_algo()
+        if resume_from is not None:
+            algo.restore_from_path(str(resume_from[0].resolve()))
+            print(f"resuming {run} from {resume_from[0].name} at {start} timesteps")
+        timesteps, seconds = _train_loop(args, run, algo, start)
+        resumed = resume_from is not None
+        _save_outputs(args, run, algo, start=start, timesteps=timesteps, seconds=seconds, resumed=resumed)
+    finally:
+        if algo is not None:
+            algo.stop()
+        if started:
+            ray.shutdown()
+    return run
+
+
+def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
+    """Refuse, overwrite or resume the run in ``run``: returns (the newest checkpoint
+    (path, steps) or None, the run's earlier resumes). Resuming checks config.json against
+    ``args`` and drops what was logged after the checkpoint."""
+    from agents.resume import ResumeError, check_same_run, drop_discarded_branch, read_run_config
+    from agents.rllib.checkpoints import latest_checkpoint
+    from agents.train import clear_for_new_run
+
+    if not args.resume:
+        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
+        return None, []
+    history: list = []
+    if (run / "config.json").exists() or latest_checkpoint(run):
+        old = read_run_config(run)
+        if old.get("backend") != "rllib":
+            raise ResumeError(f"cannot resume {run} with --backend rllib: it is a {old.get('backend', 'sb3')!r} run")
+        new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
+        check_same_run(old["args"], new_args, _RESUME_KEYS)
+        history = list(old.get("resumes") or [])
+    resume_from = latest_checkpoint(run)
+    if resume_from is None:
+        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
+    for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
+        shutil.rmtree(stale, ignore_errors=True)
+    drop_discarded_branch(run, 0 if resume_from is None else resume_from[1])
+    return resume_from, history
+
+
+def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list) -> None:
+    """config.json: the backend, the arguments, env options, the resumes (this one appended)
+    and versions."""
+    import ray
+    import torch
+
+    from agents.runfiles import atomic_write_text
+
     if resume_from is not None:
-        history.append({"from": str(resume_from[0]), "steps": start})
+        history = [*history, {"from": str(resume_from[0]), "steps": resume_from[1]}]
     config = {
         "backend": "rllib",
         "args": {**dataclasses.asdict(args), "algo": "ppo"},
@@ -390,19 +416,21 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
         "resumes": history,
         "versions": {"python": sys.version.split()[0], "torch": torch.__version__, "ray": ray.__version__},
     }
-    atomic_write_text(config_path, json.dumps(jsonable(config), indent=2))
+    atomic_write_text(run / "config.json", json.dumps(jsonable(config), indent=2))
 
-    torch.set_num_threads(args.torch_threads)
-    started = _start_ray(args)
-    algo = None
+
+def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int, float]:
+    """``algo.train()`` until ``args.timesteps`` robot-steps (or ``max_minutes``): one JSON line,
+    TensorBoard scalars and (verbose) one printed line per iteration, a checkpoint every
+    ``checkpoint_freq``. Returns (the timesteps reached, the seconds it took)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from agents.runfiles import append_jsonl
+
+    timesteps, t0 = start, time.monotonic()
+    next_checkpoint = start + args.checkpoint_freq if args.checkpoint_freq else math.inf
     writer = SummaryWriter(str(run / "tb" / "rllib_ppo"))
     try:
-        algo = build_algorithm_config(args).build_algo()
-        if resume_from is not None:
-            algo.restore_from_path(str(resume_from[0].resolve()))
-            print(f"resuming {run} from {resume_from[0].name} at {start} timesteps")
-        timesteps, t0 = start, time.monotonic()
-        next_checkpoint = start + args.checkpoint_freq if args.checkpoint_freq else math.inf
         while timesteps < args.timesteps:
             t_iter = time.monotonic()
             result = algo.train()
@@ -416,33 +444,43 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
             if args.verbose:
                 print(_progress_line(record), flush=True)
             if timesteps >= next_checkpoint and timesteps < args.timesteps:
-                atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
+                _save_checkpoint(run, algo, timesteps)
                 next_checkpoint = timesteps + args.checkpoint_freq
             if args.max_minutes is not None and time.monotonic() - t0 > 60.0 * args.max_minutes:
                 print(f"stopping after {args.max_minutes} minutes at {timesteps:,} timesteps")
                 break
-        seconds = time.monotonic() - t0
-        if timesteps > start or resume_from is None:
-            atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
-        else:
-            print(f"{run}: already at {start} >= {args.timesteps} timesteps; nothing to train")
-        trained = timesteps - start
-        summary = {
-            "num_timesteps": int(timesteps),
-            "trained_timesteps": int(trained),
-            "timesteps_requested": int(args.timesteps),
-            "seconds": seconds,
-            "timesteps_per_second": trained / seconds if seconds > 0 else None,
-            "num_env_runners": int(args.num_env_runners),
-        }
-        atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
     finally:
         writer.close()
-        if algo is not None:
-            algo.stop()
-        if started:
-            ray.shutdown()
-    return run
+    return timesteps, time.monotonic() - t0
+
+
+def _save_checkpoint(run: Path, algo, timesteps: int) -> None:
+    """``checkpoints/rllib_<timesteps>_steps/``, written to a temporary folder and renamed."""
+    from agents.rllib.checkpoints import atomic_save_dir, checkpoint_dir
+
+    atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
+
+
+def _save_outputs(
+    args: RLlibTrainArgs, run: Path, algo, *, start: int, timesteps: int, seconds: float, resumed: bool
+) -> None:
+    """The final checkpoint (unless a resumed run trained nothing) and train_summary.json."""
+    from agents.runfiles import atomic_write_text
+
+    if timesteps > start or not resumed:
+        _save_checkpoint(run, algo, timesteps)
+    else:
+        print(f"{run}: already at {start} >= {args.timesteps} timesteps; nothing to train")
+    trained = timesteps - start
+    summary = {
+        "num_timesteps": int(timesteps),
+        "trained_timesteps": int(trained),
+        "timesteps_requested": int(args.timesteps),
+        "seconds": seconds,
+        "timesteps_per_second": trained / seconds if seconds > 0 else None,
+        "num_env_runners": int(args.num_env_runners),
+    }
+    atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
 
 
 # ---------------------------------------------------------------------------------- the CLI
