@@ -1,8 +1,11 @@
 """Suite-wide options.
 
 ``pytest --contour-forces grid`` runs every test with the registered scenarios switched to
-``contour_forces="grid"`` (tabulated F_a / F_r), to check that the suite passes in both modes;
-tests that pin the exact K-point sums bit for bit are marked ``exact_sums`` and skipped then.
+``contour_forces="grid"`` (tabulated F_a / F_r) at ``GRID_SUITE_RESOLUTION`` nodes per axis
+(coarse: a table at the default 256 costs seconds to build, in every process that needs it,
+and this run checks behaviour, not accuracy -- tests/swarm_env/test_contour_field.py checks
+the error bound), to check that the suite passes in both modes; tests that pin the exact
+K-point sums bit for bit are marked ``exact_sums`` and skipped then.
 """
 
 from __future__ import annotations
@@ -10,6 +13,8 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+
+GRID_SUITE_RESOLUTION = 64
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -27,7 +32,9 @@ def pytest_configure(config: pytest.Config) -> None:
         from swarm_env import scenarios
 
         for name, sc in list(scenarios.SCENARIOS.items()):
-            variants = dataclasses.replace(sc.variants, contour_forces="grid")
+            variants = dataclasses.replace(
+                sc.variants, contour_forces="grid", grid_resolution=GRID_SUITE_RESOLUTION
+            )
             scenarios.SCENARIOS[name] = dataclasses.replace(sc, variants=variants)
 
 
