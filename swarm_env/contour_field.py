@@ -27,7 +27,8 @@ cell is not usable it gets the exact sum, never a coarser level's larger error. 
 computed inside the band, within CORNER_BANDS bands of a vertex turning by more than
 SHARP_TURN, or where a coarser level is never read (deep inside the finer one). Every level-0
 cell is then checked at its centre and edge midpoints against the exact sum and dropped if it
-misses CHECK_FRACTION of the bound there. Tables live in a process-wide cache of
+misses CHECK_FRACTION of the bound there -- the bound taken from the least |F| over the cell,
+so that a cell where the field passes near zero is held to the absolute floor. Tables live in a process-wide cache of
 ``CACHE_SIZE`` entries keyed by the contour's samples, the variant and the parameters, and are
 memoised per world.
 
@@ -204,23 +205,35 @@ def _exact(kind: str, q: np.ndarray, points, weights, params, variant, select: n
     return f[0]
 
 
+_CHECK_POINTS = np.array([[0.5, 0.5], [0.0, 0.5], [1.0, 0.5], [0.5, 0.0], [0.5, 1.0]])  # centre, edges
+_CORNERS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
+
+
 def _checked(table_values, usable, lo, g, kind, points, weights, params, variant) -> np.ndarray:
     """``usable`` without the cells whose interpolation misses the exact sum by more than
-    CHECK_FRACTION of the error bound (FORCE_RTOL relative, forces below FORCE_FLOOR in
-    absolute terms) at the cell's centre or at the midpoints of its edges (a midpoint is
-    shared with the neighbouring cell, which is dropped with it)."""
+    CHECK_FRACTION of the error bound at the cell's centre or edge midpoints.
+
+    The bound of a cell is FORCE_RTOL times a lower estimate of |F| over the cell (the least
+    |F| of its corners and checked points, less the field's spread over them), and at least
+    FORCE_FLOOR: a cell across which the field passes near zero (the centre of a symmetric
+    shape, the bisector of a corner) gets the absolute floor, and the exact sum where the
+    interpolation cannot meet it.
+    """
     i, j = np.nonzero(usable)
+    m, c = len(i), len(_CHECK_POINTS)
+    cells = np.stack([i, j], axis=1)
+    at = (lo + g * (cells[:, None, :] + _CHECK_POINTS[None])).reshape(-1, 2)  # (m * c, 2)
+    exact = _exact(kind, at, points, weights, params, variant, np.ones(m * c, dtype=bool)).reshape(m, c, 2)
+    t = np.broadcast_to(_CHECK_POINTS, (m, c, 2)).reshape(-1, 2)
+    approx = _interpolate_cells(table_values, np.repeat(i, c), np.repeat(j, c), t).reshape(m, c, 2)
+    err = np.max(np.linalg.norm(approx - exact, axis=-1), axis=1)
+    corners = table_values[i[:, None] + _CORNERS[:, 0], j[:, None] + _CORNERS[:, 1]]  # (m, 4, 2)
+    sampled = np.concatenate([exact, corners], axis=1)  # (m, 9, 2): every exact value of the cell
+    spread = np.max(np.linalg.norm(sampled - exact[:, :1], axis=-1), axis=1)
+    lower = np.min(np.linalg.norm(sampled, axis=-1), axis=1) - spread
+    bound = CHECK_FRACTION * FORCE_RTOL * np.maximum(lower, FORCE_FLOOR)
     out = usable.copy()
-    for t, neighbour in (((0.5, 0.5), None), ((0.0, 0.5), (-1, 0)), ((0.5, 0.0), (0, -1))):
-        at = lo + g * (np.stack([i, j], axis=1) + np.asarray(t))
-        exact = _exact(kind, at, points, weights, params, variant, np.ones(len(i), dtype=bool))
-        approx = _interpolate_cells(table_values, i, j, np.broadcast_to(np.asarray(t), (len(i), 2)))
-        err = np.linalg.norm(approx - exact, axis=1)
-        bound = CHECK_FRACTION * FORCE_RTOL * np.maximum(np.linalg.norm(exact, axis=1), FORCE_FLOOR)
-        bad = err > bound
-        out[i[bad], j[bad]] = False
-        if neighbour is not None:
-            out[i[bad] + neighbour[0], j[bad] + neighbour[1]] = False
+    out[i[err > bound], j[err > bound]] = False
     return out
 
 
