@@ -25,3 +25,20 @@ def test_the_readme_points_to_the_model_it_cites():
     text = README.read_text()
     assert "docs/model.md" in text and (README.parent / "docs" / "model.md").exists()
     assert "PAPER.md" not in text
+
+
+def test_the_readme_layout_names_every_module_of_the_tree():
+    """The "Layout" section under Development lists every module of the packages and every
+    benchmark, so that it cannot fall behind the tree."""
+    text = README.read_text()
+    layout = text[text.index("\nLayout:\n") : text.index("\nCI (`.ci/run`)")]
+    named = set(re.findall(r"`([A-Za-z_][\w/]*)`", layout))
+    root = README.parent
+    missing = []
+    for package in ("swarm_env", "baselines", "agents", "benchmarks"):
+        for path in sorted((root / package).iterdir()):
+            if path.suffix == ".py" and path.stem != "__init__" and path.stem not in named:
+                missing.append(f"{package}/{path.name}")
+            if path.is_dir() and (path / "__init__.py").exists() and f"{path.name}/" not in named:
+                missing.append(f"{package}/{path.name}/")
+    assert not missing, f"README's Layout section does not name {missing}"
