@@ -28,9 +28,9 @@ computed inside the band, within CORNER_BANDS bands of a vertex turning by more 
 SHARP_TURN, or where a coarser level is never read (deep inside the finer one). Every level-0
 cell is then checked at its centre and edge midpoints against the exact sum and dropped if it
 misses CHECK_FRACTION of the bound there -- the bound taken from the least |F| over the cell,
-so that a cell where the field passes near zero is held to the absolute floor. Tables live in a process-wide cache of
-``CACHE_SIZE`` entries keyed by the contour's samples, the variant and the parameters, and are
-memoised per world.
+so that a cell where the field passes near zero is held to the absolute floor. Tables live
+in a process-wide cache of ``CACHE_SIZE`` entries keyed by the contour's samples, the variant
+and the parameters, and are memoised per world.
 
 The error against the exact sum is measured in ``tests/swarm_env/test_contour_field.py`` and
 ``benchmarks/contour_field.py`` (README, "Contour forces: exact or grid").
@@ -205,13 +205,30 @@ def _exact(kind: str, q: np.ndarray, points, weights, params, variant, select: n
     return f[0]
 
 
-_CHECK_POINTS = np.array([[0.5, 0.5], [0.0, 0.5], [1.0, 0.5], [0.5, 0.0], [0.5, 1.0]])  # centre, edges
 _CORNERS = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
+
+
+def _edge_points(usable: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The midpoints of the usable cells' edges across ``axis`` (0: x = node i, y = j + 1/2),
+    each once: the node indices (i, j) of each edge and a usable cell holding it with the
+    offset t in that cell."""
+    step = np.eye(2, dtype=np.int64)[axis]
+    i, j = np.nonzero(usable)
+    edges = np.zeros_like(usable)
+    edges[i, j] = True  # the cell's lower edge along ``axis``
+    edges[i + step[0], j + step[1]] = True  # and its upper one
+    ei, ej = np.nonzero(edges)
+    own = usable[ei, ej]  # the edge is this cell's lower edge, else the cell below's upper one
+    cells = np.stack([ei, ej], axis=1) - np.where(own[:, None], 0, step[None, :])
+    t = np.full((len(ei), 2), 0.5)
+    t[:, axis] = np.where(own, 0.0, 1.0)
+    return ei, ej, cells, t
 
 
 def _checked(table_values, usable, lo, g, kind, points, weights, params, variant) -> np.ndarray:
     """``usable`` without the cells whose interpolation misses the exact sum by more than
-    CHECK_FRACTION of the error bound at the cell's centre or edge midpoints.
+    CHECK_FRACTION of the error bound at the cell's centre or edge midpoints (an edge shared by
+    two cells is computed once).
 
     The bound of a cell is FORCE_RTOL times a lower estimate of |F| over the cell (the least
     |F| of its corners and checked points, less the field's spread over them), and at least
@@ -219,21 +236,33 @@ def _checked(table_values, usable, lo, g, kind, points, weights, params, variant
     shape, the bisector of a corner) gets the absolute floor, and the exact sum where the
     interpolation cannot meet it.
     """
+    n = usable.shape[0]
     i, j = np.nonzero(usable)
-    m, c = len(i), len(_CHECK_POINTS)
-    cells = np.stack([i, j], axis=1)
-    at = (lo + g * (cells[:, None, :] + _CHECK_POINTS[None])).reshape(-1, 2)  # (m * c, 2)
-    exact = _exact(kind, at, points, weights, params, variant, np.ones(m * c, dtype=bool)).reshape(m, c, 2)
-    t = np.broadcast_to(_CHECK_POINTS, (m, c, 2)).reshape(-1, 2)
-    approx = _interpolate_cells(table_values, np.repeat(i, c), np.repeat(j, c), t).reshape(m, c, 2)
-    err = np.max(np.linalg.norm(approx - exact, axis=-1), axis=1)
+    centres = (np.stack([i, j], axis=1), np.full((len(i), 2), 0.5))
+    x_edges, y_edges = _edge_points(usable, 0), _edge_points(usable, 1)
+    cells = np.concatenate([centres[0], x_edges[2], y_edges[2]])
+    t = np.concatenate([centres[1], x_edges[3], y_edges[3]])
+    at = lo + g * (cells + t)
+    exact = _exact(kind, at, points, weights, params, variant, np.ones(len(at), dtype=bool))
+    err = np.linalg.norm(_interpolate_cells(table_values, cells[:, 0], cells[:, 1], t) - exact, axis=1)
+    # back onto the grid: per cell its centre, per node pair its edge
+    parts = np.cumsum([0, len(i), len(x_edges[0]), len(y_edges[0])])
+    grids = []
+    for k, (gi, gj) in enumerate(((i, j), x_edges[:2], y_edges[:2])):
+        e, f = np.zeros((n, n)), np.zeros((n, n, 2))
+        e[gi, gj], f[gi, gj] = err[parts[k] : parts[k + 1]], exact[parts[k] : parts[k + 1]]
+        grids.append((e, f))
+    (ec, fc), (ex, fx), (ey, fy) = grids
+    errs = np.stack([ec[i, j], ex[i, j], ex[i + 1, j], ey[i, j], ey[i, j + 1]], axis=1)
+    checked = np.stack([fc[i, j], fx[i, j], fx[i + 1, j], fy[i, j], fy[i, j + 1]], axis=1)  # (m, 5, 2)
     corners = table_values[i[:, None] + _CORNERS[:, 0], j[:, None] + _CORNERS[:, 1]]  # (m, 4, 2)
-    sampled = np.concatenate([exact, corners], axis=1)  # (m, 9, 2): every exact value of the cell
-    spread = np.max(np.linalg.norm(sampled - exact[:, :1], axis=-1), axis=1)
+    sampled = np.concatenate([checked, corners], axis=1)  # every exact value of the cell
+    spread = np.max(np.linalg.norm(sampled - checked[:, :1], axis=-1), axis=1)
     lower = np.min(np.linalg.norm(sampled, axis=-1), axis=1) - spread
     bound = CHECK_FRACTION * FORCE_RTOL * np.maximum(lower, FORCE_FLOOR)
+    bad = np.max(errs, axis=1) > bound
     out = usable.copy()
-    out[i[err > bound], j[err > bound]] = False
+    out[i[bad], j[bad]] = False
     return out
 
 
