@@ -11,7 +11,12 @@ iteration, then ``--iterations`` timed iterations of ``--batch`` robot-steps, an
 - sampling: robot-steps / RLlib's ``env_runner_sampling_timer`` (the env runners stepping
   formation_v0 and the RLModule, in parallel when there are two);
 - training: robot-steps / the whole iteration (sampling + the learner's update in the driver);
-- env-steps: robot-steps / N (one env step moves all N robots).
+- env-steps: robot-steps / N (one env step moves all N robots);
+- CPU: each env runner times one ``sample`` of its share of a batch with its own process CPU
+  clock (``time.process_time``): the cores the runners got together (CPU s / wall s), and
+  robot-steps per CPU-second of a runner -- from which "two runners with a core each" is
+  estimated as 2 x that rate at 2 runners over the rate at 1 (labelled an estimate: on a
+  shared machine the measured wall-clock ratio is what the runners actually got).
 
 Cases: RLlib's ``ParallelPettingZooEnv`` ("pettingzoo") and ``agents.rllib.env.SwarmMultiAgentEnv``
 ("core", a MultiAgentEnv straight over the batched core) with 1 env runner, "pettingzoo" with
@@ -60,10 +65,12 @@ def _rllib_case(robots: int, runners: int, adapter: str, batch: int, iterations:
             sample_rates.append(steps / sampling)
             train_rates.append(steps / wall)
             learn_s.append(result["timers"]["learner_update_timer"])
+        cpu = _runner_cpu(algo, batch // max(runners, 1))
     finally:
         algo.stop()
     sample = statistics.median(sample_rates)
     return {
+        **cpu,
         "case": f"rllib {adapter}, {runners} env runner{'s' if runners > 1 else ''}",
         "sampling_robot_steps_per_s": sample,
         "sampling_env_steps_per_s": sample / robots,
@@ -71,6 +78,30 @@ def _rllib_case(robots: int, runners: int, adapter: str, batch: int, iterations:
         "learner_update_s": statistics.median(learn_s),
         "per_robot_step_us": 1e6 / sample,
     }
+
+
+def _timed_sample(runner, num_timesteps: int):
+    """Inside an env runner: (wall s, CPU s of this process, robot-steps) of one ``sample``."""
+    import time
+
+    w0, c0 = time.perf_counter(), time.process_time()
+    episodes = runner.sample(num_timesteps=num_timesteps)
+    steps = sum(e.agent_steps() for e in episodes)
+    return time.perf_counter() - w0, time.process_time() - c0, steps
+
+
+def _runner_cpu(algo, per_runner: int) -> dict:
+    """Every env runner samples ``per_runner`` robot-steps at once; how many cores they got
+    together (CPU s / wall s) and robot-steps per CPU-second of a runner (the rate a runner
+    reaches on a core of its own)."""
+    group = algo.env_runner_group
+    local = group.num_remote_env_runners() == 0
+    t0 = time.perf_counter()
+    res = group.foreach_env_runner(lambda r: _timed_sample(r, per_runner), local_env_runner=local)
+    wall = time.perf_counter() - t0
+    cpu = sum(r[1] for r in res)
+    steps = sum(r[2] for r in res)
+    return {"cores_used_while_sampling": cpu / wall, "robot_steps_per_runner_cpu_second": steps / cpu}
 
 
 def _sb3_case(robots: int, batch: int, iterations: int) -> dict:
@@ -144,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
 
     load0 = os.getloadavg()
     ray.init(
-        num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False,
+        address="local", num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False,
         runtime_env={"env_vars": {"PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}},
     )  # fmt: skip
     rows = []
@@ -168,6 +199,12 @@ def main(argv: list[str] | None = None) -> int:
         / core,
         "core_vs_pettingzoo_adapter_sampling": core / one,
         "sb3_vs_rllib_1_runner_sampling": sb3 / one,
+        # what two runners would reach with a core each: 2 x their per-CPU-second rate (an
+        # estimate from CPU time, not a measurement; the measured ratio is the line above)
+        "two_vs_one_runner_cpu_bound_estimate": 2
+        * by["rllib pettingzoo, 2 env runners"]["robot_steps_per_runner_cpu_second"]
+        / by["rllib pettingzoo, 1 env runner"]["robot_steps_per_runner_cpu_second"],
+        "cores_used_by_2_runners": by["rllib pettingzoo, 2 env runners"]["cores_used_while_sampling"],
         "rllib_overhead_us_per_robot_step": 1e6 / one - 1e6 / env["pettingzoo_env_robot_steps_per_s"],
         "load_average_before": load0,
         "load_average_after": os.getloadavg(),
@@ -182,6 +219,11 @@ def main(argv: list[str] | None = None) -> int:
         f"x{summary['core_vs_pettingzoo_adapter_sampling']:.2f}; SB3 SwarmVecEnv vs RLlib 1 runner: "
         f"x{summary['sb3_vs_rllib_1_runner_sampling']:.1f}; RLlib's overhead over the env: "
         f"{summary['rllib_overhead_us_per_robot_step']:.0f} us per robot-step"
+    )
+    print(
+        f"2 runners got {summary['cores_used_by_2_runners']:.2f} cores together while sampling; with a core "
+        f"each they would sample x{summary['two_vs_one_runner_cpu_bound_estimate']:.2f} of one runner "
+        "(2 x their robot-steps per CPU-second over one runner's; an estimate from CPU time)"
     )
     print(f"load average (1, 5, 15 min): before {load0}, after {summary['load_average_after']}")
     if args.out:

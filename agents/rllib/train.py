@@ -265,8 +265,10 @@ def _start_ray(args: RLlibTrainArgs) -> bool:
     if args.address:
         ray.init(address=args.address, runtime_env=env, log_to_driver=False)
     else:
+        # address="local": a new instance even if a `ray start` cluster (or a stale record of
+        # one in /tmp/ray/ray_current_cluster, which ray.init() would otherwise join) exists
         ray.init(
-            num_cpus=int(args.num_cpus or os.cpu_count() or 1), include_dashboard=False,
+            address="local", num_cpus=int(args.num_cpus or os.cpu_count() or 1), include_dashboard=False,
             runtime_env=env, log_to_driver=False,
         )  # fmt: skip
     return True
@@ -321,7 +323,7 @@ def _iteration_record(result: dict, timesteps: int, seconds: float, agent_steps:
         "timesteps": int(timesteps),
         "iteration": int(result.get("training_iteration", 0)),
         "episode_return_mean": _finite(runners.get("episode_return_mean")),
-        "episodes": int(runners.get("num_episodes") or 0),
+        "episodes": int(_finite(runners.get("num_episodes")) or 0),  # NaN when none ended
         "swarm": {k: v for k, v in swarm.items() if v is not None},
         "seconds": seconds,
         "agent_steps_per_second": agent_steps / seconds if seconds > 0 else None,
@@ -350,11 +352,11 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
 
     resume_from, history = _prepare_run_folder(args, run)
     start = 0 if resume_from is None else resume_from[1]
-    _write_config(args, run, resume_from, history)
     torch.set_num_threads(args.torch_threads)
-    started = _start_ray(args)
+    started = _start_ray(args)  # before config.json: a cluster that cannot be joined leaves no run
     algo = None
     try:
+        _write_config(args, run, resume_from, history)
         algo = build_algorithm_config(args).build_algo()
         if resume_from is not None:
             algo.restore_from_path(str(resume_from[0].resolve()))

@@ -34,7 +34,7 @@ TRAIN = [
 def local_ray():
     root = str(Path(__file__).resolve().parents[2])
     ray.init(
-        num_cpus=2, include_dashboard=False, log_to_driver=False,
+        address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
         runtime_env={"env_vars": {"PYTHONPATH": root, "OMP_NUM_THREADS": "1"}},
     )  # fmt: skip
     yield
@@ -123,6 +123,9 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
     lines = [json.loads(line) for line in (run / "train_metrics.jsonl").read_text().splitlines()]
     assert [(r["timesteps"], r["iteration"]) for r in lines] == [(400, 1), (800, 2), (1200, 3)]
     assert json.loads((run / "config.json").read_text())["resumes"][0]["steps"] == 800
+    # resuming with other env options is refused before anything changes
+    assert cli_main([*TRAIN, "--timesteps", "1600", "--out", str(run), "--resume", "--residual-scale", "0.5"]) == 2
+    assert "['residual_scale'] differ" in capsys.readouterr().err
 
     # the restored-and-continued policy: newest checkpoint, deterministic, SB3's predict
     resolved = resolve(run)
@@ -160,3 +163,18 @@ def test_resolve_rllib_run_without_checkpoint(tmp_path):
     (run / "config.json").write_text(json.dumps({"backend": "rllib", "args": {"scenario": "convergence"}}))
     with pytest.raises(FileNotFoundError, match="no complete RLlib checkpoint"):
         resolve(run)
+
+
+def test_iteration_without_a_finished_episode_logs_none_not_nan():
+    """Episodes longer than a batch: RLlib reports NaN episode stats; the log has None / {}."""
+    from agents.rllib.train import _iteration_record, _progress_line
+
+    nan = float("nan")
+    result = {
+        "training_iteration": 3,
+        "env_runners": {"num_episodes": nan, "episode_return_mean": nan, "swarm": {"inside_fraction": nan}},
+    }
+    record = _iteration_record(result, timesteps=1200, seconds=2.0, agent_steps=400)
+    assert record["episodes"] == 0 and record["episode_return_mean"] is None and record["swarm"] == {}
+    assert json.loads(json.dumps(record, allow_nan=False)) == record
+    assert "no episode ended" in _progress_line(record)
