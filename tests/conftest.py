@@ -5,7 +5,9 @@
 (coarse: a table at the default 256 costs seconds to build, in every process that needs it,
 and this run checks behaviour, not accuracy -- tests/swarm_env/test_contour_field.py checks
 the error bound), to check that the suite passes in both modes; tests that pin the exact
-K-point sums bit for bit are marked ``exact_sums`` and skipped then.
+K-point sums -- a pinned episode, or a step budget set on the exact sums' trajectory, which a
+force difference of 1e-4 changes after a hundred steps (the swarm's dynamics are chaotic) --
+are marked ``exact_sums`` and skipped then.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "exact_sums: pins the exact K-point sums bit for bit (skipped with grid)")
+    config.addinivalue_line("markers", "exact_sums: depends on the exact K-point sums' trajectory (skipped with grid)")
     if config.getoption("--contour-forces") == "grid":
         from swarm_env import scenarios
 

@@ -241,6 +241,7 @@ def test_truncation_at_max_cycles_empties_agents_and_reports_metrics():
     assert env.unwrapped.metrics() == infos["robot_0"]["metrics"]
 
 
+@pytest.mark.exact_sums  # its step budget was set on the exact sums' trajectory, which is chaotic
 def test_converged_termination_in_a_static_shape():
     env = formation_v0.parallel_env(
         "convergence",

@@ -118,6 +118,7 @@ def test_spaces_and_shapes():
     assert venv.layout.size == venv.observation_size
 
 
+@pytest.mark.exact_sums  # its step budget was set on the exact sums' trajectory, which is chaotic
 def test_worlds_ending_at_different_steps_reproduce_single_envs():
     # robots start inside a static shape and settle: each world converges at its own step, so
     # auto-resets hit one world at a time (the partial-reset path of the core)
