@@ -62,7 +62,6 @@ __all__ = [
     "ContourTables",
     "build_table",
     "tabulated",
-    "interpolate",
     "clear_cache",
     "grid_contour_forces",
 ]
@@ -298,7 +297,7 @@ def build_table(
         xs, ys = lo[level, 0] + g * grid, lo[level, 1] + g * grid
         nodes = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
         need = np.ones(len(nodes), dtype=bool)
-        if level > 0:  # a robot inside the finer level never reads this one (see interpolate)
+        if level > 0:  # a robot inside the finer level never reads this one (see ContourTables.lookup)
             f_lo, f_hi = lo[level - 1], lo[level - 1] + spacing[level - 1] * (n - 1)
             deep = np.all((nodes > f_lo + 3 * g) & (nodes < f_hi - 3 * g), axis=1)
             need &= ~deep
@@ -372,39 +371,6 @@ def _interpolate_cells(values: np.ndarray, i: np.ndarray, j: np.ndarray, t: np.n
     return np.einsum("mi,mj,mijc->mc", wx, wy, block)
 
 
-def interpolate(table: FieldTable, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The tabulated force at contour-frame points ``q`` (n, 2).
-
-    Each point reads the finest level whose domain holds its whole stencil, and only that
-    one: where that level's cell is not usable (near the contour, a sharp corner, a failed
-    check) the point needs the exact sum, never a coarser level's larger error.
-
-    Returns:
-        force (n, 2) (zero where not available) and ok (n,) bool: False where the exact sum
-        is needed (near the contour, or beyond the coarsest grid).
-    """
-    n_pts = len(q)
-    L, n = table.values.shape[0], table.values.shape[1]
-    level = np.full(n_pts, -1, dtype=np.int64)
-    cell = np.zeros((n_pts, 2), dtype=np.int64)
-    frac = np.zeros((n_pts, 2))
-    for lv in range(L - 1, -1, -1):  # coarse to fine: the finest covering level wins
-        u = (q - table.lo[lv]) / table.spacing[lv]
-        i = np.floor(u).astype(np.int64)
-        inb = np.all((i >= 1) & (i <= n - 3), axis=1)
-        level[inb] = lv
-        cell[inb] = i[inb]
-        frac[inb] = (u - i)[inb]
-    covered = level >= 0
-    ok = covered.copy()
-    ok[covered] = table.usable[level[covered], cell[covered, 0], cell[covered, 1]]
-    out = np.zeros((n_pts, 2))
-    for lv in np.unique(level[ok]):  # at most GRID_LEVELS groups
-        m = ok & (level == lv)
-        out[m] = _interpolate_cells(table.values[lv], cell[m, 0], cell[m, 1], frac[m])
-    return out, ok
-
-
 @dataclass(frozen=True)
 class ContourTables:
     """F_a and F_r of one contour, stacked for one batched lookup: index 0 is the attraction
@@ -433,10 +399,13 @@ class ContourTables:
 
     def lookup(self, q: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forces (n, 2) at contour-frame points q (n, 2): attraction where ``inside`` is False,
-        repulsion where True; and ok (n,): False where the exact sum is needed. The same
-        result as ``interpolate`` on the two tables, in few array operations (this runs every
-        step): the level comes from the point's distance to the centre, the 16 nodes from one
-        flat gather."""
+        repulsion where True; and ok (n,): False where the exact sum is needed.
+
+        Each point reads the finest level whose domain holds its whole stencil (found from
+        its distance to the centre), and only that one: where that level's cell is not usable
+        (near the contour, a sharp corner, a failed check) or the point is beyond the coarsest
+        grid, it needs the exact sum, never a coarser level's larger error. The 16 nodes come
+        from one flat gather (this runs every step)."""
         L, n = self.values.shape[1], self.values.shape[2]
         d = q - self.centre
         reach = np.maximum(np.abs(d[:, 0]), np.abs(d[:, 1])) * (1.0 / self.inner)

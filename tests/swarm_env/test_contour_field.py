@@ -45,10 +45,8 @@ def combined(q, points, weights, vertices, params, attraction, repulsion, resolu
     exact += forces.shape_repulsion(q[None], points, weights, inside[None], params, repulsion)[0]
     ta = contour_field.tabulated(points, weights, vertices, params, "attraction", attraction, resolution)
     tr = contour_field.tabulated(points, weights, vertices, params, "repulsion", repulsion, resolution)
-    fa, oka = contour_field.interpolate(ta, q)
-    fr, okr = contour_field.interpolate(tr, q)
-    ok = np.where(inside, okr, oka)
-    approx = np.where(ok[:, None], np.where(inside[:, None], fr, fa), exact)
+    f, ok = contour_field.ContourTables.of(ta, tr).lookup(q, inside)
+    approx = np.where(ok[:, None], f, exact)
     return approx, exact, ok
 
 
@@ -75,11 +73,14 @@ def test_a_point_in_the_band_or_beyond_the_grids_gets_the_exact_sum():
     sc = make_scenario("convergence", shape="square", radius=30.0)
     w = World(sc.world_config())
     points, weights, vertices = w.shape_points[0], w.shape_weights[0], w.shape_vertices[0, :4]
-    table = contour_field.tabulated(points, weights, vertices, sc.params, "attraction", "modified", RESOLUTION)
+    ta, tr = (
+        contour_field.tabulated(points, weights, vertices, sc.params, kind, variant, RESOLUTION)
+        for kind, variant in (("attraction", "modified"), ("repulsion", "paper"))
+    )
     on_edge = 0.5 * (vertices[0] + vertices[1])
     outward = on_edge / np.linalg.norm(on_edge)
-    q = np.stack([on_edge + 0.5 * table.band * outward, on_edge + 1e4 * outward, on_edge + 40 * outward])
-    _, ok = contour_field.interpolate(table, q)
+    q = np.stack([on_edge + 0.5 * ta.band * outward, on_edge + 1e4 * outward, on_edge + 40 * outward])
+    _, ok = contour_field.ContourTables.of(ta, tr).lookup(q, np.zeros(3, dtype=bool))
     assert ok.tolist() == [False, False, True]
 
 
