@@ -21,9 +21,10 @@ on the last step every robot's info holds the episode's ``"metrics"`` (``swarm_e
 and ``"target"``, which ``agents.rllib.callbacks`` reports in RLlib's results.
 
 The default adapter is "pettingzoo" -- RLlib as it is, on our PettingZoo env -- because
-``benchmarks/rllib_throughput.py`` measures no material difference in sampling throughput: the
-cost per step is RLlib's per-agent episode and connector bookkeeping, which both adapters pay
-alike, not the env (see the README section "Distributed training on Ray RLlib").
+``benchmarks/rllib_throughput.py`` found "core" no faster (x0.77-0.88 of it in three runs, also
+per CPU-second): both hand RLlib one dict entry per robot per step, and the cost per step is
+RLlib's per-agent episode and connector bookkeeping (about 140 us of CPU per robot-step against
+the env's 43 us), not the env (docs/rllib/README.md).
 """
 
 from __future__ import annotations
