@@ -66,8 +66,19 @@ class RLlibPolicy:
     @classmethod
     def from_checkpoint(cls, path: str | Path, env_kwargs: dict | None = None, scenario: str | None = None):
         """Load the shared policy of an Algorithm checkpoint (or an RLModule checkpoint)."""
+        import logging
+
         rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
-        module = rl_module.RLModule.from_checkpoint(str(module_path(path).resolve()))
+        # RLlib warns here of its own deprecated RLModuleConfig, which it builds internally
+        logs = [logging.getLogger(name) for name in ("ray.rllib", "ray._common.deprecation")]
+        levels = [log.level for log in logs]
+        for log in logs:
+            log.setLevel(logging.ERROR)
+        try:
+            module = rl_module.RLModule.from_checkpoint(str(module_path(path).resolve()))
+        finally:
+            for log, level in zip(logs, levels, strict=True):
+                log.setLevel(level)
         return cls(module, env_kwargs=env_kwargs, scenario=scenario)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):

@@ -146,6 +146,10 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
     assert "inside_fraction" in printed.out and "rllib_1200_steps" in printed.err
     (result,) = out.glob("*.json")
     assert json.loads(result.read_text())  # the harness's table, as for SB3 and scripted policies
+    pytest.importorskip("imageio")
+    gif = tmp_path / "run.gif"
+    assert cli_main(["render", "--policy", str(run), "--out", str(gif), "--every", "20", "--no-progress"]) == 0
+    assert gif.stat().st_size > 0
 
 
 def test_train_backend_errors(tmp_path, capsys):
