@@ -9,7 +9,8 @@ order is written out once, in ``SwarmCore.step``:
    scale, u_controller the paper's controller at the current state);
 3. ``World.step(u)`` (actuator and speed limits, target motion, transitions, contour);
 4. joint quantities, once: inside flags, nearest contour points and signed distances,
-   pairwise distances, obstacle contacts, the controller force at the new state;
+   pairwise distances (dense, or the cell list's pairs above ``neighbours.DENSE_MAX_ROBOTS``),
+   obstacle contacts, the controller force at the new state;
 5. observations, rewards, termination (convergence) and truncation (horizon), metrics.
 
 ``SwarmCore.reset`` draws each world's target (with ``shape_choices`` / ``radius_range``: a
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm_env import geometry, terms
+from swarm_env import geometry, neighbours, terms
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
@@ -154,9 +155,17 @@ class SwarmCore:
     Joint quantities of the current state, computed once per step by ``_compute_joint`` and
     read (never written) by observations, rewards, termination and metrics:
     ``nearest_contour`` (E, N, 2), ``signed_distance`` (E, N), ``pair_distances`` (E, N, N)
-    (inf on the diagonal), ``collision_pairs`` (E, N, N) bool, ``obstacle_contact`` (E, N)
+    (inf on the diagonal), ``collision_pairs`` (E, N, N) bool, ``collision_counts`` (E, N)
+    int (robots closer than the collision distance to each), ``obstacle_contact`` (E, N)
     bool, ``controller_force`` (E, N, 2) N (before the actuator limit) and
     ``controller_action`` (E, N, 2) (after it, over m a_max).
+
+    Above ``neighbours.DENSE_MAX_ROBOTS`` robots (``dense_pairs`` False) the pair quantities
+    come from the cell list instead, without any (E, N, N) array: ``pairs`` (a
+    ``neighbours.PairSummary``: collisions, minimum separation, the k nearest within the
+    sensing radius) and ``collision_counts``; ``pair_distances`` and ``collision_pairs`` are
+    then built only when read (O(N^2) memory: for user terms at moderate N, not for 10,000
+    robots). Observations, rewards and metrics are the same numbers either way.
     """
 
     def __init__(self, config: EnvConfig, num_worlds: int = 1) -> None:
@@ -166,8 +175,11 @@ class SwarmCore:
         num_worlds = check_int("num_worlds", num_worlds)
         wc = sc.world_config()
         window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
+        self.dense_pairs = not neighbours.uses_cells(sc.num_robots)
         check_memory(
-            estimate_bytes(num_worlds, sc.num_robots, wc.num_contour_points, metric_window=window),
+            estimate_bytes(
+                num_worlds, sc.num_robots, wc.num_contour_points, metric_window=window, dense_pairs=self.dense_pairs
+            ),
             context=f"num_worlds={num_worlds}, num_robots={sc.num_robots}, "
             f"num_contour_points={wc.num_contour_points}, dt={sc.dt:g}",
         )
@@ -189,7 +201,7 @@ class SwarmCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
-        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
+        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt, dense=self.dense_pairs)
         self._last_schedule_time = float(self.world.shape_times[-1])
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
@@ -198,7 +210,10 @@ class SwarmCore:
                 self.world.positions,
                 scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]),
             )
-        self._compute_joint()
+        if self.dense_pairs:
+            self._compute_joint()
+        # else: first at reset / set_state (before it every robot sits at the origin, and N
+        # coincident robots are N^2 / 2 pairs for the cell list); read earlier, it is computed then
 
     # ---------------------------------------------------------------- episode control
     def reset(self, worlds: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
@@ -273,13 +288,24 @@ class SwarmCore:
         self._compute_joint()
         self._check_finite()
         self.metrics.reset(idx)
-        self.metrics.observe_start(
-            idx,
-            self.world.inside[idx],
-            self.pair_distances[idx],
-            self.collision_distance,
-            self.obstacle_contact[idx],
-        )
+        if self.dense_pairs:
+            self.metrics.observe_start(
+                idx,
+                self.world.inside[idx],
+                self.pair_distances[idx],
+                self.collision_distance,
+                self.obstacle_contact[idx],
+            )
+        else:
+            self.metrics.observe_start(
+                idx,
+                self.world.inside[idx],
+                None,
+                self.collision_distance,
+                self.obstacle_contact[idx],
+                pairs=self.pairs,
+                positions=self.world.positions,
+            )
         return self.observations()
 
     def _initial_vertices(self, shape: int = 0, scale: float = 1.0) -> np.ndarray:
@@ -355,7 +381,7 @@ class SwarmCore:
             outside_distance_before=outside_before,
             outside_distance_after=np.maximum(self.signed_distance, 0.0),
             inside=self.world.inside,
-            collisions_per_robot=self.collision_pairs.sum(axis=-1),
+            collisions_per_robot=self.collision_counts,
             obstacle_contact=self.obstacle_contact,
             applied_force=u_applied,
             max_force=self.max_force,
@@ -364,17 +390,20 @@ class SwarmCore:
         )
         terminated = self._converged()
         truncated = (self.steps >= self.max_cycles) & ~terminated
+        dense = self.dense_pairs
         self.metrics.update(
             time=self.world.time,
             inside=self.world.inside,
-            pair_distances=self.pair_distances,
+            pair_distances=self.pair_distances if dense else None,
             collision_distance=self.collision_distance,
             obstacle_contact=self.obstacle_contact,
             displacement=self.world.positions - before_pos,
             applied_force=u_applied,
             max_force=self.max_force,
             converged=terminated,
-            collision_pairs=self.collision_pairs,
+            collision_pairs=self.collision_pairs if dense else None,
+            pairs=None if dense else self.pairs,
+            positions=None if dense else self.world.positions,
         )
         for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
             reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self)
@@ -434,17 +463,47 @@ class SwarmCore:
 
     def _joint(self, w: World) -> dict[str, np.ndarray]:
         nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
-        d = geometry.pairwise_distances(w.positions)  # (E, N, N), inf on the diagonal
         force = potential_field_force(w, self.scenario.params, self.variants)
-        return {
+        out = {
             "nearest_contour": nearest,
             "signed_distance": np.where(w.inside, -dist, dist),
-            "pair_distances": d,
-            "collision_pairs": d < self.collision_distance,
-            "obstacle_contact": w.obstacle_contact(),
-            "controller_force": force,
-            "controller_action": limit_norm(force, self.max_force) / self.max_force,
         }
+        if self.dense_pairs:
+            d = geometry.pairwise_distances(w.positions)  # (E, N, N), inf on the diagonal
+            close = d < self.collision_distance
+            out.update(pair_distances=d, collision_pairs=close, collision_counts=close.sum(axis=-1))
+        else:  # the cell list: no (E, N, N) array
+            pairs = neighbours.PairSummary(
+                w.positions, self.collision_distance, self.config.sensing_radius, self.layout.num_neighbours
+            )
+            out.update(pairs=pairs, collision_counts=pairs.collision_counts)
+        out.update(
+            obstacle_contact=w.obstacle_contact(),
+            controller_force=force,
+            controller_action=limit_norm(force, self.max_force) / self.max_force,
+        )
+        return out
+
+    _JOINT = (
+        "nearest_contour",
+        "signed_distance",
+        "pairs",
+        "collision_counts",
+        "obstacle_contact",
+        "controller_force",
+        "controller_action",
+    )
+
+    def __getattr__(self, name: str):
+        if not self.__dict__.get("dense_pairs", True):
+            # above the dense switch the (E, N, N) pair arrays are built only when read
+            if name in ("pair_distances", "collision_pairs"):
+                d = geometry.pairwise_distances(self.world.positions)
+                return d if name == "pair_distances" else d < self.collision_distance
+            if name in self._JOINT and "world" in self.__dict__:  # read before the first reset
+                self._compute_joint()
+                return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def observations(self) -> np.ndarray:
         """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``), then
@@ -458,13 +517,16 @@ class SwarmCore:
             inside=w.inside,
             origin=w.origin,
             target_velocity=w.target_velocity,
-            pair_distances=self.pair_distances,
+            pair_distances=self.pair_distances if self.dense_pairs else None,
             obstacle_points=w.obstacle_points,
             controller_action=self.controller_action,
             layout=self.layout,
             sensing_radius=self.config.sensing_radius,
             distance_scale=self.distance_scale,
             v_max=self.scenario.robot.v_max,
+            nearest=None
+            if self.dense_pairs or not self.layout.num_neighbours
+            else (self.pairs.neighbour_index, self.pairs.neighbour_valid),
         )
         if not self._extra_observations:
             return obs

@@ -13,7 +13,8 @@ inside; the others get exactly zero.
 |-----------------------|-------------------|-------------------------------------------|
 | shape_attraction      | 8, 45             | "basic" (8), "modified" (45)              |
 | shape_repulsion       | 9                 | "paper" (9), "field" (ours, see below)    |
-| member_repulsion      | 10, 38            | diameter = 0 (10), d_t > 0 (38)           |
+| member_repulsion      | 10, 38            | diameter = 0 (10), d_t > 0 (38); dense or |
+|                       |                   | cell list truncated at r_c (neighbours)   |
 | obstacle_repulsion    | 39, 40, 41        | "basic" (40), "escape" (41)               |
 | limit_norm            | 42-44             |                                           |
 
@@ -33,6 +34,7 @@ from typing import Literal
 
 import numpy as np
 
+from swarm_env import neighbours
 from swarm_env.validation import check_number
 
 __all__ = [
@@ -42,6 +44,7 @@ __all__ = [
     "member_repulsion",
     "obstacle_repulsion",
     "limit_norm",
+    "MEMBER_METHODS",
     "ATTRACTION_VARIANTS",
     "REPULSION_VARIANTS",
     "OBSTACLE_VARIANTS",
@@ -381,7 +384,17 @@ def shape_repulsion(
     return -_contour_sum(p, z, w, inside, _repulsion_magnitude(params, variant, w))
 
 
-def member_repulsion(positions: np.ndarray, params: ForceParams, diameter: float = 0.0) -> np.ndarray:
+MEMBER_METHODS = ("auto", "dense", "cells")
+
+
+def member_repulsion(
+    positions: np.ndarray,
+    params: ForceParams,
+    diameter: float = 0.0,
+    *,
+    method: Literal["auto", "dense", "cells"] = "auto",
+    tolerance: float | None = None,
+) -> np.ndarray:
     """Inter-member repulsion within each world.
 
     eq. 10 (diameter = 0):  F_m = k_m SUM_{j != i} unit(p_i - p_j) e^(-beta_m ||p_i - p_j||)
@@ -389,10 +402,18 @@ def member_repulsion(positions: np.ndarray, params: ForceParams, diameter: float
 
     Robots of different worlds never interact; coincident robots contribute zero.
 
+    "dense" sums over all j with (E, N, N) temporaries (the reference). "cells" sums over the
+    j within r_c = d_t + ln(1 / tolerance) / beta_m through ``swarm_env.neighbours``' cell
+    list, O(N) time and memory: every dropped term is below tolerance k_m (default
+    ``neighbours.MEMBER_TOLERANCE`` = 1e-6; r_c = 276 m at beta_m = 0.05). "auto" is dense
+    up to ``neighbours.DENSE_MAX_ROBOTS`` robots per world, cells above.
+
     Args:
         positions: (E, N, 2).
         params: uses k_m and beta_m.
         diameter: operational diameter d_t = tau_t l_m >= 0 (m).
+        method: "auto", "dense" or "cells".
+        tolerance: the cells' truncation, in (0, 1) (only with "cells" or "auto").
 
     Returns:
         (E, N, 2).
@@ -402,7 +423,14 @@ def member_repulsion(positions: np.ndarray, params: ForceParams, diameter: float
         raise ValueError(f"positions must have shape (E, N, 2), got {p.shape}")
     if not np.isfinite(diameter) or diameter < 0:
         raise ValueError(f"diameter d_t must be a finite number >= 0, got {diameter!r}")
+    if method not in MEMBER_METHODS:
+        raise ValueError(f"unknown member_repulsion method {method!r}; choose one of {list(MEMBER_METHODS)}")
     E, N, _ = p.shape
+    if method == "cells" or (method == "auto" and neighbours.uses_cells(N)):
+        tol = neighbours.MEMBER_TOLERANCE if tolerance is None else float(tolerance)
+        return neighbours.member_repulsion_cells(p, params.k_m, params.beta_m, diameter, tol)
+    if tolerance is not None and method == "dense":
+        raise ValueError(f"tolerance={tolerance!r} applies to the cell list only; the dense sum is exact")
     k_m, beta_m = params.k_m, params.beta_m
     px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])  # (E, N)
     out = np.empty((E, N, 2))

@@ -17,11 +17,18 @@
 | mean_path_length        | mean over robots of the distance travelled (m)                              |
 | control_effort          | mean over robots and steps of ||u_i|| / (m a_max), in [0, 1]                |
 | time                    | episode time (s)                                                            |
+
+Pairs come as the dense (E, N, N) distances (``pair_distances``, small N) or, with
+``dense=False``, as the cell list's ``neighbours.PairSummary`` (large N: collisions as sorted
+pair keys, the minimum separation per world, uniformity from the positions through
+``neighbours.nearest_distances``); both give the same numbers.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from swarm_env.neighbours import PairSummary, nearest_distances
 
 __all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS"]
 
@@ -57,17 +64,30 @@ METRIC_UNITS = {
 
 
 class MetricsTracker:
-    """Running episode metrics for E worlds of N robots."""
+    """Running episode metrics for E worlds of N robots.
+
+    ``dense`` (default) takes the pair distances (E, N, N); ``dense=False`` takes a
+    ``neighbours.PairSummary`` and the positions instead, and holds no (E, N, N) array.
+    """
 
     def __init__(
-        self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05
+        self,
+        num_worlds: int,
+        num_robots: int,
+        horizon: float,
+        tail_seconds: float = 50.0,
+        dt: float = 0.05,
+        *,
+        dense: bool = True,
     ):
         self.E, self.N = num_worlds, num_robots
         self.horizon, self.tail_seconds = horizon, tail_seconds
+        self.dense = bool(dense)
         # the last tail_seconds of inside fractions, so that an episode ended early by
         # convergence still reports its own last 50 s
         self._window = int(np.ceil(tail_seconds / dt)) + 2
-        self._upper = np.triu(np.ones((num_robots, num_robots), dtype=bool), k=1)  # pairs i < j
+        if self.dense:
+            self._upper = np.triu(np.ones((num_robots, num_robots), dtype=bool), k=1)  # pairs i < j
         self.reset(np.arange(num_worlds))
 
     def reset(self, worlds: np.ndarray) -> None:
@@ -83,15 +103,22 @@ class MetricsTracker:
             self._contacts = np.zeros(E, dtype=np.int64)
             self._path = np.zeros((E, N))
             self._effort = np.zeros(E)
-            self._prev_pairs = np.zeros((E, N, N), dtype=bool)
+            if self.dense:
+                self._prev_pairs = np.zeros((E, N, N), dtype=bool)
+                self._pairs = np.full((E, N, N), np.inf)
+            else:  # colliding pairs as sorted keys (e N + i) N + j, i < j; positions for uniformity
+                self._prev_keys = np.zeros(0, dtype=np.int64)
+                self._positions = np.zeros((E, N, 2))
             self._prev_contact = np.zeros((E, N), dtype=bool)
             self._inside_now = np.zeros(E)
             self._inside = np.zeros((E, N), dtype=bool)
-            self._pairs = np.full((E, N, N), np.inf)
             self._converged = np.zeros(E, dtype=bool)
             self._time = np.zeros(E)
         w = np.asarray(worlds)
         self._own_held()
+        pair_state = (
+            ((self._prev_pairs, False), (self._pairs, np.inf)) if self.dense else ((self._positions, 0.0),)
+        )
         for arr, value in (
             (self._steps, 0),
             (self._ring_frac, 0.0),
@@ -102,38 +129,63 @@ class MetricsTracker:
             (self._contacts, 0),
             (self._path, 0.0),
             (self._effort, 0.0),
-            (self._prev_pairs, False),
+            *pair_state,
             (self._prev_contact, False),
             (self._inside_now, 0.0),
             (self._inside, False),
-            (self._pairs, np.inf),
             (self._converged, False),
             (self._time, 0.0),
         ):
             arr[w] = value
+        if not self.dense:
+            self._prev_keys = self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)]
 
     def _own_held(self) -> None:
         """Copy the arrays ``update`` keeps by reference before writing into them in place."""
-        for name in ("_prev_pairs", "_prev_contact", "_inside", "_pairs"):
+        held = ("_prev_pairs", "_pairs") if self.dense else ("_positions",)
+        for name in (*held, "_prev_contact", "_inside"):
             setattr(self, name, getattr(self, name).copy())
+
+    def _check_pairs(self, pair_distances, pairs, positions) -> None:
+        if self.dense:
+            if pair_distances is None:
+                raise ValueError("a dense MetricsTracker needs pair_distances (E, N, N)")
+        elif not isinstance(pairs, PairSummary) or positions is None:
+            raise ValueError("a MetricsTracker with dense=False needs pairs (a PairSummary) and positions")
 
     def observe_start(
         self,
         worlds: np.ndarray,
         inside: np.ndarray,
-        pair_distances: np.ndarray,
+        pair_distances: np.ndarray | None,
         collision_distance: float,
         obstacle_contact: np.ndarray,
+        *,
+        pairs: PairSummary | None = None,
+        positions: np.ndarray | None = None,
     ) -> None:
-        """Record the state right after reset (contacts present at t = 0 are not onsets)."""
+        """Record the state right after reset (contacts present at t = 0 are not onsets).
+
+        ``inside``, ``pair_distances`` and ``obstacle_contact`` are those of the given worlds;
+        with ``dense=False`` pass ``pair_distances=None`` and the ``pairs`` summary and
+        ``positions`` (E, N, 2) of *all* worlds instead.
+        """
         w = np.asarray(worlds)
+        self._check_pairs(pair_distances, pairs, positions)
         self._own_held()
         self._inside_now[w] = inside.mean(axis=-1)
-        self._min_sep[w] = pair_distances.min(axis=(-1, -2)) if self.N > 1 else np.inf
-        self._prev_pairs[w] = pair_distances < collision_distance
+        if self.dense:
+            self._min_sep[w] = pair_distances.min(axis=(-1, -2)) if self.N > 1 else np.inf
+            self._prev_pairs[w] = pair_distances < collision_distance
+            self._pairs[w] = pair_distances
+        else:
+            self._min_sep[w] = pairs.min_separation[w]
+            keys = pairs.collision_keys
+            mine = np.isin(keys // (self.N * self.N), w)
+            self._prev_keys = np.union1d(self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)], keys[mine])
+            self._positions[w] = positions[w]
         self._prev_contact[w] = obstacle_contact
         self._inside[w] = inside
-        self._pairs[w] = pair_distances
 
     def update(
         self,
@@ -148,15 +200,20 @@ class MetricsTracker:
         max_force: float,
         converged: np.ndarray,
         collision_pairs: np.ndarray | None = None,
+        pairs: PairSummary | None = None,
+        positions: np.ndarray | None = None,
     ) -> None:
         """Accumulate one step for all worlds. Shapes: time (E,), inside (E, N),
         pair_distances (E, N, N), obstacle_contact (E, N), displacement and applied_force (E, N, 2),
         converged (E,); ``collision_pairs`` (E, N, N) = pair_distances < collision_distance if
-        the caller has it already.
+        the caller has it already. With ``dense=False``: ``pair_distances=None``, and ``pairs``
+        (the step's ``PairSummary``) and ``positions`` (E, N, 2).
 
-        The tracker keeps references to ``inside``, ``pair_distances`` and ``obstacle_contact``
-        (for the next step's onsets and for ``summary``): pass fresh arrays, do not mutate them.
+        The tracker keeps references to ``inside``, ``pair_distances`` (or ``positions``) and
+        ``obstacle_contact`` (for the next step's onsets and for ``summary``): pass fresh
+        arrays, do not mutate them.
         """
+        self._check_pairs(pair_distances, pairs, positions)
         frac = np.count_nonzero(inside, axis=-1) / self.N
         self._steps += 1
         self._time = time.copy()
@@ -169,14 +226,24 @@ class MetricsTracker:
         if all_in.any():
             first = np.isnan(self._all_inside_time) & all_in
             self._all_inside_time[first] = time[first]
-        if self.N > 1:
-            np.minimum(self._min_sep, pair_distances.min(axis=(-1, -2)), out=self._min_sep)
-        pairs = pair_distances < collision_distance if collision_pairs is None else collision_pairs
-        onsets = pairs & ~self._prev_pairs
-        if onsets.any():
-            onsets &= self._upper
-            self._collisions += onsets.sum(axis=(-1, -2))
-        self._prev_pairs = pairs
+        if not self.dense:
+            np.minimum(self._min_sep, pairs.min_separation, out=self._min_sep)
+            keys = pairs.collision_keys
+            new = keys[~np.isin(keys, self._prev_keys, assume_unique=True)]
+            if len(new):
+                self._collisions += np.bincount(new // (self.N * self.N), minlength=self.E)
+            self._prev_keys = keys
+            self._positions = positions
+        else:
+            if self.N > 1:
+                np.minimum(self._min_sep, pair_distances.min(axis=(-1, -2)), out=self._min_sep)
+            close = pair_distances < collision_distance if collision_pairs is None else collision_pairs
+            onsets = close & ~self._prev_pairs
+            if onsets.any():
+                onsets &= self._upper
+                self._collisions += onsets.sum(axis=(-1, -2))
+            self._prev_pairs = close
+            self._pairs = pair_distances
         if obstacle_contact.any():
             self._contacts += np.count_nonzero(obstacle_contact & ~self._prev_contact, axis=-1)
         self._prev_contact = obstacle_contact
@@ -186,7 +253,6 @@ class MetricsTracker:
         self._effort += np.sqrt(sq[..., 0] + sq[..., 1]).sum(axis=-1) / (self.N * max_force)
         # uniformity depends on the current state only: keep it, compute it in ``summary``
         self._inside = inside
-        self._pairs = pair_distances
         self._converged |= converged
 
     def summary(self, world: int = 0) -> dict[str, float | int | bool | None]:
@@ -196,7 +262,11 @@ class MetricsTracker:
         in_tail = self._ring_time[e] > self._time[e] - self.tail_seconds + 1e-9
         tail = self._ring_frac[e][in_tail].mean() if in_tail.any() else float(self._inside_now[e])
         t_all = self._all_inside_time[e]
-        uni = _uniformity(self._inside[e : e + 1], self._pairs[e : e + 1])[0]
+        inside = self._inside[e : e + 1]
+        if self.dense:
+            uni = _uniformity(inside, self._pairs[e : e + 1])[0]
+        else:
+            uni = _variation(inside, nearest_distances(self._positions[e : e + 1], inside))[0]
         sep = self._min_sep[e]
         return {
             "inside_fraction": float(self._inside_now[e]),
@@ -217,7 +287,12 @@ def _uniformity(inside: np.ndarray, pair_distances: np.ndarray) -> np.ndarray:
     """CV of nearest-neighbour distances among the robots inside, per world (E,); NaN if < 2."""
     both = inside[:, :, None] & inside[:, None, :]
     d = np.where(both, pair_distances, np.inf)
-    nn = d.min(axis=-1)  # (E, N), inf for robots outside or alone
+    return _variation(inside, d.min(axis=-1))
+
+
+def _variation(inside: np.ndarray, nn: np.ndarray) -> np.ndarray:
+    """CV of the nearest-neighbour distances ``nn`` (E, N) (inf for robots outside or alone)
+    of the robots inside, per world (E,); NaN if fewer than two."""
     valid = inside & np.isfinite(nn)
     count = valid.sum(axis=-1)
     nn0 = np.where(valid, nn, 0.0)

@@ -13,8 +13,9 @@ the direction and is nearly linear for ||v|| << D.
 | inside             | 1    | n(l, p_i): 1 inside the target, else 0                    | flag                             |
 | to_centre          | 2    | vector from p_i to the target frame origin o'             | m, squash(., D)                  |
 | target_velocity    | 2    | velocity of the target frame                              | m/s, squash(., v_max)            |
-| neighbours         | 5k   | k nearest robots within R_obs, nearest first: relative    | m, / R_obs; m/s, / (2 v_max);    |
-|                    |      | position (2), relative velocity (2), valid mask (1)       | zero-padded when fewer           |
+| neighbours         | 5k   | k nearest robots within R_obs, nearest first (a tie: the  | m, / R_obs; m/s, / (2 v_max);    |
+|                    |      | lower index first): relative position (2), relative       | zero-padded when fewer           |
+|                    |      | velocity (2), valid mask (1)                              |                                  |
 | obstacles          | 3m   | m nearest obstacle/wall samples within R_obs: relative    | m, / R_obs; zero-padded          |
 |                    |      | position (2), valid mask (1)                              |                                  |
 | controller         | 2    | the paper's controller force F_a + F_r + F_m + F_o for    | N, limited to m a_max, / m a_max |
@@ -114,7 +115,9 @@ def _take_last(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return a.reshape(-1).take(flat).reshape(idx.shape)
 
 
-def _nearest_k(dist: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def _nearest_k(
+    dist: np.ndarray, k: int, radius: float, ties_by_index: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Indices (..., k) of the k smallest values along the last axis, nearest first, and the
     mask of those <= ``radius`` (pass squared distances with a squared radius if you like).
 
@@ -122,6 +125,12 @@ def _nearest_k(dist: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.
     (``argpartition``), then only the k candidates are sorted. Both are deterministic: the same
     row gives the same indices whatever batch it sits in. Rows shorter than k are zero-padded
     with invalid entries.
+
+    With ``ties_by_index`` equal values within the radius are ordered by the lower index (and
+    a k-th place shared by several goes to the lowest indices), as the cell list's
+    ``neighbours.nearest_k`` orders them; numpy's own sorts leave ties in an order that depends
+    on the CPU's SIMD kernels. Rows without such a tie (almost all, with real-valued
+    positions) are not re-sorted, so their result is bit for bit the plain one.
     """
     n = dist.shape[-1]
     kk = min(k, n)
@@ -138,6 +147,16 @@ def _nearest_k(dist: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.
         idx = np.argsort(dist, axis=-1)[..., :kk]
         d = _take_last(dist, idx)
     valid = d <= radius
+    if ties_by_index:
+        tie = ((d[..., 1:] == d[..., :-1]) & valid[..., 1:]).any(axis=-1)
+        if kk < n:  # the k-th value shared with an entry left out
+            tie |= valid[..., kk - 1] & (np.count_nonzero(dist <= d[..., kk - 1 : kk], axis=-1) > kk)
+        if tie.any():
+            rows = dist[tie]
+            fixed = np.argsort(rows, axis=-1, kind="stable")[..., :kk]
+            idx[tie] = fixed
+            d[tie] = np.take_along_axis(rows, fixed, axis=-1)
+            valid = d <= radius
     if kk < k:  # pad with index 0, marked invalid
         out_idx = np.zeros(dist.shape[:-1] + (k,), dtype=idx.dtype)
         out_valid = np.zeros(dist.shape[:-1] + (k,), dtype=bool)
@@ -147,11 +166,17 @@ def _nearest_k(dist: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.
     return idx, valid
 
 
-def _neighbour_block(positions, velocities, pair_distances, k: int, sensing_radius: float, v_max: float):
+def _neighbour_block(
+    positions, velocities, pair_distances, k: int, sensing_radius: float, v_max: float, nearest=None
+):
     """(E, N, 5 k): the k nearest robots within the sensing radius, relative position / R_obs,
-    relative velocity / (2 v_max) and a mask, zero-padded."""
+    relative velocity / (2 v_max) and a mask, zero-padded. ``nearest`` = (index, valid), each
+    (E, N, k), from the cell list replaces the dense ``pair_distances``."""
     E, N, _ = positions.shape
-    idx, valid = _nearest_k(pair_distances, k, sensing_radius)  # (E, N, k)
+    if nearest is None:
+        idx, valid = _nearest_k(pair_distances, k, sensing_radius, ties_by_index=True)  # (E, N, k)
+    else:
+        idx, valid = nearest
     state = np.concatenate([positions, velocities], axis=-1)  # (E, N, 4)
     flat = idx + (np.arange(E) * N)[:, None, None]  # robot j of world e is row e N + j
     rel = state.reshape(E * N, 4).take(flat, axis=0) - state[:, :, None, :]  # (E, N, k, 4)
@@ -188,13 +213,14 @@ def observe(
     inside: np.ndarray,
     origin: np.ndarray,
     target_velocity: np.ndarray,
-    pair_distances: np.ndarray,
+    pair_distances: np.ndarray | None,
     obstacle_points: np.ndarray,
     controller_action: np.ndarray,
     layout: ObservationLayout,
     sensing_radius: float,
     distance_scale: float | np.ndarray,
     v_max: float,
+    nearest: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Observations (E, N, layout.size) float32 for every robot of every world.
 
@@ -204,13 +230,17 @@ def observe(
         signed_distance: (E, N), negative inside.
         inside: (E, N) bool.
         origin, target_velocity: (E, 2) the target frame.
-        pair_distances: (E, N, N), inf on the diagonal.
+        pair_distances: (E, N, N), inf on the diagonal (the dense path), or None with
+            ``nearest``.
         obstacle_points: (P, 2) obstacle and wall samples (P may be 0).
         controller_action: (E, N, 2) the paper's controller force after the actuator limit,
             over m a_max (``SwarmCore.controller_actions``).
         layout: the slices to fill.
         sensing_radius: R_obs (m); distance_scale: D (m), one number or one per world (E,);
             v_max (m/s).
+        nearest: (index, valid), each (E, N, k): the k nearest robots within R_obs from the
+            cell list (``neighbours.PairSummary``), in place of ``pair_distances``; equal to
+            what the dense path finds (same robots, same order, ties by the lower index).
 
     Every value is computed in float64 and rounded once to float32 on assignment.
     """
@@ -242,7 +272,7 @@ def observe(
 
     if layout.num_neighbours:
         obs[..., L.neighbours] = _neighbour_block(
-            positions, velocities, pair_distances, layout.num_neighbours, sensing_radius, v_max
+            positions, velocities, pair_distances, layout.num_neighbours, sensing_radius, v_max, nearest
         )
     if layout.num_obstacle_points and len(obstacle_points):
         obs[..., L.obstacles] = _obstacle_block(

@@ -25,6 +25,10 @@ None (the default) is the fixed target of before.
 | moving            | Fig. 9a    | 10     | square R = 80, 0.5 m/s, turning 0.02 rad/s      |
 | channel           | Fig. 9b-d  | 15     | square R = 30 through a 30 m channel            |
 | channel_triangle  | Fig. 9b-d  | 15     | triangle R = 30 through the same channel        |
+| swarm             | (large N)  | 1,000  | square, R = 6 m sqrt(N / 2) (134 m at 1,000),   |
+|                   |            |        | from a box of side 6 m sqrt(N) below; beta_m =  |
+|                   |            |        | 0.5, k_m = 80.3, "field" repulsion, K = 1024    |
+|                   |            |        | (``swarm_env.swarm_scenario`` says why)         |
 """
 
 from __future__ import annotations
@@ -539,3 +543,4 @@ register(
 
 # FormationBench's task scenarios (bench_chatter, bench_trap, ...), registered with the paper's
 from swarm_env import bench_scenarios as _bench_scenarios  # noqa: E402, F401
+from swarm_env import swarm_scenario as _swarm_scenario  # noqa: E402, F401  (the large-N "swarm")

@@ -223,13 +223,16 @@ def estimate_bytes(
     *,
     metric_window: int = 0,
     obstacle_points: int = 0,
+    dense_pairs: bool = True,
 ) -> dict[str, int]:
     """Rough bytes of the per-step arrays, by what drives them: pair arrays (E, N, N) of
-    distances and flags (num_robots), contour samples (E, K, 2) and their blocks
+    distances and flags (num_robots; with ``dense_pairs=False`` the cell list's pairs, a few
+    hundred per robot at most in its blocks), contour samples (E, K, 2) and their blocks
     (num_contour_points), the metrics' tail ring buffer (dt), obstacle samples."""
     E, N, K = int(num_worlds), int(num_robots), int(num_contour_points)
+    pairs = E * N * N * 88 if dense_pairs else E * N * 4096  # ~ten float64 and bool (E, N, N) arrays
     return {
-        "num_robots": E * N * N * 88,  # ~ten float64 and bool (E, N, N) arrays per step
+        "num_robots": pairs,
         "num_contour_points": E * K * 8 * 8,
         "dt": E * int(metric_window) * 16,
         "obstacles": E * N * int(obstacle_points) * 8,

@@ -85,12 +85,12 @@ class ThroughClean:
 
     def start(self, core) -> None:
         self._through = core.world.positions[..., 1] > self.y_exit
-        self._hit = core.collision_pairs.any(axis=-1) | core.obstacle_contact
+        self._hit = (core.collision_counts > 0) | core.obstacle_contact
 
     def step(self, core, active: np.ndarray) -> None:
         a = active[:, None]
         self._through |= a & (core.world.positions[..., 1] > self.y_exit)
-        self._hit |= a & (core.collision_pairs.any(axis=-1) | core.obstacle_contact)
+        self._hit |= a & ((core.collision_counts > 0) | core.obstacle_contact)
 
     def finish(self, core, world: int) -> dict:
         through, hit = self._through[world], self._hit[world]

@@ -17,7 +17,7 @@ class FakeCore:
     def __init__(self, E: int, N: int) -> None:
         self.num_worlds, self.num_robots = E, N
         self.world = SimpleNamespace(time=np.zeros(E), inside=np.zeros((E, N), bool), positions=np.zeros((E, N, 2)))
-        self.collision_pairs = np.zeros((E, N, N), bool)
+        self.collision_counts = np.zeros((E, N), np.int64)
         self.obstacle_contact = np.zeros((E, N), bool)
 
     def advance(self, rec, dt: float, active=None, **arrays) -> None:
@@ -59,10 +59,9 @@ def test_through_clean_needs_both_passing_and_no_collision():
     core, rec = FakeCore(1, 3), ThroughClean(y_exit=10.0)
     rec.start(core)
     pos = np.array([[[0.0, 11.0], [0.0, 12.0], [0.0, 5.0]]])
-    pairs = np.zeros((1, 3, 3), bool)
-    pairs[0, 1, 2] = pairs[0, 2, 1] = True  # robot 1 touches robot 2 once
-    core.advance(rec, 1.0, positions=pos, collision_pairs=pairs)
-    core.advance(rec, 1.0, collision_pairs=np.zeros((1, 3, 3), bool))
+    counts = np.array([[0, 1, 1]])  # robot 1 touches robot 2 once
+    core.advance(rec, 1.0, positions=pos, collision_counts=counts)
+    core.advance(rec, 1.0, collision_counts=np.zeros((1, 3), np.int64))
     out = rec.finish(core, 0)
     assert out["score"] == pytest.approx(1 / 3)  # only robot 0 is through and clean
     assert out["through_fraction"] == pytest.approx(2 / 3) and out["collided_fraction"] == pytest.approx(2 / 3)

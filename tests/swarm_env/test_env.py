@@ -27,6 +27,9 @@ from swarm_env.scenarios import Layout, scenario_names
 SCENARIOS = scenario_names()
 # small episodes so every checker runs through at least one truncation
 FAST = {"max_cycles": 25}
+# the large-N scenario at a size the API checkers run through in a second (its cell-list path at
+# 300 robots is checked in test_swarm.py)
+SIZE = {"swarm": {"num_robots": 60}}
 
 
 def _zero_actions(env):
@@ -40,24 +43,26 @@ def _random_actions(env, rng):
 # ------------------------------------------------------------------ pettingzoo.test, every scenario
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_api(scenario):
-    parallel_api_test(formation_v0.parallel_env(scenario, **FAST), num_cycles=40)
+    parallel_api_test(formation_v0.parallel_env(scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=40)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_aec_api(scenario):
-    api_test(formation_v0.env(scenario, **FAST), num_cycles=40)
+    api_test(formation_v0.env(scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=40)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_seed(scenario):
-    parallel_seed_test(functools.partial(formation_v0.parallel_env, scenario, **FAST), num_cycles=30)
+    parallel_seed_test(
+        functools.partial(formation_v0.parallel_env, scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=30
+    )
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_max_cycles(scenario):
     shim = types.SimpleNamespace(
-        parallel_env=functools.partial(formation_v0.parallel_env, scenario),
-        env=functools.partial(formation_v0.env, scenario),
+        parallel_env=functools.partial(formation_v0.parallel_env, scenario, **SIZE.get(scenario, {})),
+        env=functools.partial(formation_v0.env, scenario, **SIZE.get(scenario, {})),
     )
     max_cycles_test(shim)
 
@@ -67,8 +72,9 @@ def test_state(scenario):
     with warnings.catch_warnings():
         # the state holds positions / D, unbounded by design: the Box is (-inf, inf)
         warnings.filterwarnings("ignore", message=".*state space value is .*infinity")
-        state_test(formation_v0.env(scenario, **FAST), formation_v0.parallel_env(scenario, **FAST))
-    env = formation_v0.parallel_env(scenario, **FAST)
+        size = SIZE.get(scenario, {})
+        state_test(formation_v0.env(scenario, **FAST, **size), formation_v0.parallel_env(scenario, **FAST, **size))
+    env = formation_v0.parallel_env(scenario, **FAST, **SIZE.get(scenario, {}))
     env.reset(seed=0)
     s = env.state()
     assert s.shape == env.state_space.shape == (4 * len(env.possible_agents) + 8,)
@@ -81,7 +87,7 @@ def test_render(scenario, monkeypatch):
     import swarm_env.render  # noqa: F401
 
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # "human" mode opens a window: no display here
-    render_test(functools.partial(formation_v0.env, scenario, **FAST))
+    render_test(functools.partial(formation_v0.env, scenario, **FAST, **SIZE.get(scenario, {})))
 
 
 def test_registered_with_pettingzoo():

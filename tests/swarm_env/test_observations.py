@@ -34,7 +34,9 @@ def _assert_in_space(env, obs_dict):
 
 @pytest.mark.parametrize("scenario", scenario_names())
 def test_observations_stay_in_space_default_robot_count(scenario):
-    env = formation_v0.parallel_env(scenario, max_cycles=250)  # two episodes in 500 steps
+    # 1,000 robots x 500 steps take 30 s: just above the dense switch (the cell-list path), K = 256
+    size = {"num_robots": 270, "num_contour_points": 256} if scenario == "swarm" else {}
+    env = formation_v0.parallel_env(scenario, max_cycles=250, **size)  # two episodes in 500 steps
     for obs in _run_random(env, 500):
         _assert_in_space(env, obs)
 

@@ -19,6 +19,8 @@ def _overrides(scenario: str) -> tuple[dict, int]:
     auto-reset."""
     if scenario.startswith("channel"):
         return {"origin": (0.0, 40.0), "max_cycles": 30}, 34
+    if scenario == "swarm":  # above the dense switch: the cell list's pairs, batched E-independently
+        return {"max_cycles": 6, "num_robots": 300}, 8
     return {"max_cycles": 6}, 8
 
 
@@ -57,7 +59,7 @@ def _single_run(scenario: str, overrides: dict, steps: int, world: int):
 def test_single_and_vector_env_agree_bit_for_bit_at_every_batch_size(scenario):
     overrides, steps = _overrides(scenario)
     single = [_single_run(scenario, overrides, steps, i) for i in range(COMPARED)]
-    for E in (1, 3, 64):
+    for E in (1, 3, 8) if scenario == "swarm" else (1, 3, 64):  # 64 x 300 robots: 10 s
         worlds = list(range(min(E, COMPARED)))
         trace, finals, deformation = _vector_run(E, scenario, overrides, steps, worlds)
         for t, row in enumerate(trace):

@@ -158,7 +158,7 @@ def test_contour_samples_are_capped_so_a_huge_shape_steps_quickly():
 
 def test_oversized_configurations_are_refused_before_allocating():
     with pytest.raises(ValueError, match="GiB per step .* most of it from num_robots"):
-        SwarmVectorEnv(8, "convergence", num_robots=5000, max_cycles=5)
+        SwarmVectorEnv(4096, "convergence", num_robots=256, max_cycles=5)  # dense pairs: 23 GiB
     with pytest.raises(ValueError, match="GiB per step .* most of it from dt"):
         SwarmVectorEnv(64, "convergence", num_robots=4, dt=2e-6, max_cycles=5, mass=30.0)
     with pytest.raises(ValueError, match="num_worlds=.* is out of range"):

@@ -1,0 +1,455 @@
+"""Pair interactions in O(N): a uniform-grid cell list over E batched worlds, in numpy.
+
+The robots' pair interactions -- member repulsion (eqs. 10 and 38), robot-robot collisions,
+the k-nearest-neighbour observation block, the minimum-separation and uniformity metrics --
+all reduce to "every pair closer than r". Above ``DENSE_MAX_ROBOTS`` robots per world they go
+through ``CellList``; at or below it the dense (E, N, N) arrays are cheaper and stay the
+reference (``geometry.pairwise_distances``, ``forces.member_repulsion(method="dense")``).
+
+How the cell list works: each world's robots are binned into square cells of side h (keyed
+by world, cell row and cell column, sorted once with a stable sort, so robots of one cell
+are in index order); a query of radius r visits the cell offsets within ceil(r / h) rings
+whose nearest corner is within r, and for each robot expands the range of robots of the
+offset cell into candidate pairs, keeping those with ||p_i - p_j|| <= r. The Python loop runs
+over cell offsets (at most (2 ceil(r / h) + 1)^2) and over blocks of at most ``MAX_PAIRS``
+candidate pairs (which bound the temporaries); never over robots. Memory is O(N n_r), n_r the
+robots within r of one robot, and no (E, N, N) array is built.
+
+Distances are computed as in ``geometry.pairwise_distances`` (dx = x_i - x_j, dx^2 + dy^2,
+then the square root), so every pair distance is bit for bit the dense one and the cell-list
+neighbour observations equal the dense path's exactly (same k nearest, same order, ties
+broken by the lower robot index in both).
+
+| name                   | what                                                               |
+|------------------------|--------------------------------------------------------------------|
+| DENSE_MAX_ROBOTS       | the switch: N above it takes the cell list (measured, see below)   |
+| MEMBER_TOLERANCE       | eq. 10's truncation: pairs with e^(-beta_m (r - d_t)) < 1e-6 drop |
+| member_cutoff          | r_c = d_t + ln(1 / tolerance) / beta_m                             |
+| CellList               | the structure: ``pairs(radius)`` blocks of (i, j, dx, dy, d)       |
+| member_repulsion_cells | eqs. 10 / 38 summed over the pairs within r_c                      |
+| nearest_k              | the k nearest within a radius, nearest first, (E, N, k) + mask     |
+| nearest_distances      | each robot's exact nearest-neighbour distance among a subset       |
+| PairSummary            | what the env reads per step: collisions, min separation, k nearest |
+
+The switch (``DENSE_MAX_ROBOTS = 256``) is where the cell list's step (its build, the queries
+and the bookkeeping) became cheaper than the dense arrays in ``benchmarks/scale.py``'s
+measurements (README, "Large swarms").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "DENSE_MAX_ROBOTS",
+    "MEMBER_TOLERANCE",
+    "MAX_PAIRS",
+    "member_cutoff",
+    "uses_cells",
+    "CellList",
+    "Pairs",
+    "member_repulsion_cells",
+    "nearest_k",
+    "nearest_distances",
+    "PairSummary",
+]
+
+DENSE_MAX_ROBOTS = 256
+"""Worlds of at most this many robots use the dense (E, N, N) pair arrays; more use the cell list."""
+
+MEMBER_TOLERANCE = 1e-6
+"""Eq. 10 / 38 truncation: a pair farther than r_c, where k_m e^(-beta_m (r - d_t)) < 1e-6 k_m,
+is dropped. The dropped sum over a swarm of density rho is at most
+2 pi rho k_m tol (r_c / beta_m + 1 / beta_m^2) in norm (tested against the dense sum)."""
+
+MAX_PAIRS = 1 << 21
+"""Candidate pairs per block: bounds the cell list's temporaries (about 100 MB at most)."""
+
+
+def uses_cells(num_robots: int) -> bool:
+    """True when a world of ``num_robots`` robots takes the cell list (N > DENSE_MAX_ROBOTS)."""
+    return int(num_robots) > DENSE_MAX_ROBOTS
+
+
+def member_cutoff(beta_m: float, diameter: float = 0.0, tolerance: float = MEMBER_TOLERANCE) -> float:
+    """r_c (m) beyond which one pair's eq. 10 / 38 term is below ``tolerance`` k_m:
+    e^(-beta_m (r_c - d_t)) = tolerance, so r_c = d_t + ln(1 / tolerance) / beta_m.
+
+    With the section 5.1 value beta_m = 0.05 and d_t = 0 that is 276 m.
+    """
+    if not (0.0 < tolerance < 1.0):
+        raise ValueError(f"tolerance must be in (0, 1), got {tolerance!r}")
+    if not (math.isfinite(beta_m) and beta_m > 0):
+        raise ValueError(f"beta_m must be finite and > 0, got {beta_m!r}")
+    return float(diameter) + math.log(1.0 / tolerance) / float(beta_m)
+
+
+@dataclass(frozen=True)
+class Pairs:
+    """One block of pairs as *slots* of the cell list's sorted order (``CellList.sorted[i]`` is
+    the flat robot index e N + n): ``i`` the query robot, ``j`` its partner, dx = x_i - x_j,
+    dy = y_i - y_j and d = ||p_i - p_j||, each (P,). With ``half=False`` the block holds every
+    partner of each of its query robots, in increasing ``i``."""
+
+    i: np.ndarray
+    j: np.ndarray
+    dx: np.ndarray
+    dy: np.ndarray
+    d: np.ndarray
+
+
+class CellList:
+    """E worlds of N robots binned into square cells of side ``cell_size`` (m).
+
+    Args:
+        positions: (E, N, 2) float64.
+        cell_size: h > 0 (m). A query of radius r visits ceil(r / h) rings of cells; h near
+            r / 2 wastes few candidates at few offsets.
+        members: optional (E, N) bool: bin only these robots (the others are in no pair).
+
+    Attributes:
+        sorted: (M,) flat robot index (e N + n) of each slot; robots sorted by world, cell
+            and index. ``slot_of`` (E N,) the inverse (-1 for robots not binned).
+    """
+
+    def __init__(self, positions: np.ndarray, cell_size: float, members: np.ndarray | None = None) -> None:
+        p = np.asarray(positions, dtype=np.float64)
+        if p.ndim != 3 or p.shape[-1] != 2:
+            raise ValueError(f"positions must have shape (E, N, 2), got {p.shape}")
+        if not (math.isfinite(cell_size) and cell_size > 0):
+            raise ValueError(f"cell_size must be finite and > 0, got {cell_size!r}")
+        E, N, _ = p.shape
+        self.E, self.N, self.h = E, N, float(cell_size)
+        x = p[..., 0].reshape(-1)
+        y = p[..., 1].reshape(-1)
+        flat = np.arange(E * N)
+        if members is not None:
+            flat = flat[np.asarray(members, dtype=bool).reshape(-1)]
+        self.slot_of = np.full(E * N, -1, dtype=np.int64)
+        if len(flat) == 0:
+            self.width = self.height = 1
+            self.sorted = flat
+            self.xs = self.ys = np.zeros(0)
+            self.cx = self.cy = self.world_sorted = self.cell_of = np.zeros(0, dtype=np.int64)
+            self.cell_keys = self.cell_start = self.cell_count = np.zeros(0, dtype=np.int64)
+            return
+        world = flat // N
+        xs, ys = x[flat], y[flat]
+        if members is None:
+            lo_x, lo_y = p[..., 0].min(axis=1), p[..., 1].min(axis=1)
+        else:
+            lo_x, lo_y = np.full(E, np.inf), np.full(E, np.inf)
+            np.minimum.at(lo_x, world, xs)
+            np.minimum.at(lo_y, world, ys)
+        cx = np.floor((xs - lo_x[world]) / self.h).astype(np.int64)
+        cy = np.floor((ys - lo_y[world]) / self.h).astype(np.int64)
+        self.width, self.height = int(cx.max()) + 1, int(cy.max()) + 1
+        if E * self.height * self.width >= 2**62:
+            raise ValueError(
+                f"robots spread over {self.width} x {self.height} cells of {self.h:g} m: too many to key; "
+                "use a larger cell size"
+            )
+        key = (world * self.height + cy) * self.width + cx
+        order = np.argsort(key, kind="stable")  # by cell, robots of one cell in index order
+        skey = key[order]
+        self.sorted = flat[order]
+        self.slot_of[self.sorted] = np.arange(len(flat))
+        self.xs, self.ys = xs[order], ys[order]
+        self.cx, self.cy = cx[order], cy[order]
+        self.world_sorted = world[order]
+        starts = np.flatnonzero(np.r_[True, skey[1:] != skey[:-1]])
+        self.cell_keys = skey[starts]
+        self.cell_start = starts
+        self.cell_count = np.diff(np.r_[starts, len(skey)])
+        self.cell_of = np.repeat(np.arange(len(starts)), self.cell_count)  # slot -> cell
+
+    def _table(self) -> np.ndarray | None:
+        """Cell key -> cell number (-1 empty) as a flat array when the grid is small enough
+        (a gather instead of a binary search per lookup), else None."""
+        cells = self.E * self.height * self.width
+        if cells > max(16 * len(self.sorted), 1 << 16):
+            return None
+        if getattr(self, "_table_cache", None) is None:
+            t = np.full(cells, -1, dtype=np.int64)
+            t[self.cell_keys] = np.arange(len(self.cell_keys))
+            self._table_cache = t
+        return self._table_cache
+
+    def _offsets(self, radius: float, half: bool) -> list[tuple[int, int]]:
+        m = int(math.ceil(radius / self.h))
+        out = []
+        for dy in range(-m, m + 1):
+            for dx in range(-m, m + 1):
+                if half and (dy < 0 or (dy == 0 and dx < 0)):
+                    continue
+                gx, gy = max(abs(dx) - 1, 0) * self.h, max(abs(dy) - 1, 0) * self.h
+                if gx * gx + gy * gy <= radius * radius:  # the cells' nearest points are within r
+                    out.append((dx, dy))
+        return out
+
+    def _blocks(self, slots: np.ndarray, per: np.ndarray) -> list[int]:
+        """Boundaries (into ``slots``) of blocks of about ``MAX_PAIRS`` candidates, that split a
+        world only where its own running count of candidates crosses a multiple of
+        ``MAX_PAIRS``: a world's blocks, and so the order in which its forces are summed, do not
+        depend on the other worlds batched with it (bit-for-bit parity of E = 1 and E > 1)."""
+        before = np.cumsum(per) - per  # candidates before each query robot
+        world = self.world_sorted[slots]
+        starts = np.r_[True, world[1:] != world[:-1]]
+        base = np.maximum.accumulate(np.where(starts, before, 0))  # the world's first robot's count
+        rel = (before - base) // MAX_PAIRS
+        cut = np.r_[False, (rel[1:] != rel[:-1]) & ~starts[1:]]  # within a world: its own multiples
+        group = before // MAX_PAIRS
+        ws = np.flatnonzero(starts)
+        cut[ws[1:][group[ws[1:]] != group[ws[:-1]]]] = True  # whole worlds start a new block
+        cut[0] = True
+        return [*np.flatnonzero(cut).tolist(), len(slots)]
+
+    def pairs(self, radius: float, *, half: bool = True, query: np.ndarray | None = None):
+        """Yield ``Pairs`` blocks of every pair within ``radius`` (d <= radius) in each world.
+
+        Args:
+            radius: r (m).
+            half: True: each unordered pair once; False: both (i, j) and (j, i), so that every
+                query robot sees all its neighbours (a block holds whole query robots).
+            query: with ``half=False``, optional increasing slots of the query robots.
+        """
+        if len(self.sorted) == 0:
+            return
+        if half and query is not None:
+            raise ValueError("query robots need half=False")
+        slots = np.arange(len(self.sorted)) if query is None else np.asarray(query, dtype=np.int64)
+        offsets = self._offsets(float(radius), half)
+        cols = len(offsets) + (0 if half else 1)  # the own cell split: after the robot, before it
+        first = np.empty((len(slots), cols), dtype=np.int64)  # robot-major partner ranges
+        count = np.empty((len(slots), cols), dtype=np.int64)
+        own = self.cell_of[slots]
+        end = self.cell_start[own] + self.cell_count[own]
+        first[:, 0], count[:, 0] = slots + 1, end - slots - 1
+        if not half:
+            first[:, 1], count[:, 1] = self.cell_start[own], slots - self.cell_start[own]
+        o = 1 if half else 2
+        table = self._table()
+        for dx, dy in offsets:
+            if dx == 0 and dy == 0:
+                continue
+            tx, ty = self.cx[slots] + dx, self.cy[slots] + dy
+            ok = (tx >= 0) & (tx < self.width) & (ty >= 0) & (ty < self.height)
+            key = (self.world_sorted[slots] * self.height + ty) * self.width + tx
+            if table is not None:
+                at = table[np.where(ok, key, 0)]
+                ok &= at >= 0
+            else:
+                at = np.minimum(np.searchsorted(self.cell_keys, key), len(self.cell_keys) - 1)
+                ok &= self.cell_keys[at] == key
+            first[:, o] = np.where(ok, self.cell_start[at], 0)
+            count[:, o] = np.where(ok, self.cell_count[at], 0)
+            o += 1
+        first, count = first[:, :o], count[:, :o]
+        per = count.sum(axis=1)
+        if per.sum() == 0:
+            return
+        bounds = self._blocks(slots, per)
+        r2 = float(radius) ** 2
+        xs, ys = self.xs, self.ys
+        for b0, b1 in zip(bounds[:-1], bounds[1:], strict=True):
+            n = count[b0:b1].reshape(-1)
+            tot = int(n.sum())
+            if tot == 0:
+                continue
+            q = slots[b0:b1]
+            qs = np.repeat(q, per[b0:b1])
+            ps = np.repeat(first[b0:b1].reshape(-1) - (np.cumsum(n) - n), n)
+            ps += np.arange(tot)
+            dx = np.repeat(xs[q], per[b0:b1])
+            dx -= xs[ps]
+            dy = np.repeat(ys[q], per[b0:b1])
+            dy -= ys[ps]
+            d = dx * dx
+            d += dy * dy
+            keep = np.flatnonzero(d <= r2)
+            qs, ps, dx, dy, d = qs[keep], ps[keep], dx[keep], dy[keep], d[keep]
+            np.sqrt(d, out=d)
+            far = d > radius  # rounding between d^2 <= r^2 and d <= r: compare as the dense path
+            if far.any():
+                keep = ~far
+                qs, ps, dx, dy, d = qs[keep], ps[keep], dx[keep], dy[keep], d[keep]
+            yield Pairs(qs, ps, dx, dy, d)
+
+
+def _check_positions(positions: np.ndarray) -> np.ndarray:
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 3 or p.shape[-1] != 2:
+        raise ValueError(f"positions must have shape (E, N, 2), got {p.shape}")
+    return p
+
+
+def member_repulsion_cells(
+    positions: np.ndarray,
+    k_m: float,
+    beta_m: float,
+    diameter: float = 0.0,
+    tolerance: float = MEMBER_TOLERANCE,
+) -> np.ndarray:
+    """Eq. 10 (d_t = 0) / eq. 38 summed over the pairs within r_c = ``member_cutoff``, (E, N, 2).
+
+    F_m,i = k_m SUM_{j != i, ||p_i - p_j|| <= r_c} unit(p_i - p_j) e^(-beta_m (||p_i - p_j|| - d_t));
+    coincident robots contribute zero, as in the dense sum.
+    """
+    p = _check_positions(positions)
+    E, N, _ = p.shape
+    r_c = member_cutoff(beta_m, diameter, tolerance)
+    cells = CellList(p, cell_size=0.5 * r_c)  # r_c spans many robots: half cells waste fewer candidates
+    M = len(cells.sorted)
+    fx_s, fy_s = np.zeros(M), np.zeros(M)
+    for pr in cells.pairs(r_c, half=True):
+        c = pr.d - diameter
+        c *= -beta_m
+        np.exp(c, out=c)
+        c *= k_m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c /= pr.d
+        c[pr.d == 0] = 0.0  # coincident robots: no direction, no force
+        fx, fy = c * pr.dx, c * pr.dy  # on i; -f on j
+        fx_s += np.bincount(pr.i, fx, M) - np.bincount(pr.j, fx, M)
+        fy_s += np.bincount(pr.i, fy, M) - np.bincount(pr.j, fy, M)
+    out = np.zeros((E * N, 2))
+    out[cells.sorted, 0] = fx_s
+    out[cells.sorted, 1] = fy_s
+    return out.reshape(E, N, 2)
+
+
+def _order(q: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """The permutation sorting pairs by (q, d, j) lexicographically, exactly, as ``np.lexsort((j,
+    d, q))`` does but faster: one unstable sort of the key q (max d + 1) + d (monotone in d for
+    a fixed q, so only equal keys can be out of order), then an exact lexsort of just the
+    groups where two neighbours tie or came out of order (rare)."""
+    if len(q) == 0:
+        return np.zeros(0, dtype=np.int64)
+    span = float(d.max()) + 1.0
+    order = np.argsort(q * span + d)
+    qs, ds, js = q[order], d[order], j[order]
+    same = qs[1:] == qs[:-1]
+    bad = same & ((ds[1:] < ds[:-1]) | ((ds[1:] == ds[:-1]) & (js[1:] < js[:-1])))
+    if bad.any():
+        sub = np.flatnonzero(np.isin(qs, qs[1:][bad]))  # whole groups, contiguous in ``order``
+        order[sub] = order[sub][np.lexsort((js[sub], ds[sub], qs[sub]))]
+    return order
+
+
+def _rank_within(group: np.ndarray) -> np.ndarray:
+    """For a sorted group array, the position of each entry within its group (0, 1, ...)."""
+    n = len(group)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+    first = np.repeat(starts, np.diff(np.r_[starts, n]))
+    return np.arange(n) - first
+
+
+def nearest_k(cells: CellList, k: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The k nearest robots within ``radius`` of every robot: local indices (E, N, k) int64
+    and the mask (E, N, k) bool, nearest first, ties by the lower index; invalid slots hold 0.
+
+    Equal to ``observations._nearest_k`` on the dense pair distances wherever the mask is set.
+    """
+    E, N = cells.E, cells.N
+    idx = np.zeros((E * N, k), dtype=np.int64)
+    valid = np.zeros((E * N, k), dtype=bool)
+    if k == 0:
+        return idx.reshape(E, N, k), valid.reshape(E, N, k)
+    for pr in cells.pairs(radius, half=False):  # blocks hold whole query robots
+        i, j = cells.sorted[pr.i], cells.sorted[pr.j]
+        order = _order(pr.i, pr.d, j)  # by robot, then distance, then index
+        i, j = i[order], j[order]
+        rank = _rank_within(i)
+        keep = rank < k
+        idx[i[keep], rank[keep]] = j[keep] % N
+        valid[i[keep], rank[keep]] = True
+    return idx.reshape(E, N, k), valid.reshape(E, N, k)
+
+
+def nearest_distances(positions: np.ndarray, members: np.ndarray | None = None, start: float = 1.0) -> np.ndarray:
+    """Each member robot's distance to its nearest other member in its world, (E, N); inf for
+    non-members and for a member alone. Exact: radius-r queries, r doubling from ``start``
+    (m), each for the robots not yet resolved (a neighbour found within r is the nearest).
+    """
+    p = _check_positions(positions)
+    E, N, _ = p.shape
+    mem = np.ones((E, N), dtype=bool) if members is None else np.asarray(members, dtype=bool)
+    out = np.full(E * N, np.inf)
+    if E * N == 0:
+        return out.reshape(E, N)
+    world_count = mem.sum(axis=1)
+    pending = (mem & (world_count >= 2)[:, None]).reshape(-1)
+    span = np.ptp(p.reshape(-1, 2), axis=0)
+    limit = max(float(np.hypot(*span)), 1e-300)
+    r = float(start)
+    while pending.any():
+        cells = CellList(p, cell_size=0.5 * r, members=mem)
+        query = np.sort(cells.slot_of[pending])
+        best = np.full(E * N, np.inf)
+        for pr in cells.pairs(r, half=False, query=query):
+            np.minimum.at(best, cells.sorted[pr.i], pr.d)
+        found = pending & np.isfinite(best)
+        out[found] = best[found]
+        pending &= ~found
+        if r > limit:
+            break
+        r *= 2.0
+    return out.reshape(E, N)
+
+
+class PairSummary:
+    """The per-step pair quantities the env reads, from one cell-list query of radius
+    max(sensing radius, collision distance), without any (E, N, N) array.
+
+    Attributes:
+        collision_counts: (E, N) int64, robots closer than the collision distance to each.
+        collision_keys: sorted int64 keys (e N + i) N + j, i < j, of the colliding pairs.
+        min_separation: (E,) the smallest pair distance of each world (inf with one robot).
+        neighbour_index, neighbour_valid: (E, N, k) the k nearest within the sensing radius
+            (``nearest_k``), or None when k = 0.
+    """
+
+    def __init__(
+        self, positions: np.ndarray, collision_distance: float, sensing_radius: float, num_neighbours: int
+    ) -> None:
+        p = _check_positions(positions)
+        E, N, _ = p.shape
+        self.E, self.N = E, N
+        radius = max(float(sensing_radius), float(collision_distance))
+        cells = CellList(p, cell_size=radius)  # a few robots within R_obs: whole cells, 9 offsets
+        counts = np.zeros(E * N, dtype=np.int64)
+        keys, minimum = [], np.full(E, np.inf)
+        k = int(num_neighbours)
+        idx = np.zeros((E * N, k), dtype=np.int64)
+        valid = np.zeros((E * N, k), dtype=bool)
+        for pr in cells.pairs(radius, half=False):  # ordered pairs: each robot sees them all
+            i, j = cells.sorted[pr.i], cells.sorted[pr.j]
+            hit = pr.d < collision_distance
+            if hit.any():
+                counts += np.bincount(i[hit], minlength=E * N)
+                a, b = i[hit], j[hit]
+                lower = a < b
+                keys.append(a[lower] * N + b[lower] % N)
+            if len(pr.d):
+                np.minimum.at(minimum, cells.world_sorted[pr.i], pr.d)
+            if k:
+                order = _order(pr.i, pr.d, j)
+                i, j, d = i[order], j[order], pr.d[order]
+                rank = _rank_within(i)
+                keep = (rank < k) & (d <= sensing_radius)
+                idx[i[keep], rank[keep]] = j[keep] % N
+                valid[i[keep], rank[keep]] = True
+        lonely = ~np.isfinite(minimum) & (N > 1)
+        if lonely.any():  # no pair within the radius: the exact nearest pair, farther away
+            nn = nearest_distances(p[lonely], start=2.0 * radius)
+            minimum[lonely] = nn.min(axis=1)
+        self.collision_counts = counts.reshape(E, N)
+        self.collision_keys = np.sort(np.concatenate(keys)) if keys else np.zeros(0, dtype=np.int64)
+        self.min_separation = minimum
+        self.neighbour_index = idx.reshape(E, N, k) if k else None
+        self.neighbour_valid = valid.reshape(E, N, k) if k else None
