@@ -14,9 +14,12 @@ number of steps):
 | api agent/s   | the same times N                                                              |
 | vec64 agent/s | ``SwarmVectorEnv(64, "convergence")``: robots stepped per second (E N / t)     |
 | vec1024 ag/s  | the same with E = 1024 (few timed steps: one step takes ~0.1-3 s)              |
-| spread env/s  | mpe2 ``simple_spread_v3.parallel_env(N=N, continuous_actions=True)``           |
-| formation env/s | mpe2 ``simple_formation_v1.parallel_env(N=N, continuous_actions=True)``      |
+| spread env/s  | mpe2 ``simple_spread_v4.parallel_env(N=N, continuous_actions=True)``           |
+| formation env/s | mpe2 ``simple_formation_v2.parallel_env(N=N, continuous_actions=True)``      |
 | ratio         | api env/s over the MPE2 env's                                                 |
+
+The peers are pinned in benchmarks/requirements.txt (mpe2 1.2.0; it needs pygame-ce, which
+replaces the viz extra's pygame, so install them in a separate virtualenv).
 
 Random actions are drawn before the timing (a pool cycled through), for every env alike. The
 process is pinned to one CPU and BLAS/OpenMP to one thread (``--all-cores`` turns pinning off),
@@ -109,14 +112,18 @@ def _vector_runner(num_worlds: int, num_robots: int, steps: int, seconds: float,
 
 
 def _mpe_envs(n: int):
-    """{name: constructor} of the MPE2 parallel envs at N agents (empty without mpe2)."""
+    """{name: constructor} of the MPE2 parallel envs at N agents (empty without mpe2).
+
+    mpe2 1.2.0 (pinned in benchmarks/requirements.txt) renamed simple_spread_v3 to
+    simple_spread_v4 and simple_formation_v1 to simple_formation_v2."""
     try:
-        from mpe2 import simple_formation_v1, simple_spread_v3
-    except ImportError:
+        from mpe2 import simple_formation_v2, simple_spread_v4
+    except ImportError as err:
+        print(f"  mpe2 comparison skipped ({err}; pip install -r benchmarks/requirements.txt)", file=sys.stderr)
         return {}
     return {
-        "spread": lambda: simple_spread_v3.parallel_env(N=n, continuous_actions=True, max_cycles=10**9),
-        "formation": lambda: simple_formation_v1.parallel_env(N=n, continuous_actions=True, max_cycles=10**9),
+        "spread": lambda: simple_spread_v4.parallel_env(N=n, continuous_actions=True, max_cycles=10**9),
+        "formation": lambda: simple_formation_v2.parallel_env(N=n, continuous_actions=True, max_cycles=10**9),
     }
 
 

@@ -107,13 +107,13 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         import supersuit as ss
-        from mpe2 import simple_spread_v3
+        from mpe2 import simple_spread_v4  # mpe2 1.2.0 renamed simple_spread_v3
     except ImportError as err:
-        print(f"  mpe2 simple_spread via SuperSuit: skipped ({err}; pip install supersuit mpe2)")
+        print(f"  mpe2 simple_spread via SuperSuit: skipped ({err}; pip install -r benchmarks/requirements.txt)")
         return 0
 
     def make_mpe(r: int):
-        env = simple_spread_v3.parallel_env(N=3, continuous_actions=True, max_cycles=25)
+        env = simple_spread_v4.parallel_env(N=3, continuous_actions=True, max_cycles=25)
         env.reset(seed=r)
         env = ss.pettingzoo_env_to_vec_env_v1(env)
         return ss.concat_vec_envs_v1(env, 8, num_cpus=0, base_class="stable_baselines3")

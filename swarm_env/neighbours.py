@@ -8,12 +8,13 @@ reference (``geometry.pairwise_distances``, ``forces.member_repulsion(method="de
 
 How the cell list works: each world's robots are binned into square cells of side h (keyed
 by world, cell row and cell column, sorted once with a stable sort, so robots of one cell
-are in index order); a query of radius r visits the cell offsets within ceil(r / h) rings
-whose nearest corner is within r, and for each robot expands the range of robots of the
-offset cell into candidate pairs, keeping those with ||p_i - p_j|| <= r. The Python loop runs
-over cell offsets (at most (2 ceil(r / h) + 1)^2) and over blocks of at most ``MAX_PAIRS``
-candidate pairs (which bound the temporaries); never over robots. Memory is O(N n_r), n_r the
-robots within r of one robot, and no (E, N, N) array is built.
+are in index order, and the cells of one row are contiguous); a query of radius r visits,
+for each robot, the 2 ceil(r / h) + 1 rows of cells round it (ceil(r / h) + 1 for each pair
+once), each row one contiguous range of robots as wide as the disc of radius r allows, and
+keeps the candidates with ||p_i - p_j|| <= r. The Python loop runs over those rows and over
+blocks of at most ``MAX_PAIRS`` candidate pairs (which bound the temporaries); never over
+robots. Memory is O(N n_r), n_r the robots within r of one robot, and no (E, N, N) array is
+built. Member repulsion uses h = r_c / 4, the neighbour query h = R_obs.
 
 Distances are computed as in ``geometry.pairwise_distances`` (dx = x_i - x_j, dx^2 + dy^2,
 then the square root), so every pair distance is bit for bit the dense one and the cell-list
@@ -166,28 +167,14 @@ class CellList:
         self.cell_count = np.diff(np.r_[starts, len(skey)])
         self.cell_of = np.repeat(np.arange(len(starts)), self.cell_count)  # slot -> cell
 
-    def _table(self) -> np.ndarray | None:
-        """Cell key -> cell number (-1 empty) as a flat array when the grid is small enough
-        (a gather instead of a binary search per lookup), else None."""
-        cells = self.E * self.height * self.width
-        if cells > max(16 * len(self.sorted), 1 << 16):
-            return None
-        if getattr(self, "_table_cache", None) is None:
-            t = np.full(cells, -1, dtype=np.int64)
-            t[self.cell_keys] = np.arange(len(self.cell_keys))
-            self._table_cache = t
-        return self._table_cache
-
-    def _offsets(self, radius: float, half: bool) -> list[tuple[int, int]]:
+    def _rows(self, radius: float, half: bool) -> list[tuple[int, int]]:
+        """(dy, reach) per row of cells a query of ``radius`` visits: ``reach`` cells either
+        side whose nearest points can be within r (rows dy >= 0 only with ``half``)."""
         m = int(math.ceil(radius / self.h))
         out = []
-        for dy in range(-m, m + 1):
-            for dx in range(-m, m + 1):
-                if half and (dy < 0 or (dy == 0 and dx < 0)):
-                    continue
-                gx, gy = max(abs(dx) - 1, 0) * self.h, max(abs(dy) - 1, 0) * self.h
-                if gx * gx + gy * gy <= radius * radius:  # the cells' nearest points are within r
-                    out.append((dx, dy))
+        for dy in range(0 if half else -m, m + 1):
+            gap = max(abs(dy) - 1, 0) * self.h
+            out.append((dy, int(math.ceil(math.sqrt(max(radius * radius - gap * gap, 0.0)) / self.h))))
         return out
 
     def _blocks(self, slots: np.ndarray, per: np.ndarray) -> list[int]:
@@ -210,6 +197,11 @@ class CellList:
     def pairs(self, radius: float, *, half: bool = True, query: np.ndarray | None = None):
         """Yield ``Pairs`` blocks of every pair within ``radius`` (d <= radius) in each world.
 
+        Robots are sorted by (world, cell row, cell column, index), so the candidates of one
+        row of cells form one contiguous range of slots: a query visits (2 m + 1) ranges per
+        robot (m + 1 with ``half``), m = ceil(r / h), each as wide as the disc of radius r
+        allows in that row.
+
         Args:
             radius: r (m).
             half: True: each unordered pair once; False: both (i, j) and (j, i), so that every
@@ -221,33 +213,34 @@ class CellList:
         if half and query is not None:
             raise ValueError("query robots need half=False")
         slots = np.arange(len(self.sorted)) if query is None else np.asarray(query, dtype=np.int64)
-        offsets = self._offsets(float(radius), half)
-        cols = len(offsets) + (0 if half else 1)  # the own cell split: after the robot, before it
+        rows = self._rows(float(radius), half)
+        cols = len(rows) + (0 if half else 1)  # the own row is split round the robot itself
         first = np.empty((len(slots), cols), dtype=np.int64)  # robot-major partner ranges
         count = np.empty((len(slots), cols), dtype=np.int64)
-        own = self.cell_of[slots]
-        end = self.cell_start[own] + self.cell_count[own]
-        first[:, 0], count[:, 0] = slots + 1, end - slots - 1
-        if not half:
-            first[:, 1], count[:, 1] = self.cell_start[own], slots - self.cell_start[own]
-        o = 1 if half else 2
-        table = self._table()
-        for dx, dy in offsets:
-            if dx == 0 and dy == 0:
+        bound = np.r_[self.cell_start, len(self.sorted)]  # slot range of cells [a, b): bound[a], bound[b]
+        keys = self.cell_keys
+        cx, cy = self.cx[slots], self.cy[slots]
+        base = self.world_sorted[slots] * self.height
+        o = 0
+        for dy, reach in rows:
+            ty = cy + dy
+            ok = (ty >= 0) & (ty < self.height)
+            row = (base + ty) * self.width
+            hi_cell = np.searchsorted(keys, row + np.minimum(cx + reach, self.width - 1), side="right")
+            if dy == 0:
+                if half:  # the later robots of this row: own cell after the robot, cells to the right
+                    first[:, o], count[:, o] = slots + 1, bound[hi_cell] - slots - 1
+                    o += 1
+                    continue
+                lo_cell = np.searchsorted(keys, row + np.maximum(cx - reach, 0), side="left")
+                first[:, o], count[:, o] = bound[lo_cell], slots - bound[lo_cell]
+                first[:, o + 1], count[:, o + 1] = slots + 1, bound[hi_cell] - slots - 1
+                o += 2
                 continue
-            tx, ty = self.cx[slots] + dx, self.cy[slots] + dy
-            ok = (tx >= 0) & (tx < self.width) & (ty >= 0) & (ty < self.height)
-            key = (self.world_sorted[slots] * self.height + ty) * self.width + tx
-            if table is not None:
-                at = table[np.where(ok, key, 0)]
-                ok &= at >= 0
-            else:
-                at = np.minimum(np.searchsorted(self.cell_keys, key), len(self.cell_keys) - 1)
-                ok &= self.cell_keys[at] == key
-            first[:, o] = np.where(ok, self.cell_start[at], 0)
-            count[:, o] = np.where(ok, self.cell_count[at], 0)
+            lo_cell = np.searchsorted(keys, row + np.maximum(cx - reach, 0), side="left")
+            first[:, o] = bound[lo_cell]
+            count[:, o] = np.where(ok, bound[hi_cell] - bound[lo_cell], 0)
             o += 1
-        first, count = first[:, :o], count[:, :o]
         per = count.sum(axis=1)
         if per.sum() == 0:
             return
@@ -301,7 +294,7 @@ def member_repulsion_cells(
     p = _check_positions(positions)
     E, N, _ = p.shape
     r_c = member_cutoff(beta_m, diameter, tolerance)
-    cells = CellList(p, cell_size=0.5 * r_c)  # r_c spans many robots: half cells waste fewer candidates
+    cells = CellList(p, cell_size=0.25 * r_c)  # r_c spans many robots: narrow rows waste few candidates
     M = len(cells.sorted)
     fx_s, fy_s = np.zeros(M), np.zeros(M)
     for pr in cells.pairs(r_c, half=True):
