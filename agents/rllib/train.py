@@ -115,6 +115,11 @@ class RLlibTrainArgs:
     """PPO's clip range"""
     ent_coef: float = 0.0
     """entropy bonus"""
+    vf_coef: float = 1.0
+    """value loss coefficient (RLlib's default; SB3's is 0.5)"""
+    max_grad_norm: float = 0.0
+    """clip the gradient's global norm to this; 0: no clipping (RLlib's default). SB3 clips at 0.5,
+    which on RLlib's unnormalised rewards slowed the chatter run (docs/rllib/README.md)"""
     net_arch: tuple[int, ...] = (64, 64)
     """hidden layers of the actor and of the critic"""
     log_std_init: float | None = None
@@ -133,8 +138,8 @@ class RLlibTrainArgs:
                      "num_epochs", "torch_threads"):  # fmt: skip
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("num_env_runners", "checkpoint_freq"):
-            if int(getattr(self, name)) < 0:
+        for name in ("num_env_runners", "checkpoint_freq", "vf_coef", "max_grad_norm"):
+            if float(getattr(self, name)) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.minibatch_size > self.train_batch_size:
             raise ValueError(
@@ -216,6 +221,9 @@ def build_algorithm_config(args: RLlibTrainArgs):
             lambda_=float(args.gae_lambda),
             clip_param=float(args.clip_param),
             entropy_coeff=float(args.ent_coef),
+            vf_loss_coeff=float(args.vf_coef),
+            grad_clip=float(args.max_grad_norm) if args.max_grad_norm > 0 else None,
+            grad_clip_by="global_norm",
             use_kl_loss=False,  # SB3's PPO: the clipped objective only
             vf_clip_param=math.inf,  # SB3's PPO does not clip the value loss
         )

@@ -159,6 +159,18 @@ def test_train_backend_errors(tmp_path, capsys):
     assert "num_robot" in capsys.readouterr().err
     assert cli_main(["train", "--backend", "rllib", "--minibatch-size", "500", "--train-batch-size", "400"]) == 2
     assert "minibatch_size (500) must be <= train_batch_size (400)" in capsys.readouterr().err
+    assert cli_main(["train", "--backend", "rllib", "--max-grad-norm", "-0.5"]) == 2
+    assert "max_grad_norm must be >= 0, got -0.5" in capsys.readouterr().err
+
+
+def test_ppo_options_reach_rllib_config():
+    from agents.rllib.train import RLlibTrainArgs, build_algorithm_config
+
+    default = build_algorithm_config(RLlibTrainArgs())
+    assert default.grad_clip is None and default.vf_loss_coeff == 1.0 and default.use_kl_loss is False
+    assert default.count_steps_by == "agent_steps" and default.train_batch_size_per_learner == 30_720
+    sb3_like = build_algorithm_config(RLlibTrainArgs(max_grad_norm=0.5, vf_coef=0.5, num_env_runners=3))
+    assert sb3_like.grad_clip == 0.5 and sb3_like.vf_loss_coeff == 0.5 and sb3_like.num_env_runners == 3
 
 
 def test_resolve_rllib_run_without_checkpoint(tmp_path):
