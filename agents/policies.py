@@ -34,10 +34,19 @@ def policy_kwargs(algo: str, net_arch: tuple[int, ...], log_std_init: float) -> 
     raise ValueError(f"unknown algo {algo!r}; choose 'ppo' or 'sac'")
 
 
-def _flatten(observation: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+def _flatten(
+    observation: np.ndarray, space, expects: str, hint: str
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Observations (..., D) as rows (M, D) and the leading shape; D must be ``space``'s
+    (the error names what ``expects`` it and ``hint`` says how to build the right env)."""
     obs = np.asarray(observation, dtype=np.float32)
     if obs.ndim == 0:
         raise ValueError(f"observation must have shape (..., D), got a scalar {observation!r}")
+    expected = space.shape[0]
+    if obs.shape[-1] != expected:
+        raise ValueError(
+            f"observation has {obs.shape[-1]} features per robot, {expects} expects {expected}; {hint}"
+        )
     return obs.reshape(-1, obs.shape[-1]), obs.shape[:-1]
 
 
@@ -65,13 +74,9 @@ class SB3Policy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """Actions (..., 2) float32 in [-1, 1] for observations (..., D)."""
-        obs, lead = _flatten(observation)
-        expected = self.observation_space.shape[0]
-        if obs.shape[-1] != expected:
-            raise ValueError(
-                f"observation has {obs.shape[-1]} features per robot, the model expects {expected}; "
-                "build the env with policy_env_kwargs(path)"
-            )
+        obs, lead = _flatten(
+            observation, self.observation_space, "the model", "build the env with policy_env_kwargs(path)"
+        )
         if self.obs_normalizer is not None:
             obs = self.obs_normalizer.normalize_obs(obs).astype(np.float32)
         actions, _ = self.model.predict(obs, deterministic=deterministic)

@@ -88,7 +88,7 @@ CHECK_FRACTION = 0.25
 #: Vertices turning by more than this (radians) count as corners for CORNER_BANDS.
 SHARP_TURN = np.pi / 8
 
-# Catmull-Rom weights: value at t in [0, 1) of the cell between nodes 0 and 1 from nodes -1..2.
+# The Catmull-Rom stencil: the cell between nodes 0 and 1 reads nodes -1..2 on each axis.
 _STENCIL = np.arange(-1, 3)
 
 
@@ -243,7 +243,9 @@ def _checked(table_values, usable, lo, g, kind, points, weights, params, variant
     t = np.concatenate([centres[1], x_edges[3], y_edges[3]])
     at = lo + g * (cells + t)
     exact = _exact(kind, at, points, weights, params, variant, np.ones(len(at), dtype=bool))
-    err = np.linalg.norm(_interpolate_cells(table_values, cells[:, 0], cells[:, 1], t) - exact, axis=1)
+    n_nodes = table_values.shape[0]
+    approx = _bicubic(table_values.reshape(-1, 2), cells[:, 0] * n_nodes + cells[:, 1], t, n_nodes)
+    err = np.linalg.norm(approx - exact, axis=1)
     # back onto the grid: per cell its centre, per node pair its edge
     parts = np.cumsum([0, len(i), len(x_edges[0]), len(y_edges[0])])
     grids = []
@@ -362,13 +364,13 @@ def _catmull_rom(t: np.ndarray) -> np.ndarray:
     )
 
 
-def _interpolate_cells(values: np.ndarray, i: np.ndarray, j: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Catmull-Rom bicubic of one level's ``values`` (n, n, 2) in cells (i, j) at offsets t."""
-    wx, wy = _catmull_rom(t[:, 0]), _catmull_rom(t[:, 1])  # (m, 4)
-    xi = i[:, None] + _STENCIL  # (m, 4)
-    yi = j[:, None] + _STENCIL
-    block = values[xi[:, :, None], yi[:, None, :]]  # (m, 4, 4, 2)
-    return np.einsum("mi,mj,mijc->mc", wx, wy, block)
+def _bicubic(flat_values: np.ndarray, base: np.ndarray, t: np.ndarray, n: int) -> np.ndarray:
+    """Catmull-Rom bicubic at offsets t (m, 2) in the cells whose node (i, j) is at flat index
+    ``base`` (m,) of ``flat_values`` (rows of n nodes, 2 components): one gather of 16 nodes."""
+    wt = _catmull_rom(t)  # (m, 2, 4): x and y weights at once
+    w = (wt[:, 0, :, None] * wt[:, 1, None, :]).reshape(len(t), 16)
+    offsets = (_STENCIL[:, None] * n + _STENCIL[None, :]).reshape(16)
+    return np.einsum("mk,mkc->mc", w, flat_values[base[:, None] + offsets])
 
 
 @dataclass(frozen=True)
@@ -418,26 +420,10 @@ class ContourTables:
         # a cell that is not its own: marked not ok, so it gets the exact sum
         clamped = np.clip(cell, 1, n - 3)
         base = ((inside.astype(np.int64) * L + level) * n + clamped[:, 0]) * n + clamped[:, 1]
-        ok = self._usable_flat[base] & np.all(clamped == cell, axis=1) & (exponent <= L - 1)
-        wt = _catmull_rom(t)  # (n, 2, 4): x and y weights at once
-        w = (wt[:, 0, :, None] * wt[:, 1, None, :]).reshape(len(q), 16)
-        block = self._values_flat[base[:, None] + self._offsets]  # (n, 16, 2)
-        out = np.einsum("mk,mkc->mc", w, block)
+        ok = self.usable.reshape(-1)[base] & np.all(clamped == cell, axis=1) & (exponent <= L - 1)
+        out = _bicubic(self.values.reshape(-1, 2), base, t, n)
         out[~ok] = 0.0
         return out, ok
-
-    @property
-    def _values_flat(self) -> np.ndarray:
-        return self.values.reshape(-1, 2)
-
-    @property
-    def _usable_flat(self) -> np.ndarray:
-        return self.usable.reshape(-1)
-
-    @property
-    def _offsets(self) -> np.ndarray:
-        n = self.values.shape[2]
-        return (_STENCIL[:, None] * n + _STENCIL[None, :]).reshape(16)
 
 
 _WORLD_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -473,8 +459,7 @@ def grid_contour_forces(
     exact = np.ones((E, N), dtype=bool)
     s = world.shape_index
     tabulable = (world.compression == 1.0) & (world.shape_scale == 1.0)
-    shapes = np.unique(s[tabulable]) if len(world.shape_vertex_counts) > 1 else np.zeros(int(tabulable.any()), int)
-    for shape in shapes:  # one group per distinct shape (a few), batched
+    for shape in np.unique(s[tabulable]):  # one group per distinct shape (a few), batched
         worlds = np.nonzero(tabulable & (s == shape))[0]
         tables = _tables(world, int(shape), params, attraction, repulsion, resolution)
         sel = slice(None) if len(worlds) == E else worlds

@@ -41,11 +41,6 @@ class Variants:
     grid_resolution: int = contour_field.DEFAULT_RESOLUTION
 
     def __post_init__(self) -> None:
-        if self.contour_forces not in contour_field.CONTOUR_FORCE_MODES:
-            raise ValueError(
-                f"unknown contour_forces {self.contour_forces!r}; choose one of "
-                f"{list(contour_field.CONTOUR_FORCE_MODES)}"
-            )
         resolution = check_int(
             "grid_resolution",
             self.grid_resolution,
@@ -57,6 +52,7 @@ class Variants:
             ("attraction", forces.ATTRACTION_VARIANTS),
             ("repulsion", forces.REPULSION_VARIANTS),
             ("obstacle", forces.OBSTACLE_VARIANTS),
+            ("contour_forces", contour_field.CONTOUR_FORCE_MODES),
         ):
             value = getattr(self, name)
             if value not in allowed:

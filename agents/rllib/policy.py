@@ -85,13 +85,12 @@ class RLlibPolicy:
         """Actions (..., 2) float32 in [-1, 1] for observations (..., D)."""
         import torch
 
-        obs, lead = _flatten(observation)
-        expected = self.observation_space.shape[0]
-        if obs.shape[-1] != expected:
-            raise ValueError(
-                f"observation has {obs.shape[-1]} features per robot, the RLlib module expects {expected}; "
-                "build the env with the run's options (agents.resolve.resolve_env)"
-            )
+        obs, lead = _flatten(
+            observation,
+            self.observation_space,
+            "the RLlib module",
+            "build the env with the run's options (agents.resolve.resolve_env)",
+        )
         with torch.no_grad():
             out = self.module.forward_inference({"obs": torch.from_numpy(np.ascontiguousarray(obs))})
             dist = self._dist_cls.from_logits(out["action_dist_inputs"])

@@ -23,8 +23,7 @@ import numpy as np
 from baselines.rollout import make_core, rollout
 from baselines.stats import METRIC_RANGES, summarize
 from swarm_env import geometry
-from swarm_env.contour_field import CONTOUR_FORCE_MODES
-from swarm_env.controller import potential_field_components
+from swarm_env.controller import Variants, potential_field_components
 
 __all__ = [
     "FIRST_SEED",
@@ -83,8 +82,7 @@ class Settings:
     @classmethod
     def for_mode(cls, quick: bool = False, seeds: int | None = None, contour_forces: str = "exact") -> Settings:
         """The full settings, or the quick ones (2 seeds, horizons cut to about a third)."""
-        if contour_forces not in CONTOUR_FORCE_MODES:
-            raise ValueError(f"unknown contour_forces {contour_forces!r}; choose one of {list(CONTOUR_FORCE_MODES)}")
+        Variants(contour_forces=contour_forces)  # validates it, with the env's own message
         if quick:
             return cls(
                 seeds=2 if seeds is None else int(seeds),
