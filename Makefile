@@ -14,7 +14,7 @@ PIP := $(PY) -m pip install --progress-bar on -c constraints.txt
 CORE := $(VENV)/.installed-core-viz
 FULL := $(VENV)/.installed-all
 
-.PHONY: demo test lint bench reproduce clean
+.PHONY: demo test lint bench reproduce docs clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -44,7 +44,11 @@ bench: $(FULL)
 	$(PY) benchmarks/core.py
 	$(PY) benchmarks/env.py
 
+# writes results/reproduce (git-ignored); `make docs` regenerates the committed docs/ results
 reproduce: $(CORE)
+	$(VENV)/bin/swarm-env reproduce
+
+docs: $(CORE)
 	$(VENV)/bin/swarm-env reproduce --out docs/reproduce
 
 clean:

@@ -3,7 +3,7 @@
     swarm-env demo                                   # the baseline on paper scenarios, metrics + figure
     swarm-env evaluate --scenario convergence --policy potential-field --variant modified --seeds 10 --out results/
     swarm-env evaluate --policy runs/NAME --seeds 20          # a trained run, on its own scenario and options
-    swarm-env reproduce [--quick] [--out docs/reproduce]
+    swarm-env reproduce [--quick] [--out results/reproduce]
     swarm-env render --scenario channel --policy potential-field --out channel.gif
     swarm-env train --scenario convergence --algo ppo --residual --timesteps 200000 --out runs/NAME
     swarm-env train --backend rllib --num-env-runners 2 [--address auto] --residual --out runs/NAME

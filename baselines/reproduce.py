@@ -1,6 +1,6 @@
 """Reproduce the paper's experiments (docs/model.md section 8): figures, a results table, notes.
 
-    swarm-env reproduce [--out docs/reproduce] [--quick] [--seeds 5] [--cases convergence ...]
+    swarm-env reproduce [--out results/reproduce] [--quick] [--seeds 5] [--cases convergence ...]
     python -m baselines.reproduce --quick --out /tmp/reproduce
 
 The cases live in ``baselines.experiments`` (one module per case: ``run``, ``figures``,
@@ -76,7 +76,7 @@ def _merge(case: str, results: list[dict]) -> dict:
 
 
 def reproduce(
-    out: str | Path = "docs/reproduce",
+    out: str | Path = "results/reproduce",
     quick: bool = False,
     seeds: int | None = None,
     cases: Sequence[str] | None = None,
@@ -87,7 +87,8 @@ def reproduce(
     """Run the paper's cases, write figures, results.md and results.json into ``out``.
 
     Args:
-        out: output folder (created).
+        out: output folder (created; default results/reproduce, git-ignored: the committed
+            docs/reproduce is regenerated only when named, ``--out docs/reproduce`` / ``make docs``).
         quick: fewer seeds and shorter horizons (a smoke run; its numbers are not results).
         seeds: worlds per run (default 5, or 2 with ``quick``).
         cases: a subset of ``CASES`` (default all).
@@ -166,7 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
         prog="swarm-env reproduce",
         description="Run the paper's experiments (docs/model.md section 8): figures, results.md, results.json.",
     )
-    p.add_argument("--out", default="docs/reproduce", help="output folder (default docs/reproduce)")
+    p.add_argument(
+        "--out",
+        default="results/reproduce",
+        help="output folder (default results/reproduce; `--out docs/reproduce` regenerates the committed docs)",
+    )
     p.add_argument("--quick", action="store_true", help="fewer seeds, shorter horizons (~2-3 min)")
     p.add_argument("--seeds", type=int, default=None, help="worlds per run (default 5; 2 with --quick)")
     p.add_argument("--cases", nargs="+", choices=CASES, default=None, help="a subset of the cases")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -114,3 +116,28 @@ def test_reproduce_quick_all_cases(tmp_path):
     assert cases == {"convergence", "transition", "obstacles", "moving", "channel"}
     assert "convergence_trajectories.png" in report["figures"]
     assert sum((out / f).stat().st_size for f in report["figures"]) < 5_000_000
+
+
+def test_reproduce_by_default_leaves_the_checkout_clean(tmp_path):
+    """`swarm-env reproduce` without --out writes to results/reproduce (git-ignored), never into the
+    committed docs/reproduce: run in a clone of this checkout, then `git status` is clean."""
+    import shutil
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("needs a git checkout")
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", "--no-hardlinks", str(root), str(clone)], check=True)
+    env = {**os.environ, "PYTHONPATH": str(clone)}
+    subprocess.run(
+        [sys.executable, "-m", "baselines.reproduce", "--quick", "--seeds", "1", "--cases", "profile", "--jobs", "1"],
+        cwd=clone,
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    assert (clone / "results" / "reproduce" / "results.json").exists()
+    status = subprocess.run(["git", "status", "--porcelain"], cwd=clone, capture_output=True, text=True, check=True)
+    assert status.stdout == ""
