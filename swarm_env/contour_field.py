@@ -63,13 +63,23 @@ __all__ = [
     "build_table",
     "tabulated",
     "clear_cache",
+    "check_build",
+    "MAX_RESOLUTION",
+    "MAX_BUILD_WORK",
     "grid_contour_forces",
 ]
 
 CONTOUR_FORCE_MODES = ("exact", "grid")
 DEFAULT_RESOLUTION = 256
 MIN_RESOLUTION = 32
-MAX_RESOLUTION = 2048
+#: Largest ``grid_resolution``: building the convergence scenario's two tables (K = 1132) took
+#: 26.5 s and 457 MiB peak RSS at 512 and 6.9 s, 137 MiB at 256 (``python benchmarks/grid_build.py
+#: 256 512``, one process per resolution, 2 shared cores); issue 22's trial measured 94 s and
+#: 1.39 GiB at 1024, 387 s and 5.41 GiB at 2048.
+MAX_RESOLUTION = 512
+#: Largest resolution^2 * K (grid nodes per level x contour samples) a table build may cost:
+#: 512^2 * 4096 (the default K's cap), about 90 s of building at the rate measured above.
+MAX_BUILD_WORK = 512 * 512 * 4096
 GRID_LEVELS = 4
 #: Exact sum within BAND_SPACINGS sample spacings (h = c_l / K) of the contour.
 BAND_SPACINGS = 4.0
@@ -115,6 +125,19 @@ class FieldTable:
     @property
     def nbytes(self) -> int:
         return int(self.values.nbytes + self.usable.nbytes)
+
+
+def check_build(resolution: int, num_contour_points: int) -> None:
+    """Refuse a grid whose tables would take more than MAX_BUILD_WORK node-sample pairs to
+    build (the exact K-point sums at every node of every level), naming both options."""
+    work = int(resolution) ** 2 * int(num_contour_points)
+    if work > MAX_BUILD_WORK:
+        raise ValueError(
+            f"contour_forces='grid' with grid_resolution={resolution} and num_contour_points={num_contour_points} "
+            f"needs {work:.3g} node-sample pairs to tabulate, more than MAX_BUILD_WORK = {MAX_BUILD_WORK:.3g} "
+            f"(minutes of building): lower grid_resolution to <= {int((MAX_BUILD_WORK / num_contour_points) ** 0.5)} "
+            "or num_contour_points, or use contour_forces='exact'"
+        )
 
 
 def _levels(vertices: np.ndarray, resolution: int) -> tuple[np.ndarray, np.ndarray]:

@@ -27,15 +27,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm_env import geometry, neighbours, terms
+from swarm_env import contour_field, geometry, neighbours, terms
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
 from swarm_env.scenarios import Scenario, UnknownOverrideError, make_scenario
-from swarm_env.validation import NonFiniteStateError, check_int, check_memory, check_number, estimate_bytes
-from swarm_env.world import RobotParams, World
+from swarm_env.validation import (
+    NonFiniteStateError,
+    check_int,
+    check_memory,
+    check_number,
+    check_work,
+    estimate_bytes,
+)
+from swarm_env.world import RobotParams, World, WorldConfig, obstacle_sample_count
 
 __all__ = ["EnvConfig", "SwarmCore", "make_config", "observation_size", "ENV_OPTION_NAMES"]
 
@@ -79,9 +86,7 @@ class EnvConfig:
         object.__setattr__(
             self, "extra_observations", tuple(terms.observation_term(n).name for n in extra_obs)
         )
-        extra_rew = self.extra_rewards
-        if not isinstance(extra_rew, Mapping):
-            extra_rew = dict(extra_rew)
+        extra_rew = _reward_weights(self.extra_rewards)
         for name, weight in extra_rew.items():
             terms.reward_term(name)
             check_number(f"extra_rewards[{name!r}]", weight)
@@ -101,6 +106,21 @@ class EnvConfig:
         if d is None and self.scenario.randomises_target:
             return None
         return float(self.scenario.radius if d is None else d)
+
+
+def _reward_weights(value: object) -> Mapping:
+    """``extra_rewards`` as a mapping name -> weight: a dict, or (name, weight) pairs."""
+    if isinstance(value, Mapping):
+        return value
+    pairs = value if isinstance(value, (tuple, list)) else None
+    if pairs is None or not all(
+        isinstance(p, (tuple, list)) and len(p) == 2 and isinstance(p[0], str) for p in pairs
+    ):
+        raise TypeError(
+            f"extra_rewards must be a dict of reward term name -> weight (e.g. {{'my_term': 0.5}}, registered with swarm_env.terms), got "
+            f"{value!r}"[:300]
+        )
+    return dict(pairs)
 
 
 _OBS_FIELDS = tuple(f.name for f in dataclasses.fields(ObservationConfig))
@@ -146,6 +166,74 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
     return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
 
 
+def check_budget(config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool) -> None:
+    """Refuse, before anything is allocated, a configuration whose arrays exceed
+    ``validation.MAX_BYTES``, whose step evaluates more than ``validation.MAX_STEP_WORK``
+    robot-sample pairs per world, or whose grid tables take more than
+    ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build (each a ValueError naming the
+    option that drives it). Counts every array the configuration allocates: pairs, contour
+    samples, target and obstacle vertices, obstacle samples, neighbour and obstacle slots, grid
+    tables, the metrics' ring buffer."""
+    sc, obs = config.scenario, config.observation
+    shapes = [v for _, v in wc.shapes] or list(wc.shape_choices)
+    outlines = list(wc.obstacles) + (wc.channel.walls() if wc.channel is not None else [])
+    vertices = max(len(v) for v in shapes)
+    obstacle_vertices = sum(len(v) for v in outlines)
+    obstacle_points = sum(obstacle_sample_count(v, wc.obstacle_spacing) for v in outlines)
+    grid = sc.variants.contour_forces == "grid"
+    K, N = wc.num_contour_points, sc.num_robots
+    context = (
+        f"num_worlds={num_worlds}, num_robots={N}, num_contour_points={K}, vertices={vertices}, "
+        f"obstacle samples={obstacle_points}, num_neighbours={obs.num_neighbours}"
+        + (f", grid_resolution={sc.variants.grid_resolution}" if grid else "")
+    )
+    parts = estimate_bytes(
+        num_worlds, N, K,
+        metric_window=metric_window,
+        obstacle_points=obstacle_points,
+        dense_pairs=dense_pairs,
+        vertices=vertices,
+        obstacle_vertices=obstacle_vertices,
+        num_neighbours=obs.num_neighbours,
+        num_obstacle_points=obs.num_obstacle_points,
+        grid_resolution=sc.variants.grid_resolution if grid else 0,
+        num_shapes=len(shapes),
+    )  # fmt: skip
+    check_memory(parts, context=context)
+    work = {"vertices": N * (vertices + obstacle_vertices), "obstacles": N * obstacle_points}
+    if not grid:
+        work["num_contour_points"] = 2 * N * K  # F_a and F_r (eqs. 33-34)
+    check_work(work, context=context)
+    if grid:
+        contour_field.check_build(sc.variants.grid_resolution, K)
+
+
+def _same(a: object, b: object) -> bool:
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=object), np.asarray(b, dtype=object))) or a == b
+    except (TypeError, ValueError):
+        try:
+            return bool(a == b)
+        except (TypeError, ValueError):
+            return False
+
+
+def _differences(current: object, base: object, skip: tuple[str, ...] = ()) -> list[str]:
+    """``name=value`` of the dataclass fields of ``current`` that differ from ``base``'s, nested
+    configurations (ForceParams, RobotParams, ...) by their own fields' (flat) names."""
+    out = []
+    for f in dataclasses.fields(current):
+        if f.name in skip or f.name in ("name", "description"):
+            continue
+        a, b = getattr(current, f.name), getattr(base, f.name)
+        if dataclasses.is_dataclass(a) and dataclasses.is_dataclass(b) and type(a) is type(b):
+            out += _differences(a, b)
+        elif not _same(a, b):
+            text = repr(a)
+            out.append(f"{f.name}={text if len(text) <= 60 else text[:57] + '...'}")
+    return out
+
+
 class SwarmCore:
     """E worlds of one scenario with observations, rewards, episode end and metrics.
 
@@ -176,13 +264,7 @@ class SwarmCore:
         wc = sc.world_config()
         window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
         self.dense_pairs = not neighbours.uses_cells(sc.num_robots)
-        check_memory(
-            estimate_bytes(
-                num_worlds, sc.num_robots, wc.num_contour_points, metric_window=window, dense_pairs=self.dense_pairs
-            ),
-            context=f"num_worlds={num_worlds}, num_robots={sc.num_robots}, "
-            f"num_contour_points={wc.num_contour_points}, dt={sc.dt:g}",
-        )
+        check_budget(config, wc, num_worlds, metric_window=window, dense_pairs=self.dense_pairs)
         self.world = World(wc, num_worlds)
         self.num_worlds = self.world.num_worlds
         self.num_robots = sc.num_robots
@@ -306,7 +388,9 @@ class SwarmCore:
                 pairs=self.pairs,
                 positions=self.world.positions,
             )
-        return self.observations()
+        obs = self.observations()
+        self._check_finite(obs=obs)
+        return obs
 
     def _initial_vertices(self, shape: int = 0, scale: float = 1.0) -> np.ndarray:
         """(M, 2) world-frame vertices at t = 0 (for the layout) of the shape table's entry
@@ -409,39 +493,49 @@ class SwarmCore:
             reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self)
         info = {"reward_terms": reward_parts, "applied_force": u_applied}
         rewards = total_reward(reward_parts)
-        self._check_finite(rewards)
-        return self.observations(), rewards, terminated, truncated, info
+        obs = self.observations()
+        self._check_finite(rewards, obs)
+        return obs, rewards, terminated, truncated, info
 
-    def _check_finite(self, rewards: np.ndarray | None = None) -> None:
-        """Raise NonFiniteStateError naming the configuration if a world's state, controller
-        force or reward is NaN or infinite (parameters in range can still overflow together,
-        e.g. a large d_t with a large beta_m in eq. 38)."""
+    def _check_finite(self, rewards: np.ndarray | None = None, obs: np.ndarray | None = None) -> None:
+        """Raise NonFiniteStateError naming the options that differ from the scenario's if a
+        world's state, controller force, observation, ``state()`` or reward is NaN or infinite
+        (the ranges of ``swarm_env.validation`` are chosen so that this does not happen; it is
+        the net under them)."""
         w = self.world
         parts = {
             "positions": np.isfinite(w.positions).all(axis=(1, 2)),
             "velocities": np.isfinite(w.velocities).all(axis=(1, 2)),
             "controller force": np.isfinite(self.controller_force).all(axis=(1, 2)),
+            "state()": np.isfinite(self.state()).all(axis=1),
         }
+        if obs is not None:
+            parts["observations"] = np.isfinite(obs).all(axis=(1, 2))
         if rewards is not None:
             parts["rewards"] = np.isfinite(rewards).all(axis=1)
         ok = np.logical_and.reduce(list(parts.values()))
         if ok.all():
             return
         raise NonFiniteStateError(
-            f"the state of world(s) {np.flatnonzero(~ok).tolist()} became non-finite at step "
+            f"the state of world(s) {np.flatnonzero(~ok).tolist()[:10]} became non-finite at step "
             f"{int(self.steps.max())} ({', '.join(k for k, v in parts.items() if not v.all())}): the "
-            f"configuration overflows float64; its non-default parameters: {self._non_default_parameters()}"
+            f"configuration overflows float64/float32; the options that differ from scenario "
+            f"{self.scenario.name!r}: {self._non_default_parameters() or 'none'}"
         )
 
     def _non_default_parameters(self) -> str:
+        """``name=value`` of every option (flat override names) that differs from the registered
+        scenario of this name (else from the defaults) and from the env options' defaults."""
+        from swarm_env.scenarios import SCENARIOS
+
         sc = self.scenario
-        out = []
-        for current, default in ((sc.params, ForceParams()), (sc.robot, RobotParams())):
-            for f in dataclasses.fields(current):
-                value = getattr(current, f.name)
-                if value != getattr(default, f.name):
-                    out.append(f"{f.name}={value!r}")
-        out += [f"dt={sc.dt!r}", f"substeps={sc.substeps!r}", f"radius={sc.radius!r}"]
+        base = SCENARIOS.get(sc.name)
+        out = _differences(sc, base) if base is not None else []
+        if base is None:
+            for current, default in ((sc.params, ForceParams()), (sc.robot, RobotParams())):
+                out += _differences(current, default)
+            out += [f"dt={sc.dt!r}", f"substeps={sc.substeps!r}", f"radius={sc.radius!r}"]
+        out += _differences(self.config, EnvConfig(scenario=sc), skip=("scenario",))
         return ", ".join(out)
 
     def _converged(self) -> np.ndarray:

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm_env.validation import MAX_VERTICES
+
 __all__ = [
     "as_vertices",
     "signed_area",
@@ -45,19 +47,37 @@ __all__ = [
 
 
 def as_vertices(vertices: object, name: str = "vertices") -> np.ndarray:
-    """Return ``vertices`` as a finite float64 array of shape (M, 2) with M >= 3.
+    """Return ``vertices`` as a finite float64 array of shape (M, 2) with 3 <= M <= MAX_VERTICES.
 
     Raises:
+        TypeError: not real numbers (a dict, strings, complex numbers: the value is named).
         ValueError: naming the offending shape or value.
     """
-    arr = np.asarray(vertices, dtype=np.float64)
+    try:
+        raw = np.asarray(vertices)
+    except (TypeError, ValueError, OverflowError) as err:  # ragged nested lists
+        raise ValueError(f"{name} must be an (M, 2) array of polygon vertices, got {_brief(vertices)} ({err})") from None
+    if raw.dtype == bool or raw.dtype.kind not in "iuf":
+        what = "complex numbers" if raw.dtype.kind == "c" else f"dtype {raw.dtype}"
+        raise TypeError(f"{name} must be an (M, 2) array of real polygon vertices, got {what}: {_brief(vertices)}")
+    arr = raw.astype(np.float64)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3:
         raise ValueError(
             f"{name} must be an (M, 2) array of polygon vertices with M >= 3, got shape {arr.shape}"
         )
+    if arr.shape[0] > MAX_VERTICES:
+        raise ValueError(
+            f"{name} has {arr.shape[0]} vertices, more than MAX_VERTICES = {MAX_VERTICES} "
+            "(swarm_env.validation): simplify the polygon"
+        )
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or infinite coordinates: {arr.tolist()}")
+        raise ValueError(f"{name} contains NaN or infinite coordinates: {_brief(arr.tolist())}")
     return arr
+
+
+def _brief(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 200 else text[:200] + "..."
 
 
 def signed_area(vertices: np.ndarray) -> np.ndarray:
@@ -108,17 +128,50 @@ def _segments_intersect(p1, p2, q1, q2) -> np.ndarray:
     return proper | touching
 
 
+#: Candidate edge pairs per block of ``is_simple``: bounds its temporaries (a few tens of MB).
+_SIMPLE_BLOCK = 1 << 18
+
+
+def _overlapping_pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sweep on x: (order, reach) with edges sorted by their least x (``order``) and, for the
+    p-th of them, the sorted edges p + 1 .. reach[p] - 1 those whose x-interval can meet its own."""
+    order = np.argsort(lo, kind="stable")
+    reach = np.searchsorted(lo[order], hi[order], side="right")
+    return order, np.maximum(reach, np.arange(1, len(lo) + 1))
+
+
 def is_simple(vertices: np.ndarray) -> bool:
-    """True when no two non-adjacent edges of the closed polygon touch or cross."""
+    """True when no two non-adjacent edges of the closed polygon touch or cross.
+
+    A sweep on x keeps only the edge pairs whose x-ranges overlap (sorting: O(M log M), plus
+    the overlapping pairs, a few per edge for any reasonable outline), then tests those in
+    blocks of at most ``_SIMPLE_BLOCK`` pairs, so memory stays bounded; M <= MAX_VERTICES.
+    """
     v = as_vertices(vertices)
     m = len(v)
     a, b = v, np.roll(v, -1, axis=0)
-    i, j = np.triu_indices(m, k=2)
-    keep = ~((i == 0) & (j == m - 1))  # first and last edges share vertex 0
-    i, j = i[keep], j[keep]
-    if len(i) == 0:
-        return True
-    return not bool(np.any(_segments_intersect(a[i], b[i], a[j], b[j])))
+    order, reach = _overlapping_pairs(np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0]))
+    counts = reach - np.arange(1, m + 1)  # candidates after each sorted edge
+    ends = np.cumsum(counts)
+    start = 0
+    while start < m:
+        stop = max(start + 1, int(np.searchsorted(ends, ends[start] - counts[start] + _SIMPLE_BLOCK, side="right")))
+        stop = min(stop, m)
+        rows = np.arange(start, stop)
+        n = counts[rows]
+        p = np.repeat(rows, n)
+        q = p + 1 + (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))
+        i, j = order[p], order[q]
+        i, j = np.minimum(i, j), np.maximum(i, j)
+        keep = (j >= i + 2) & ~((i == 0) & (j == m - 1))  # non-adjacent; first and last share vertex 0
+        keep &= np.maximum(np.minimum(a[i, 1], b[i, 1]), np.minimum(a[j, 1], b[j, 1])) <= np.minimum(
+            np.maximum(a[i, 1], b[i, 1]), np.maximum(a[j, 1], b[j, 1])
+        )  # y-ranges overlap too
+        i, j = i[keep], j[keep]
+        if len(i) and np.any(_segments_intersect(a[i], b[i], a[j], b[j])):
+            return False
+        start = stop
+    return True
 
 
 def sample_contour(vertices: np.ndarray, num_points: int) -> tuple[np.ndarray, np.ndarray]:

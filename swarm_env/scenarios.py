@@ -43,7 +43,7 @@ from swarm_env import geometry
 from swarm_env.controller import Variants
 from swarm_env.forces import ForceParams
 from swarm_env.shapes import circumradius, make_shape
-from swarm_env.validation import check_int, check_number
+from swarm_env.validation import MAX_EXPONENT, MAX_POSITION, check_int, check_number, check_point
 from swarm_env.world import (
     Channel,
     RobotParams,
@@ -91,8 +91,11 @@ class Layout:
         kinds = ("below", "box", "line", "shape")
         if self.kind not in kinds:
             raise ValueError(f"unknown layout kind {self.kind!r}; choose one of {list(kinds)}")
-        if not (np.isfinite(self.size) and self.size > 0):
-            raise ValueError(f"layout size must be > 0, got {self.size!r}")
+        for name in ("size", "gap"):
+            x = check_number(f"layout {name}", getattr(self, name), positive=name == "size", maximum=MAX_POSITION)
+            object.__setattr__(self, name, x)
+        object.__setattr__(self, "center", check_point("layout center", self.center))
+        object.__setattr__(self, "x_range", check_point("layout x_range", self.x_range))
 
     def sample(self, rng: np.random.Generator, n: int, vertices: np.ndarray) -> np.ndarray:
         """(n, 2) world-frame start positions; ``vertices`` is the world-frame shape at t = 0."""
@@ -163,8 +166,30 @@ class Scenario(WorldParams):
                 f"has schedule {[t for t, _ in self.schedule]}); pass schedule=() to draw a static target "
                 "per episode instead"
             )
+        object.__setattr__(self, "schedule", _check_schedule(self.schedule))
+        exponent = self.params.beta_m * self.robot.diameter  # eq. 38's largest exponent
+        if exponent > MAX_EXPONENT:
+            raise ValueError(
+                f"beta_m={self.params.beta_m:g} x diameter={self.robot.diameter:g} = {exponent:g} exceeds "
+                f"{MAX_EXPONENT:g}: eq. 38's e^(beta_m d_t) would overflow the force; lower beta_m or diameter"
+            )
+        self._check_travel()
         self.shape_vertices()  # validates shape, radius and schedule
         self.target_choices()  # validates the choices
+
+    def _check_travel(self) -> None:
+        """The target stays within MAX_POSITION for the whole horizon (its unicycle covers at
+        most speed * horizon; with waypoints it stays on them, already bounded)."""
+        m = self.motion
+        if m.waypoints is not None:
+            return
+        reach = max(abs(m.origin[0]), abs(m.origin[1])) + m.speed * self.horizon + self.radius
+        if reach > MAX_POSITION:
+            raise ValueError(
+                f"the target travels out of range: origin {m.origin} + speed {m.speed:g} m/s x horizon "
+                f"{self.horizon:g} s (+ radius {self.radius:g} m) reaches {reach:.3g} m, beyond MAX_POSITION = "
+                f"{MAX_POSITION:g} m; reduce speed, horizon (max_cycles) or the origin"
+            )
 
     @property
     def max_cycles(self) -> int:
@@ -244,8 +269,21 @@ class Scenario(WorldParams):
         return self.layout.sample(rng, int(self.num_robots), vertices_world)
 
 
-def _as_shape(shape):
-    return shape if isinstance(shape, str) else np.asarray(shape, dtype=np.float64)
+def _as_shape(shape, name: str = "shape"):
+    return shape if isinstance(shape, str) else geometry.as_vertices(shape, name)
+
+
+def _check_schedule(schedule) -> tuple:
+    """``schedule`` as a tuple of (start_time, shape) pairs with finite times >= 0."""
+    if isinstance(schedule, (str, bytes)) or not isinstance(schedule, (tuple, list)):
+        raise TypeError(f"schedule must be a list of (start_time, shape) pairs, got {schedule!r}"[:300])
+    out = []
+    for j, entry in enumerate(schedule):
+        if isinstance(entry, (str, bytes)) or not hasattr(entry, "__len__") or len(entry) != 2:
+            raise ValueError(f"schedule[{j}] must be a (start_time, shape) pair, got {entry!r}"[:300])
+        t, shape = entry
+        out.append((check_number(f"schedule[{j}] start_time", t), shape))
+    return tuple(out)
 
 
 def _label(shape, j: int | None) -> str:
@@ -296,9 +334,10 @@ def _check_radius_range(value) -> tuple[float, float] | None:
     for x in value:
         if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)):
             raise ValueError(f"radius_range must be a pair (lo, hi) of numbers, got {value!r}")
-    lo, hi = float(value[0]), float(value[1])
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo > 0):
-        raise ValueError(f"radius_range must hold finite radii > 0, got {value!r}")
+    try:
+        lo, hi = (check_number("radius_range", x, positive=True) for x in value)
+    except ValueError as err:
+        raise ValueError(f"{err} (radius_range={value!r})"[:300]) from None
     if lo > hi:
         raise ValueError(f"radius_range (lo, hi) needs lo <= hi, got {value!r}")
     return (lo, hi)
@@ -416,21 +455,17 @@ def make_scenario(scenario: str | Scenario = "convergence", **overrides) -> Scen
             f"max_cycles={max_cycles!r}"
         )
     if "origin" in overrides:
-        origin = np.asarray(overrides.pop("origin"), dtype=np.float64)
-        if origin.shape != (2,) or not np.isfinite(origin).all():
-            raise ValueError(f"origin must be a finite (x, y) in metres, got {origin.tolist()!r}")
+        origin = check_point("origin", overrides.pop("origin"))
         motion = overrides.get("motion", base.motion)
-        overrides["motion"] = dataclasses.replace(motion, origin=(float(origin[0]), float(origin[1])))
+        overrides["motion"] = dataclasses.replace(motion, origin=origin)
     _route(base, overrides)
-    if "obstacles" in overrides:
-        overrides["obstacles"] = tuple(np.asarray(o, dtype=np.float64) for o in overrides["obstacles"])
     if "shape" in overrides and not isinstance(overrides["shape"], str):
         if "radius" in overrides:
             raise ValueError(
                 f"radius={overrides['radius']!r} does not apply to shape= vertices (they are metres in the "
                 "target frame, used as given): scale the vertices, or drop radius"
             )
-        vertices = make_shape(np.asarray(overrides["shape"], dtype=np.float64))
+        vertices = make_shape(geometry.as_vertices(overrides["shape"], "shape"))
         overrides["shape"] = tuple(map(tuple, vertices))
         overrides["radius"] = circumradius(vertices)
         overrides.setdefault("schedule", ())

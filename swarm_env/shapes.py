@@ -34,7 +34,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from swarm_env.geometry import as_vertices, is_simple, signed_area
+from swarm_env.geometry import _brief, as_vertices, is_simple, signed_area
 
 __all__ = [
     "SHAPES",
@@ -57,16 +57,16 @@ def polygon(vertices: object) -> np.ndarray:
     """
     v = as_vertices(vertices)
     if np.any(np.all(np.isclose(v, np.roll(v, -1, axis=0), rtol=0, atol=1e-12), axis=1)):
-        raise ValueError(f"polygon has repeated consecutive vertices: {v.tolist()}")
+        raise ValueError(f"polygon has repeated consecutive vertices: {_brief(v.tolist())}")
     spread = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
     if spread[-1] <= 1e-12 * max(spread[0], 1e-300):
-        raise ValueError(f"polygon is degenerate (all vertices collinear, zero area): {v.tolist()}")
+        raise ValueError(f"polygon is degenerate (all vertices collinear, zero area): {_brief(v.tolist())}")
     if not is_simple(v):  # before the area: a bow-tie's two lobes can cancel to zero area
-        raise ValueError(f"polygon is not simple (its edges cross): {v.tolist()}")
+        raise ValueError(f"polygon is not simple (its edges cross): {_brief(v.tolist())}")
     area = signed_area(v)
     scale = np.max(np.ptp(v, axis=0)) ** 2
     if abs(area) <= 1e-12 * max(scale, 1e-300):
-        raise ValueError(f"polygon is degenerate (zero area): {v.tolist()}")
+        raise ValueError(f"polygon is degenerate (zero area): {_brief(v.tolist())}")
     if area < 0:
         v = v[::-1].copy()
     return v

@@ -34,7 +34,14 @@ import numpy as np
 
 from swarm_env import geometry
 from swarm_env.shapes import circumradius, polygon
-from swarm_env.validation import MAX_CONTOUR_POINTS, check_int, check_integrator, check_number
+from swarm_env.validation import (
+    MAX_CONTOUR_POINTS,
+    check_int,
+    check_integrator,
+    check_number,
+    check_point,
+    check_points,
+)
 
 __all__ = [
     "RobotParams",
@@ -45,6 +52,7 @@ __all__ = [
     "WorldConfig",
     "World",
     "default_num_contour_points",
+    "obstacle_sample_count",
 ]
 
 
@@ -78,6 +86,19 @@ class RobotParams:
         return self.diameter if self.diameter > 0 else 2.0 * self.body_radius
 
 
+def _check_angle(name: str, value: object) -> float:
+    """A finite angle in radians, |value| <= 1e6 (TypeError / ValueError naming ``name``)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a number of radians, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not (math.isfinite(x) and abs(x) <= 1e6):
+        raise ValueError(f"{name} must be a finite angle within +-1e6 rad, got {value!r}"[:200])
+    return x
+
+
 @dataclass(frozen=True)
 class TargetMotion:
     """Trajectory of the shape frame x'o'y' (section 3.3).
@@ -96,12 +117,14 @@ class TargetMotion:
 
     def __post_init__(self) -> None:
         check_number("speed", self.speed)
-        if not (
-            np.all(np.isfinite(self.origin)) and np.isfinite(self.heading) and np.isfinite(self.turn_rate)
-        ):
-            raise ValueError(f"TargetMotion values must be finite: {self}")
-        if self.waypoints is not None and len(self.waypoints) < 1:
-            raise ValueError("waypoints must hold at least one point")
+        check_number("turn_rate", self.turn_rate)
+        _check_angle("heading", self.heading)
+        object.__setattr__(self, "origin", check_point("origin", self.origin))
+        if self.waypoints is not None:
+            if not hasattr(self.waypoints, "__len__") or len(self.waypoints) < 1:
+                raise ValueError(f"waypoints must hold at least one (x, y) point, got {self.waypoints!r}")
+            pts = check_points("waypoints", self.waypoints, None)
+            object.__setattr__(self, "waypoints", tuple(map(tuple, pts.tolist())))
 
     @classmethod
     def constant_velocity(cls, origin, velocity, turn_rate: float = 0.0) -> TargetMotion:
@@ -166,6 +189,8 @@ class Channel:
         for name in ("width", "length", "wall_thickness"):
             check_number(name, getattr(self, name), positive=True)
         check_number("trigger_margin", self.trigger_margin)
+        object.__setattr__(self, "center", check_point("channel center", self.center))
+        _check_angle("channel axis_angle", self.axis_angle)
 
     @property
     def axis(self) -> np.ndarray:
@@ -254,6 +279,29 @@ def default_num_contour_points(shapes: list[np.ndarray]) -> int:
     return min(MAX_CONTOUR_POINTS, max(MIN_CONTOUR_POINTS, int(math.ceil(longest / CONTOUR_SPACING))))
 
 
+def obstacle_sample_count(vertices: np.ndarray, spacing: float) -> int:
+    """Samples of one obstacle outline (eqs. 40-41): ``spacing`` apart, at least 8 and at most
+    MAX_CONTOUR_POINTS (beyond it the spacing grows)."""
+    return min(MAX_CONTOUR_POINTS, max(8, int(math.ceil(float(geometry.perimeter(vertices)) / spacing))))
+
+
+def _check_obstacles(obstacles: object) -> tuple:
+    """``obstacles`` as a tuple of float64 (M, 2) polygons; anything else raises naming it."""
+    if isinstance(obstacles, np.ndarray) and obstacles.ndim == 3:
+        obstacles = list(obstacles)
+    if isinstance(obstacles, (str, bytes, np.ndarray)) or not isinstance(obstacles, (tuple, list)):
+        raise TypeError(
+            f"obstacles must be a list of polygons ((M, 2) vertex arrays, metres), got {obstacles!r}"[:300]
+        )
+    out = []
+    for j, o in enumerate(obstacles):
+        try:
+            out.append(polygon(geometry.as_vertices(o, f"obstacles[{j}]")))
+        except ValueError as err:
+            raise ValueError(f"obstacles[{j}]: {err}"[:400]) from None
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class WorldParams:
     """What a world is made of besides its target shapes: robots, time step, contour sampling,
@@ -304,6 +352,7 @@ class WorldParams:
             raise TypeError(f"contour_controller must be True or False, got {self.contour.enabled!r}")
         check_integrator(self.robot.mass, self.robot.friction, self.dt, int(self.substeps))
         check_number("obstacle_spacing", self.obstacle_spacing, positive=True)
+        object.__setattr__(self, "obstacles", _check_obstacles(self.obstacles))
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -403,12 +452,7 @@ class World:
         if obstacles:
             pts, wts = [], []
             for v in obstacles:
-                # obstacle_spacing apart, at most MAX_CONTOUR_POINTS per obstacle (the spacing grows)
-                k = min(
-                    MAX_CONTOUR_POINTS,
-                    max(8, int(math.ceil(geometry.perimeter(v) / config.obstacle_spacing))),
-                )
-                p, w = geometry.sample_contour(v, k)
+                p, w = geometry.sample_contour(v, obstacle_sample_count(v, config.obstacle_spacing))
                 pts.append(p)
                 wts.append(w)
             self.obstacle_points = np.concatenate(pts)  # (P, 2)

@@ -165,11 +165,18 @@ def test_oversized_configurations_are_refused_before_allocating():
         SwarmVectorEnv(10**9, "convergence", **SMALL)
 
 
-def test_overflow_within_the_ranges_is_detected_and_names_the_parameters():
-    # each value is in range; together exp(beta_m (d_t - d)) overflows in eq. 38
-    with pytest.raises(NonFiniteStateError, match=r"non-finite .* beta_m=900.0, .*diameter=9000.0") as err:
-        env = formation_v0.parallel_env("convergence", beta_m=900.0, diameter=9000.0, **SMALL)
-        _finite_run(env)
+def test_overflow_within_the_ranges_is_refused_naming_the_parameters():
+    # each value is in range; together exp(beta_m (d_t - d)) would overflow in eq. 38
+    with pytest.raises(ValueError, match=r"beta_m=900 x diameter=9000 .* eq. 38"):
+        formation_v0.parallel_env("convergence", beta_m=900.0, diameter=9000.0, **SMALL)
+
+
+def test_a_non_finite_state_is_detected_and_names_the_overrides():
+    env = formation_v0.parallel_env("convergence", beta_m=0.5, diameter=2.0, **SMALL)
+    env.reset(seed=0)
+    env.unwrapped.core.world.velocities[:] = np.inf  # what an overflow would leave
+    with pytest.raises(NonFiniteStateError, match=r"non-finite .*'convergence': .*diameter=2.0.*beta_m=0.5") as err:
+        env.step({a: np.zeros(2, np.float32) for a in env.agents})
     assert isinstance(err.value, ValueError)
 
 
