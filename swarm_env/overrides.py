@@ -47,6 +47,8 @@ def parse_value(text: str) -> Any:
         return json.loads(text)
     except json.JSONDecodeError:
         pass
+    except (ValueError, RecursionError) as err:  # a number of > 4300 digits, nesting beyond the stack
+        raise ValueError(f"--set: {_brief(text)} is not a usable value ({type(err).__name__}: {err})"[:300]) from None
     stripped = text.strip()
     if stripped in LITERALS:
         return LITERALS[stripped]
@@ -57,13 +59,21 @@ def parse_value(text: str) -> Any:
     return text
 
 
+def _brief(text: str) -> str:
+    return repr(text) if len(text) <= 40 else f"{text[:18]!r}...{text[-18:]!r} ({len(text)} characters)"
+
+
 def parse_override(item: str) -> tuple[str, Any]:
-    """``"radius=50"`` -> ``("radius", 50)``; ValueError unless the item is ``key=value``."""
+    """``"radius=50"`` -> ``("radius", 50)``; ValueError unless the item is ``key=value`` (the
+    message names the key when the value does not parse)."""
     key, sep, raw = str(item).partition("=")
     key = key.strip()
     if not sep or not _KEY.fullmatch(key):
-        raise ValueError(f"--set expects key=value (e.g. radius=50), got {item!r}")
-    return key, parse_value(raw.strip())
+        raise ValueError(f"--set expects key=value (e.g. radius=50), got {_brief(str(item))}")
+    try:
+        return key, parse_value(raw.strip())
+    except ValueError as err:
+        raise ValueError(f"{err} (for {key})") from None
 
 
 def parse_overrides(items: Iterable[str] | None) -> dict[str, Any]:
