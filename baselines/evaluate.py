@@ -31,6 +31,7 @@ from baselines.rollout import rollout
 from baselines.stats import summarize_rows
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.metrics import METRIC_UNITS
+from swarm_env.validation import check_seed
 
 __all__ = ["EvalResult", "evaluate", "make_policy", "summarize", "jsonable", "POLICY_NAMES"]
 
@@ -159,6 +160,13 @@ def _num(x: float, scale: float | None = None) -> str:
     return f"{x:.4g}"
 
 
+def _check_seed(j: int, seed: object) -> int:
+    """seeds[j] as an int >= 0 (numpy seeds are never negative); None, floats, bools raise."""
+    if seed is None:
+        raise TypeError(f"seeds[{j}] must be an integer >= 0, got None")
+    return check_seed(seed, f"seeds[{j}]")
+
+
 def make_policy(policy: str, env, seed: int = 0):
     """A scripted policy by name ("potential-field", "random", "zero") for ``env`` (a
     PettingZoo env or a SwarmCore). Trained policies are not names: load them with
@@ -204,7 +212,9 @@ def evaluate(
         EvalResult with per-seed metrics (plus ``mean_return``, the episode return averaged
         over robots) and their summary.
     """
-    seeds = [int(s) for s in seeds]
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Iterable):
+        raise TypeError(f"seeds must be an iterable of integers >= 0, got {seeds!r}")
+    seeds = [_check_seed(j, s) for j, s in enumerate(seeds)]
     if not seeds:
         raise ValueError("need at least one seed")
     kwargs = dict(env_kwargs)

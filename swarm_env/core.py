@@ -209,13 +209,18 @@ def check_budget(config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_
 
 
 def _same(a: object, b: object) -> bool:
-    try:
-        return bool(np.array_equal(np.asarray(a, dtype=object), np.asarray(b, dtype=object))) or a == b
-    except (TypeError, ValueError):
+    """Equal values, element by element for arrays and (nested) tuples of them."""
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         try:
-            return bool(a == b)
+            return bool(np.array_equal(np.asarray(a), np.asarray(b)))
         except (TypeError, ValueError):
             return False
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return False
 
 
 def _differences(current: object, base: object, skip: tuple[str, ...] = ()) -> list[str]:

@@ -257,3 +257,16 @@ def test_valid_config_objects_are_normalised():
     assert Channel(center=[0, 75]).center == (0.0, 75.0)
     sc = make_scenario("obstacles", obstacles=[[[0, 0], [0, 1], [1, 0]]])  # clockwise: reoriented
     assert sc.obstacles[0].dtype == np.float64 and sc.obstacles[0].shape == (3, 2)
+
+
+@pytest.mark.parametrize(("seeds", "error", "words"), [([0, -1], ValueError, ["seeds[1]", ">= 0"]),
+                                                        ([1.5], TypeError, ["seeds[0]"]),
+                                                        ([None], TypeError, ["seeds[0]"]),
+                                                        (5, TypeError, ["seeds"])])  # fmt: skip
+def test_evaluate_refuses_bad_seeds_in_one_line(seeds, error, words):
+    from baselines.evaluate import evaluate
+
+    with pytest.raises(error) as err:
+        evaluate("potential-field", "convergence", seeds=seeds, progress=False, **SMALL)
+    text = str(err.value)
+    assert "\n" not in text and all(w in text for w in words), text
