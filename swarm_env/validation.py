@@ -10,7 +10,9 @@ value raises our ``TypeError`` / ``ValueError`` (never numpy's, never a NaN late
 | ``check_int(name, v)``        | an integer (an integral float such as 3.0 too; not bool, str,  |
 |                               | 1.5), >= ``minimum``, within ``LIMITS[name]``                  |
 | ``check_seed(v)``             | None or an integer >= 0 (numpy integers too)                   |
-| ``check_points(name, v, n)``  | an (n, 2) array of finite real numbers within ``max_abs``      |
+| ``check_points(name, v, n)``  | an (n, 2) array (n None: any (M, 2)) of finite real numbers    |
+|                               | within ``max_abs`` (complex numbers raise, naming the value)   |
+| ``check_point(name, v)``      | an (x, y) pair of finite real numbers within ``max_abs``       |
 | ``check_integrator(...)``     | friction * dt / (substeps * mass) <= 1 (see below)             |
 | ``check_memory(bytes, ...)``  | a configuration whose arrays fit in ``MAX_BYTES``              |
 | ``check_work(ops, ...)``      | a configuration whose step costs at most ``MAX_STEP_WORK``     |
@@ -35,8 +37,11 @@ Finite by construction: every range is what the arithmetic needs to stay finite 
 distance the target travels in one episode); observations divide relative positions (at most
 a few ``MAX_POSITION``) by the sensing radius and the distance scale, so both are at least
 ``1e-6`` m (1e7 / 1e-6 = 1e13, far inside float32's 3.4e38); a radius or a ``radius_range``
-bound is within ``LIMITS["radius"]``. A 400-digit integer is out of range, not an
-``OverflowError``.
+bound is within ``LIMITS["radius"]``; eq. 38's e^(beta_m d_t) is bounded by
+``MAX_EXPONENT``. A 400-digit integer is out of range, not an ``OverflowError``. What the
+ranges do not foresee is caught every step: ``SwarmCore`` checks the state, the observations,
+``state()`` and the rewards and raises ``NonFiniteStateError`` naming the options that differ
+from the scenario (``tests/swarm_env/test_reliability_fuzz.py`` fuzzes the ranges' edges).
 """
 
 from __future__ import annotations

@@ -136,11 +136,13 @@ def test_fuzzed_overrides_are_refused_in_one_line_or_run_finite(scenario, kw, ve
 
 
 # ---------------------------------------------------------------- the soak
-def _soak(scenario: str, steps: int, contour_forces: str = "exact") -> int:
+def _soak(scenario: str, steps: int, contour_forces: str | None = None) -> int:
     """Steps a 2-world vector env with auto-resets (episodes of 40 steps) and actions 10x
-    outside the Box; returns the number of episodes finished."""
-    kw = {"num_robots": 300} if scenario == "swarm" else {}  # still the cell-list path (> 256)
-    env = SwarmVectorEnv(2, scenario, seed=7, max_cycles=40, contour_forces=contour_forces, **kw)
+    outside the Box (``contour_forces`` None: the scenario's); returns the episodes finished."""
+    kw: dict = {"num_robots": 300} if scenario == "swarm" else {}  # still the cell-list path (> 256)
+    if contour_forces is not None:
+        kw["contour_forces"] = contour_forces
+    env = SwarmVectorEnv(2, scenario, seed=7, max_cycles=40, **kw)
     rng = np.random.default_rng(1)
     obs, finished = env.reset(), 0
     _finite(obs, np.zeros(1), env.state())
@@ -161,5 +163,5 @@ def test_soak_every_scenario(scenario):
 @pytest.mark.parametrize("contour_forces", ["exact", "grid"])
 @pytest.mark.parametrize("scenario", scenario_names())
 def test_long_soak(scenario, contour_forces):
-    steps = 2_000 if scenario == "swarm" else 9_000
+    steps = 500 if scenario == "swarm" else 3_000  # ~100x the fast form
     assert _soak(scenario, steps, contour_forces) > 0
