@@ -286,7 +286,9 @@ def obstacle_sample_count(vertices: np.ndarray, spacing: float) -> int:
 
 
 def _check_obstacles(obstacles: object) -> tuple:
-    """``obstacles`` as a tuple of float64 (M, 2) polygons; anything else raises naming it."""
+    """``obstacles`` as a tuple of polygons, each a tuple of (x, y) float pairs (nested tuples, so
+    that a frozen scenario compares and hashes; ``WorldConfig`` holds them as float64 (M, 2)
+    arrays), counter-clockwise; anything else raises naming it."""
     if isinstance(obstacles, np.ndarray) and obstacles.ndim == 3:
         obstacles = list(obstacles)
     if isinstance(obstacles, (str, bytes, np.ndarray)) or not isinstance(obstacles, (tuple, list)):
@@ -296,7 +298,7 @@ def _check_obstacles(obstacles: object) -> tuple:
     out = []
     for j, o in enumerate(obstacles):
         try:
-            out.append(polygon(geometry.as_vertices(o, f"obstacles[{j}]")))
+            out.append(tuple(map(tuple, polygon(geometry.as_vertices(o, f"obstacles[{j}]")).tolist())))
         except ValueError as err:
             raise ValueError(f"obstacles[{j}]: {err}"[:400]) from None
     return tuple(out)

@@ -256,7 +256,17 @@ def test_valid_config_objects_are_normalised():
     assert hash(m) == hash(TargetMotion(origin=(1.0, 2.0), waypoints=((0.0, 0.0), (3.0, 4.0))))
     assert Channel(center=[0, 75]).center == (0.0, 75.0)
     sc = make_scenario("obstacles", obstacles=[[[0, 0], [0, 1], [1, 0]]])  # clockwise: reoriented
-    assert sc.obstacles[0].dtype == np.float64 and sc.obstacles[0].shape == (3, 2)
+    assert sc.obstacles == (((1.0, 0.0), (0.0, 1.0), (0.0, 0.0)),)
+    assert sc == make_scenario("obstacles", obstacles=np.array([[[0, 0], [0, 1], [1, 0]]]))
+    assert hash(sc) == hash(make_scenario("obstacles", obstacles=[[[0, 0], [0, 1], [1, 0]]]))
+    wc = sc.world_config()
+    assert wc.obstacles[0].dtype == np.float64 and wc.obstacles[0].shape == (3, 2)
+
+
+def test_registered_scenarios_compare_and_hash():
+    for name in ("obstacles", "obstacles_field", "channel", "convergence"):
+        assert make_scenario(name) == make_scenario(name)
+        assert hash(make_scenario(name)) == hash(make_scenario(name))
 
 
 @pytest.mark.parametrize(("seeds", "error", "words"), [([0, -1], ValueError, ["seeds[1]", ">= 0"]),
