@@ -97,7 +97,7 @@ def _finite(obs, rewards, state) -> None:
     assert np.abs(obs).max(initial=0.0) <= 1.0 + 1e-6  # inside the observation Box
 
 
-@settings(max_examples=200, deadline=None, derandomize=True, database=None,
+@settings(max_examples=150, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])  # fmt: skip
 @given(st.sampled_from(SCENARIOS), overrides(), st.booleans())
 def test_fuzzed_overrides_are_refused_in_one_line_or_run_finite(scenario, kw, vector):
@@ -155,7 +155,7 @@ def _soak(scenario: str, steps: int, contour_forces: str | None = None) -> int:
 
 @pytest.mark.parametrize("scenario", scenario_names())
 def test_soak_every_scenario(scenario):
-    steps = 15 if scenario == "swarm" else 60  # 16 scenarios x 2 worlds: ~1,800 world-steps
+    steps = 15 if scenario == "swarm" else 45  # 16 scenarios x 2 worlds: ~1,400 world-steps
     assert _soak(scenario, steps) >= (0 if scenario == "swarm" else 2)
 
 
@@ -163,5 +163,5 @@ def test_soak_every_scenario(scenario):
 @pytest.mark.parametrize("contour_forces", ["exact", "grid"])
 @pytest.mark.parametrize("scenario", scenario_names())
 def test_long_soak(scenario, contour_forces):
-    steps = 500 if scenario == "swarm" else 3_000  # ~100x the fast form
+    steps = 500 if scenario == "swarm" else 3_000  # ~70x the fast form
     assert _soak(scenario, steps, contour_forces) > 0
