@@ -73,12 +73,12 @@ CONTOUR_FORCE_MODES = ("exact", "grid")
 DEFAULT_RESOLUTION = 256
 MIN_RESOLUTION = 32
 #: Largest ``grid_resolution``: building the convergence scenario's two tables (K = 1132) took
-#: 26.5 s and 457 MiB peak RSS at 512 and 6.9 s, 137 MiB at 256 (``python benchmarks/grid_build.py
-#: 256 512``, one process per resolution, 2 shared cores); issue 22's trial measured 94 s and
-#: 1.39 GiB at 1024, 387 s and 5.41 GiB at 2048.
+#: 6.9-22.3 s and 137-138 MiB peak RSS at 256, 26.5-97.8 s and 441-457 MiB at 512 (``python
+#: benchmarks/grid_build.py 256 512``, one process per resolution, two runs on 2 cores shared
+#: with other jobs); issue 22's trial measured 94 s and 1.39 GiB at 1024, 387 s and 5.41 GiB at 2048.
 MAX_RESOLUTION = 512
 #: Largest resolution^2 * K (grid nodes per level x contour samples) a table build may cost:
-#: 512^2 * 4096 (the default K's cap), about 90 s of building at the rate measured above.
+#: 512^2 * 4096 (every default K fits at every resolution), about 3.6x the 512 build above.
 MAX_BUILD_WORK = 512 * 512 * 4096
 GRID_LEVELS = 4
 #: Exact sum within BAND_SPACINGS sample spacings (h = c_l / K) of the contour.
