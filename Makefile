@@ -2,8 +2,8 @@
 # Each creates (or reuses) .venv and installs what it needs, pinned by constraints.txt:
 #   make demo   the core + the viz extra (numpy, gymnasium, pettingzoo, matplotlib, imageio,
 #               pygame): no torch, about 150 MB
-#   make test   adds the rl, video, bench, ray and dev extras (torch CPU, Stable-Baselines3,
-#               tensorboard, imageio-ffmpeg, rliable, ray[rllib], pytest, ...)
+#   make test   adds the rl, video, bench, ray, torchrl and dev extras (torch CPU, Stable-Baselines3,
+#               tensorboard, imageio-ffmpeg, rliable, ray[rllib], torchrl, pytest, ...)
 # pip prints what it collects and installs (no -q), so a first install shows its progress.
 PYTHON ?= python3
 VENV := .venv
@@ -26,8 +26,8 @@ $(CORE): pyproject.toml constraints.txt | $(PY)
 	touch $@
 
 $(FULL): $(CORE)
-	@echo "== installing the rl, video, bench, ray and dev extras (torch CPU, SB3, ffmpeg, rliable, ray[rllib], pytest) =="
-	$(PIP) -e ".[rl,video,bench,ray,dev]"
+	@echo "== installing the rl, video, bench, ray, torchrl and dev extras (torch CPU, SB3, ffmpeg, rliable, ray[rllib], torchrl, pytest) =="
+	$(PIP) -e ".[rl,video,bench,ray,torchrl,dev]"
 	touch $@
 
 demo: $(CORE)

@@ -27,6 +27,7 @@ EXTRAS = {
     "rl": "training and trained policies (torch, stable-baselines3, tensorboard)",
     "bench": "FormationBench statistics (rliable, pandas < 3)",
     "ray": "distributed training on Ray RLlib (ray[rllib]; with the rl extra's torch)",
+    "torchrl": "MAPPO / IPPO training on TorchRL (torchrl, tensordict; with the rl extra's torch)",
     "dev": "the test suite (pytest, hypothesis, ruff)",
 }
 
