@@ -1,0 +1,120 @@
+"""Training throughput (robot-steps/s) of SB3 PPO, RLlib PPO and TorchRL MAPPO / IPPO on one task, in one run.
+
+    python benchmarks/train_throughput.py [--robots 30 --worlds 8 --iterations 3 --no-rllib --out FILE.json]
+
+Task: the convergence scenario, N = 30 robots, residual, an MLP of (64, 64) for actor and critic,
+torch on 1 thread, rollouts of 15,360 robot-steps (64 steps of E = 8 worlds of 30 robots), 5 epochs
+of 8 minibatches (1,920 robot-steps each). Cases, each timed over ``--iterations`` rollouts after
+one warm-up rollout (construction not timed):
+
+- ``sb3 ppo``: ``stable_baselines3.PPO`` on ``agents.sb3.SwarmVecEnv`` (240 slots), ``model.learn``;
+- ``rllib ppo``: ``agents.rllib`` (1 env runner, the PettingZoo adapter, its faster one in docs/rllib), ``algo.train()`` of one rollout;
+- ``torchrl mappo`` / ``torchrl ippo``: ``agents.torchrl.algorithms.train`` (Collector over
+  ``SwarmTorchRLEnv``, ClipPPOLoss + GAE, TensorBoard), its own robot-steps/s over the timed rollouts.
+
+The machine is shared: the 1-minute load average is printed beside the numbers. JSON is written only
+with ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+NET = (64, 64)
+EPOCHS = 5
+MINIBATCHES = 8
+N_STEPS = 64
+
+
+def _sb3(robots: int, worlds: int, iterations: int) -> float:
+    from stable_baselines3 import PPO
+
+    from agents.policies import policy_kwargs
+    from agents.sb3 import SwarmVecEnv
+
+    vec = SwarmVecEnv(worlds, "convergence", seed=0, residual=True, num_robots=robots)
+    rollout = N_STEPS * vec.num_envs
+    model = PPO("MlpPolicy", vec, n_steps=N_STEPS, batch_size=rollout // MINIBATCHES, n_epochs=EPOCHS,
+                policy_kwargs=policy_kwargs("ppo", NET, -1.0), seed=0, device="cpu", verbose=0)  # fmt: skip
+    model.learn(rollout)  # warm-up
+    t0 = time.perf_counter()
+    model.learn(iterations * rollout, reset_num_timesteps=False)
+    return iterations * rollout / (time.perf_counter() - t0)
+
+
+def _rllib(robots: int, worlds: int, iterations: int) -> float:
+    from agents.rllib.train import RLlibTrainArgs, build_algorithm_config
+
+    batch = N_STEPS * worlds * robots
+    args = RLlibTrainArgs(scenario="convergence", residual=True, overrides={"num_robots": robots},
+                          num_env_runners=1, adapter="pettingzoo", train_batch_size=batch,
+                          minibatch_size=batch // MINIBATCHES, num_epochs=EPOCHS, net_arch=NET)  # fmt: skip
+    algo = build_algorithm_config(args).build_algo()
+    try:
+        algo.train()  # warm-up
+        t0, steps = time.perf_counter(), 0.0
+        for _ in range(iterations):
+            result = algo.train()
+            steps += sum(float(v) for v in result["env_runners"]["num_agent_steps_sampled"].values())
+        return steps / (time.perf_counter() - t0)
+    finally:
+        algo.stop()
+
+
+def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> float:
+    from agents.torchrl.algorithms import TorchRLOptions, train
+
+    rollout = N_STEPS * worlds * robots
+
+    def opts(rollouts: int) -> TorchRLOptions:
+        return TorchRLOptions(algo=algo, num_worlds=worlds, overrides={"num_robots": robots}, n_steps=N_STEPS,
+                              minibatches=MINIBATCHES, n_epochs=EPOCHS, net_arch=NET, timesteps=rollouts * rollout,
+                              checkpoint_freq=0)  # fmt: skip
+
+    with tempfile.TemporaryDirectory() as tmp:
+        train(opts(1), Path(tmp) / "warmup", log=None)
+        return train(opts(iterations), Path(tmp) / "timed", log=None)["robot_steps_per_s"]
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--robots", type=int, default=30)
+    p.add_argument("--worlds", type=int, default=8)
+    p.add_argument("--iterations", type=int, default=3, help="timed rollouts per case")
+    p.add_argument("--no-rllib", action="store_true", help="skip RLlib (starts a local Ray instance)")
+    p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    cases = [("sb3 ppo", lambda: _sb3(args.robots, args.worlds, args.iterations))]
+    if not args.no_rllib:
+        cases.append(("rllib ppo", lambda: _rllib(args.robots, args.worlds, args.iterations)))
+    for algo in ("mappo", "ippo"):
+        cases.append((f"torchrl {algo}", lambda a=algo: _torchrl(a, args.robots, args.worlds, args.iterations)))
+    rows = []
+    print(f"convergence, N={args.robots}, E={args.worlds}, rollouts of {N_STEPS * args.worlds * args.robots} "
+          f"robot-steps, {EPOCHS} epochs x {MINIBATCHES} minibatches, {args.iterations} timed rollouts")  # fmt: skip
+    for name, run in cases:
+        rate = run()
+        load = os.getloadavg()[0]
+        rows.append({"case": name, "training_robot_steps_per_s": rate, "load_average_1min": load})
+        print(f"  {name:15s} {rate:9.0f} robot-steps/s  ({rate / args.robots:7.1f} env-steps/s; load {load:.2f})",
+              flush=True)  # fmt: skip
+    if args.out is not None:
+        doc = {"command": "python benchmarks/train_throughput.py " + " ".join(sys.argv[1:] if argv is None else argv),
+               "settings": {**vars(args), "out": str(args.out), "n_steps": N_STEPS, "epochs": EPOCHS,
+                            "minibatches": MINIBATCHES, "net_arch": list(NET)},
+               "cases": rows}  # fmt: skip
+        args.out.write_text(json.dumps(doc, indent=2) + "\n")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
