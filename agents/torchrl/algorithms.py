@@ -23,7 +23,7 @@ TorchRL pieces: ``ProbabilisticActor`` (``IndependentNormal``), ``ValueOperator`
 ``ClipPPOLoss`` with its GAE value estimator, ``Collector`` (0.14's name of ``SyncDataCollector``) over the batched env.
 Timesteps are robot-steps (one env step is E * N of them), as in the SB3 backend.
 
-Run folder: ``config.json`` (the options), ``checkpoints/torchrl_<t>_steps.pt``, ``model.pt``,
+Run folder: ``torchrl_options.json`` (the options; the run layer keeps ``config.json``), ``checkpoints/torchrl_<t>_steps.pt``, ``model.pt``,
 ``tb/`` (TensorBoard: losses, episode reward, the swarm metrics ``inside_fraction``,
 ``collisions``, ...), ``train_summary.json``. Checkpoints hold only state_dicts, tensors and
 numbers (``torch.save``; read back with ``torch.load(weights_only=True)``): no pickled objects.
@@ -55,12 +55,14 @@ _collectors = require("torchrl.collectors", "torchrl", "agents.torchrl (MAPPO / 
 __all__ = ["TorchRLOptions", "TorchRLPolicy", "train", "load_policy", "build_modules", "latest_checkpoint"]
 
 ALGOS = ("mappo", "ippo")
+OPTIONS_FILE = "torchrl_options.json"
 CRITIC_INPUTS = ("state", "observations")
 
 
 @dataclass
 class TorchRLOptions:
-    """Everything a MAPPO / IPPO run depends on; written to ``config.json`` in the run folder."""
+    """Everything a MAPPO / IPPO run depends on; written to ``torchrl_options.json`` in the run folder
+    and into every checkpoint and ``model.pt`` (so a model file describes itself)."""
 
     algo: str = "mappo"
     """"mappo" (centralised critic) or "ippo" (per-robot critic on the local observation)"""
@@ -287,17 +289,17 @@ def _head(actor) -> GaussianHead:
 
 
 def _start(opts: TorchRLOptions, folder: Path) -> tuple[int, dict | None]:
-    """(timesteps so far, checkpoint state or None); writes config.json for a new run."""
-    config = folder / "config.json"
+    """(timesteps so far, checkpoint state or None); writes torchrl_options.json for a new run."""
+    config = folder / OPTIONS_FILE
     if not opts.resume:
         if config.exists():
-            raise FileExistsError(f"{folder} already holds a run (config.json): resume it or pick another folder")
+            raise FileExistsError(f"{folder} already holds a run ({OPTIONS_FILE}): resume it or pick another folder")
         folder.mkdir(parents=True, exist_ok=True)
         _write_json(opts.to_json(), config)
         return 0, None
     found = latest_checkpoint(folder)
     if found is None or not config.exists():
-        raise FileNotFoundError(f"resume: no run with a checkpoint in {folder} (config.json + checkpoints/)")
+        raise FileNotFoundError(f"resume: no run with a checkpoint in {folder} ({OPTIONS_FILE} + checkpoints/)")
     saved = json.loads(config.read_text())
     for key in _RESUME_KEYS:
         mine = opts.to_json()[key]
@@ -376,7 +378,7 @@ def train(options: TorchRLOptions, folder: str | Path, log: Callable[[str], None
         minutes = (time.monotonic() - t0) / 60
         _log_rollout(writer, t, data, losses, env.pop_episode_metrics(), (t - done_steps) / (60 * minutes))
         state = {"actor": actor.state_dict(), "critic": critic.state_dict(), "optimizer": optim.state_dict(),
-                 "timesteps": t}  # fmt: skip
+                 "timesteps": t, "options": opts.to_json()}  # fmt: skip
         if next_ckpt is not None and t >= next_ckpt:
             _save(state, folder / "checkpoints" / f"torchrl_{t}_steps.pt")
             next_ckpt = (t // opts.checkpoint_freq + 1) * opts.checkpoint_freq
@@ -388,7 +390,7 @@ def train(options: TorchRLOptions, folder: str | Path, log: Callable[[str], None
     collector.shutdown()
     writer.close()
     _save(state, folder / "checkpoints" / f"torchrl_{t}_steps.pt")
-    _save({"actor": _head(actor).state_dict(), "timesteps": t}, folder / "model.pt")
+    _save({"actor": _head(actor).state_dict(), "timesteps": t, "options": opts.to_json()}, folder / "model.pt")
     minutes = (time.monotonic() - t0) / 60
     summary = {"timesteps": t, "minutes": minutes, "stopped": stopped, "model": str(folder / "model.pt"),
                "robot_steps_per_s": (t - done_steps) / max(60 * minutes, 1e-9)}  # fmt: skip
@@ -431,23 +433,24 @@ class TorchRLPolicy:
 
 
 def load_policy(folder: str | Path, checkpoint: str | Path | None = None) -> TorchRLPolicy:
-    """The deterministic policy of a run folder (``model.pt``, or ``checkpoint``), loaded with
-    ``torch.load(weights_only=True)``."""
+    """The deterministic policy of a run folder's ``model.pt`` (or of ``checkpoint``, a training
+    checkpoint or model file; ``folder`` may also be a model file). Read with
+    ``torch.load(weights_only=True)``; the options are the ones stored in the file itself."""
     from swarm_env.core import make_config, observation_size
 
     folder = Path(folder)
-    config = folder / "config.json"
-    if not config.exists():
-        raise FileNotFoundError(f"{folder} is not a TorchRL run folder: no config.json")
-    opts = TorchRLOptions.from_json(json.loads(config.read_text()))
-    path = Path(checkpoint) if checkpoint is not None else folder / "model.pt"
-    if not path.exists():
-        raise FileNotFoundError(f"no model in {folder}: {path.name} is missing")
+    path = Path(checkpoint) if checkpoint is not None else (folder if folder.is_file() else folder / "model.pt")
+    if not path.is_file():
+        raise FileNotFoundError(f"no TorchRL model at {path} (a run folder holds model.pt)")
     saved = torch.load(path, weights_only=True)
+    if not isinstance(saved, dict) or "options" not in saved or "actor" not in saved:
+        raise ValueError(f"{path} is not a TorchRL model or checkpoint (no 'options' / 'actor')")
+    opts = TorchRLOptions.from_json(saved["options"])
     D = observation_size(make_config(opts.scenario, **opts.env_kwargs))
     head = GaussianHead(D, opts.net_arch, opts.initial_log_std, zero_mean=opts.residual)
-    if "actor" in saved and "optimizer" in saved:  # a training checkpoint: the ProbabilisticActor's dict
-        prefix = next(k[: -len("log_std")] for k in saved["actor"] if k.endswith("log_std"))
-        saved = {"actor": {k[len(prefix):]: v for k, v in saved["actor"].items() if k.startswith(prefix)}}
-    head.load_state_dict(saved["actor"])
+    weights = saved["actor"]
+    if "optimizer" in saved:  # a training checkpoint: the ProbabilisticActor's state_dict
+        prefix = next(k[: -len("log_std")] for k in weights if k.endswith("log_std"))
+        weights = {k[len(prefix) :]: v for k, v in weights.items() if k.startswith(prefix)}
+    head.load_state_dict(weights)
     return TorchRLPolicy(head, opts, D)

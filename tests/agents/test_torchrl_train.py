@@ -45,7 +45,7 @@ def test_train_writes_a_loadable_run_with_swarm_metrics(tmp_path, algo, critic_i
     assert [p.name for p in sorted((tmp_path / "checkpoints").iterdir())] == [
         "torchrl_150_steps.pt", "torchrl_300_steps.pt"]  # fmt: skip
     torch.load(tmp_path / "checkpoints" / "torchrl_300_steps.pt", weights_only=True)  # no pickled objects
-    assert json.loads((tmp_path / "config.json").read_text())["algo"] == algo
+    assert json.loads((tmp_path / "torchrl_options.json").read_text())["algo"] == algo
     inside = _scalars(tmp_path, "swarm/inside_fraction")
     assert len(inside) == 2 and all(0.0 <= v <= 1.0 for v in inside)
     assert len(_scalars(tmp_path, "swarm/collisions")) == 2
@@ -121,5 +121,12 @@ def test_predict_rejects_a_wrong_observation_width(tmp_path):
     policy = load_policy(tmp_path)
     with pytest.raises(ValueError, match=f"\\(\\.\\.\\., {policy.observation_size}\\)"):
         policy.predict(np.zeros((4, policy.observation_size + 1), dtype=np.float32))
-    with pytest.raises(FileNotFoundError, match="config.json"):
+    with pytest.raises(FileNotFoundError, match="model.pt"):
         load_policy(tmp_path / "nothing")
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="not a TorchRL model"):
+        load_policy(tmp_path / "other.pt")
+    np.testing.assert_array_equal(  # a model file works as well as its folder
+        load_policy(tmp_path / "model.pt").predict(np.zeros((2, policy.observation_size)))[0],
+        policy.predict(np.zeros((2, policy.observation_size)))[0],
+    )
