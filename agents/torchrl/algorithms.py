@@ -16,7 +16,8 @@ hidden layers, 0.01 for the action mean, 1 for the value), a state-independent l
 (``log_std_init``, default -1 residual / 0 scratch), a Gaussian whose samples are clipped to the
 action space by the env (SB3's handling of Box actions: the log-probability is the unclipped
 sample's), PPO with clip 0.2, GAE lambda 0.95, advantages normalised per minibatch, value loss
-coefficient 0.5, gradient norm 0.5, Adam 3e-4. With ``residual`` the action mean's layer starts at
+coefficient 0.5, gradient norm 0.5, Adam 3e-4, rewards scaled by a running estimate of the
+return's std (``norm_reward``, VecNormalize's scaling). With ``residual`` the action mean's layer starts at
 exactly zero: the untrained deterministic policy is the paper's controller.
 
 TorchRL pieces: ``ProbabilisticActor`` (``IndependentNormal``), ``ValueOperator``, ``MultiAgentMLP``,
@@ -101,6 +102,8 @@ class TorchRLOptions:
     """initial log std of the Gaussian policy (default -1 residual, 0 scratch)"""
     critic_input: str = "state"
     """MAPPO only: "state" (the global state) or "observations" (all robots' observations)"""
+    norm_reward: bool = True
+    """scale rewards by a running estimate of the return's std (SB3 backend's VecNormalize, clip 10)"""
     checkpoint_freq: int = 500_000
     """save a checkpoint every this many robot-steps (0: only at the end)"""
     resume: bool = False
@@ -257,7 +260,7 @@ def _loss(opts: TorchRLOptions, actor, critic):
 _CHECKPOINT = re.compile(r"torchrl_(\d+)_steps\.pt")
 # options that define the env, the data and the networks: a resumed run must keep them
 _RESUME_KEYS = ("algo", "scenario", "residual", "residual_scale", "overrides", "num_worlds", "net_arch",
-                "critic_input")  # fmt: skip
+                "critic_input", "norm_reward")  # fmt: skip
 
 
 def latest_checkpoint(folder: str | Path) -> tuple[Path, int] | None:
@@ -311,6 +314,41 @@ def _start(opts: TorchRLOptions, folder: Path) -> tuple[int, dict | None]:
 
 
 # ---------------------------------------------------------------------------------------- training
+class RewardScaler:
+    """VecNormalize's reward scaling for one (E, N) batch of robots: a running discounted return
+    per robot, its running variance over all robots (Chan et al.'s parallel update), rewards
+    divided by its std (+1e-8) and clipped to [-10, 10]. Loops over the rollout's time steps only."""
+
+    def __init__(self, gamma: float, shape: tuple[int, ...]) -> None:
+        self.gamma = gamma
+        self.returns = torch.zeros(shape)
+        self.mean, self.var, self.count = torch.zeros(()), torch.ones(()), torch.tensor(1e-4)
+
+    def _update(self, x) -> None:
+        n, m, v = x.numel(), x.mean(), x.var(unbiased=False)
+        total = self.count + n
+        delta = m - self.mean
+        self.mean = self.mean + delta * n / total
+        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
+        self.count = total
+
+    def __call__(self, reward, done):
+        """Scaled rewards for a rollout's reward and done (E, T, N, 1), in time order."""
+        out = torch.empty_like(reward)
+        for t in range(reward.shape[1]):
+            self.returns = self.returns * self.gamma + reward[:, t]
+            self._update(self.returns)
+            out[:, t] = (reward[:, t] / torch.sqrt(self.var + 1e-8)).clamp(-10.0, 10.0)
+            self.returns = self.returns * (~done[:, t]).to(reward.dtype)
+        return out
+
+    def state_dict(self) -> dict:
+        return {"returns": self.returns, "mean": self.mean, "var": self.var, "count": self.count}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.returns, self.mean, self.var, self.count = (state[k].clone() for k in ("returns", "mean", "var", "count"))
+
+
 def _update(opts: TorchRLOptions, loss, optim, data) -> dict[str, float]:
     """GAE over the rollout, then n_epochs of minibatch PPO steps; the last losses."""
     with torch.no_grad():
@@ -330,8 +368,8 @@ def _update(opts: TorchRLOptions, loss, optim, data) -> dict[str, float]:
     return {k: float(v.detach()) for k, v in out.items() if v.numel() == 1}
 
 
-def _log_rollout(writer, t: int, data, losses: dict, episodes: list[dict], speed: float) -> None:
-    writer.add_scalar("rollout/reward_mean", float(data["next", GROUP, "reward"].mean()), t)
+def _log_rollout(writer, t: int, reward: float, losses: dict, episodes: list[dict], speed: float) -> None:
+    writer.add_scalar("rollout/reward_mean", reward, t)
     writer.add_scalar("time/robot_steps_per_s", speed, t)
     for k, v in losses.items():
         writer.add_scalar(f"train/{k}", v, t)
@@ -358,10 +396,13 @@ def train(options: TorchRLOptions, folder: str | Path, log: Callable[[str], None
     actor, critic = build_modules(opts, env)
     loss = _loss(opts, actor, critic)
     optim = torch.optim.Adam(loss.parameters(), lr=opts.learning_rate)
+    scaler = RewardScaler(opts.gamma, (env.num_worlds, env.num_robots, 1)) if opts.norm_reward else None
     if state is not None:
         actor.load_state_dict(state["actor"])
         critic.load_state_dict(state["critic"])
         optim.load_state_dict(state["optimizer"])
+        if scaler is not None:
+            scaler.load_state_dict(state["reward_scaler"])
         log(f"resuming {folder} at {done_steps} timesteps")
     per_rollout = opts.n_steps * env.num_worlds * env.num_robots
     collector = _collectors.Collector(env, actor, frames_per_batch=opts.n_steps * env.num_worlds,
@@ -373,12 +414,18 @@ def train(options: TorchRLOptions, folder: str | Path, log: Callable[[str], None
     t, t0, stopped = done_steps, time.monotonic(), "timesteps"
     next_ckpt = (t // opts.checkpoint_freq + 1) * opts.checkpoint_freq if opts.checkpoint_freq else None
     for data in collector:
+        reward = data.get(("next", GROUP, "reward"))
+        raw_reward = float(reward.mean())
+        if scaler is not None:
+            data.set(("next", GROUP, "reward"), scaler(reward, data.get(("next", GROUP, "done"))))
         losses = _update(opts, loss, optim, data)
         t += per_rollout
         minutes = (time.monotonic() - t0) / 60
-        _log_rollout(writer, t, data, losses, env.pop_episode_metrics(), (t - done_steps) / (60 * minutes))
+        _log_rollout(writer, t, raw_reward, losses, env.pop_episode_metrics(), (t - done_steps) / (60 * minutes))
         state = {"actor": actor.state_dict(), "critic": critic.state_dict(), "optimizer": optim.state_dict(),
                  "timesteps": t, "options": opts.to_json()}  # fmt: skip
+        if scaler is not None:
+            state["reward_scaler"] = scaler.state_dict()
         if next_ckpt is not None and t >= next_ckpt:
             _save(state, folder / "checkpoints" / f"torchrl_{t}_steps.pt")
             next_ckpt = (t // opts.checkpoint_freq + 1) * opts.checkpoint_freq

@@ -130,3 +130,32 @@ def test_predict_rejects_a_wrong_observation_width(tmp_path):
         load_policy(tmp_path / "model.pt").predict(np.zeros((2, policy.observation_size)))[0],
         policy.predict(np.zeros((2, policy.observation_size)))[0],
     )
+
+
+def test_reward_scaler_matches_vecnormalize():
+    """The same scaled rewards as SB3's VecNormalize (norm_reward, clip 10) on one reward stream."""
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    from agents.torchrl.algorithms import RewardScaler
+
+    rng = np.random.default_rng(0)
+    E, T, n = 2, 30, 3
+    reward = rng.normal(0.5, 2.0, (E, T, n, 1)).astype(np.float32)
+    done = np.zeros((E, T, n, 1), dtype=bool)
+    done[:, 12] = True
+    scaled = RewardScaler(0.99, (E, n, 1))(torch.from_numpy(reward), torch.from_numpy(done)).numpy()
+    rms, ret = RunningMeanStd(shape=()), np.zeros((E, n, 1))
+    for t in range(T):  # VecNormalize.normalize_reward after _update_reward, step by step
+        ret = ret * 0.99 + reward[:, t]
+        rms.update(ret.reshape(-1))
+        np.testing.assert_allclose(scaled[:, t], np.clip(reward[:, t] / np.sqrt(rms.var + 1e-8), -10, 10), rtol=1e-5)
+        ret[done[:, t]] = 0
+
+
+def test_resume_restores_the_reward_scaler(tmp_path):
+    train(_opts(timesteps=150), tmp_path, log=None)
+    first = torch.load(tmp_path / "checkpoints" / "torchrl_150_steps.pt", weights_only=True)["reward_scaler"]
+    assert float(first["count"]) > 150 / N  # every robot-step's return went into the statistics
+    train(_opts(timesteps=300, resume=True), tmp_path, log=None)
+    second = torch.load(tmp_path / "checkpoints" / "torchrl_300_steps.pt", weights_only=True)["reward_scaler"]
+    assert float(second["count"]) > float(first["count"]) + 140
