@@ -12,8 +12,9 @@ one warm-up rollout (construction not timed):
 - ``torchrl mappo`` / ``torchrl ippo``: ``agents.torchrl.algorithms.train`` (Collector over
   ``SwarmTorchRLEnv``, ClipPPOLoss + GAE, TensorBoard), its own robot-steps/s over the timed rollouts.
 
-The machine is shared: the 1-minute load average is printed beside the numbers. JSON is written only
-with ``--out``.
+Printed per case: robot-steps per wall-clock second, and (one-process cases) per CPU-second of this
+process, which depends less on the other load of a shared machine; the 1-minute load average
+beside them. JSON is written only with ``--out``.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ MINIBATCHES = 8
 N_STEPS = 64
 
 
-def _sb3(robots: int, worlds: int, iterations: int) -> float:
+def _sb3(robots: int, worlds: int, iterations: int) -> tuple[float, float]:
     from stable_baselines3 import PPO
 
     from agents.policies import policy_kwargs
@@ -45,12 +46,13 @@ def _sb3(robots: int, worlds: int, iterations: int) -> float:
     model = PPO("MlpPolicy", vec, n_steps=N_STEPS, batch_size=rollout // MINIBATCHES, n_epochs=EPOCHS,
                 policy_kwargs=policy_kwargs("ppo", NET, -1.0), seed=0, device="cpu", verbose=0)  # fmt: skip
     model.learn(rollout)  # warm-up
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model.learn(iterations * rollout, reset_num_timesteps=False)
-    return iterations * rollout / (time.perf_counter() - t0)
+    steps = iterations * rollout
+    return steps / (time.perf_counter() - t0), steps / (time.process_time() - c0)
 
 
-def _rllib(robots: int, worlds: int, iterations: int) -> float:
+def _rllib(robots: int, worlds: int, iterations: int) -> tuple[float, None]:
     from agents.rllib.train import RLlibTrainArgs, build_algorithm_config
 
     batch = N_STEPS * worlds * robots
@@ -64,12 +66,12 @@ def _rllib(robots: int, worlds: int, iterations: int) -> float:
         for _ in range(iterations):
             result = algo.train()
             steps += sum(float(v) for v in result["env_runners"]["num_agent_steps_sampled"].values())
-        return steps / (time.perf_counter() - t0)
+        return steps / (time.perf_counter() - t0), None  # the env runner is another process
     finally:
         algo.stop()
 
 
-def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> float:
+def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> tuple[float, float]:
     from agents.torchrl.algorithms import TorchRLOptions, train
 
     rollout = N_STEPS * worlds * robots
@@ -81,7 +83,9 @@ def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> float:
 
     with tempfile.TemporaryDirectory() as tmp:
         train(opts(1), Path(tmp) / "warmup", log=None)
-        return train(opts(iterations), Path(tmp) / "timed", log=None)["robot_steps_per_s"]
+        c0 = time.process_time()  # includes building the env and networks (small beside the rollouts)
+        summary = train(opts(iterations), Path(tmp) / "timed", log=None)
+        return summary["robot_steps_per_s"], iterations * rollout / (time.process_time() - c0)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -102,11 +106,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     print(f"convergence, N={args.robots}, E={args.worlds}, rollouts of {N_STEPS * args.worlds * args.robots} "
           f"robot-steps, {EPOCHS} epochs x {MINIBATCHES} minibatches, {args.iterations} timed rollouts")  # fmt: skip
     for name, run in cases:
-        rate = run()
+        rate, cpu_rate = run()
         load = os.getloadavg()[0]
-        rows.append({"case": name, "training_robot_steps_per_s": rate, "load_average_1min": load})
-        print(f"  {name:15s} {rate:9.0f} robot-steps/s  ({rate / args.robots:7.1f} env-steps/s; load {load:.2f})",
-              flush=True)  # fmt: skip
+        rows.append({"case": name, "training_robot_steps_per_s": rate, "robot_steps_per_cpu_s": cpu_rate,
+                     "load_average_1min": load})  # fmt: skip
+        cpu = "n/a (other processes)" if cpu_rate is None else f"{cpu_rate:7.0f}"
+        print(f"  {name:15s} {rate:7.0f} robot-steps/s wall  {cpu} per CPU-second of this process  "
+              f"(load {load:.2f})", flush=True)  # fmt: skip
     if args.out is not None:
         doc = {"command": "python benchmarks/train_throughput.py " + " ".join(sys.argv[1:] if argv is None else argv),
                "settings": {**vars(args), "out": str(args.out), "n_steps": N_STEPS, "epochs": EPOCHS,
