@@ -470,26 +470,28 @@ class TorchRLPolicy:
                 f"observation must have shape (..., {self.observation_size}) (features per robot), got {obs.shape}"
             )
         with torch.no_grad():
-            loc, scale = self.head(torch.from_numpy(obs.reshape(-1, obs.shape[-1])))
+            device = self.head.log_std.device
+            loc, scale = self.head(torch.from_numpy(obs.reshape(-1, obs.shape[-1])).to(device))
             a = loc if deterministic else torch.normal(loc, scale)
-        actions = np.clip(a.numpy(), -1.0, 1.0).astype(np.float32)
+        actions = np.clip(a.cpu().numpy(), -1.0, 1.0).astype(np.float32)
         return actions.reshape(*obs.shape[:-1], 2), state
 
     def __call__(self, observation):
         return self.predict(observation)[0]
 
 
-def load_policy(folder: str | Path, checkpoint: str | Path | None = None) -> TorchRLPolicy:
+def load_policy(folder: str | Path, checkpoint: str | Path | None = None, device: str = "cpu") -> TorchRLPolicy:
     """The deterministic policy of a run folder's ``model.pt`` (or of ``checkpoint``, a training
     checkpoint or model file; ``folder`` may also be a model file). Read with
-    ``torch.load(weights_only=True)``; the options are the ones stored in the file itself."""
+    ``torch.load(weights_only=True)`` onto ``device`` (predict returns numpy either way); the options
+    are the ones stored in the file itself. Checkpoints are named ``torchrl_<t>_steps.pt``."""
     from swarm_env.core import make_config, observation_size
 
     folder = Path(folder)
     path = Path(checkpoint) if checkpoint is not None else (folder if folder.is_file() else folder / "model.pt")
     if not path.is_file():
         raise FileNotFoundError(f"no TorchRL model at {path} (a run folder holds model.pt)")
-    saved = torch.load(path, weights_only=True)
+    saved = torch.load(path, weights_only=True, map_location=device)
     if not isinstance(saved, dict) or "options" not in saved or "actor" not in saved:
         raise ValueError(f"{path} is not a TorchRL model or checkpoint (no 'options' / 'actor')")
     opts = TorchRLOptions.from_json(saved["options"])
@@ -500,4 +502,4 @@ def load_policy(folder: str | Path, checkpoint: str | Path | None = None) -> Tor
         prefix = next(k[: -len("log_std")] for k in weights if k.endswith("log_std"))
         weights = {k[len(prefix) :]: v for k, v in weights.items() if k.startswith(prefix)}
     head.load_state_dict(weights)
-    return TorchRLPolicy(head, opts, D)
+    return TorchRLPolicy(head.to(device), opts, D)
