@@ -159,3 +159,22 @@ def test_resume_restores_the_reward_scaler(tmp_path):
     train(_opts(timesteps=300, resume=True), tmp_path, log=None)
     second = torch.load(tmp_path / "checkpoints" / "torchrl_300_steps.pt", weights_only=True)["reward_scaler"]
     assert float(second["count"]) > float(first["count"]) + 140
+
+
+def test_policies_run_through_the_projects_evaluation_harness(tmp_path):
+    """A TorchRL policy is evaluated like any other (agents.evaluate, SB3's predict over (E * N, D));
+    the untrained residual policy is exactly the paper's controller (the "zero" correction)."""
+    from agents.evaluate import evaluate_metrics
+    from agents.torchrl.algorithms import GaussianHead, TorchRLPolicy
+
+    train(_opts(timesteps=150, checkpoint_freq=0), tmp_path, log=None)
+    trained = load_policy(tmp_path)
+    env = dict(trained.env_kwargs)
+    rows = evaluate_metrics(trained, [5, 6], scenario=trained.scenario, **env)
+    assert [r["seed"] for r in rows] == [5, 6] and all(0.0 <= r["inside_fraction"] <= 1.0 for r in rows)
+    opts = _opts()
+    untrained = TorchRLPolicy(GaussianHead(trained.observation_size, opts.net_arch, -1.0, zero_mean=True),
+                              opts, trained.observation_size)  # fmt: skip
+    assert evaluate_metrics(untrained, [5, 6], scenario="convergence", **env) == evaluate_metrics(
+        "zero", [5, 6], scenario="convergence", **env
+    )
