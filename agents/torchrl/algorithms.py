@@ -309,6 +309,8 @@ def _start(opts: TorchRLOptions, folder: Path) -> tuple[int, dict | None]:
         if saved.get(key) != mine:
             raise ValueError(f"resume: {key}={mine!r} differs from the run's {saved.get(key)!r} in {config}")
     path, steps = found
+    if steps >= opts.timesteps:
+        raise ValueError(f"resume: timesteps={opts.timesteps} is already reached ({path.name}); pass a larger budget")
     _write_json(opts.to_json(), config)
     return steps, torch.load(path, weights_only=True)
 

@@ -76,6 +76,8 @@ def test_resume_continues_the_count_and_checks_the_options(tmp_path):
         train(_opts(timesteps=150), tmp_path, log=None)
     with pytest.raises(ValueError, match="algo='ippo'"):
         train(_opts(algo="ippo", timesteps=450, resume=True), tmp_path, log=None)
+    with pytest.raises(ValueError, match="timesteps=150 is already reached"):
+        train(_opts(timesteps=150, resume=True), tmp_path, log=None)
     messages = []
     summary = train(_opts(timesteps=450, resume=True), tmp_path, log=messages.append)
     assert summary["timesteps"] == 450 and "resuming" in messages[0]
