@@ -300,8 +300,7 @@ def resolve_env(resolved: ResolvedPolicy, scenario: str | None = None, **overrid
             contradicts the policy, or options under which the env's observation size differs
             from the one the policy was trained on.
     """
-    from swarm_env.core import make_config
-    from swarm_env.observations import ObservationLayout
+    from swarm_env.core import make_config, observation_size
 
     trained = resolved.scenario
     if scenario is None:
@@ -325,7 +324,7 @@ def resolve_env(resolved: ResolvedPolicy, scenario: str | None = None, **overrid
         run_kwargs.pop("max_cycles", None)
     kwargs = {**run_kwargs, **overrides}
     config = make_config(scenario, **kwargs)  # unknown or invalid options raise here
-    size = ObservationLayout(config.observation.num_neighbours, config.observation.num_obstacle_points).size
+    size = observation_size(config)  # the core's own count: the layout and any extra observation terms
     expected = resolved.observation_size
     if expected is not None and size != expected:
         obs_keys = sorted(k for k in overrides if k in ("num_neighbours", "num_obstacle_points"))
