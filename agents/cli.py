@@ -259,10 +259,7 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_train(args) -> int:
-    require("torch", "rl", "swarm-env train")
-    if "rllib" not in args.rest and "--backend=rllib" not in args.rest:  # the RLlib backend needs no SB3
-        require("stable_baselines3", "rl", "swarm-env train")
-    from agents.train import main as train_main
+    from agents.runs.cli import main as train_main  # checks the chosen backend's packages first
 
     return train_main(args.rest)
 

@@ -45,7 +45,9 @@ def policy_env_kwargs(path: str | Path) -> dict:
 
 def policy_scenario(path: str | Path) -> str:
     """The scenario name the policy at ``path`` was trained on."""
-    return run_config(path)["args"]["scenario"]
+    from agents.runs.config import RunConfig
+
+    return RunConfig.from_dict(run_config(path)).scenario
 
 
 def load_policy(path: str | Path, device: str = "cpu"):

@@ -6,10 +6,10 @@ levers the residual-RL literature uses, each named so that the ablation can comp
 | controller        | the controller's (a zero residual)    | no learning; evaluated once                  |
 | ppo               | a m a_max                             | PPO from scratch, log std 0                  |
 | residual          | controller + s a m a_max, s = 1       | zero-initialised action mean, log std -1.5,  |
-|                   |                                       | critic warm-up over the first 2.5% of the    |
-|                   |                                       | budget (50k of 2M), residual effort 0.1      |
+|                   |                                       | critic warm-up over the first 50,000         |
+|                   |                                       | timesteps, residual effort 0.1               |
 | residual_s0.3     | s = 0.3                               | otherwise as ``residual``                    |
-| residual_ramp     | s grows 0.3 -> 1 over half the budget | otherwise as ``residual``                    |
+| residual_ramp     | s grows 0.3 -> 1 over 1,000,000 steps | otherwise as ``residual``                    |
 | residual_nowarmup | no critic warm-up                     | otherwise as ``residual``                    |
 | residual_noeffort | residual effort 0                     | otherwise as ``residual``                    |
 | residual_explore  | log std 0 (std 1, as scratch PPO)     | otherwise as ``residual``                    |
@@ -22,10 +22,10 @@ The levers, as Residual Policy Learning (Silver et al. 2018) and residual RL (Jo
 - *zero-initialised last layer*: the action mean's weights and bias are 0, so before any update
   the deterministic policy *is* the controller, bit for bit;
 - *small initial exploration*: log std -1.5 (std 0.22 of s m a_max);
-- *residual scale* s, fixed or ramped (``scale_ramp``: s grows linearly from the first to the
-  second value over that fraction of the budget);
-- *critic warm-up* (RPL's burn-in): for the first ``critic_warmup`` fraction of the budget
-  only the value function learns (the actor's parameters are frozen), on rollouts of the
+- *residual scale* s, fixed or ramped (``scale_ramp``: s grows linearly from the first value
+  to ``residual_scale`` over the second value's timesteps);
+- *critic warm-up* (RPL's burn-in): for the first ``critic_warmup`` timesteps only the value
+  function learns (the actor's parameters are frozen), on rollouts of the
   controller with the small exploration noise;
 - *residual effort*: the reward term ``residual_effort`` = -w ||c||^2 on the correction c
   itself (``swarm_env.rewards``), not on the applied force.
@@ -52,11 +52,13 @@ class Arm:
         learns: False for the scripted controller.
         residual: the action is a correction on top of the controller.
         residual_scale: s, the correction's share of m a_max (the final one with a ramp).
-        scale_ramp: (s0, fraction): s grows linearly from s0 to ``residual_scale`` over that
-            fraction of the budget; None keeps s fixed.
+        scale_ramp: (s0, timesteps): s grows linearly from s0 to ``residual_scale`` over the
+            first ``timesteps`` of training; None keeps s fixed. Absolute timesteps, so a run
+            with another budget follows the same protocol (issue 18 item 6).
         zero_init: zero the action mean's last layer (the policy starts as the controller).
         log_std_init: initial log standard deviation of the Gaussian policy.
-        critic_warmup: fraction of the budget with the actor frozen (value function only).
+        critic_warmup: timesteps at the start of training with the actor frozen (value
+            function only).
         residual_effort: weight of the reward term -||c||^2 on the correction c.
     """
 
@@ -64,10 +66,10 @@ class Arm:
     learns: bool = True
     residual: bool = True
     residual_scale: float = 1.0
-    scale_ramp: tuple[float, float] | None = None
+    scale_ramp: tuple[float, int] | None = None
     zero_init: bool = True
     log_std_init: float = -1.5
-    critic_warmup: float = 0.025
+    critic_warmup: int = 50_000
     residual_effort: float = 0.1
 
     def env_kwargs(self) -> dict:
@@ -78,12 +80,12 @@ class Arm:
         start = self.scale_ramp[0] if self.scale_ramp else self.residual_scale
         return {"residual": True, "residual_scale": float(start)}
 
-    def scale_at(self, timesteps: int, budget: int) -> float:
-        """s after ``timesteps`` of a run of ``budget`` (the ramp, or the fixed scale)."""
+    def scale_at(self, timesteps: int) -> float:
+        """s after ``timesteps`` of training (the ramp, or the fixed scale)."""
         if self.scale_ramp is None:
             return self.residual_scale
-        s0, frac = self.scale_ramp
-        x = min(1.0, timesteps / max(1.0, frac * budget))
+        s0, length = self.scale_ramp
+        x = min(1.0, timesteps / max(1.0, float(length)))
         return float(s0 + (self.residual_scale - s0) * x)
 
     def to_dict(self) -> dict:
@@ -92,18 +94,18 @@ class Arm:
 
 _RESIDUAL = Arm("residual")
 ARMS: dict[str, Arm] = {
-    "controller": Arm("controller", learns=False, residual=True, critic_warmup=0.0, residual_effort=0.0),
-    "ppo": Arm("ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0.0, residual_effort=0.0),
+    "controller": Arm("controller", learns=False, residual=True, critic_warmup=0, residual_effort=0.0),
+    "ppo": Arm("ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0),
     "residual": _RESIDUAL,
 }
 ABLATION_ARMS: dict[str, Arm] = {
     "residual_s0.3": Arm("residual_s0.3", residual_scale=0.3),
-    "residual_ramp": Arm("residual_ramp", scale_ramp=(0.3, 0.5)),
-    "residual_nowarmup": Arm("residual_nowarmup", critic_warmup=0.0),
+    "residual_ramp": Arm("residual_ramp", scale_ramp=(0.3, 1_000_000)),
+    "residual_nowarmup": Arm("residual_nowarmup", critic_warmup=0),
     "residual_noeffort": Arm("residual_noeffort", residual_effort=0.0),
     "residual_explore": Arm("residual_explore", log_std_init=0.0),
     "residual_plain": Arm(
-        "residual_plain", zero_init=False, log_std_init=-1.0, critic_warmup=0.0, residual_effort=0.0
+        "residual_plain", zero_init=False, log_std_init=-1.0, critic_warmup=0, residual_effort=0.0
     ),
 }
 

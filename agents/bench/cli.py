@@ -53,7 +53,13 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 def plan_units(args: argparse.Namespace) -> list:
     """The units of a run, cheapest first: the controller, then seed by seed over tasks."""
-    from agents.bench.protocol import BUDGETS, PPOSettings, Unit
+    from agents.bench.protocol import (
+        ABLATION_WORLD_SEED_BASE,
+        BUDGETS,
+        TRAIN_WORLD_SEED_BASE,
+        PPOSettings,
+        Unit,
+    )
 
     if args.train_seeds < 1:
         raise ValueError(f"--train-seeds must be >= 1, got {args.train_seeds}")
@@ -87,7 +93,11 @@ def plan_units(args: argparse.Namespace) -> list:
     ppo = PPOSettings(num_worlds=2, n_steps=32) if args.quick else PPOSettings()
     units = [Unit(t, "controller", 0, (0,), eval_seeds) for t in tasks if "controller" in arms]
     learners = [a for a in arms if get_arm(a).learns]
-    units += [Unit(t, a, s, _task_budgets(t, budgets), eval_seeds, ppo) for s in seeds for t in tasks for a in learners]
+    base = ABLATION_WORLD_SEED_BASE if args.ablation else TRAIN_WORLD_SEED_BASE  # disjoint training worlds
+    units += [
+        Unit(t, a, s, _task_budgets(t, budgets), eval_seeds, ppo, world_seed_base=base)
+        for s in seeds for t in tasks for a in learners
+    ]  # fmt: skip
     return units
 
 

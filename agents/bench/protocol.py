@@ -1,21 +1,26 @@
 """FormationBench's protocol: train each (task, arm, training seed) to log-spaced budgets and
 evaluate it at every budget on the held-out seeds, batched, through the one rollout loop.
 
-A *unit* is one (task, arm, seed). Its folder ``RUNS/<task>/<arm>/s<seed>/`` holds
+A *unit* is one (task, arm, seed): a task, an arm and the train arguments
+(``agents.sb3.TrainArgs``, built by ``train_args``). Its folder ``RUNS/<task>/<arm>/s<seed>/``
+is a run folder like any other (``agents.runs``): config.json (``RunConfig``, plus the unit's
+task, arm, budgets), model.zip, checkpoints/rl_model_<T>_steps.zip, train_metrics.jsonl, tb/,
+so ``swarm-env evaluate --policy RUNS/<task>/<arm>/s<seed>`` works; and
 
-    config.json                what the unit is (task, arm, seed, budgets, PPO settings), in
-                               the shape ``agents.resolve`` reads (``args``, ``env_kwargs``), so
-                               ``swarm-env evaluate --policy RUNS/<task>/<arm>/s<seed>`` works
-    model_<T>.zip              the policy after T timesteps (atomic writes); model.zip the last
-    vecnormalize_<T>.pkl       VecNormalize's reward statistics at the same point
     evals.jsonl                one line per evaluation: budget, timesteps reached, per-case
                                per-episode scores and safety metrics
 
-and a unit is *resumable*: a rerun skips the budgets already in evals.jsonl, loads the newest
-checkpoint whose evaluation is recorded and trains on from there. The controller arm is one
-evaluation at budget 0. Timesteps are robot-steps (one SB3 slot step), as everywhere in
-``agents``. PPO collects whole rollouts, so a unit reaches each budget at the first rollout
-boundary at or after it; the timesteps actually reached are recorded with every evaluation.
+Training to each budget is one ``agents.sb3.train.train`` call with ``resume=True``: it
+continues from the run's newest checkpoint (the previous budget's final one), so a rerun
+skips the budgets already in evals.jsonl and trains on from where the unit stopped. The
+controller arm is one evaluation at budget 0. Timesteps are robot-steps (one SB3 slot step),
+as everywhere in ``agents``; PPO collects whole rollouts, so a unit reaches each budget at
+the first rollout boundary at or after it, and the timesteps reached are recorded.
+
+World seeds (issue 18 item 2): training seed s, budget segment k (the k-th budget of the
+unit) trains on the worlds seeded ``world_seed_base + s * WORLD_SEED_STRIDE + k * E + e``
+(``train_world_seeds``): disjoint across training seeds and segments, from the ablation's
+(its own base) and from every evaluation seed (``HELD_OUT_SEEDS``, the ablation's).
 
 PPO settings (the same for every learning arm and task): MLP (64, 64) for actor and critic,
 n_steps 128 per slot, E = 8 worlds (8 N slots), 8 minibatches per rollout (a divisor of
@@ -35,12 +40,23 @@ import numpy as np
 
 from agents.bench.arms import Arm, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, Task, get_task
-from agents.runfiles import RunLock, append_jsonl, atomic_save, atomic_write_text, read_jsonl
-from baselines.evaluate import jsonable
+from agents.runs.files import RunLock, append_jsonl, read_jsonl
 from baselines.policies import ZeroPolicy
 from baselines.rollout import make_core, rollout
 
-__all__ = ["PPOSettings", "Unit", "run_unit", "evaluate_policy_on_task", "unit_dir", "read_evals", "BUDGETS"]
+__all__ = [
+    "PPOSettings", "Unit", "run_unit", "evaluate_policy_on_task", "unit_dir", "read_evals", "BUDGETS",
+    "train_args", "train_world_seeds", "TRAIN_WORLD_SEED_BASE", "ABLATION_WORLD_SEED_BASE", "WORLD_SEED_STRIDE",
+]  # fmt: skip
+
+#: world seeds of the main run's training: base + seed * stride + segment * E + e (see the docstring)
+TRAIN_WORLD_SEED_BASE = 1_000_000
+#: the ablation's training worlds, disjoint from the main run's
+ABLATION_WORLD_SEED_BASE = 3_000_000
+#: world seeds per training seed (segments x E must fit)
+WORLD_SEED_STRIDE = 10_000
+#: training seeds per base (so that the main run's and the ablation's ranges never meet)
+MAX_TRAIN_SEEDS = (ABLATION_WORLD_SEED_BASE - TRAIN_WORLD_SEED_BASE) // WORLD_SEED_STRIDE
 
 #: Log-spaced evaluation budgets (timesteps); budget 0 is the untrained policy.
 BUDGETS = (0, 50_000, 100_000, 200_000, 500_000, 1_000_000, 2_000_000)
@@ -72,9 +88,16 @@ class Unit:
     budgets: tuple[int, ...] = BUDGETS
     eval_seeds: tuple[int, ...] = HELD_OUT_SEEDS
     ppo: PPOSettings = field(default_factory=PPOSettings)
+    world_seed_base: int = TRAIN_WORLD_SEED_BASE
+
+    def __post_init__(self) -> None:
+        if not 0 <= int(self.seed) < MAX_TRAIN_SEEDS:
+            raise ValueError(f"a unit's training seed must be in [0, {MAX_TRAIN_SEEDS}), got {self.seed!r}")
 
     def describe(self) -> dict:
-        return {**dataclasses.asdict(self), "arm_settings": get_arm(self.arm).to_dict()}
+        """config.json's unit keys (``seed`` is the run's own; the unit's is ``unit_seed``)."""
+        d = {k: v for k, v in dataclasses.asdict(self).items() if k != "seed"}
+        return {**d, "unit_seed": self.seed, "arm_settings": get_arm(self.arm).to_dict()}
 
 
 def unit_dir(runs: str | Path, unit: Unit) -> Path:
@@ -128,30 +151,86 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
     folder.mkdir(parents=True, exist_ok=True)
     with RunLock(folder):
         task, arm = get_task(unit.task), get_arm(unit.arm)
-        _write_config(folder, unit, task, arm)
+        _check_unit(folder, unit)
         done = {e["budget"] for e in read_evals(folder)}
         todo = [b for b in unit.budgets if b not in done]
-        if not todo:
-            _publish_final_model(folder, unit)
-            return read_evals(folder)
         if not arm.learns:
-            t0 = time.perf_counter()
-            result = evaluate_policy_on_task(task, arm, ZeroPolicy, unit.eval_seeds)
-            _record(folder, unit, 0, 0, result, time.perf_counter() - t0, 0.0)
-            log(f"{unit.task} {unit.arm}: score {result['score']:.3f}")
+            if todo:
+                t0 = time.perf_counter()
+                result = evaluate_policy_on_task(task, arm, ZeroPolicy, unit.eval_seeds)
+                _record(folder, unit, 0, 0, result, time.perf_counter() - t0, 0.0)
+                log(f"{unit.task} {unit.arm}: score {result['score']:.3f}")
             return read_evals(folder)
-        _train(unit, task, arm, folder, todo, log)
-        _publish_final_model(folder, unit)
+        for budget in todo:
+            _train_and_evaluate(unit, task, arm, folder, budget, log)
     return read_evals(folder)
 
 
-def _publish_final_model(folder: Path, unit: Unit) -> None:
-    """model.zip = the model of the largest budget (what resolving the folder loads)."""
-    import shutil
+def train_world_seeds(unit: Unit, budget: int, num_worlds: int) -> range:
+    """The world seeds the unit's training towards ``budget`` starts its E worlds from."""
+    k = sorted(set(unit.budgets) | {budget}).index(budget)
+    if (k + 1) * num_worlds > WORLD_SEED_STRIDE:
+        raise ValueError(f"{len(unit.budgets)} budgets x {num_worlds} worlds exceed WORLD_SEED_STRIDE {WORLD_SEED_STRIDE}")
+    start = unit.world_seed_base + unit.seed * WORLD_SEED_STRIDE + k * num_worlds
+    return range(start, start + num_worlds)
 
-    final = folder / f"model_{max(unit.budgets)}.zip"
-    if get_arm(unit.arm).learns and final.exists():
-        atomic_save(folder / "model.zip", lambda p: shutil.copyfile(final, p))
+
+def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
+    """The ``agents.sb3.TrainArgs`` of the unit's training up to ``budget`` (resuming)."""
+    from agents.sb3.train import TrainArgs
+    from swarm_env.core import make_config
+
+    s = unit.ppo
+    kwargs = env_kwargs_for(task, arm)
+    overrides = {k: v for k, v in kwargs.items() if k not in ("residual", "residual_scale")}
+    slots = s.num_worlds * make_config(task.scenario, **kwargs).scenario.num_robots
+    return TrainArgs(
+        scenario=task.scenario, residual=arm.residual, residual_scale=float(kwargs.get("residual_scale", 0.3)),
+        timesteps=max(int(budget), 1), seed=unit.seed, overrides=overrides, out=str(folder), resume=True,
+        learning_rate=s.learning_rate, gamma=s.gamma, net_arch=s.net_arch, log_std_init=arm.log_std_init,
+        checkpoint_freq=0, num_worlds=s.num_worlds,
+        world_seed=train_world_seeds(unit, budget, s.num_worlds).start, n_steps=s.n_steps,
+        batch_size=s.n_steps * slots // s.n_minibatches, n_epochs=s.n_epochs, norm_obs=False,
+        norm_reward=True, eval_freq=0, progress_bar=False, verbose=0,
+    )  # fmt: skip
+
+
+def _hooks(unit: Unit, task: Task, arm: Arm):
+    from agents.bench.residual import ResidualLevers, zero_action_mean
+    from agents.sb3.train import TrainHooks
+
+    return TrainHooks(
+        on_new_model=zero_action_mean if arm.zero_init else None,
+        callbacks=lambda vec: [ResidualLevers(arm, vec)],
+        config_extra=unit.describe(),
+        policy_env_kwargs=eval_env_kwargs(task, arm),
+    )
+
+
+def _train_and_evaluate(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int, log) -> None:
+    """Train the unit on to ``budget`` through the SB3 backend, evaluate model.zip, record it."""
+    import contextlib
+    import io
+
+    import torch
+
+    from agents.runs.resolve import resolve
+    from agents.sb3.train import train
+
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):  # the backend's own progress lines
+        train(train_args(unit, task, arm, folder, budget), _hooks(unit, task, arm), locked=True)
+    summary = json.loads((folder / "train_summary.json").read_text())
+    reached, train_seconds = int(summary["num_timesteps"]), time.perf_counter() - t0
+    t1 = time.perf_counter()
+    policy = resolve(folder / "model.zip").policy
+    result = evaluate_policy_on_task(task, arm, policy, unit.eval_seeds, arm.scale_at(reached))
+    _record(folder, unit, budget, reached, result, time.perf_counter() - t1, train_seconds)
+    log(
+        f"{unit.task} {unit.arm} s{unit.seed}: {reached:>9,} timesteps, score "
+        f"{result['score']:.3f} (train {train_seconds:.0f} s, eval {time.perf_counter() - t1:.0f} s)"
+    )
 
 
 def eval_env_kwargs(task: Task, arm: Arm) -> dict:
@@ -163,18 +242,16 @@ def eval_env_kwargs(task: Task, arm: Arm) -> dict:
     return kwargs
 
 
-def _write_config(folder: Path, unit: Unit, task: Task, arm: Arm) -> None:
+def _check_unit(folder: Path, unit: Unit) -> None:
+    """A folder holds one unit: a config.json of another (task, arm, seed) is an error."""
     path = folder / "config.json"
-    new = unit.describe()
-    # what agents.resolve reads: the algorithm, the scenario and the env options
-    new["args"] = {"scenario": task.scenario, "algo": "ppo", "norm_obs": False, "backend": "sb3"}
-    new["env_kwargs"] = eval_env_kwargs(task, arm)
-    if path.exists():
-        old = json.loads(path.read_text())
-        if {k: old.get(k) for k in ("task", "arm", "seed")} != {k: new[k] for k in ("task", "arm", "seed")}:
-            raise ValueError(f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}")
-        new["budgets"] = sorted(set(old.get("budgets", [])) | set(new["budgets"]))
-    atomic_write_text(path, json.dumps(jsonable(new), indent=2))
+    if not path.exists():
+        return
+    old = json.loads(path.read_text())
+    if {k: old.get(k) for k in ("task", "arm")} != {"task": unit.task, "arm": unit.arm} or old.get(
+        "unit_seed", old.get("seed")
+    ) != unit.seed:
+        raise ValueError(f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}")
 
 
 def _record(folder, unit, budget, reached, result, eval_seconds, train_seconds) -> None:
@@ -191,71 +268,3 @@ def _record(folder, unit, budget, reached, result, eval_seconds, train_seconds) 
             **result,
         },
     )
-
-
-def _train(unit: Unit, task: Task, arm: Arm, folder: Path, todo: list[int], log) -> None:
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from agents.bench.residual import ResidualLevers, zero_action_mean
-    from agents.policies import policy_kwargs
-    from agents.sb3 import SwarmVecEnv
-
-    torch.set_num_threads(1)
-    s = unit.ppo
-    top = max(unit.budgets)
-    kwargs = env_kwargs_for(task, arm)
-    vec = SwarmVecEnv(s.num_worlds, task.scenario, seed=100 * unit.seed, **kwargs)
-    slots = vec.num_envs
-    resume = _newest_checkpoint(folder, unit)
-    if resume is None:
-        env = VecNormalize(vec, norm_obs=False, norm_reward=True, gamma=s.gamma)
-        model = PPO(
-            "MlpPolicy",
-            env,
-            n_steps=s.n_steps,
-            batch_size=s.n_steps * slots // s.n_minibatches,
-            n_epochs=s.n_epochs,
-            learning_rate=s.learning_rate,
-            gamma=s.gamma,
-            policy_kwargs=policy_kwargs("ppo", s.net_arch, arm.log_std_init),
-            seed=unit.seed,
-            device="cpu",
-            verbose=0,
-        )
-        if arm.zero_init:
-            zero_action_mean(model)
-    else:
-        budget, path = resume
-        env = VecNormalize.load(str(folder / f"vecnormalize_{budget}.pkl"), vec)
-        model = PPO.load(path, env=env, device="cpu")
-        log(f"{unit.task} {unit.arm} s{unit.seed}: resuming from {model.num_timesteps} timesteps")
-    levers = ResidualLevers(arm, top, vec)
-    train_seconds = 0.0
-    for budget in todo:
-        t0 = time.perf_counter()
-        if budget > model.num_timesteps:
-            model.learn(budget - model.num_timesteps, callback=levers, reset_num_timesteps=False, progress_bar=False)
-        train_seconds += time.perf_counter() - t0
-        atomic_save(folder / f"vecnormalize_{budget}.pkl", lambda p: env.save(str(p)))
-        atomic_save(folder / f"model_{budget}.zip", lambda p: model.save(str(p)))
-        t1 = time.perf_counter()
-        result = evaluate_policy_on_task(task, arm, model, unit.eval_seeds, arm.scale_at(model.num_timesteps, top))
-        _record(folder, unit, budget, model.num_timesteps, result, time.perf_counter() - t1, train_seconds)
-        log(
-            f"{unit.task} {unit.arm} s{unit.seed}: {model.num_timesteps:>9,} timesteps, score "
-            f"{result['score']:.3f} (train {train_seconds:.0f} s, eval {time.perf_counter() - t1:.0f} s)"
-        )
-    vec.close()
-
-
-def _newest_checkpoint(folder: Path, unit: Unit) -> tuple[int, Path] | None:
-    """The largest evaluated budget whose model and statistics are on disk and load."""
-    import zipfile
-
-    for budget in sorted({e["budget"] for e in read_evals(folder)}, reverse=True):
-        model, stats = folder / f"model_{budget}.zip", folder / f"vecnormalize_{budget}.pkl"
-        if model.exists() and stats.exists() and zipfile.is_zipfile(model):
-            return budget, model
-    return None

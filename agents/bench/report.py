@@ -18,7 +18,7 @@ from agents.bench.aggregate import first_budget_at_least, iqm_interval, normalis
 from agents.bench.arms import get_arm
 from agents.bench.protocol import read_evals, unit_dir
 from agents.bench.tasks import get_task
-from agents.runfiles import atomic_write_text
+from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
 
 __all__ = ["load_results", "write_report"]

@@ -35,14 +35,13 @@ class ResidualLevers(BaseCallback):
     """Applies an arm's residual scale ramp and critic warm-up during ``model.learn``.
 
     Args:
-        arm: the arm (its ``scale_ramp`` and ``critic_warmup`` fraction).
-        budget: the run's total budget (timesteps) the fractions refer to.
+        arm: the arm (its ``scale_ramp`` and ``critic_warmup``, in timesteps of training).
         vec: the ``SwarmVecEnv`` being trained on (unwrapped).
     """
 
-    def __init__(self, arm: Arm, budget: int, vec) -> None:
+    def __init__(self, arm: Arm, vec) -> None:
         super().__init__(verbose=0)
-        self.arm, self.budget, self.vec = arm, int(budget), vec
+        self.arm, self.vec = arm, vec
 
     def _actor_parameters(self):
         p = self.model.policy
@@ -53,8 +52,8 @@ class ResidualLevers(BaseCallback):
     def _apply(self) -> None:
         t = self.model.num_timesteps
         if self.arm.residual and self.arm.scale_ramp is not None:
-            set_residual_scale(self.vec, self.arm.scale_at(t, self.budget))
-        frozen = t < self.arm.critic_warmup * self.budget
+            set_residual_scale(self.vec, self.arm.scale_at(t))
+        frozen = t < self.arm.critic_warmup
         for param in self._actor_parameters():
             param.requires_grad_(not frozen)
 

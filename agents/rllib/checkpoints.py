@@ -12,21 +12,22 @@ uses it to find a run's model).
 from __future__ import annotations
 
 import os
-import re
 import secrets
 import shutil
 from collections.abc import Callable
 from pathlib import Path
 
+from agents.runs.checkpoints import RLLIB_CHECKPOINTS, find_checkpoints
+from agents.runs.checkpoints import latest_checkpoint as _latest
+
 __all__ = ["checkpoint_dir", "checkpoint_steps", "latest_checkpoint", "is_checkpoint", "atomic_save_dir"]
 
-_NAME = re.compile(r"rllib_(\d+)_steps")
 MARK = "rllib_checkpoint.json"
 
 
 def checkpoint_dir(run: str | Path, steps: int) -> Path:
     """``run/checkpoints/rllib_<steps>_steps``."""
-    return Path(run) / "checkpoints" / f"rllib_{int(steps)}_steps"
+    return RLLIB_CHECKPOINTS.path(run, steps)
 
 
 def is_checkpoint(path: str | Path) -> bool:
@@ -37,18 +38,12 @@ def is_checkpoint(path: str | Path) -> bool:
 
 def checkpoint_steps(run: str | Path) -> list[int]:
     """The steps of a run's complete checkpoints, newest first."""
-    found = []
-    for p in (Path(run) / "checkpoints").glob("rllib_*_steps"):
-        m = _NAME.fullmatch(p.name)
-        if m and is_checkpoint(p):
-            found.append(int(m.group(1)))
-    return sorted(found, reverse=True)
+    return [steps for steps, _ in find_checkpoints(run, RLLIB_CHECKPOINTS, is_checkpoint)]
 
 
 def latest_checkpoint(run: str | Path) -> tuple[Path, int] | None:
-    """The newest complete checkpoint of a run and its steps, or None."""
-    steps = checkpoint_steps(run)
-    return (checkpoint_dir(run, steps[0]), steps[0]) if steps else None
+    """The newest complete checkpoint of a run and its steps, or None (``agents.runs.checkpoints``)."""
+    return _latest(run, RLLIB_CHECKPOINTS, is_checkpoint)
 
 
 def atomic_save_dir(path: str | Path, save_fn: Callable[[Path], object]) -> Path:

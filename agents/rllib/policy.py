@@ -109,10 +109,11 @@ class RLlibPolicy:
         return self.predict(observation)[0]
 
 
-def load(model_path: Path, run_dir: Path, config: dict, device: str = "cpu") -> RLlibPolicy:
-    """``agents.resolve``'s loader for runs whose config.json says ``"backend": "rllib"``."""
+def load(model_path: Path, run_dir: Path, config, device: str = "cpu") -> RLlibPolicy:
+    """The loader of runs whose config.json (``agents.runs.config.RunConfig``) says
+    ``"backend": "rllib"``."""
     if device != "cpu":
         raise ValueError(f"the RLlib policy loader runs on the CPU only, got device {device!r}")
     return RLlibPolicy.from_checkpoint(
-        model_path, env_kwargs=config.get("env_kwargs"), scenario=config["args"]["scenario"]
+        model_path, env_kwargs=config.env_kwargs, scenario=config.scenario
     )

@@ -34,15 +34,13 @@ The run folder:
 
 ``--resume`` continues from the newest complete checkpoint (``Algorithm.restore_from_path``:
 the RLModule, the optimizer and the connectors' state), requires the same scenario, options
-and network, and drops what was logged after it (``agents.resume.drop_discarded_branch``).
+and network, and drops what was logged after it (``agents.runs.resume.drop_discarded_branch``).
 ``swarm-env evaluate --policy runs/NAME`` loads the newest checkpoint's RLModule
 (``agents.rllib.policy``).
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import json
 import math
 import os
@@ -51,44 +49,26 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
-from baselines.evaluate import jsonable
-from swarm_env.overrides import OneLineParser, parse_overrides
+from agents.runs.args import RunArgs
+from agents.runs.folder import COMMON_ARTEFACTS
 
 __all__ = [
     "RLlibTrainArgs", "train", "main", "validate", "build_algorithm_config", "parse_args", "RUN_ARTEFACTS",
 ]  # fmt: skip
 
 # What a run writes into its folder; --overwrite deletes these and nothing else.
-RUN_ARTEFACTS = ("config.json", "checkpoints", "train_metrics.jsonl", "train_summary.json", "tb")
+RUN_ARTEFACTS = COMMON_ARTEFACTS
 # Fields that must match when resuming (they define the env, the data and the network).
 _RESUME_KEYS = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")
 
 
 @dataclass
-class RLlibTrainArgs:
-    """Everything an RLlib training run depends on; written to ``config.json``."""
+class RLlibTrainArgs(RunArgs):
+    """An RLlib run: the shared ``RunArgs`` (seed: RLlib's env runners, torch and so the
+    training worlds) and RLlib's own options below."""
 
-    scenario: str = "convergence"
-    """the registered scenario to train on"""
-    residual: bool = True
-    """learn a correction on top of the paper's controller (False: the force from scratch)"""
-    residual_scale: float = 0.3
-    """the correction's share of m a_max (residual only)"""
-    timesteps: int = 1_000_000
-    """total robot-steps to train for (a resumed run counts from its checkpoint)"""
-    max_minutes: float | None = None
-    """stop after the first iteration past this many minutes even if ``timesteps`` is not reached"""
-    seed: int = 0
-    """seeds RLlib (env runners, torch) and so the training worlds"""
-    overrides: dict = field(default_factory=dict)
-    """env options, e.g. {"radius": 50, "num_robots": 30, "reward_weights": {...}}"""
-    out: str | None = None
-    """the run folder (default runs/<scenario>-rllib-<residual|scratch>-s<seed>)"""
-    resume: bool = False
-    """continue from the newest complete checkpoint in ``out``"""
-    overwrite: bool = False
-    """replace the run already in ``out``"""
     num_env_runners: int = 1
     """EnvRunner actors sampling in parallel (each one CPU); 0 samples in the driver"""
     num_envs_per_env_runner: int = 1
@@ -97,7 +77,7 @@ class RLlibTrainArgs:
     """join this Ray cluster ("auto", or HEAD:6379); default: start a local Ray instance"""
     num_cpus: int | None = None
     """CPUs of the local Ray instance (default: the machine's); ignored with ``address``"""
-    adapter: str = "pettingzoo"
+    adapter: str = field(default="pettingzoo", metadata={"choices": ("pettingzoo", "core")})
     """the env adapter: "pettingzoo" (RLlib's ParallelPettingZooEnv) or "core" (agents.rllib.env)"""
     train_batch_size: int = 30_720
     """robot-steps sampled per PPO iteration (SB3's rollout: 128 steps x 8 worlds x 30 robots)"""
@@ -105,40 +85,26 @@ class RLlibTrainArgs:
     """robot-steps per SGD minibatch"""
     num_epochs: int = 5
     """passes over each iteration's batch"""
-    learning_rate: float = 3e-4
-    """Adam learning rate"""
-    gamma: float = 0.99
-    """discount factor"""
     gae_lambda: float = 0.95
     """GAE lambda (SB3's default)"""
     clip_param: float = 0.2
     """PPO's clip range"""
-    ent_coef: float = 0.0
-    """entropy bonus"""
     vf_coef: float = 1.0
     """value loss coefficient (RLlib's default; SB3's is 0.5)"""
     max_grad_norm: float = 0.0
     """clip the gradient's global norm to this; 0: no clipping (RLlib's default). SB3 clips at 0.5,
     which on RLlib's unnormalised rewards slowed the chatter run (docs/rllib/README.md)"""
-    net_arch: tuple[int, ...] = (64, 64)
-    """hidden layers of the actor and of the critic"""
-    log_std_init: float | None = None
-    """initial log std of the Gaussian policy (default -1 for residual, 0 from scratch)"""
-    checkpoint_freq: int = 500_000
-    """save a checkpoint every this many robot-steps (0: only at the end)"""
-    torch_threads: int = 1
-    """torch.set_num_threads in the driver and in every env runner"""
     verbose: int = 1
     """1: one line per iteration; 0: quiet"""
 
+    backend_name: ClassVar[str] = "rllib"
+
     def __post_init__(self) -> None:
-        if not isinstance(self.overrides, dict):
-            raise TypeError(f"overrides must be a dict of env options, got {type(self.overrides).__name__}")
-        for name in ("timesteps", "num_envs_per_env_runner", "train_batch_size", "minibatch_size",
-                     "num_epochs", "torch_threads"):  # fmt: skip
+        super().__post_init__()
+        for name in ("num_envs_per_env_runner", "train_batch_size", "minibatch_size", "num_epochs"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("num_env_runners", "checkpoint_freq", "vf_coef", "max_grad_norm"):
+        for name in ("num_env_runners", "vf_coef", "max_grad_norm"):
             if float(getattr(self, name)) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if self.minibatch_size > self.train_batch_size:
@@ -149,27 +115,6 @@ class RLlibTrainArgs:
             raise ValueError(f"num_cpus must be >= 1 or None, got {self.num_cpus!r}")
         if self.adapter not in ("pettingzoo", "core"):
             raise ValueError(f"adapter must be 'pettingzoo' or 'core', got {self.adapter!r}")
-        if self.resume and self.overwrite:
-            raise ValueError("resume and overwrite exclude each other: continue the run or replace it")
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise ValueError(f"max_minutes must be > 0 or None, got {self.max_minutes!r}")
-        self.net_arch = tuple(int(h) for h in self.net_arch)
-
-    @property
-    def run_dir(self) -> Path:
-        kind = "residual" if self.residual else "scratch"
-        return Path(self.out or f"runs/{self.scenario}-rllib-{kind}-s{self.seed}")
-
-    @property
-    def env_kwargs(self) -> dict:
-        """The env options: residual, residual_scale and the overrides."""
-        return {"residual": bool(self.residual), "residual_scale": float(self.residual_scale), **self.overrides}
-
-    @property
-    def initial_log_std(self) -> float:
-        if self.log_std_init is not None:
-            return float(self.log_std_init)
-        return -1.0 if self.residual else 0.0
 
 
 def build_algorithm_config(args: RLlibTrainArgs):
@@ -255,7 +200,7 @@ def train(args: RLlibTrainArgs) -> Path:
         ResumeError: ``resume`` is set and the run cannot be resumed.
         ValueError, TypeError: invalid env options.
     """
-    from agents.runfiles import RunLock
+    from agents.runs.files import RunLock
 
     validate(args)
     with RunLock(args.run_dir):
@@ -384,49 +329,33 @@ def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
     """Refuse, overwrite or resume the run in ``run``: returns (the newest checkpoint
     (path, steps) or None, the run's earlier resumes). Resuming checks config.json against
     ``args`` and drops what was logged after the checkpoint."""
-    from agents.resume import ResumeError, check_same_run, drop_discarded_branch, read_run_config
     from agents.rllib.checkpoints import latest_checkpoint
-    from agents.train import clear_for_new_run
+    from agents.runs.folder import check_resumable, clear_for_new_run, drop_after
 
     if not args.resume:
         clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
         return None, []
     history: list = []
     if (run / "config.json").exists() or latest_checkpoint(run):
-        old = read_run_config(run)
-        if old.get("backend") != "rllib":
-            raise ResumeError(f"cannot resume {run} with --backend rllib: it is a {old.get('backend', 'sb3')!r} run")
-        new_args = json.loads(json.dumps(jsonable(dataclasses.asdict(args))))
-        check_same_run(old["args"], new_args, _RESUME_KEYS)
-        history = list(old.get("resumes") or [])
+        history = check_resumable(args, run, "rllib", _RESUME_KEYS)
     resume_from = latest_checkpoint(run)
     if resume_from is None:
         print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
     for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
         shutil.rmtree(stale, ignore_errors=True)
-    drop_discarded_branch(run, 0 if resume_from is None else resume_from[1])
+    drop_after(run, 0 if resume_from is None else resume_from[1])
     return resume_from, history
 
 
 def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list) -> None:
-    """config.json: the backend, the arguments, env options, the resumes (this one appended)
-    and versions."""
+    """config.json (``agents.runs.config.RunConfig``): the backend, the arguments, env options,
+    the resumes (this one appended) and versions."""
     import ray
     import torch
 
-    from agents.runfiles import atomic_write_text
+    from agents.runs.folder import write_run_config
 
-    if resume_from is not None:
-        history = [*history, {"from": str(resume_from[0]), "steps": resume_from[1]}]
-    config = {
-        "backend": "rllib",
-        "args": {**dataclasses.asdict(args), "algo": "ppo"},
-        "env_kwargs": args.env_kwargs,
-        "resumed_from": None if resume_from is None else str(resume_from[0]),
-        "resumes": history,
-        "versions": {"python": sys.version.split()[0], "torch": torch.__version__, "ray": ray.__version__},
-    }
-    atomic_write_text(run / "config.json", json.dumps(jsonable(config), indent=2))
+    write_run_config(args, run, "rllib", resume_from, history, {"torch": torch.__version__, "ray": ray.__version__})
 
 
 def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int, float]:
@@ -435,7 +364,7 @@ def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int,
     ``checkpoint_freq``. Returns (the timesteps reached, the seconds it took)."""
     from torch.utils.tensorboard import SummaryWriter
 
-    from agents.runfiles import append_jsonl
+    from agents.runs.files import append_jsonl
 
     timesteps, t0 = start, time.monotonic()
     next_checkpoint = start + args.checkpoint_freq if args.checkpoint_freq else math.inf
@@ -475,7 +404,7 @@ def _save_outputs(
     args: RLlibTrainArgs, run: Path, algo, *, start: int, timesteps: int, seconds: float, resumed: bool
 ) -> None:
     """The final checkpoint (unless a resumed run trained nothing) and train_summary.json."""
-    from agents.runfiles import atomic_write_text
+    from agents.runs.files import atomic_write_text
 
     if timesteps > start or not resumed:
         _save_checkpoint(run, algo, timesteps)
@@ -494,40 +423,15 @@ def _save_outputs(
 
 
 # ---------------------------------------------------------------------------------- the CLI
-def build_parser() -> argparse.ArgumentParser:
-    """argparse over RLlibTrainArgs: --field-name for each field, --set key=value for overrides."""
-    from agents.train import field_parser
-
-    parser = OneLineParser(
-        prog="swarm-env train --backend rllib",
-        description="Train a shared policy for every robot with Ray RLlib's PPO; see agents/rllib/train.py.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    field_parser(parser, RLlibTrainArgs)
-    return parser
-
-
 def parse_args(argv: list[str] | None = None) -> RLlibTrainArgs:
-    ns = vars(build_parser().parse_args(argv))
-    ns["overrides"] = parse_overrides(ns["overrides"])
-    return RLlibTrainArgs(**ns)
+    """RLlibTrainArgs from ``swarm-env train --backend rllib`` arguments (``agents.runs.cli``)."""
+    from agents.runs.cli import parse_args as _parse
+
+    return _parse(argv, "rllib")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``swarm-env train --backend rllib``: parse, train, print the run folder."""
-    from agents.resume import ResumeError
-    from agents.runfiles import RunLockedError
-    from agents.train import RunExistsError, _user_error
+    """``swarm-env train --backend rllib`` (``agents.runs.cli.main``)."""
+    from agents.runs.cli import main as _main
 
-    try:
-        args = parse_args(argv)
-        validate(args)
-    except (TypeError, ValueError) as err:
-        return _user_error(err)
-    try:
-        run = train(args)
-    except (RunLockedError, RunExistsError, ResumeError) as err:
-        return _user_error(err)
-    print(f"saved {run / 'checkpoints'} (evaluate with: swarm-env evaluate --policy {run})")
-    return 0
-
+    return _main(["--backend", "rllib", *(sys.argv[1:] if argv is None else argv)])

@@ -12,24 +12,74 @@ import pytest
 from agents.bench.aggregate import first_budget_at_least, iqm, iqm_interval, normalise, performance_profile
 from agents.bench.arms import ARMS, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, TASKS, get_task
-from baselines.rollout import make_core
+from baselines.policies import ZeroPolicy
+from baselines.rollout import make_core, rollout
 from swarm_env.scenarios import scenario_names
 
 
-def test_every_task_is_a_registered_scenario_with_a_score():
+def test_every_task_is_a_registered_scenario_whose_score_scores_an_episode():
     assert len(TASKS) >= 7
     for name, task in TASKS.items():
         assert task.scenario in scenario_names(), name
-        for case in task.cases():
-            sc = task.scenario_of(case)
-            rec = task.make_score(sc)
-            assert hasattr(rec, "start") and hasattr(rec, "finish"), name
+        case = task.cases()[0]
+        full = make_core(case.scenario, num_worlds=1, **case.overrides).scenario  # the task's horizon
+        core = make_core(case.scenario, num_worlds=1, **{**case.overrides, "max_cycles": 10})
+        rows = rollout(core, ZeroPolicy(core), seeds=[0], recorders=[task.make_score(full)])
+        assert 0.0 <= rows[0]["score"] <= 1.0, name  # the task's score, computed on an episode (cut short)
         assert task.failure and task.layout and task.score_doc
 
 
-def test_held_out_seeds_are_not_training_seeds():
-    # training worlds are seeded 100 * seed + e (< 1000 for the seeds a run uses)
-    assert min(HELD_OUT_SEEDS) >= 100_000 and len(HELD_OUT_SEEDS) == 20
+def _world_seeds_received(monkeypatch) -> list[int]:
+    """Patch SwarmCore.reset to record every world seed an env passes to it."""
+    from swarm_env.core import SwarmCore
+
+    received: list[int] = []
+    original = SwarmCore.reset
+
+    def reset(self, *args, **kwargs):
+        seeds = kwargs.get("seeds", args[0] if args else None)
+        received.extend(int(x) for x in (seeds or []) if x is not None)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(SwarmCore, "reset", reset)
+    return received
+
+
+def test_held_out_seeds_are_not_training_seeds(tmp_path, monkeypatch):
+    """Issue 18 item 2: the world seeds training actually received (SB3's PPO(seed=s) calls
+    env.seed(s)) are disjoint across training seeds, budget segments and the ablation, and
+    never an evaluation seed."""
+    pytest.importorskip("stable_baselines3")
+    import torch
+
+    from agents.bench.cli import ABLATION_EVAL_SEEDS
+    from agents.bench.protocol import (
+        ABLATION_WORLD_SEED_BASE,
+        PPOSettings,
+        Unit,
+        _hooks,
+        train_args,
+        unit_dir,
+    )
+    from agents.sb3.train import train
+
+    torch.set_num_threads(1)
+    ppo = PPOSettings(num_worlds=2, n_steps=2, n_minibatches=1, n_epochs=1, net_arch=(4,))
+    seen: dict[tuple, set[int]] = {}
+    for seed, base in ((0, None), (1, None), (0, ABLATION_WORLD_SEED_BASE)):
+        extra = {} if base is None else {"world_seed_base": base}
+        unit = Unit("chatter", "residual", seed, budgets=(100, 200), eval_seeds=(0,), ppo=ppo, **extra)
+        task, arm, folder = get_task("chatter"), get_arm("residual"), unit_dir(tmp_path / str(base), unit)
+        for budget in unit.budgets:  # the second budget resumes from the first's checkpoint
+            received = _world_seeds_received(monkeypatch)
+            args = train_args(unit, task, arm, folder, budget)
+            train(args.__class__(**{**args.__dict__, "overrides": {**args.overrides, "max_cycles": 5}}), _hooks(unit, task, arm))
+            monkeypatch.undo()
+            assert len(received) == 2, received  # the two worlds' first reset
+            seen[(seed, base, budget)] = set(received)
+    groups = list(seen.values())
+    assert sum(len(g) for g in groups) == len(set().union(*groups))  # pairwise disjoint
+    assert not set().union(*groups) & (set(HELD_OUT_SEEDS) | set(ABLATION_EVAL_SEEDS))
 
 
 def test_unknown_task_and_arm_say_what_is_valid():
@@ -53,8 +103,11 @@ def test_generalize_holds_out_shapes_and_sizes():
 def test_residual_ramp_and_env_options():
     ramp = get_arm("residual_ramp")
     assert ramp.env_kwargs() == {"residual": True, "residual_scale": 0.3}
-    assert ramp.scale_at(0, 1000) == 0.3 and ramp.scale_at(500, 1000) == 1.0
-    assert ramp.scale_at(250, 1000) == pytest.approx(0.65)
+    # the ramp is in absolute timesteps (issue 18 item 6): the same at any budget
+    length = ramp.scale_ramp[1]
+    assert ramp.scale_at(0) == 0.3 and ramp.scale_at(length) == 1.0 and ramp.scale_at(10 * length) == 1.0
+    assert ramp.scale_at(length // 2) == pytest.approx(0.65)
+    assert get_arm("residual").critic_warmup == 50_000  # timesteps, not a fraction of the budget
     assert ARMS["ppo"].env_kwargs() == {"residual": False}
 
 

@@ -55,6 +55,11 @@ def one_line_error(proc: subprocess.CompletedProcess) -> str:
         (("train", "--algo", "dqn"), "swarm-env train: error: argument --algo: invalid choice: 'dqn'"),
         (("train", "--set", "radius"), "swarm-env train: error: argument --set: --set expects key=value"),
         (("reproduce", "--cases", "nope"), "swarm-env reproduce: error: argument --cases: invalid choice"),
+        (("train", "--seed", "-1"), "seed must be an integer in [0, 2**32 - 1], got -1"),
+        (("train", "--learning-rate", "nan"), "learning_rate must be a finite number > 0, got nan"),
+        (("train", "--gamma", "0"), "gamma must be in (0, 1], got 0.0"),
+        (("train", "--net-arch", "0,64"), "net_arch must be one or more positive layer sizes"),
+        (("train", "--backend", "rlib"), "unknown backend 'rlib' (did you mean 'rllib'?)"),
     ],
 )
 def test_user_errors_are_one_line_with_exit_status_2(argv, expected, tmp_path):
@@ -68,6 +73,7 @@ def test_user_errors_are_one_line_with_exit_status_2(argv, expected, tmp_path):
     [
         (("render", "--max-cycles", "2", "--out", "x.gif"), ("PIL",), "viz"),
         (("train", "--timesteps", "10"), ("torch",), "rl"),
+        (("train", "--backend", "rllib", "--timesteps", "10"), ("torch", "ray"), "ray"),  # the backend's extra first
     ],
 )
 def test_a_missing_extra_names_the_extra_in_both_spellings(argv, block, extra, tmp_path):
@@ -77,7 +83,7 @@ def test_a_missing_extra_names_the_extra_in_both_spellings(argv, block, extra, t
 
 
 def test_importing_the_sb3_bridge_without_sb3_says_which_extra():
-    code = "import sys\nsys.modules['stable_baselines3'] = None\nimport agents.sb3\n"
+    code = "import sys\nsys.modules['stable_baselines3'] = None\nfrom agents.sb3 import SwarmVecEnv\n"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1
     last = proc.stderr.strip().splitlines()[-1]

@@ -27,7 +27,7 @@ def test_every_path_of_a_run_resolves_to_its_scenario_and_options(obstacles_run)
         assert isinstance(r, ResolvedPolicy)
         assert r.scenario == "obstacles" and r.run_dir == obstacles_run and r.backend == "sb3"
         assert r.env_kwargs == {"residual": True, "residual_scale": 0.3, "num_robots": 3, "max_cycles": 20}
-        assert r.config["args"]["algo"] == "ppo"
+        assert r.run_config.options["algo"] == "ppo" and r.config["schema_version"] == 2
         assert r.model_path == (path if path.is_file() else obstacles_run / "model.zip")
         actions, state = r.policy.predict(np.zeros((3, r.observation_size), np.float32), None, None, True)
         assert actions.shape == (3, 2) and state is None
@@ -78,10 +78,13 @@ def test_missing_and_malformed_runs_raise(tmp_path, obstacles_run):
     (run / "config.json").write_text((obstacles_run / "config.json").read_text())
     with pytest.raises(FileNotFoundError, match="neither model.zip nor checkpoints"):
         resolve(run)
-    config = json.loads((obstacles_run / "config.json").read_text())
-    config["args"]["algo"] = "dqn"
+    old_style = {"args": {"scenario": "obstacles", "algo": "dqn"}, "env_kwargs": {}}  # schema 1, no backend
     with pytest.raises(ValueError, match="'dqn'"):
-        backend_of(config)
+        backend_of(old_style)
+    config = json.loads((obstacles_run / "config.json").read_text())
+    (run / "config.json").write_text(json.dumps({**config, "backend": "sb4"}))
+    with pytest.raises(ValueError, match="unknown backend 'sb4'"):
+        resolve(run)
 
 
 def test_a_new_backend_plugs_in_by_name(tmp_path):

@@ -1,4 +1,4 @@
-"""agents.runfiles: atomic writes leave the old or the new file, never half; one writer per run."""
+"""agents.runs.files: atomic writes leave the old or the new file, never half; one writer per run."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import textwrap
 
 import pytest
 
-from agents.runfiles import (
+from agents.runs.files import (
     RunLock,
     RunLockedError,
     append_jsonl,
@@ -97,7 +97,7 @@ def test_run_lock_excludes_another_process_and_dies_with_it(tmp_path):
     holder = textwrap.dedent(
         f"""
         import sys, time
-        from agents.runfiles import RunLock
+        from agents.runs.files import RunLock
         lock = RunLock({str(run)!r}).acquire()
         print("locked", flush=True)
         time.sleep(60)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import torch
 
-from agents.resume import ResumeError
-from agents.runfiles import RunLock, RunLockedError
+from agents.runs.files import RunLock, RunLockedError
+from agents.runs.resume import ResumeError
 from agents.train import (
     RunExistsError,
     latest_checkpoint,

@@ -6,8 +6,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.callbacks import checkpoint_paths  # noqa: E402
-from agents.resolve import _vecnormalize_for  # noqa: E402
+from agents.sb3.backend import _vecnormalize_for  # noqa: E402
+from agents.sb3.callbacks import checkpoint_paths  # noqa: E402
 
 
 def test_checkpoint_statistics_then_the_runs_own(tmp_path):

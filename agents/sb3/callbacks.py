@@ -11,7 +11,7 @@
 |                        | last, and keeping only the two newest replay buffers                     |
 
 ``save_checkpoint`` writes one checkpoint set (VecNormalize statistics, replay buffer, then the
-model zip, each to a temporary name renamed into place with ``agents.runfiles.atomic_save``), so
+model zip, each to a temporary name renamed into place with ``agents.runs.files.atomic_save``), so
 a kill at any moment leaves every older set complete and the newest either complete or absent.
 
 Only the world's first slot (``slot % N == 0``) is read: the N slots of a world share its
@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
-from agents.runfiles import append_jsonl, atomic_save
+from agents.runs.files import append_jsonl, atomic_save
 from baselines.stats import summarize_rows
 
 __all__ = [
