@@ -29,6 +29,7 @@ import json
 import shutil
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -100,13 +101,13 @@ def drop_discarded_branch(run: str | Path, steps: int) -> None:
         shutil.rmtree(stale, ignore_errors=True)
     for path in (run / "train_metrics.jsonl", run / "eval" / "metrics.jsonl"):
         if path.exists():
-            kept = [r for r in read_jsonl(path) if _keep(float(r.get("timesteps", 0)), steps)]
-            atomic_write_text(path, "".join(json.dumps(r) + "\n" for r in kept))
+            records = [r for r in read_jsonl(path) if _keep(float(r.get("timesteps", 0)), steps)]
+            atomic_write_text(path, "".join(json.dumps(r) + "\n" for r in records))
     npz = run / "eval" / "evaluations.npz"
     if npz.exists():
         try:
             with np.load(npz) as old:
-                data = {k: old[k] for k in old.files}
+                data: dict[str, Any] | None = {k: old[k] for k in old.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile):
             data = None  # a damaged log cannot be continued; the new one starts afresh
         if data is None:
@@ -147,7 +148,7 @@ def _drop_tensorboard_events(tb: Path, steps: int) -> None:
             writer.add_event(event)
         writer.close()
         (new,) = list(staging.glob("events.out.tfevents.*"))
-        atomic_save(folder / new.name, lambda tmp, new=new: new.replace(tmp))
+        atomic_save(folder / new.name, new.replace)
         staging.rmdir()
         for old in olds:
             if old.name != new.name:

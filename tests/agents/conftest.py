@@ -63,3 +63,20 @@ def obstacles_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "obstacles-tiny"
     changes = dict(num_worlds=1, timesteps=60, n_steps=20, batch_size=60, eval_freq=0, checkpoint_freq=0)
     return train(TinyTraining()(out, scenario="obstacles", **changes))
+
+
+def _robot_pixels(frame) -> int:
+    """How many pixels of ``frame`` (H, W, 3 or 4) have a robot's colour (inside or outside the
+    contour): 0 for a blank or background-only frame, which a render test must not accept."""
+    import numpy as np
+
+    from swarm_env.render import ROBOT_INSIDE, ROBOT_OUTSIDE
+
+    rgb = np.asarray(frame)[..., :3].astype(int)
+    return int(sum(np.all(np.abs(rgb - np.array(c)) <= 10, axis=-1).sum() for c in (ROBOT_INSIDE, ROBOT_OUTSIDE)))
+
+
+@pytest.fixture
+def robot_pixels():
+    """``robot_pixels(frame)``: the number of robot-coloured pixels of a frame (see ``_robot_pixels``)."""
+    return _robot_pixels

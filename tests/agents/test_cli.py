@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import imageio.v2 as imageio
+import numpy as np
 import pytest
 
 from agents.cli import main, parse_overrides
@@ -22,7 +23,7 @@ def test_parse_overrides_types():
         parse_overrides(["radius"])
 
 
-def test_render_writes_an_animation(tmp_path, capsys):
+def test_render_writes_an_animation(tmp_path, capsys, robot_pixels):
     out = tmp_path / "obstacles.gif"
     assert (
         main(["render", "--scenario", "obstacles", "--max-cycles", "30", "--every", "10", "--out", str(out)])
@@ -31,6 +32,8 @@ def test_render_writes_an_animation(tmp_path, capsys):
     frames = imageio.mimread(out)
     assert len(frames) == 4  # the first frame and one every 10 of 30 steps
     assert frames[0].shape[-1] in (3, 4) and frames[0].shape[0] > 100
+    assert all(robot_pixels(f) > 0 for f in frames)  # the robots are drawn in every frame
+    assert any(not np.array_equal(frames[0], f) for f in frames[1:])  # and they move
     assert "wrote" in capsys.readouterr().out
 
 

@@ -24,7 +24,7 @@ def clock_term():
     terms.OBSERVATION_TERMS.pop("clock", None)
 
 
-def test_a_run_with_an_extra_observation_evaluates_and_renders(tmp_path, tiny, clock_term, capsys):
+def test_a_run_with_an_extra_observation_evaluates_and_renders(tmp_path, tiny, clock_term, capsys, robot_pixels):
     from agents.cli import main
 
     run = tmp_path / "clock-run"
@@ -43,4 +43,4 @@ def test_a_run_with_an_extra_observation_evaluates_and_renders(tmp_path, tiny, c
     assert main(["render", "--policy", str(run), "--max-cycles", "10", "--every", "5", "--out", str(gif),
                  "--no-progress"]) == 0  # fmt: skip
     frames = imageio.mimread(gif)
-    assert len(frames) == 3 and np.ptp(np.asarray(frames[0], dtype=float)) > 0
+    assert len(frames) == 3 and all(robot_pixels(f) > 0 for f in frames)

@@ -134,12 +134,13 @@ def test_bad_sizes_raise_naming_the_value(kwargs, match):
         SwarmVecEnv(3, **kwargs)
 
 
-def test_render_a_world_of_the_second_size():
+def test_render_a_world_of_the_second_size(robot_pixels):
     pytest.importorskip("pygame")
     vec = SwarmVecEnv(2, seed=0, num_robots_choices=(2, 5), render_mode="rgb_array", **KW)
     vec.reset()
     vec.step(np.zeros((vec.num_envs, 2), dtype=np.float32))
     frames = vec.get_images()
     assert len(frames) == 2 and all(f.ndim == 3 and f.dtype == np.uint8 for f in frames)
+    assert all(robot_pixels(f) > 0 for f in frames)  # drawn worlds, not blank frames
     assert vec.env_method("render", indices=[vec.num_envs - 1])[0].shape == frames[1].shape
     vec.close()

@@ -149,14 +149,16 @@ def test_attributes_and_methods_per_slot():
         vec.set_attr("render_mode", None, indices=[0])
 
 
-def test_render_rgb_array_of_world_zero():
+def test_render_rgb_array_of_world_zero(robot_pixels):
     pytest.importorskip("pygame")
     vec = SwarmVecEnv(2, num_robots=N, seed=0, render_mode="rgb_array")
     vec.reset()
     vec.step(np.zeros((2 * N, 2)))
     frame = vec.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
-    assert len(vec.get_images()) == 2
+    assert robot_pixels(frame) > 0  # the robots are drawn, not a blank frame
+    images = vec.get_images()
+    assert len(images) == 2 and all(robot_pixels(f) > 0 for f in images)
     vec.close()
     with pytest.warns(UserWarning, match="render_mode=None"):
         assert SwarmVecEnv(1, num_robots=N).render() is None

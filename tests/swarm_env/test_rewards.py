@@ -165,15 +165,22 @@ def test_residual_zero_action_is_exactly_the_papers_controller(scenario):
 
 
 def test_residual_action_adds_scaled_correction():
-    core = SwarmCore(make_config("transition", num_robots=2, residual=True, residual_scale=0.5))
+    """u = u_ctrl + s a m a_max, then bounded to m a_max (eq. 17's limit on the sum): robot 0's
+    correction along its controller force exceeds the limit (the bound binds), robot 1's
+    small sideways one does not."""
+    core = SwarmCore(make_config("transition", num_robots=2, residual=True, residual_scale=1.0))
     core.set_state(np.array([[[0.0, 0.0], [40.0, 0.0]]]))
     u_ctrl = core.controller_force.copy()
-    a = np.array([[[0.2, -0.4], [0.0, 0.0]]])
+    along = u_ctrl[0, 0] / np.linalg.norm(u_ctrl[0, 0])
+    a = np.array([[along, [0.0, 0.05]]])
     _, _, _, _, info = core.step(a)
-    expected = u_ctrl + 0.5 * a * core.max_force
-    norms = np.linalg.norm(expected, axis=-1, keepdims=True)
-    expected = np.where(norms > core.max_force, expected * core.max_force / norms, expected)
-    assert np.allclose(info["applied_force"], expected, rtol=1e-12, atol=1e-12)
+    raw = u_ctrl + 1.0 * a * core.max_force
+    norms = np.linalg.norm(raw, axis=-1)
+    assert norms[0, 0] > core.max_force * 1.01 and norms[0, 1] < core.max_force  # binds for robot 0 only
+    applied = info["applied_force"]
+    assert np.linalg.norm(applied[0, 0]) == pytest.approx(core.max_force, rel=1e-12)
+    assert np.allclose(applied[0, 0], raw[0, 0] * core.max_force / norms[0, 0], rtol=1e-12, atol=1e-12)
+    assert np.allclose(applied[0, 1], raw[0, 1], rtol=1e-12, atol=1e-12)
 
 
 def test_residual_effort_is_on_the_correction_not_the_applied_force():
