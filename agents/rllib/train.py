@@ -52,6 +52,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from agents.runs.args import RunArgs
+from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 from agents.runs.folder import COMMON_ARTEFACTS
 
 __all__ = [
@@ -358,6 +359,15 @@ def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list) -
     write_run_config(args, run, "rllib", resume_from, history, {"torch": torch.__version__, "ray": ray.__version__})
 
 
+def planned_timesteps(args: RLlibTrainArgs, start: int) -> int:
+    """The timestep count a run from ``start`` ends near: RLlib trains whole iterations of
+    ``train_batch_size`` robot-steps, so the budget is rounded up to them."""
+    remaining = args.timesteps - start
+    if remaining <= 0:
+        return start
+    return start + -(-remaining // args.train_batch_size) * args.train_batch_size
+
+
 def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int, float]:
     """``algo.train()`` until ``args.timesteps`` robot-steps (or ``max_minutes``): one JSON line,
     TensorBoard scalars and (verbose) one printed line per iteration, a checkpoint every
@@ -368,11 +378,23 @@ def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int,
 
     timesteps, t0 = start, time.monotonic()
     next_checkpoint = start + args.checkpoint_freq if args.checkpoint_freq else math.inf
+    planned = planned_timesteps(args, start)
+    if planned != args.timesteps and planned > start:
+        print(
+            f"timesteps: {args.timesteps:,} rounded up to about {planned:,} (whole PPO iterations of "
+            f"train_batch_size = {args.train_batch_size:,} robot-steps; RLlib may sample a few more)"
+        )
     writer = SummaryWriter(str(run / "tb" / "rllib_ppo"))
     try:
         while timesteps < args.timesteps:
             t_iter = time.monotonic()
-            result = algo.train()
+            try:
+                result = algo.train()
+            except KeyboardInterrupt:  # the last whole iteration's state is what is saved
+                from agents.runs.folder import TrainingInterrupted
+
+                _save_checkpoint(run, algo, timesteps)
+                raise TrainingInterrupted(run, checkpoint_dir_of(run, timesteps), timesteps) from None
             steps = _agent_steps(result)
             timesteps += steps
             record = _iteration_record(result, timesteps, time.monotonic() - t_iter, steps)
@@ -391,6 +413,10 @@ def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int,
     finally:
         writer.close()
     return timesteps, time.monotonic() - t0
+
+
+def checkpoint_dir_of(run: Path, timesteps: int) -> Path:
+    return RLLIB_CHECKPOINTS.path(run, timesteps)
 
 
 def _save_checkpoint(run: Path, algo, timesteps: int) -> None:

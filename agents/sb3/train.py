@@ -430,19 +430,37 @@ def _learn(
         )
     t0 = time.monotonic()
     if planned > model.num_timesteps:
-        model.learn(
-            total_timesteps=planned - model.num_timesteps,
-            callback=CallbackList(callbacks),
-            tb_log_name=args.algo,
-            reset_num_timesteps=not resumed,
-            progress_bar=args.progress_bar,
-        )
+        try:
+            model.learn(
+                total_timesteps=planned - model.num_timesteps,
+                callback=CallbackList(callbacks),
+                tb_log_name=args.algo,
+                reset_num_timesteps=not resumed,
+                progress_bar=args.progress_bar,
+            )
+        except KeyboardInterrupt:
+            _interrupted(args, run, model)
     else:
         print(f"{run}: already at {model.num_timesteps} >= {args.timesteps} timesteps; nothing to train")
     seconds = time.monotonic() - t0
     if getattr(model, "_logger", None) is not None:
         model.logger.close()  # flush TensorBoard's buffered events (SB3 leaves the writer open)
     return planned, seconds
+
+
+def _interrupted(args: TrainArgs, run: Path, model) -> None:
+    """Ctrl-C inside ``learn``: save a checkpoint set at the interruption (what ``--resume``
+    continues from) and raise TrainingInterrupted with the one line to print."""
+    from agents.runs.folder import TrainingInterrupted, close_progress_bars
+    from agents.sb3.callbacks import save_checkpoint
+
+    close_progress_bars()
+    if getattr(model, "_logger", None) is not None:
+        model.logger.close()
+    path = save_checkpoint(
+        model, run / "checkpoints", vecnormalize=_uses_vecnormalize(args), replay_buffer=args.algo == "sac"
+    )
+    raise TrainingInterrupted(run, path, int(model.num_timesteps)) from None
 
 
 def _save_outputs(

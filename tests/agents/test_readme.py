@@ -22,9 +22,14 @@ def test_the_readme_sb3_example_trains_and_evaluates():
 
 
 def test_the_readme_points_to_the_model_it_cites():
+    """The model page it cites exists, and so does every repository file it links or names
+    (``docs/...``, ``benchmarks/...``, ``agents/...``): no dangling reference."""
     text = README.read_text()
     assert "docs/model.md" in text and (README.parent / "docs" / "model.md").exists()
-    assert "PAPER.md" not in text
+    linked = set(re.findall(r"\]\((?!https?:|#)([^)#\s]+)", text))
+    named = set(re.findall(r"(?<![\w/.])((?:docs|benchmarks|agents|swarm_env|baselines)/[\w./-]+\.(?:md|py|json|png|gif))", text))
+    missing = sorted(p for p in linked | named if not (README.parent / p).exists())
+    assert not missing, f"README names files that do not exist: {missing}"
 
 
 def test_the_readme_layout_names_every_module_of_the_tree():

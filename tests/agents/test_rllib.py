@@ -154,7 +154,7 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
 
 def test_train_backend_errors(tmp_path, capsys):
     assert cli_main(["train", "--backend", "jax"]) == 2
-    assert "unknown --backend 'jax'" in capsys.readouterr().err
+    assert "unknown backend 'jax'" in capsys.readouterr().err
     assert cli_main(["train", "--backend", "rllib", "--set", "num_robot=5", "--out", str(tmp_path / "r")]) == 2
     assert "num_robot" in capsys.readouterr().err
     assert cli_main(["train", "--backend", "rllib", "--minibatch-size", "500", "--train-batch-size", "400"]) == 2

@@ -154,7 +154,7 @@ def test_a_locked_run_folder_gives_one_line(tmp_path, capsys, tiny):
         (None, "config.json is missing"),
         ("{not json", "config.json is not valid JSON"),
         ('{"env_kwargs": {}}', "has no 'args' object"),
-        ("[1, 2]", "has no 'args' object"),
+        ("[1, 2]", "is not a JSON object"),
     ],
 )
 def test_broken_config_json_is_a_clear_error(tmp_path, capsys, content, message, tiny):
@@ -218,3 +218,34 @@ def test_default_minibatch_divides_the_rollout(rollout):
     batch = ppo_batch_size(rollout)
     assert rollout % batch == 0 and batch <= 2048
     assert all(rollout % b for b in range(batch + 1, min(rollout, 2048) + 1))  # the largest such
+
+
+def test_ctrl_c_saves_a_checkpoint_says_one_line_exits_130_and_resume_continues(tmp_path, tiny):
+    """Issue 21 item 3: SIGINT during `swarm-env train`: one line on stderr (no traceback),
+    exit status 130, a checkpoint at the interruption, and --resume continues from it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run = tmp_path / "interrupted"
+    argv = [sys.executable, "-m", "agents.train", *tiny.argv, "--timesteps", "10000000", "--eval-freq", "0",
+            "--checkpoint-freq", "0", "--out", str(run)]  # fmt: skip
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 120
+    while not (run / "train_metrics.jsonl").exists() and time.monotonic() < deadline:
+        time.sleep(0.2)  # the first finished episode: inside learn()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert len(lines) == 1 and "interrupted at" in lines[0] and "Traceback" not in err, err
+    found = latest_checkpoint(run)
+    assert found is not None and found[1] > 0
+    from agents.train import train
+
+    train(tiny(run, timesteps=found[1] + 150, eval_freq=0, checkpoint_freq=0, resume=True))
+    summary = json.loads((run / "train_summary.json").read_text())
+    assert summary["num_timesteps"] >= found[1] + 150 and summary["trained_timesteps"] < summary["num_timesteps"]
