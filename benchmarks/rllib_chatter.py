@@ -102,12 +102,14 @@ def main(argv: list[str] | None = None) -> int:
 def _check_run(run: Path, task, arm) -> dict:
     """The run's config.json, after checking it was trained on the task with the arm's env options."""
     from agents.bench.protocol import eval_env_kwargs
+    from agents.runs.config import RunConfig
 
     config = json.loads((run / "config.json").read_text())
-    if config["args"]["scenario"] != task.scenario or config["env_kwargs"] != eval_env_kwargs(task, arm):
+    scenario = RunConfig.from_dict(config).scenario  # schema 1 or 2
+    if scenario != task.scenario or config["env_kwargs"] != eval_env_kwargs(task, arm):
         raise SystemExit(
             f"{run} was not trained on {task.scenario} with the {arm.name} arm's env options "
-            f"{eval_env_kwargs(task, arm)} (it has {config['args']['scenario']}, {config['env_kwargs']})"
+            f"{eval_env_kwargs(task, arm)} (it has {scenario}, {config['env_kwargs']})"
         )
     return config
 
