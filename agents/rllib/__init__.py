@@ -10,7 +10,8 @@
 | ``agents.rllib.train``       | ``swarm-env train --backend rllib``: PPO, checkpoints, ``--resume``,  |
 |                              | TensorBoard, ``--num-env-runners``, ``--address`` (a Ray cluster)    |
 | ``agents.rllib.policy``      | ``RLlibPolicy``: a checkpoint's RLModule with SB3's ``predict``      |
-| ``agents.rllib.checkpoints`` | checkpoint folders of a run (Ray-free; used by ``agents.resolve``)   |
+| ``agents.rllib.checkpoints`` | checkpoint folders of a run (Ray-free; ``agents.runs.checkpoints``)  |
+| ``agents.rllib.backend``     | ``BACKEND``: the ``agents.runs.backend.Backend`` object (Ray-free)   |
 
 Needs the ``ray`` extra (``pip install -e ".[rl,ray]"``); importing this package alone does not
 import Ray.
