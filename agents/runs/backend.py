@@ -35,7 +35,9 @@ from agents.runs.config import RunConfig
 __all__ = ["Backend", "Policy", "BACKEND_MODULES", "backend_names", "get_backend"]
 
 #: backend name -> the module holding its ``BACKEND`` object (imported on demand)
-BACKEND_MODULES: dict[str, str] = {"sb3": "agents.sb3.backend", "rllib": "agents.rllib.backend"}
+BACKEND_MODULES: dict[str, str] = {
+    "sb3": "agents.sb3.backend", "rllib": "agents.rllib.backend", "torchrl": "agents.torchrl.backend",
+}  # fmt: skip
 
 
 class Policy(Protocol):
