@@ -1,4 +1,6 @@
-"""MAPPO / IPPO on TorchRL: a few hundred robot-steps each, checkpoints, resume, determinism, predict."""
+"""MAPPO / IPPO through the run layer (``swarm-env train --backend torchrl``): a few hundred
+robot-steps each; checkpoints, resume, Ctrl-C, determinism, and runs that evaluate, render and
+resolve like any other."""
 
 from __future__ import annotations
 
@@ -10,91 +12,171 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
-from agents.torchrl.algorithms import (  # noqa: E402
-    TorchRLOptions,
-    build_modules,
-    latest_checkpoint,
-    load_policy,
-    train,
-)
+from agents.cli import main  # noqa: E402
+from agents.runs.checkpoints import find_checkpoints  # noqa: E402
+from agents.runs.config import read_config  # noqa: E402
+from agents.runs.resolve import resolve  # noqa: E402
+from agents.torchrl.algorithms import build_modules, load_policy  # noqa: E402
+from agents.torchrl.args import TorchRLOptions, TorchRLTrainArgs  # noqa: E402
+from agents.torchrl.backend import TORCHRL_CHECKPOINTS  # noqa: E402
 from agents.torchrl.env import SwarmTorchRLEnv  # noqa: E402
+from agents.torchrl.train import train  # noqa: E402
 
 torch.set_num_threads(1)
 N = 3
 #: 2 worlds of 3 robots, 20-step episodes, rollouts of 25 steps (150 robot-steps each)
 TINY = dict(num_worlds=2, overrides={"num_robots": N, "max_cycles": 20}, n_steps=25, n_epochs=1,
-            minibatches=2, net_arch=(8, 8), timesteps=300, checkpoint_freq=150)  # fmt: skip
+            minibatches=2, net_arch=(8, 8), timesteps=300, checkpoint_freq=150, verbose=0)  # fmt: skip
+ARGV = ["train", "--backend", "torchrl", "--set", f"num_robots={N}", "max_cycles=20", "--num-worlds", "2",
+        "--n-steps", "25", "--n-epochs", "1", "--minibatches", "2", "--net-arch", "8,8",
+        "--checkpoint-freq", "150", "--verbose", "0"]  # fmt: skip
 
 
-def _opts(**changes) -> TorchRLOptions:
-    return TorchRLOptions(**{**TINY, **changes})
+def _opts(out, **changes) -> TorchRLTrainArgs:
+    return TorchRLTrainArgs(**{**TINY, "out": str(out), **changes})
 
 
-def _scalars(folder, tag: str) -> list[float]:
+def _scalars(run, algo: str, tag: str) -> list[float]:
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    acc = EventAccumulator(str(folder / "tb"))
+    acc = EventAccumulator(str(run / "tb" / algo))
     acc.Reload()
     return [e.value for e in acc.Scalars(tag)] if tag in acc.Tags()["scalars"] else []
 
 
+def _steps(run) -> list[int]:
+    return sorted(t for t, _ in find_checkpoints(run, TORCHRL_CHECKPOINTS))
+
+
 @pytest.mark.parametrize("algo,critic_input", [("mappo", "state"), ("mappo", "observations"), ("ippo", "state")])
-def test_train_writes_a_loadable_run_with_swarm_metrics(tmp_path, algo, critic_input):
-    summary = train(_opts(algo=algo, critic_input=critic_input), tmp_path, log=None)
-    assert summary["timesteps"] == 300 and summary["stopped"] == "timesteps"
-    assert [p.name for p in sorted((tmp_path / "checkpoints").iterdir())] == [
-        "torchrl_150_steps.pt", "torchrl_300_steps.pt"]  # fmt: skip
-    torch.load(tmp_path / "checkpoints" / "torchrl_300_steps.pt", weights_only=True)  # no pickled objects
-    assert json.loads((tmp_path / "torchrl_options.json").read_text())["algo"] == algo
-    inside = _scalars(tmp_path, "swarm/inside_fraction")
+def test_cli_trains_a_run_that_resolves_with_swarm_metrics(tmp_path, capsys, algo, critic_input):
+    run = tmp_path / algo
+    argv = [*ARGV, "--algo", algo, "--critic-input", critic_input, "--timesteps", "300", "--out", str(run)]
+    assert main(argv) == 0, capsys.readouterr().err
+    assert _steps(run) == [150, 300]
+    state = torch.load(TORCHRL_CHECKPOINTS.path(run, 300), weights_only=True)  # tensors and numbers only
+    assert state["timesteps"] == 300 and {"actor", "critic", "optimizer", "reward_scaler"} <= set(state)
+    config = read_config(run)
+    assert (config.backend, config.schema_version, config.timesteps) == ("torchrl", 2, 300)
+    assert config.options["algo"] == algo and config.options["critic_input"] == critic_input
+    assert not (run / "torchrl_options.json").exists()
+    inside = _scalars(run, algo, "swarm/inside_fraction")
     assert len(inside) == 2 and all(0.0 <= v <= 1.0 for v in inside)
-    assert len(_scalars(tmp_path, "swarm/collisions")) == 2
-    policy = load_policy(tmp_path)
-    E, D = 5, policy.observation_size
+    assert len(_scalars(run, algo, "swarm/collisions")) == 2
+    lines = [json.loads(x) for x in (run / "train_metrics.jsonl").read_text().splitlines()]
+    assert lines and all({"timesteps", "inside_fraction"} <= set(x) for x in lines)
+    resolved = resolve(run)
+    assert resolved.backend == "torchrl" and resolved.model_path == run / "model.pt"
+    assert resolved.scenario == "convergence" and resolved.env_kwargs["num_robots"] == N
+    E, D = 5, resolved.observation_size
     obs = np.random.default_rng(0).uniform(-1, 1, (N * E, D)).astype(np.float32)
-    actions, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
+    actions, state = resolved.policy.predict(obs, state=None, episode_start=None, deterministic=True)
     assert actions.shape == (N * E, 2) and actions.dtype == np.float32 and state is None
     assert np.abs(actions).max() <= 1.0
-    np.testing.assert_array_equal(policy.predict(obs)[0], actions)  # deterministic
-    ckpt = load_policy(tmp_path, checkpoint=tmp_path / "checkpoints" / "torchrl_300_steps.pt")
+    np.testing.assert_array_equal(resolved.policy.predict(obs)[0], actions)  # deterministic
+    ckpt = resolve(TORCHRL_CHECKPOINTS.path(run, 300)).policy  # the final checkpoint holds the same policy
     np.testing.assert_array_equal(ckpt.predict(obs)[0], actions)
+    older = resolve(TORCHRL_CHECKPOINTS.path(run, 150)).policy
+    assert not np.array_equal(older.predict(obs)[0], actions)
+
+
+def test_help_lists_the_torchrl_options(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "--backend", "torchrl", "--help"])
+    assert exit_.value.code == 0
+    out = capsys.readouterr().out
+    for flag in ("--algo", "--critic-input", "--minibatches", "--clip-epsilon", "--world-seed", "--max-minutes"):
+        assert flag in out
+    assert "{mappo,ippo}" in out
+
+
+def test_a_run_evaluates_and_renders_from_the_cli(tmp_path, capsys, robot_pixels):
+    import imageio.v2 as imageio
+
+    run = tmp_path / "run"
+    assert main([*ARGV, "--timesteps", "150", "--out", str(run)]) == 0, capsys.readouterr().err
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--policy", str(run), "--seeds", "2", "--out", str(out), "--no-progress"]) == 0, (
+        capsys.readouterr().err
+    )
+    assert str(run) in capsys.readouterr().out
+    gif = tmp_path / "run.gif"
+    assert main(["render", "--policy", str(run), "--max-cycles", "10", "--every", "5", "--out", str(gif),
+                 "--no-progress"]) == 0  # fmt: skip
+    frames = imageio.mimread(gif)
+    assert len(frames) == 3 and all(robot_pixels(f) > 0 for f in frames)
 
 
 def test_same_seed_same_weights_other_seed_differs(tmp_path):
-    def weights(folder, seed):
-        train(_opts(seed=seed, timesteps=150, checkpoint_freq=0), folder, log=None)
-        return torch.load(folder / "model.pt", weights_only=True)["actor"]
+    def weights(name, seed):
+        run = train(_opts(tmp_path / name, seed=seed, timesteps=150, checkpoint_freq=0))
+        return torch.load(run / "model.pt", weights_only=True)["policy"]
 
-    a, b, c = weights(tmp_path / "a", 0), weights(tmp_path / "b", 0), weights(tmp_path / "c", 1)
+    a, b, c = weights("a", 0), weights("b", 0), weights("c", 1)
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert not all(torch.equal(a[k], c[k]) for k in a)
 
 
-def test_resume_continues_the_count_and_checks_the_options(tmp_path):
-    train(_opts(timesteps=150), tmp_path, log=None)
-    with pytest.raises(FileExistsError, match="already holds a run"):
-        train(_opts(timesteps=150), tmp_path, log=None)
-    with pytest.raises(ValueError, match="algo='ippo'"):
-        train(_opts(algo="ippo", timesteps=450, resume=True), tmp_path, log=None)
-    with pytest.raises(ValueError, match="timesteps=150 is already reached"):
-        train(_opts(timesteps=150, resume=True), tmp_path, log=None)
-    messages = []
-    summary = train(_opts(timesteps=450, resume=True), tmp_path, log=messages.append)
-    assert summary["timesteps"] == 450 and "resuming" in messages[0]
-    assert latest_checkpoint(tmp_path)[1] == 450
-    with pytest.raises(FileNotFoundError, match="no run with a checkpoint"):
-        train(_opts(resume=True), tmp_path / "empty", log=None)
+def test_resume_continues_the_count_and_checks_the_options(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main([*ARGV, "--timesteps", "150", "--out", str(run)]) == 0
+    capsys.readouterr()
+    assert main([*ARGV, "--timesteps", "150", "--out", str(run)]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+    assert main([*ARGV, "--algo", "ippo", "--timesteps", "450", "--out", str(run), "--resume"]) == 2
+    assert "['algo'] differ" in capsys.readouterr().err
+    assert main([*ARGV, "--timesteps", "450", "--out", str(run), "--resume", "--verbose", "1"]) == 0
+    assert "resuming" in capsys.readouterr().out
+    assert _steps(run) == [150, 300, 450]
+    config = read_config(run)
+    assert config.resumes == [{"from": str(TORCHRL_CHECKPOINTS.path(run, 150)), "steps": 150}]
+    assert [len(_scalars(run, "mappo", "rollout/reward_mean"))] == [3]  # one curve, no step twice
+    scaler = torch.load(TORCHRL_CHECKPOINTS.path(run, 450), weights_only=True)["reward_scaler"]
+    first = torch.load(TORCHRL_CHECKPOINTS.path(run, 150), weights_only=True)["reward_scaler"]
+    assert float(scaler["count"]) > float(first["count"]) + 280  # the statistics went on
+    assert main([*ARGV, "--timesteps", "450", "--out", str(run), "--resume"]) == 0  # reached: nothing to train
+    assert json.loads((run / "train_summary.json").read_text())["stopped"] == "already_reached"
+
+
+def test_resume_skips_a_torn_checkpoint(tmp_path, capsys):
+    run = train(_opts(tmp_path / "run"))
+    TORCHRL_CHECKPOINTS.path(run, 300).write_bytes(b"torn")
+    train(_opts(run, timesteps=450, resume=True))
+    assert "does not load" in capsys.readouterr().err
+    assert read_config(run).resumes[-1]["steps"] == 150 and _steps(run) == [150, 300, 450]
 
 
 def test_max_minutes_stops_after_a_rollout(tmp_path):
-    summary = train(_opts(timesteps=10**9, max_minutes=1e-9, checkpoint_freq=0), tmp_path, log=None)
-    assert summary["stopped"] == "max_minutes" and summary["timesteps"] == 150
+    run = train(_opts(tmp_path, timesteps=10**9, max_minutes=1e-9, checkpoint_freq=0))
+    summary = json.loads((run / "train_summary.json").read_text())
+    assert summary["stopped"] == "max_minutes" and summary["num_timesteps"] == 150
+
+
+def test_ctrl_c_saves_the_last_whole_rollout_and_resumes(tmp_path, monkeypatch, capsys):
+    from agents.torchrl import train as train_module
+
+    calls = {"n": 0}
+    real = train_module._Learner.update
+
+    def interrupted(self, data):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(self, data)
+
+    monkeypatch.setattr(train_module._Learner, "update", interrupted)
+    run = tmp_path / "run"
+    assert main([*ARGV, "--timesteps", "600", "--checkpoint-freq", "0", "--out", str(run)]) == 130
+    assert "interrupted at 150 timesteps" in capsys.readouterr().err and _steps(run) == [150]
+    monkeypatch.setattr(train_module._Learner, "update", real)
+    assert main([*ARGV, "--timesteps", "300", "--checkpoint-freq", "0", "--out", str(run), "--resume"]) == 0
+    assert _steps(run) == [150, 300]
 
 
 def test_residual_policy_starts_as_the_controller():
     """residual: the action mean's layer is zero, so the untrained mean correction is exactly 0."""
     env = SwarmTorchRLEnv(2, "convergence", seed=0, num_robots=N)
-    opts = _opts()
+    opts = _opts("unused")
     actor, critic = build_modules(opts, env)
     td = env.reset()
     actor(td)
@@ -102,7 +184,7 @@ def test_residual_policy_starts_as_the_controller():
     assert torch.allclose(td["agents", "scale"], torch.full((2, N, 2), float(np.exp(-1.0))))
     critic(td)
     assert td["agents", "state_value"].shape == (2, N, 1)
-    scratch, _ = build_modules(_opts(residual=False), env)
+    scratch, _ = build_modules(_opts("unused", residual=False), env)
     scratch(td)
     assert torch.count_nonzero(td["agents", "loc"]) > 0
 
@@ -115,23 +197,7 @@ def test_residual_policy_starts_as_the_controller():
 )  # fmt: skip
 def test_bad_options_raise(changes, match):
     with pytest.raises(ValueError, match=match):
-        _opts(**changes)
-
-
-def test_predict_rejects_a_wrong_observation_width(tmp_path):
-    train(_opts(timesteps=150, checkpoint_freq=0), tmp_path, log=None)
-    policy = load_policy(tmp_path)
-    with pytest.raises(ValueError, match=f"\\(\\.\\.\\., {policy.observation_size}\\)"):
-        policy.predict(np.zeros((4, policy.observation_size + 1), dtype=np.float32))
-    with pytest.raises(FileNotFoundError, match="model.pt"):
-        load_policy(tmp_path / "nothing")
-    torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
-    with pytest.raises(ValueError, match="not a TorchRL model"):
-        load_policy(tmp_path / "other.pt")
-    np.testing.assert_array_equal(  # a model file works as well as its folder
-        load_policy(tmp_path / "model.pt").predict(np.zeros((2, policy.observation_size)))[0],
-        policy.predict(np.zeros((2, policy.observation_size)))[0],
-    )
+        _opts("unused", **changes)
 
 
 def test_reward_scaler_matches_vecnormalize():
@@ -154,13 +220,20 @@ def test_reward_scaler_matches_vecnormalize():
         ret[done[:, t]] = 0
 
 
-def test_resume_restores_the_reward_scaler(tmp_path):
-    train(_opts(timesteps=150), tmp_path, log=None)
-    first = torch.load(tmp_path / "checkpoints" / "torchrl_150_steps.pt", weights_only=True)["reward_scaler"]
-    assert float(first["count"]) > 150 / N  # every robot-step's return went into the statistics
-    train(_opts(timesteps=300, resume=True), tmp_path, log=None)
-    second = torch.load(tmp_path / "checkpoints" / "torchrl_300_steps.pt", weights_only=True)["reward_scaler"]
-    assert float(second["count"]) > float(first["count"]) + 140
+def test_predict_rejects_a_wrong_observation_width(tmp_path):
+    run = train(_opts(tmp_path / "run", timesteps=150, checkpoint_freq=0))
+    policy = load_policy(run)
+    with pytest.raises(ValueError, match=f"\\(\\.\\.\\., {policy.observation_size}\\)"):
+        policy.predict(np.zeros((4, policy.observation_size + 1), dtype=np.float32))
+    with pytest.raises(FileNotFoundError, match="model.pt"):
+        load_policy(tmp_path / "nothing")
+    torch.save({"weights": torch.zeros(2)}, run / "other.pt")
+    with pytest.raises(ValueError, match="not a TorchRL model"):
+        load_policy(run / "other.pt")
+    np.testing.assert_array_equal(  # a model file works as well as its folder
+        load_policy(run / "model.pt").predict(np.zeros((2, policy.observation_size)))[0],
+        policy.predict(np.zeros((2, policy.observation_size)))[0],
+    )
 
 
 def test_policies_run_through_the_projects_evaluation_harness(tmp_path):
@@ -169,14 +242,16 @@ def test_policies_run_through_the_projects_evaluation_harness(tmp_path):
     from agents.evaluate import evaluate_metrics
     from agents.torchrl.algorithms import GaussianHead, TorchRLPolicy
 
-    train(_opts(timesteps=150, checkpoint_freq=0), tmp_path, log=None)
-    trained = load_policy(tmp_path)
+    trained = load_policy(train(_opts(tmp_path / "run", timesteps=150, checkpoint_freq=0)))
     env = dict(trained.env_kwargs)
     rows = evaluate_metrics(trained, [5, 6], scenario=trained.scenario, **env)
     assert [r["seed"] for r in rows] == [5, 6] and all(0.0 <= r["inside_fraction"] <= 1.0 for r in rows)
-    opts = _opts()
-    untrained = TorchRLPolicy(GaussianHead(trained.observation_size, opts.net_arch, -1.0, zero_mean=True),
-                              opts, trained.observation_size)  # fmt: skip
+    D = trained.observation_size
+    untrained = TorchRLPolicy(GaussianHead(D, (8, 8), -1.0, zero_mean=True), D)
     assert evaluate_metrics(untrained, [5, 6], scenario="convergence", **env) == evaluate_metrics(
         "zero", [5, 6], scenario="convergence", **env
     )
+
+
+def test_torchrl_options_is_the_run_args_dataclass():
+    assert TorchRLOptions is TorchRLTrainArgs
