@@ -9,7 +9,7 @@ one warm-up rollout (construction not timed):
 
 - ``sb3 ppo``: ``stable_baselines3.PPO`` on ``agents.sb3.SwarmVecEnv`` (240 slots), ``model.learn``;
 - ``rllib ppo``: ``agents.rllib`` (1 env runner, the PettingZoo adapter, its faster one in docs/rllib), ``algo.train()`` of one rollout;
-- ``torchrl mappo`` / ``torchrl ippo``: ``agents.torchrl.algorithms.train`` (Collector over
+- ``torchrl mappo`` / ``torchrl ippo``: ``agents.torchrl.train.train`` (Collector over
   ``SwarmTorchRLEnv``, ClipPPOLoss + GAE, TensorBoard), its own robot-steps/s over the timed rollouts.
 
 Printed per case: robot-steps per wall-clock second, and (one-process cases) per CPU-second of this
@@ -72,20 +72,21 @@ def _rllib(robots: int, worlds: int, iterations: int) -> tuple[float, None]:
 
 
 def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> tuple[float, float]:
-    from agents.torchrl.algorithms import TorchRLOptions, train
+    from agents.torchrl.train import TorchRLTrainArgs, train
 
     rollout = N_STEPS * worlds * robots
 
-    def opts(rollouts: int) -> TorchRLOptions:
-        return TorchRLOptions(algo=algo, num_worlds=worlds, overrides={"num_robots": robots}, n_steps=N_STEPS,
-                              minibatches=MINIBATCHES, n_epochs=EPOCHS, net_arch=NET, timesteps=rollouts * rollout,
-                              checkpoint_freq=0)  # fmt: skip
+    def args(rollouts: int, out: Path) -> TorchRLTrainArgs:
+        return TorchRLTrainArgs(algo=algo, num_worlds=worlds, overrides={"num_robots": robots}, n_steps=N_STEPS,
+                                minibatches=MINIBATCHES, n_epochs=EPOCHS, net_arch=NET, timesteps=rollouts * rollout,
+                                checkpoint_freq=0, out=str(out), verbose=0)  # fmt: skip
 
     with tempfile.TemporaryDirectory() as tmp:
-        train(opts(1), Path(tmp) / "warmup", log=None)
+        train(args(1, Path(tmp) / "warmup"))
         c0 = time.process_time()  # includes building the env and networks (small beside the rollouts)
-        summary = train(opts(iterations), Path(tmp) / "timed", log=None)
-        return summary["robot_steps_per_s"], iterations * rollout / (time.process_time() - c0)
+        run = train(args(iterations, Path(tmp) / "timed"))
+        summary = json.loads((run / "train_summary.json").read_text())
+        return summary["timesteps_per_second"], iterations * rollout / (time.process_time() - c0)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
