@@ -16,6 +16,17 @@ levers the residual-RL literature uses, each named so that the ablation can comp
 | residual_plain    | s = 1, SB3's default initialisation   | what benchmarks/residual.py ran: no zero     |
 |                   | (gain 0.01), log std -1, no warm-up,  | init, no warm-up, no residual effort         |
 |                   | no residual effort                    |                                              |
+| mappo             | a m a_max                             | TorchRL MAPPO from scratch (shared actor,    |
+|                   |                                       | centralised critic on ``env.state()``),      |
+|                   |                                       | otherwise as ``ppo``                         |
+| ippo              | a m a_max                             | TorchRL IPPO from scratch (per-robot critic) |
+| mappo_residual    | controller + s a m a_max, s = 1       | MAPPO with ``residual``'s levers but no      |
+|                   |                                       | critic warm-up (the TorchRL backend has none)|
+
+Every arm trains through its ``backend`` of the run layer (``agents.runs.backend``): "sb3"
+(PPO, ``agents.sb3``) or "torchrl" (``algo`` "mappo" / "ippo", ``agents.torchrl``), with the same
+budgets, network sizes, rollout sizes and evaluation (``agents.bench.protocol``). The TorchRL
+backend has no critic warm-up or scale ramp: an arm asking for them there raises.
 
 The levers, as Residual Policy Learning (Silver et al. 2018) and residual RL (Johannink et al.
 2019) use them:
@@ -40,7 +51,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-__all__ = ["Arm", "ARMS", "ABLATION_ARMS", "get_arm", "arm_names"]
+__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +71,8 @@ class Arm:
         critic_warmup: timesteps at the start of training with the actor frozen (value
             function only).
         residual_effort: weight of the reward term -||c||^2 on the correction c.
+        backend: the run layer's backend it trains with ("sb3" or "torchrl").
+        algo: the backend's algorithm ("ppo"; "mappo" or "ippo" on torchrl).
     """
 
     name: str
@@ -71,6 +84,19 @@ class Arm:
     log_std_init: float = -1.5
     critic_warmup: int = 50_000
     residual_effort: float = 0.1
+    backend: str = "sb3"
+    algo: str = "ppo"
+
+    def __post_init__(self) -> None:
+        algos = {"sb3": ("ppo",), "torchrl": ("mappo", "ippo")}
+        if self.algo not in algos.get(self.backend, ()):
+            raise ValueError(f"arm {self.name!r}: backend {self.backend!r} with algo {self.algo!r}; "
+                             f"choose one of {algos}")  # fmt: skip
+        if self.backend == "torchrl" and (self.scale_ramp or self.critic_warmup or self.zero_init != self.residual):
+            raise ValueError(
+                f"arm {self.name!r}: the torchrl backend has no scale_ramp or critic_warmup and "
+                "zero-initialises the action mean exactly when residual (zero_init must equal residual)"
+            )
 
     def env_kwargs(self) -> dict:
         """The env options this arm needs (residual flag and scale, the residual effort weight
@@ -98,6 +124,14 @@ ARMS: dict[str, Arm] = {
     "ppo": Arm("ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0),
     "residual": _RESIDUAL,
 }
+_SCRATCH = dict(residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0)
+#: the TorchRL arms (issue 20): ``--arms ...,mappo,ippo,mappo_residual`` (not in the default arms:
+#: they need the torchrl extra)
+TORCHRL_ARMS: dict[str, Arm] = {
+    "mappo": Arm("mappo", backend="torchrl", algo="mappo", **_SCRATCH),
+    "ippo": Arm("ippo", backend="torchrl", algo="ippo", **_SCRATCH),
+    "mappo_residual": Arm("mappo_residual", backend="torchrl", algo="mappo", critic_warmup=0),
+}
 ABLATION_ARMS: dict[str, Arm] = {
     "residual_s0.3": Arm("residual_s0.3", residual_scale=0.3),
     "residual_ramp": Arm("residual_ramp", scale_ramp=(0.3, 1_000_000)),
@@ -111,12 +145,13 @@ ABLATION_ARMS: dict[str, Arm] = {
 
 
 def arm_names(ablation: bool = False) -> list[str]:
-    return list(ARMS) + (list(ABLATION_ARMS) if ablation else [])
+    """The main arms, the TorchRL arms and (``ablation``) the ablation arms."""
+    return list(ARMS) + list(TORCHRL_ARMS) + (list(ABLATION_ARMS) if ablation else [])
 
 
 def get_arm(name: str) -> Arm:
     """The arm called ``name`` (a main arm or an ablation arm); unknown names raise."""
-    found = ARMS.get(name) or ABLATION_ARMS.get(name)
+    found = ARMS.get(name) or TORCHRL_ARMS.get(name) or ABLATION_ARMS.get(name)
     if found is None:
         import difflib
 

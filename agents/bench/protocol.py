@@ -1,16 +1,18 @@
 """FormationBench's protocol: train each (task, arm, training seed) to log-spaced budgets and
 evaluate it at every budget on the held-out seeds, batched, through the one rollout loop.
 
-A *unit* is one (task, arm, seed): a task, an arm and the train arguments
-(``agents.sb3.TrainArgs``, built by ``train_args``). Its folder ``RUNS/<task>/<arm>/s<seed>/``
-is a run folder like any other (``agents.runs``): config.json (``RunConfig``, plus the unit's
-task, arm, budgets), model.zip, checkpoints/rl_model_<T>_steps.zip, train_metrics.jsonl, tb/,
-so ``swarm-env evaluate --policy RUNS/<task>/<arm>/s<seed>`` works; and
+A *unit* is one (task, arm, seed): a task, an arm and the train arguments of the arm's
+backend (``agents.sb3.TrainArgs`` or ``agents.torchrl.args.TorchRLTrainArgs``, built by
+``train_args``). Its folder ``RUNS/<task>/<arm>/s<seed>/`` is a run folder like any other
+(``agents.runs``): config.json (``RunConfig``, plus the unit's task, arm, budgets), the
+backend's model (model.zip, model.pt) and checkpoints, train_metrics.jsonl, tb/, so
+``swarm-env evaluate --policy RUNS/<task>/<arm>/s<seed>`` works; and
 
     evals.jsonl                one line per evaluation: budget, timesteps reached, per-case
                                per-episode scores and safety metrics
 
-Training to each budget is one ``agents.sb3.train.train`` call with ``resume=True``: it
+Training to each budget is one ``train`` call of the arm's backend (``agents.runs.backend``,
+``arm.backend``) with ``resume=True``: it
 continues from the run's newest checkpoint (the previous budget's final one), so a rerun
 skips the budgets already in evals.jsonl and trains on from where the unit stopped. The
 controller arm is one evaluation at budget 0. Timesteps are robot-steps (one SB3 slot step),
@@ -22,9 +24,9 @@ unit) trains on the worlds seeded ``world_seed_base + s * WORLD_SEED_STRIDE + k 
 (``train_world_seeds``): disjoint across training seeds and segments, from the ablation's
 (its own base) and from every evaluation seed (``HELD_OUT_SEEDS``, the ablation's).
 
-PPO settings (the same for every learning arm and task): MLP (64, 64) for actor and critic,
-n_steps 128 per slot, E = 8 worlds (8 N slots), 8 minibatches per rollout (a divisor of
-n_steps x slots), 5 epochs, learning rate 3e-4, gamma 0.99, VecNormalize on the rewards
+PPO settings (the same for every learning arm, backend and task): MLP (64, 64) for actor and
+critic, n_steps 128 per slot, E = 8 worlds (8 N slots), 8 minibatches per rollout (a divisor of
+n_steps x slots; TorchRL's minibatches hold whole world-steps), 5 epochs, learning rate 3e-4, gamma 0.99, VecNormalize on the rewards
 only (the observations are already in [-1, 1]), torch at one thread.
 """
 
@@ -176,26 +178,38 @@ def train_world_seeds(unit: Unit, budget: int, num_worlds: int) -> range:
 
 
 def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
-    """The ``agents.sb3.TrainArgs`` of the unit's training up to ``budget`` (resuming)."""
-    from agents.sb3.train import TrainArgs
+    """The train arguments of the unit's training up to ``budget`` (resuming): the arm's
+    backend's dataclass (``agents.sb3.TrainArgs``, ``agents.torchrl.args.TorchRLTrainArgs``)."""
     from swarm_env.core import make_config
 
     s = unit.ppo
     kwargs = env_kwargs_for(task, arm)
     overrides = {k: v for k, v in kwargs.items() if k not in ("residual", "residual_scale")}
-    slots = s.num_worlds * make_config(task.scenario, **kwargs).scenario.num_robots
-    return TrainArgs(
+    common = dict(
         scenario=task.scenario, residual=arm.residual, residual_scale=float(kwargs.get("residual_scale", 0.3)),
         timesteps=max(int(budget), 1), seed=unit.seed, overrides=overrides, out=str(folder), resume=True,
         learning_rate=s.learning_rate, gamma=s.gamma, net_arch=s.net_arch, log_std_init=arm.log_std_init,
-        checkpoint_freq=0, num_worlds=s.num_worlds,
-        world_seed=train_world_seeds(unit, budget, s.num_worlds).start, n_steps=s.n_steps,
-        batch_size=s.n_steps * slots // s.n_minibatches, n_epochs=s.n_epochs, norm_obs=False,
-        norm_reward=True, eval_freq=0, progress_bar=False, verbose=0,
+        checkpoint_freq=0, num_worlds=s.num_worlds, world_seed=train_world_seeds(unit, budget, s.num_worlds).start,
+        n_steps=s.n_steps, n_epochs=s.n_epochs, norm_reward=True, verbose=0,
     )  # fmt: skip
+    if arm.backend == "torchrl":
+        from agents.torchrl.args import TorchRLTrainArgs
+
+        return TorchRLTrainArgs(**common, algo=arm.algo, minibatches=s.n_minibatches)
+    from agents.sb3.train import TrainArgs
+
+    slots = s.num_worlds * make_config(task.scenario, **kwargs).scenario.num_robots
+    return TrainArgs(**common, batch_size=s.n_steps * slots // s.n_minibatches, norm_obs=False, eval_freq=0,
+                     progress_bar=False)  # fmt: skip
 
 
 def _hooks(unit: Unit, task: Task, arm: Arm):
+    """The backend's hooks: config.json's unit keys and the evaluation env; on SB3 also the
+    residual levers (zero init, critic warm-up, scale ramp: ``agents.bench.residual``)."""
+    if arm.backend == "torchrl":  # zero init when residual is the backend's own; no warm-up or ramp (Arm checks)
+        from agents.torchrl.train import TorchRLHooks
+
+        return TorchRLHooks(config_extra=unit.describe(), policy_env_kwargs=eval_env_kwargs(task, arm))
     from agents.bench.residual import ResidualLevers, zero_action_mean
     from agents.sb3.train import TrainHooks
 
@@ -208,23 +222,25 @@ def _hooks(unit: Unit, task: Task, arm: Arm):
 
 
 def _train_and_evaluate(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int, log) -> None:
-    """Train the unit on to ``budget`` through the SB3 backend, evaluate model.zip, record it."""
+    """Train the unit on to ``budget`` through the arm's backend of the run layer, evaluate the
+    run's final model, record it."""
     import contextlib
     import io
 
     import torch
 
+    from agents.runs.backend import get_backend
     from agents.runs.resolve import resolve
-    from agents.sb3.train import train
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()
+    backend = get_backend(arm.backend)
     with contextlib.redirect_stdout(io.StringIO()):  # the backend's own progress lines
-        train(train_args(unit, task, arm, folder, budget), _hooks(unit, task, arm), locked=True)
+        backend.train(train_args(unit, task, arm, folder, budget), _hooks(unit, task, arm), locked=True)
     summary = json.loads((folder / "train_summary.json").read_text())
     reached, train_seconds = int(summary["num_timesteps"]), time.perf_counter() - t0
     t1 = time.perf_counter()
-    policy = resolve(folder / "model.zip").policy
+    policy = resolve(folder).policy  # the final model (model.zip, model.pt)
     result = evaluate_policy_on_task(task, arm, policy, unit.eval_seeds, arm.scale_at(reached))
     _record(folder, unit, budget, reached, result, time.perf_counter() - t1, train_seconds)
     log(

@@ -1,6 +1,6 @@
 """The training backend interface and the registry of backends.
 
-A backend is a package (``agents/sb3/``, ``agents/rllib/``, later ``agents/torchrl/``) whose
+A backend is a package (``agents/sb3/``, ``agents/rllib/``, ``agents/torchrl/``) whose
 ``backend`` module exposes ``BACKEND``, an object with:
 
     name: str                        "sb3" | "rllib" | ...
@@ -9,7 +9,9 @@ A backend is a package (``agents/sb3/``, ``agents/rllib/``, later ``agents/torch
     requires: tuple[tuple[str, str], ...]   (module, pip extra) pairs it needs, checked first
     checkpoints: CheckpointNaming    how its checkpoints are named (``agents.runs.checkpoints``)
     def validate(args)               raise ValueError/TypeError for env options that cannot be built
-    def train(args) -> Path          lock the run folder (``agents.runs.folder.RunFolder``), build
+    def train(args, hooks=None, *, locked=False) -> Path
+                                     (hooks, locked: what FormationBench passes; sb3, torchrl)
+                                     lock the run folder (``agents.runs.folder.RunFolder``), build
                                      from ``args``, learn ``args.timesteps`` (resuming if
                                      ``args.resume``), checkpoint, save; returns the run folder
     def model_path(path, run_dir) -> Path      the model a path names (a run folder: its final model)

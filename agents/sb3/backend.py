@@ -83,10 +83,10 @@ class SB3Backend:
 
         return validate(args)
 
-    def train(self, args: Any) -> Path:
+    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
         from agents.sb3.train import train
 
-        return train(args)
+        return train(args, hooks, locked=locked)
 
     def model_path(self, path: Path, run_dir: Path) -> Path:
         return find_model(Path(path), Path(run_dir))
