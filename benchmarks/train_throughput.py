@@ -1,6 +1,7 @@
 """Training throughput (robot-steps/s) of SB3 PPO, RLlib PPO and TorchRL MAPPO / IPPO on one task, in one run.
 
     python benchmarks/train_throughput.py [--robots 30 --worlds 8 --iterations 3 --no-rllib --out FILE.json]
+    python benchmarks/train_throughput.py --table docs/torchrl_throughput.json   # its Markdown table
 
 Task: the convergence scenario, N = 30 robots, residual, an MLP of (64, 64) for actor and critic,
 torch on 1 thread, rollouts of 15,360 robot-steps (64 steps of E = 8 worlds of 30 robots), 5 epochs
@@ -14,7 +15,8 @@ one warm-up rollout (construction not timed):
 
 Printed per case: robot-steps per wall-clock second, and (one-process cases) per CPU-second of this
 process, which depends less on the other load of a shared machine; the 1-minute load average
-beside them. JSON is written only with ``--out``.
+beside them. JSON is written only with ``--out``; ``--table FILE.json`` prints the Markdown table of
+a written file (docs/torchrl.md's, which ``tests/agents/test_torchrl_docs.py`` checks against it).
 """
 
 from __future__ import annotations
@@ -89,6 +91,20 @@ def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> tuple[floa
         return summary["timesteps_per_second"], iterations * rollout / (time.process_time() - c0)
 
 
+def markdown_table(doc: dict) -> str:
+    """The Markdown table of a ``--out`` file: each case's rates, per CPU-second also against SB3 PPO's."""
+    ref = next((c["robot_steps_per_cpu_s"] for c in doc["cases"] if c["case"] == "sb3 ppo"), None)
+    lines = ["| case | robot-steps/s (wall) | robot-steps per CPU-second | per CPU-second / sb3 ppo's | load average (1 min) |",
+             "|------|------:|------:|------:|------:|"]  # fmt: skip
+    for c in doc["cases"]:
+        cpu = c["robot_steps_per_cpu_s"]
+        per_cpu = "n/a (env runner in another process)" if cpu is None else f"{cpu:,.0f}"
+        ratio = "n/a" if cpu is None or not ref else f"{cpu / ref:.2f}"
+        lines.append(f"| {c['case']} | {c['training_robot_steps_per_s']:,.0f} | {per_cpu} | {ratio} | "
+                     f"{c['load_average_1min']:.1f} |")  # fmt: skip
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--robots", type=int, default=30)
@@ -96,7 +112,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--iterations", type=int, default=3, help="timed rollouts per case")
     p.add_argument("--no-rllib", action="store_true", help="skip RLlib (starts a local Ray instance)")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
+    p.add_argument("--table", type=Path, default=None, help="print the Markdown table of this --out file and exit")
     args = p.parse_args(argv)
+    if args.table is not None:
+        print(markdown_table(json.loads(args.table.read_text())))
+        return []
     torch.set_num_threads(1)
     cases = [("sb3 ppo", lambda: _sb3(args.robots, args.worlds, args.iterations))]
     if not args.no_rllib:

@@ -103,7 +103,7 @@ def test_train_help_lists_every_backend_and_its_options(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     out = capsys.readouterr().out
-    assert "--backend {sb3,rllib}" in out and "sb3 options" in out and "--n-steps" in out
+    assert "--backend {sb3,rllib,torchrl}" in out and "sb3 options" in out and "--n-steps" in out
     assert "--backend rllib options" in out and "--train-batch-size" in out
     with pytest.raises(SystemExit):
         main(["--backend", "rllib", "--help"])
