@@ -69,7 +69,8 @@ GENERALIZE_TRAIN_SHAPES = ("triangle", "square", "pentagon")
 
 
 def _named(base: str, name: str, description: str, **overrides) -> Scenario:
-    return register(derive(base, name, description, num_contour_points=BENCH_K, **overrides))
+    # FormationBench's bodies are solid (robots and obstacles: swarm_env.contacts)
+    return register(derive(base, name, description, num_contour_points=BENCH_K, contacts="solid", **overrides))
 
 
 def _schedule(*phases: tuple[float, str, float]) -> tuple:

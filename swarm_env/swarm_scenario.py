@@ -96,6 +96,7 @@ def _swarm() -> SwarmScenario:
         params=ForceParams(beta_m=beta_m, k_m=round(k_m, 1)),
         variants=Variants(repulsion="field"),
         num_contour_points=1024,
+        contacts="solid",  # solid robot bodies (swarm_env.contacts), through the cell list
         horizon=300.0,
         spacing=spacing,
     )

@@ -65,6 +65,9 @@ LIMITS: dict[str, tuple[float, float]] = {
     "diameter": (0.0, 1e4),  # d_t: beta_m * d_t must stay far below exp's 709
     # time
     "dt": (1e-6, 60.0),
+    # contacts (swarm_env.contacts): restitution e in [0, 1] (1: elastic), Coulomb friction mu
+    "restitution": (0.0, 1.0),
+    "contact_friction": (0.0, 1e3),
     "horizon": (1e-6, 1e8),
     "substeps": (1, 10_000),
     "max_cycles": (1, 10**9),

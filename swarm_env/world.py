@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarm_env import contacts as contact_model
 from swarm_env import geometry
 from swarm_env.shapes import circumradius, polygon
 from swarm_env.validation import MAX_CONTOUR_POINTS, check_int, check_integrator, check_number
@@ -275,6 +276,11 @@ class WorldParams:
         channel: two walls and the contour controller's pressure F_C (section 4), or None.
         contour: the contour controller (eqs. 57-60); ``enabled=False`` keeps a = 1.
         obstacle_spacing: metres between the samples of an obstacle's boundary.
+        contacts: "none" (the paper's point masses: bodies may overlap) or "solid" (robot
+            bodies do not interpenetrate; ``swarm_env.contacts``). Obstacles and walls are
+            always solid.
+        restitution: e in [0, 1] of every contact (0: plastic, the default).
+        contact_friction: Coulomb mu >= 0 of every contact (0: frictionless sliding).
     """
 
     num_robots: int = 30
@@ -287,8 +293,17 @@ class WorldParams:
     channel: Channel | None = None
     contour: ContourController = field(default_factory=ContourController)
     obstacle_spacing: float = 0.5
+    contacts: str = "none"
+    restitution: float = 0.0
+    contact_friction: float = 0.0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.contacts, str) or self.contacts not in contact_model.CONTACT_MODES:
+            raise ValueError(
+                f"contacts must be one of {list(contact_model.CONTACT_MODES)}, got {self.contacts!r}"
+            )
+        check_number("restitution", self.restitution)
+        check_number("contact_friction", self.contact_friction)
         for name in ("num_robots", "substeps"):  # normalised: 30.0 -> 30
             object.__setattr__(self, name, check_int(name, getattr(self, name)))
         check_number("dt", self.dt, positive=True)
@@ -400,6 +415,7 @@ class World:
         if config.channel is not None:
             obstacles += config.channel.walls()
         self.obstacle_polygons: list[np.ndarray] = obstacles
+        self.obstacle_edges = contact_model.obstacle_edges(obstacles)  # solid bodies (contacts.py)
         if obstacles:
             pts, wts = [], []
             for v in obstacles:
@@ -518,6 +534,7 @@ class World:
         self.deformation[idx] = 0.0
         self.pressure[idx] = 0.0
         self._update_target(idx)
+        self._observe_contacts()
 
     def step(self, u: np.ndarray) -> None:
         """Advance every world by dt under control forces u (E, N, 2) in newtons."""
@@ -528,17 +545,25 @@ class World:
             raise ValueError("u contains NaN or infinite values")
         from swarm_env.forces import limit_norm
 
-        rp = self.config.robot
+        cfg = self.config
+        rp = cfg.robot
         u = limit_norm(u, rp.max_force)
-        h = self.config.dt / self.config.substeps
+        h = cfg.dt / cfg.substeps
         v, p = self.velocities, self.positions
-        for _ in range(self.config.substeps):
+        solid = cfg.contacts == "solid"
+        e, mu = float(cfg.restitution), float(cfg.contact_friction)
+        for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
-            p = p + h * v
+            moved = p + h * v
+            if solid:
+                moved, v = contact_model.resolve_robots(moved, v, rp.body_radius, e, mu)
+            moved, v = contact_model.resolve_obstacles(p, moved, v, self.obstacle_edges, rp.body_radius, e, mu)
+            p = moved
         self.velocities, self.positions = v, p
-        self.time = self.time + self.config.dt
+        self.time = self.time + cfg.dt
         self._advance_contour()
         self._update_target(np.arange(self.num_worlds))
+        self._observe_contacts()
 
     def _advance_contour(self) -> None:
         ctl = self.config.contour
@@ -601,14 +626,18 @@ class World:
         return np.sqrt((a * t[..., 0]) ** 2 + (t[..., 1] / a) ** 2)
 
     # ----------------------------------------------------------------- queries
+    def _observe_contacts(self) -> None:
+        """The contact state of the current positions (docs/model.md, "Contacts"):
+        ``robot_touching`` (E, N) bool and ``robot_penetration`` (E,) m, the deepest robot-robot
+        overlap 2 r - d; ``obstacle_depth`` (E, N) m (r minus the signed distance to the nearest
+        obstacle, <= 0 when clear) and ``obstacle_penetration`` (E,) m, its largest value (>= 0)."""
+        r = self.config.robot.body_radius
+        self.robot_touching, self.robot_penetration = contact_model.robot_overlap(self.positions, r)
+        self.obstacle_depth = contact_model.obstacle_depth(self.positions, self.obstacle_edges, r)
+        self.obstacle_penetration = np.maximum(self.obstacle_depth.max(axis=-1), 0.0)
+
     def obstacle_contact(self) -> np.ndarray:
-        """(E, N) bool: a robot is inside an obstacle or wall, or within its body radius of one."""
-        E, N = self.num_worlds, self.num_robots
-        if len(self.obstacle_polygons) == 0:
-            return np.zeros((E, N), dtype=bool)
-        O = len(self.obstacle_vertices)
-        flat = np.broadcast_to(self.positions.reshape(1, E * N, 2), (O, E * N, 2))
-        inside = geometry.points_in_polygon(flat, self.obstacle_vertices)
-        _, dist = geometry.nearest_on_contour(flat, self.obstacle_vertices)
-        hit = inside | (dist < self.config.robot.body_radius)
-        return np.any(hit, axis=0).reshape(E, N)
+        """(E, N) bool: a robot's body touches an obstacle or wall (its centre inside one, or
+        within its body radius of one, to ``contacts.TOUCH_SLOP``: a body resting against a
+        solid wall touches it)."""
+        return self.obstacle_depth > -contact_model.TOUCH_SLOP * self.config.robot.body_radius

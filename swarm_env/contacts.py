@@ -1,0 +1,340 @@
+"""Physical contacts: solid obstacles and walls, and the optional robot-robot contact model.
+
+The paper's robots are point masses (section 2, eqs. 1-4): bodies may overlap and obstacles are
+felt only through the repulsion of eqs. 40-41. Here a robot is a disc of ``body_radius`` r and
+``World.step`` resolves contacts inside every sub-step, after the semi-implicit Euler update
+(eq. 20) has predicted the new positions:
+
+1. robot-robot (``contacts="solid"`` only): every pair closer than 2 r is pushed apart along
+   its centre line, each robot by half the overlap (equal masses: the centre of mass of the
+   pair does not move), in ``ROBOT_ITERATIONS`` Jacobi sweeps; then an impulse along the
+   normal removes the approaching relative velocity (times 1 + e, restitution e), equal and
+   opposite, so each contact conserves momentum; Coulomb friction (``contact_friction`` mu)
+   takes at most mu times the normal impulse off the tangential relative velocity.
+2. obstacles and walls (always): a swept test along each robot's motion of the sub-step (its
+   centre's segment from the start of the sub-step to the predicted position) against every
+   obstacle edge; a robot whose centre would cross an edge stops just before the first
+   crossing. This is what prevents tunnelling: it holds for any speed, ``dt`` and
+   ``substeps`` validation accepts and for walls of any thickness, with no extra sub-steps.
+   Then ``OBSTACLE_ITERATIONS`` projections push the disc out of its deepest edge (alternating
+   projections: a concave corner is resolved in two), removing the normal velocity into the
+   edge (times 1 + e) and at most mu (1 + e) |v_n| of the tangential one. A robot still deeper
+   than ``FALLBACK_DEPTH`` r after them (a corner sharper than the iterations resolve) goes
+   back to where it started the sub-step, at rest.
+
+Obstacles win over robots: they are resolved last, so a crowd can never push a robot into a
+wall. Restitution e in [0, 1] (0: plastic, the default) and mu >= 0 (0: frictionless sliding,
+the default); neither can add speed.
+
+Every function is batched over worlds and robots (flat (M, 2) arrays, M = E N) and obstacle
+edges (G); the only Python loops are over the fixed number of iterations. Robot pairs come
+from ONE function, ``find_pairs``: the dense (E, N, N) distances up to
+``neighbours.DENSE_MAX_ROBOTS`` robots, the cell list above (O(N)).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_env import neighbours
+
+__all__ = [
+    "CONTACT_MODES",
+    "ROBOT_ITERATIONS",
+    "OBSTACLE_ITERATIONS",
+    "FALLBACK_DEPTH",
+    "TOUCH_SLOP",
+    "ObstacleEdges",
+    "obstacle_edges",
+    "find_pairs",
+    "resolve_robots",
+    "resolve_obstacles",
+    "obstacle_depth",
+    "robot_overlap",
+]
+
+CONTACT_MODES = ("none", "solid")
+ROBOT_ITERATIONS = 8  # Jacobi sweeps of the robot-robot position correction per sub-step
+VELOCITY_ITERATIONS = 2  # sweeps of the robot-robot velocity impulses
+OBSTACLE_ITERATIONS = 4  # projections out of the deepest edge per sub-step
+FALLBACK_DEPTH = 0.005  # x r: deeper than this after the projections -> back to the sub-step start
+TOUCH_SLOP = 1e-6  # x r: a body within this of touching counts as touching (resting contact)
+PAIR_MARGIN = 0.1  # pairs are found within 2 r (1 + PAIR_MARGIN) (the corrections move robots)
+
+
+@dataclass(frozen=True)
+class ObstacleEdges:
+    """Every obstacle and wall edge of a world, flattened: ``a``, ``b`` (G, 2) the endpoints,
+    ``normal`` (G, 2) the outward unit normals (polygons counter-clockwise), ``starts`` (O,)
+    the first edge of each obstacle (edges of one obstacle are contiguous), ``lo``, ``hi``
+    (O, 2) each obstacle's bounding box."""
+
+    a: np.ndarray
+    b: np.ndarray
+    normal: np.ndarray
+    starts: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @property
+    def thinnest(self) -> float:
+        """The smallest bounding-box side of any obstacle (m), for documentation."""
+        return float(np.min(self.hi - self.lo))
+
+
+def obstacle_edges(polygons: list[np.ndarray]) -> ObstacleEdges | None:
+    """The edges of counter-clockwise polygons (M_o, 2), or None without obstacles."""
+    if not polygons:
+        return None
+    a = np.concatenate([np.asarray(v, dtype=np.float64) for v in polygons])
+    b = np.concatenate([np.roll(np.asarray(v, dtype=np.float64), -1, axis=0) for v in polygons])
+    e = b - a
+    length = np.hypot(e[:, 0], e[:, 1])
+    normal = np.stack([e[:, 1], -e[:, 0]], axis=-1) / length[:, None]
+    counts = np.array([len(v) for v in polygons])
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    lo = np.stack([np.min(v, axis=0) for v in polygons])
+    hi = np.stack([np.max(v, axis=0) for v in polygons])
+    return ObstacleEdges(a, b, normal, starts, lo, hi)
+
+
+# ----------------------------------------------------------------------------- obstacles
+def _near_boxes(lo: np.ndarray, hi: np.ndarray, edges: ObstacleEdges) -> np.ndarray:
+    """(M,) bool: the box [lo, hi] (M, 2) overlaps some obstacle's bounding box."""
+    ov = (lo[:, None, :] <= edges.hi[None]) & (hi[:, None, :] >= edges.lo[None])
+    return np.any(ov[..., 0] & ov[..., 1], axis=1)
+
+
+def _nearest_edge(points: np.ndarray, edges: ObstacleEdges):
+    """For points (m, 2): the distance to the nearest edge (m,), the nearest point (m, 2), that
+    edge's outward normal (m, 2), and whether the point is inside an obstacle (m,)."""
+    ab = edges.b - edges.a  # (G, 2)
+    rel = points[:, None, :] - edges.a[None]  # (m, G, 2)
+    den = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)
+    s = np.clip((rel[..., 0] * ab[:, 0] + rel[..., 1] * ab[:, 1]) / den, 0.0, 1.0)  # (m, G)
+    dx = rel[..., 0] - s * ab[:, 0]
+    dy = rel[..., 1] - s * ab[:, 1]
+    d2 = dx * dx + dy * dy
+    k = np.argmin(d2, axis=1)
+    rows = np.arange(len(points))
+    d = np.sqrt(d2[rows, k])
+    q = edges.a[k] + s[rows, k][:, None] * ab[k]
+    # crossing number per obstacle: a horizontal ray to +x from the point
+    ay, by = edges.a[:, 1], edges.b[:, 1]
+    py = points[:, 1:2]
+    straddle = (ay[None] > py) != (by[None] > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = edges.a[:, 0] + (py - ay) * ab[:, 0] / np.where(by != ay, by - ay, 1.0)
+    crossing = straddle & (points[:, 0:1] < x_cross)
+    inside = np.any(np.add.reduceat(crossing.astype(np.int64), edges.starts, axis=1) % 2 == 1, axis=1)
+    return d, q, edges.normal[k], inside
+
+
+def _first_crossing(p0: np.ndarray, p1: np.ndarray, edges: ObstacleEdges) -> np.ndarray:
+    """(m,) the fraction t in [0, 1] of the segment p0 -> p1 (m, 2) where it first crosses an
+    edge, inf where it crosses none (parallel segments do not cross)."""
+    d = p1 - p0  # (m, 2)
+    e = edges.b - edges.a  # (G, 2)
+    w = edges.a[None] - p0[:, None, :]  # (m, G, 2)
+    den = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]
+    ok = den != 0
+    safe = np.where(ok, den, 1.0)
+    t = (w[..., 0] * e[None, :, 1] - w[..., 1] * e[None, :, 0]) / safe
+    s = (w[..., 0] * d[:, None, 1] - w[..., 1] * d[:, None, 0]) / safe
+    hit = ok & (t >= 0) & (t <= 1) & (s >= 0) & (s <= 1)
+    return np.min(np.where(hit, t, np.inf), axis=1)
+
+
+def _bounce(v: np.ndarray, n: np.ndarray, on: np.ndarray, restitution: float, friction: float) -> np.ndarray:
+    """Velocities (m, 2) after a contact of normal n (m, 2) where ``on``: the approaching
+    normal component reversed times e, the tangential one reduced by mu (1 + e) |v_n| (>= 0)."""
+    vn = v[:, 0] * n[:, 0] + v[:, 1] * n[:, 1]
+    hit = on & (vn < 0)
+    if not hit.any():
+        return v
+    jn = np.where(hit, -(1.0 + restitution) * vn, 0.0)  # >= 0, the normal impulse per unit mass
+    out = v + jn[:, None] * n
+    if friction > 0:
+        vt = out - (out[:, 0] * n[:, 0] + out[:, 1] * n[:, 1])[:, None] * n
+        speed = np.hypot(vt[:, 0], vt[:, 1])
+        keep = np.where(speed > 0, np.maximum(speed - friction * jn, 0.0) / np.where(speed > 0, speed, 1.0), 1.0)
+        out = out - (1.0 - keep)[:, None] * vt
+    return out
+
+
+def resolve_obstacles(
+    p0: np.ndarray,
+    p1: np.ndarray,
+    v: np.ndarray,
+    edges: ObstacleEdges | None,
+    radius: float,
+    restitution: float = 0.0,
+    friction: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (E, N, 2) after the sub-step's move p0 -> p1 against solid
+    obstacles (module docstring, step 2). Only robots whose swept box reaches an obstacle's
+    bounding box are tested."""
+    if edges is None:
+        return p1, v
+    shape = p1.shape
+    P0, P1, V = p0.reshape(-1, 2), p1.reshape(-1, 2), v.reshape(-1, 2)
+    r = float(radius)
+    idx = np.flatnonzero(_near_boxes(np.minimum(P0, P1) - r, np.maximum(P0, P1) + r, edges))
+    if idx.size == 0:
+        return p1, v
+    q0, q, w = P0[idx], P1[idx], V[idx]
+    step = q - q0
+    length = np.hypot(step[:, 0], step[:, 1])
+    t = _first_crossing(q0, q, edges)
+    hit = np.isfinite(t)
+    if hit.any():
+        back = np.where(length > 0, 1e-6 * r / np.where(length > 0, length, 1.0), 0.0)
+        frac = np.where(hit, np.maximum(t - back, 0.0), 1.0)
+        q = q0 + frac[:, None] * step
+    for _ in range(OBSTACLE_ITERATIONS):
+        d, near, normal, inside = _nearest_edge(q, edges)
+        depth = np.where(inside, r + d, r - d)
+        touching = depth > -TOUCH_SLOP * r
+        if not touching.any():
+            break
+        away = q - near
+        n = np.where((d > 0)[:, None], away / np.where(d > 0, d, 1.0)[:, None], normal)
+        n = np.where(inside[:, None], -n, n)
+        q = q + np.where(depth > 0, depth, 0.0)[:, None] * n
+        w = _bounce(w, n, touching, restitution, friction)
+    d, _, _, inside = _nearest_edge(q, edges)
+    stuck = inside | (r - d > FALLBACK_DEPTH * r)
+    if stuck.any():
+        q = np.where(stuck[:, None], q0, q)
+        w = np.where(stuck[:, None], 0.0, w)
+    P, Vo = P1.copy(), V.copy()
+    P[idx], Vo[idx] = q, w
+    return P.reshape(shape), Vo.reshape(shape)
+
+
+def obstacle_depth(positions: np.ndarray, edges: ObstacleEdges | None, radius: float) -> np.ndarray:
+    """(E, N) how deep each body is in an obstacle or wall: r - (signed distance of its centre
+    from the nearest obstacle, negative inside); <= 0 when clear (-inf far from every one)."""
+    E, N, _ = positions.shape
+    out = np.full(E * N, -np.inf)
+    if edges is None:
+        return out.reshape(E, N)
+    P = positions.reshape(-1, 2)
+    r = float(radius)
+    idx = np.flatnonzero(_near_boxes(P - 2 * r, P + 2 * r, edges))
+    if idx.size:
+        d, _, _, inside = _nearest_edge(P[idx], edges)
+        out[idx] = np.where(inside, r + d, r - d)
+    return out.reshape(E, N)
+
+
+# ----------------------------------------------------------------------------- robots
+def find_pairs(positions: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair of robots of one world closer than ``cutoff`` (m), as flat indices a < b
+    into the (E N) robots, world-major. THE one place robot pairs are found for contacts: the
+    dense (E, N, N) distances up to ``neighbours.DENSE_MAX_ROBOTS`` robots, the cell list above."""
+    E, N, _ = positions.shape
+    if N < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    if not neighbours.uses_cells(N):
+        diff = positions[:, :, None, :] - positions[:, None, :, :]
+        d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2
+        close = d2 < cutoff * cutoff
+        close &= np.triu(np.ones((N, N), dtype=bool), k=1)
+        e, i, j = np.nonzero(close)
+        return e * N + i, e * N + j
+    cells = neighbours.CellList(positions, cell_size=cutoff)
+    a_parts, b_parts = [], []
+    for block in cells.pairs(cutoff, half=True):
+        keep = block.d < cutoff
+        i, j = cells.sorted[block.i[keep]], cells.sorted[block.j[keep]]
+        a_parts.append(np.minimum(i, j))
+        b_parts.append(np.maximum(i, j))
+    if not a_parts:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    a, b = np.concatenate(a_parts), np.concatenate(b_parts)
+    order = np.lexsort((b, a))  # world-major, independent of the other worlds
+    return a[order], b[order]
+
+
+def _pair_normals(P: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Unit normals a -> b (K, 2) and centre distances (K,); coincident centres get +x."""
+    delta = P[b] - P[a]
+    d = np.hypot(delta[:, 0], delta[:, 1])
+    n = np.where((d > 0)[:, None], delta / np.where(d > 0, d, 1.0)[:, None], np.array([1.0, 0.0]))
+    return n, d
+
+
+def _scatter(M: int, a: np.ndarray, b: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """(M, 2): -vec summed onto robots a, +vec onto robots b (equal and opposite)."""
+    out = np.empty((M, 2))
+    for c in (0, 1):
+        out[:, c] = np.bincount(b, vec[:, c], minlength=M) - np.bincount(a, vec[:, c], minlength=M)
+    return out
+
+
+def _share(M: int, a: np.ndarray, b: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """(K,) 1 / (the larger contact count of the pair's two robots): Jacobi sweeps that never
+    over-correct a robot in several contacts, and stay symmetric (momentum is conserved)."""
+    count = np.bincount(a[active], minlength=M) + np.bincount(b[active], minlength=M)
+    return 1.0 / np.maximum(np.maximum(count[a], count[b]), 1)
+
+
+def resolve_robots(
+    p: np.ndarray, v: np.ndarray, radius: float, restitution: float = 0.0, friction: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (E, N, 2) with solid robot-robot contacts resolved (module
+    docstring, step 1)."""
+    shape = p.shape
+    M = shape[0] * shape[1]
+    contact = 2.0 * float(radius)
+    a, b = find_pairs(p, contact * (1.0 + PAIR_MARGIN))
+    if a.size == 0:
+        return p, v
+    P, V = p.reshape(-1, 2).copy(), v.reshape(-1, 2).copy()
+    for _ in range(ROBOT_ITERATIONS):
+        n, d = _pair_normals(P, a, b)
+        overlap = contact - d
+        active = overlap > 0
+        if not active.any():
+            break
+        corr = np.where(active, 0.5 * overlap * _share(M, a, b, active), 0.0)
+        P += _scatter(M, a, b, corr[:, None] * n)
+    n, d = _pair_normals(P, a, b)
+    touching = d < contact * (1.0 + TOUCH_SLOP)
+    for _ in range(VELOCITY_ITERATIONS):
+        rel = V[b] - V[a]
+        vn = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
+        hit = touching & (vn < 0)
+        if not hit.any():
+            break
+        share = _share(M, a, b, hit)
+        jn = np.where(hit, -0.5 * (1.0 + restitution) * vn * share, 0.0)  # per robot, >= 0
+        impulse = jn[:, None] * n
+        if friction > 0:
+            vt = rel - vn[:, None] * n
+            speed = np.hypot(vt[:, 0], vt[:, 1])
+            jt = np.minimum(friction * jn, 0.5 * speed * share)
+            impulse -= (jt / np.where(speed > 0, speed, 1.0))[:, None] * vt
+        V += _scatter(M, a, b, impulse)
+    return P.reshape(shape), V.reshape(shape)
+
+
+def robot_overlap(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(E, N) bool: the robot touches another (centre distance < 2 r, within ``TOUCH_SLOP``);
+    (E,) the largest overlap 2 r - d of a pair (0 if none)."""
+    E, N, _ = positions.shape
+    contact = 2.0 * float(radius)
+    a, b = find_pairs(positions, contact * (1.0 + TOUCH_SLOP))
+    touching = np.zeros(E * N, dtype=bool)
+    deepest = np.zeros(E)
+    if a.size:
+        touching[a] = touching[b] = True
+        P = positions.reshape(-1, 2)
+        _, d = _pair_normals(P, a, b)
+        np.maximum.at(deepest, a // N, np.maximum(contact - d, 0.0))
+    return touching.reshape(E, N), deepest
