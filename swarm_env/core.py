@@ -306,6 +306,7 @@ class SwarmCore:
                 pairs=self.pairs,
                 positions=self.world.positions,
             )
+        self._observe_contacts(0.0, idx)
         return self.observations()
 
     def _initial_vertices(self, shape: int = 0, scale: float = 1.0) -> np.ndarray:
@@ -365,6 +366,19 @@ class SwarmCore:
             return base + self.config.residual_scale * actions * self.max_force
         return actions * self.max_force
 
+    def _observe_contacts(self, dt: float, worlds: np.ndarray | None = None) -> None:
+        """Hand the world's contact state (issue 17's harm metrics) to the tracker."""
+        w = self.world
+        sel = slice(None) if worlds is None else worlds
+        self.metrics.observe_contacts(
+            touching=w.robot_touching[sel],
+            obstacle_touching=self.obstacle_contact[sel],
+            robot_penetration=w.robot_penetration[sel],
+            obstacle_penetration=w.obstacle_penetration[sel],
+            dt=dt,
+            worlds=worlds,
+        )
+
     def step(self, actions: np.ndarray):
         """Advance every world one step. Returns obs (E, N, D) float32, rewards (E, N) float64,
         terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``:
@@ -405,6 +419,7 @@ class SwarmCore:
             pairs=None if dense else self.pairs,
             positions=None if dense else self.world.positions,
         )
+        self._observe_contacts(self.world.config.dt)
         for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
             reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self)
         info = {"reward_terms": reward_parts, "applied_force": u_applied}

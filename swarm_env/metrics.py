@@ -11,6 +11,13 @@
 | collisions              | number of collision onsets: a pair closer than the collision distance that  |
 |                         | was not at the previous step                                                |
 | obstacle_contacts       | number of contact onsets of a robot with an obstacle or wall                |
+| contact_time            | robot-seconds in contact with another robot (centre distance < 2 body      |
+|                         | radii), summed over robots and divided by N (s per robot)                   |
+| obstacle_contact_time   | the same for contact with an obstacle or wall (s per robot)                 |
+| max_robot_penetration   | largest robot-robot overlap 2 body_radius - d seen in the episode (m, 0 if  |
+|                         | none)                                                                       |
+| max_obstacle_penetration| largest depth of a body into an obstacle or wall seen in the episode (m)    |
+| collided_fraction       | fraction of robots that ever touched another robot                          |
 | uniformity              | coefficient of variation (std / mean) of the nearest-neighbour distances of |
 |                         | the robots inside the shape now (None with fewer than two inside; lower is  |
 |                         | more even)                                                                  |
@@ -40,6 +47,11 @@ METRIC_NAMES = (
     "min_separation",
     "collisions",
     "obstacle_contacts",
+    "contact_time",
+    "obstacle_contact_time",
+    "max_robot_penetration",
+    "max_obstacle_penetration",
+    "collided_fraction",
     "uniformity",
     "mean_path_length",
     "control_effort",
@@ -55,6 +67,11 @@ METRIC_UNITS = {
     "min_separation": "m",
     "collisions": "count",
     "obstacle_contacts": "count",
+    "contact_time": "s",
+    "obstacle_contact_time": "s",
+    "max_robot_penetration": "m",
+    "max_obstacle_penetration": "m",
+    "collided_fraction": "0-1",
     "uniformity": "std/mean",
     "mean_path_length": "m",
     "control_effort": "m a_max",
@@ -115,6 +132,9 @@ class MetricsTracker:
             self._converged = np.zeros(E, dtype=bool)
             self._time = np.zeros(E)
         w = np.asarray(worlds)
+        if not hasattr(self, "_contact_acc"):
+            self._contact_acc = _ContactAccumulator(self.E, self.N)
+        self._contact_acc.reset(w)
         self._own_held()
         pair_state = (
             ((self._prev_pairs, False), (self._pairs, np.inf)) if self.dense else ((self._positions, 0.0),)
@@ -255,6 +275,25 @@ class MetricsTracker:
         self._inside = inside
         self._converged |= converged
 
+    def observe_contacts(
+        self,
+        *,
+        touching: np.ndarray,
+        obstacle_touching: np.ndarray,
+        robot_penetration: np.ndarray,
+        obstacle_penetration: np.ndarray,
+        dt: float,
+        worlds: np.ndarray | None = None,
+    ) -> None:
+        """Accumulate the contact metrics of one step (``dt`` > 0) or of the start state
+        (``dt`` = 0, after ``reset``: penetrations and who touches, no time): touching and
+        obstacle_touching (W, N) bool, the penetrations (W,) m, of ``worlds`` (default all)."""
+        w = np.arange(self.E) if worlds is None else np.asarray(worlds)
+        self._contact_acc.observe(w, touching, obstacle_touching, robot_penetration, obstacle_penetration, dt)
+
+    def _contact_summary(self, e: int) -> dict[str, float]:
+        return self._contact_acc.summary(e)
+
     def summary(self, world: int = 0) -> dict[str, float | int | bool | None]:
         """The metrics of one world as plain Python values (see the module table)."""
         e = world
@@ -276,10 +315,46 @@ class MetricsTracker:
             "min_separation": None if not np.isfinite(sep) else float(sep),
             "collisions": int(self._collisions[e]),
             "obstacle_contacts": int(self._contacts[e]),
+            **self._contact_summary(e),
             "uniformity": None if np.isnan(uni) else float(uni),
             "mean_path_length": float(self._path[e].mean()),
             "control_effort": float(self._effort[e] / steps),
             "time": float(self._time[e]),
+        }
+
+
+class _ContactAccumulator:
+    """The harm metrics of issue 17 (contact times, penetrations, collided fraction) for E
+    worlds, from the world's own contact state (``World.robot_touching`` ...). Self-contained:
+    it needs no pair distances, so the dense and cell-list paths share it."""
+
+    def __init__(self, E: int, N: int) -> None:
+        self.N = N
+        self.robot_time = np.zeros(E)
+        self.obstacle_time = np.zeros(E)
+        self.robot_pen = np.zeros(E)
+        self.obstacle_pen = np.zeros(E)
+        self.ever = np.zeros((E, N), dtype=bool)
+
+    def reset(self, w: np.ndarray) -> None:
+        for arr in (self.robot_time, self.obstacle_time, self.robot_pen, self.obstacle_pen, self.ever):
+            arr[w] = 0
+
+    def observe(self, w, touching, obstacle_touching, robot_pen, obstacle_pen, dt: float) -> None:
+        if dt:
+            self.robot_time[w] += dt * np.count_nonzero(touching, axis=-1) / self.N
+            self.obstacle_time[w] += dt * np.count_nonzero(obstacle_touching, axis=-1) / self.N
+        self.robot_pen[w] = np.maximum(self.robot_pen[w], robot_pen)
+        self.obstacle_pen[w] = np.maximum(self.obstacle_pen[w], obstacle_pen)
+        self.ever[w] |= touching
+
+    def summary(self, e: int) -> dict[str, float]:
+        return {
+            "contact_time": float(self.robot_time[e]),
+            "obstacle_contact_time": float(self.obstacle_time[e]),
+            "max_robot_penetration": float(self.robot_pen[e]),
+            "max_obstacle_penetration": float(self.obstacle_pen[e]),
+            "collided_fraction": float(self.ever[e].mean()),
         }
 
 

@@ -447,6 +447,7 @@ class World:
         self.pressure = np.zeros(E)
         self._contour_key: tuple[np.ndarray, ...] | None = None  # what the contour was built from
         self._update_target(np.arange(E))
+        self._observe_contacts()
 
     # ----------------------------------------------------------------- properties
     @property

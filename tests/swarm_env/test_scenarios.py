@@ -281,6 +281,9 @@ def test_the_world_fields_are_declared_once_and_reach_the_world_from_every_front
         channel=None,
         contour=ContourController(lambda_c=7.0),
         obstacle_spacing=2.0,
+        contacts="solid",
+        restitution=0.5,
+        contact_friction=0.2,
     )
     assert set(given) == set(WorldParams.field_names())  # every world field is tried here
     worlds = {
