@@ -3,10 +3,13 @@
     python benchmarks/scale.py                                   # N = 30, 100, 1000, 3000, 10000
     python benchmarks/scale.py --ns 30,100 --scenario convergence --reference d25f9de
     python benchmarks/scale.py --contour-forces exact,grid       # the tabulated contour field too
+    python benchmarks/scale.py --ns 30 --worlds 1024 --scenario bench_trap --set contacts=solid --reference 076e20e
 
 What is timed: ``SwarmVectorEnv(1, scenario, num_robots=N, residual=True)`` stepped with zero
 corrections, i.e. the paper's controller (eqs. 8/45, 9, 10/38) drives the robots and every
-step computes the controller, the world step, observations, rewards and metrics (E = 1).
+step computes the controller, the world step, observations, rewards and metrics (E = 1;
+``--worlds E`` batches E worlds). ``--set KEY=VALUE`` overrides reach this checkout only (the
+reference runs the scenario as its code defines it, e.g. before the contacts option existed).
 Each cell of the table runs in its own process (so that its peak RSS is its own), pinned to
 one CPU with BLAS on one thread; after ``--warmup`` steps it times ``--repeats`` runs of
 ``--steps`` steps on the process's CPU clock (``--wall``: the wall clock) and reports the
@@ -38,6 +41,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+sys.path.append(str(Path(__file__).resolve().parent.parent))  # after PYTHONPATH: a reference cell keeps its code
+from swarm_env.overrides import add_set_argument, parse_overrides  # noqa: E402  (stdlib only)
+
 ROOT = Path(__file__).resolve().parent.parent
 NS = (30, 100, 1000, 3000, 10_000)
 
@@ -58,24 +64,24 @@ def _cell(args: argparse.Namespace) -> dict:
         from swarm_env import neighbours
 
         neighbours.DENSE_MAX_ROBOTS = 10**9 if args.pairs == "dense" else 0
-    overrides = {"num_robots": args.n, "residual": True}
+    overrides = {"num_robots": args.n, "residual": True, **json.loads(args.overrides)}
     if args.contour != "default":
         overrides["contour_forces"] = args.contour
     try:
         try:
-            venv = SwarmVectorEnv(1, args.scenario, seed=0, **overrides)
+            venv = SwarmVectorEnv(args.worlds, args.scenario, seed=0, **overrides)
         except ValueError as err:
             if not ("contour_forces" in str(err) and "unknown" in str(err)):
                 raise
             if args.contour != "exact":  # a checkout without the tabulated field
                 return {"status": "unavailable", "error": str(err).split(";")[0]}
             overrides.pop("contour_forces")  # before the override existed the sum was exact
-            venv = SwarmVectorEnv(1, args.scenario, seed=0, **overrides)
+            venv = SwarmVectorEnv(args.worlds, args.scenario, seed=0, **overrides)
     except ValueError as err:  # too large (the dense path's (N, N) arrays)
         return {"status": "does not fit", "error": str(err).split(";")[0]}
     clock = time.perf_counter if args.wall else time.process_time
     venv.reset()
-    zero = np.zeros((1, args.n, 2), np.float32)
+    zero = np.zeros((args.worlds, args.n, 2), np.float32)
     for _ in range(args.warmup):
         venv.step(zero)
     runs = []
@@ -101,6 +107,7 @@ def _run_cell(code: Path, n: int, pairs: str, contour: str, args: argparse.Names
     cmd = [sys.executable, str(Path(__file__).resolve()), "--cell", "--n", str(n), "--pairs", pairs]
     cmd += ["--contour", contour, "--scenario", args.scenario, "--steps", str(args.steps)]
     cmd += ["--repeats", str(args.repeats), "--warmup", str(args.warmup)] + (["--wall"] if args.wall else [])
+    cmd += ["--worlds", str(args.worlds), "--overrides", json.dumps(args.set_this if code == ROOT else {})]
     env = dict(os.environ, PYTHONPATH=str(code))
     pin = []
     if not args.all_cores and hasattr(os, "sched_getaffinity"):
@@ -130,6 +137,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wall", action="store_true", help="wall clock instead of CPU time")
     parser.add_argument("--all-cores", action="store_true", help="do not pin to one CPU")
     parser.add_argument("--json", default=None, help="also write the rows to this file")
+    parser.add_argument("--worlds", type=int, default=1, help="E worlds stepped together (default 1)")
+    add_set_argument(parser, help="overrides for this checkout only")
+    parser.add_argument("--overrides", default="{}", help=argparse.SUPPRESS)
     # the one-cell mode the table's processes run
     parser.add_argument("--cell", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--n", type=int, default=30, help=argparse.SUPPRESS)
@@ -141,19 +151,20 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_cell(args)))
         return 0
 
+    args.set_this = parse_overrides(args.set)
     ns = [int(x) for x in args.ns.split(",") if x]
     contours = [c.strip() for c in args.contour_forces.split(",") if c.strip()]
     codes = [("this", ROOT)]
     if args.reference:
         codes.append((args.reference, _export(args.reference)))
     clock = "wall" if args.wall else "CPU"
-    print(f"scenario {args.scenario!r}, E = 1, the controller; median of {args.repeats} runs, {clock} time, one CPU")
+    print(f"scenario {args.scenario!r}, E = {args.worlds}, this checkout with {args.set_this}, the controller; median of {args.repeats} runs, {clock} time, one CPU")
     header = f"{'code':>8} {'N':>6} {'pairs':>6} {'contour':>12} {'ms/step':>9} {'steps/s':>8} {'robot-st/s':>11} {'peak RSS':>9}"
     print(header)
     print("-" * len(header))
     rows = []
     for n in ns:
-        steps = args.steps or max(2, min(50, int(30_000 / n)))
+        steps = args.steps or max(2, min(50, int(30_000 / (n * args.worlds))))
         for label, code in codes:
             if label == "this":
                 pair_modes = {"both": ["cells", "dense"], "auto": ["auto"]}.get(args.pairs, [args.pairs])
@@ -173,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
                         ms = r["ms"]
                         print(
                             f"{label:>8} {n:>6} {pairs:>6} {shown:>12} {ms:>9.2f} {1e3 / ms:>8.1f}"
-                            f" {n * 1e3 / ms:>11,.0f} {r['rss']:>7.0f} MB",
+                            f" {n * args.worlds * 1e3 / ms:>11,.0f} {r['rss']:>7.0f} MB",
                             flush=True,
                         )
                     else:
