@@ -96,7 +96,10 @@ def _cell(args: argparse.Namespace) -> dict:
 
 
 def _export(commit: str) -> Path:
-    """A read-only copy of ``commit``'s tree (git archive; no worktree, no git state changed)."""
+    """A read-only copy of ``commit``'s tree (git archive; no worktree, no git state changed);
+    an existing directory (an exported tree) is used as it is."""
+    if Path(commit).is_dir():
+        return Path(commit)
     out = Path(tempfile.mkdtemp(prefix=f"scale-{commit}-"))
     archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(out)], input=archive, check=True)
