@@ -19,14 +19,15 @@ import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from baselines.evaluate import jsonable
-from baselines.experiments import EXPERIMENTS, Settings
+from baselines.experiments import EXPERIMENTS, Settings, common
 from baselines.experiments.report import results_markdown, terminal_table
 from swarm_env.contour_field import CONTOUR_FORCE_MODES
-from swarm_env.overrides import OneLineParser
+from swarm_env.core import make_config
+from swarm_env.overrides import OneLineParser, add_set_argument, parse_overrides
 from swarm_env.world import RobotParams
 
 __all__ = ["CASES", "TASK_ORDER", "Settings", "tasks", "reproduce", "main"]
@@ -62,6 +63,8 @@ def _check(quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: in
 
 
 def _run(case: str, settings: Settings) -> tuple[dict, float]:
+    common.WORLD_OVERRIDES.clear()
+    common.WORLD_OVERRIDES.update(settings.overrides)  # in this (worker) process
     start = time.perf_counter()
     return EXPERIMENTS[case].run(settings), time.perf_counter() - start
 
@@ -83,6 +86,7 @@ def reproduce(
     jobs: int | None = None,
     verbose: bool = True,
     contour_forces: str = "exact",
+    overrides: dict | None = None,
 ) -> dict:
     """Run the paper's cases, write figures, results.md and results.json into ``out``.
 
@@ -94,12 +98,17 @@ def reproduce(
         jobs: worker processes (default min(2, CPU count)); 1 runs everything in this process.
         verbose: print progress and the table.
         contour_forces: "exact" or "grid" (how F_a and F_r are evaluated; the verdicts agree).
+        overrides: scenario overrides every run takes (``--set contacts=solid``); checked
+            against the convergence scenario before anything runs.
 
     Returns:
         The results dict written to results.json.
     """
     out = Path(out)
     chosen, settings, jobs = _check(quick, seeds, cases, jobs, contour_forces)
+    if overrides:
+        make_config("convergence", **overrides)  # a bad key or value raises here, naming it
+        settings = replace(settings, overrides=dict(overrides))
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     pieces = tasks(settings, chosen)
@@ -133,6 +142,7 @@ def reproduce(
         + f" --seeds {settings.seeds}"
         + (f" --cases {' '.join(chosen)}" if cases else "")
         + (f" --contour-forces {contour_forces}" if contour_forces != "exact" else "")
+        + "".join(f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in (overrides or {}).items())
         + f" --out {out}",
         "settings": asdict(settings),
         "runtime_s": round(elapsed, 1),
@@ -177,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="exact",
         help="F_a and F_r from the exact K-point sums or the tabulated fields (default exact)",
     )
+    add_set_argument(p, help="scenario overrides of every run, e.g. contacts=solid")
     return p
 
 
@@ -194,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         cases=args.cases,
         jobs=args.jobs,
         contour_forces=args.contour_forces,
+        overrides=parse_overrides(args.set),
     )
     return 0
 

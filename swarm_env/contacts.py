@@ -5,13 +5,15 @@ felt only through the repulsion of eqs. 40-41. Here a robot is a disc of ``body_
 ``World.step`` resolves contacts inside every sub-step, after the semi-implicit Euler update
 (eq. 20) has predicted the new positions:
 
-1. robot-robot (``contacts="solid"`` only): every pair closer than 2 r is pushed apart along
+1. obstacles and walls (always), step 3 below, first;
+2. robot-robot (``contacts="solid"`` only): every pair closer than 2 r is pushed apart along
    its centre line, each robot by half the overlap (equal masses: the centre of mass of the
-   pair does not move), in ``ROBOT_ITERATIONS`` Jacobi sweeps; then an impulse along the
+   pair does not move; a robot resting on an obstacle is held by it, its partner takes the
+   whole overlap), in ``ROBOT_ITERATIONS`` Jacobi sweeps; then an impulse along the
    normal removes the approaching relative velocity (times 1 + e, restitution e), equal and
    opposite, so each contact conserves momentum; Coulomb friction (``contact_friction`` mu)
    takes at most mu times the normal impulse off the tangential relative velocity.
-2. obstacles and walls (always): a swept test along each robot's motion of the sub-step (its
+3. obstacles and walls (always, and again after step 2): a swept test along each robot's motion of the sub-step (its
    centre's segment from the start of the sub-step to the predicted position) against every
    obstacle edge; a robot whose centre would cross an edge stops just before the first
    crossing. This is what prevents tunnelling: it holds for any speed, ``dt`` and
@@ -57,6 +59,7 @@ __all__ = [
 
 CONTACT_MODES = ("none", "solid")
 ROBOT_ITERATIONS = 8  # Jacobi sweeps of the robot-robot position correction per sub-step
+ROUNDS = 2  # robot passes per sub-step, each followed by an obstacle pass (the held set updated)
 VELOCITY_ITERATIONS = 2  # sweeps of the robot-robot velocity impulses
 OBSTACLE_ITERATIONS = 4  # projections out of the deepest edge per sub-step
 FALLBACK_DEPTH = 0.005  # x r: deeper than this after the projections -> back to the sub-step start
@@ -172,18 +175,19 @@ def resolve_obstacles(
     radius: float,
     restitution: float = 0.0,
     friction: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Positions and velocities (E, N, 2) after the sub-step's move p0 -> p1 against solid
-    obstacles (module docstring, step 2). Only robots whose swept box reaches an obstacle's
-    bounding box are tested."""
+    obstacles (module docstring, step 2), and (E, N) bool: the body touches one. Only robots
+    whose swept box reaches an obstacle's bounding box are tested."""
+    touch = np.zeros(p1.shape[:-1], dtype=bool)
     if edges is None:
-        return p1, v
+        return p1, v, touch
     shape = p1.shape
     P0, P1, V = p0.reshape(-1, 2), p1.reshape(-1, 2), v.reshape(-1, 2)
     r = float(radius)
     idx = np.flatnonzero(_near_boxes(np.minimum(P0, P1) - r, np.maximum(P0, P1) + r, edges))
     if idx.size == 0:
-        return p1, v
+        return p1, v, touch
     q0, q, w = P0[idx], P1[idx], V[idx]
     step = q - q0
     length = np.hypot(step[:, 0], step[:, 1])
@@ -211,7 +215,8 @@ def resolve_obstacles(
         w = np.where(stuck[:, None], 0.0, w)
     P, Vo = P1.copy(), V.copy()
     P[idx], Vo[idx] = q, w
-    return P.reshape(shape), Vo.reshape(shape)
+    touch.reshape(-1)[idx] = np.where(inside, r + d, r - d) > -TOUCH_SLOP * r
+    return P.reshape(shape), Vo.reshape(shape), touch
 
 
 def obstacle_depth(positions: np.ndarray, edges: ObstacleEdges | None, radius: float) -> np.ndarray:
@@ -269,11 +274,13 @@ def _pair_normals(P: np.ndarray, a: np.ndarray, b: np.ndarray):
     return n, d
 
 
-def _scatter(M: int, a: np.ndarray, b: np.ndarray, vec: np.ndarray) -> np.ndarray:
-    """(M, 2): -vec summed onto robots a, +vec onto robots b (equal and opposite)."""
+def _scatter(M: int, a: np.ndarray, b: np.ndarray, vec: np.ndarray, vec_a: np.ndarray | None = None) -> np.ndarray:
+    """(M, 2): -vec summed onto robots a, +vec onto robots b (equal and opposite), or -vec_a
+    onto a when given."""
+    vec_a = vec if vec_a is None else vec_a
     out = np.empty((M, 2))
     for c in (0, 1):
-        out[:, c] = np.bincount(b, vec[:, c], minlength=M) - np.bincount(a, vec[:, c], minlength=M)
+        out[:, c] = np.bincount(b, vec[:, c], minlength=M) - np.bincount(a, vec_a[:, c], minlength=M)
     return out
 
 
@@ -285,10 +292,17 @@ def _share(M: int, a: np.ndarray, b: np.ndarray, active: np.ndarray) -> np.ndarr
 
 
 def resolve_robots(
-    p: np.ndarray, v: np.ndarray, radius: float, restitution: float = 0.0, friction: float = 0.0
+    p: np.ndarray,
+    v: np.ndarray,
+    radius: float,
+    restitution: float = 0.0,
+    friction: float = 0.0,
+    pinned: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities (E, N, 2) with solid robot-robot contacts resolved (module
-    docstring, step 1)."""
+    docstring, step 1). ``pinned`` (E, N) bool: robots resting on an obstacle, which the
+    position correction does not move (their partner takes the whole overlap: the wall holds
+    them)."""
     shape = p.shape
     M = shape[0] * shape[1]
     contact = 2.0 * float(radius)
@@ -296,14 +310,18 @@ def resolve_robots(
     if a.size == 0:
         return p, v
     P, V = p.reshape(-1, 2).copy(), v.reshape(-1, 2).copy()
+    part_a = np.full(a.shape, 0.5)  # the share of the overlap robot a moves
+    if pinned is not None:
+        pin = pinned.reshape(-1)
+        part_a = np.where(pin[a] & ~pin[b], 0.0, np.where(pin[b] & ~pin[a], 1.0, 0.5))
     for _ in range(ROBOT_ITERATIONS):
         n, d = _pair_normals(P, a, b)
         overlap = contact - d
         active = overlap > 0
         if not active.any():
             break
-        corr = np.where(active, 0.5 * overlap * _share(M, a, b, active), 0.0)
-        P += _scatter(M, a, b, corr[:, None] * n)
+        corr = np.where(active, overlap * _share(M, a, b, active), 0.0)
+        P += _scatter(M, a, b, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
     n, d = _pair_normals(P, a, b)
     touching = d < contact * (1.0 + TOUCH_SLOP)
     for _ in range(VELOCITY_ITERATIONS):

@@ -5,7 +5,9 @@ one step (written out once, here):
 
 1. clip ||u_i|| to m a_max (eq. 43);
 2. for each of ``substeps`` sub-steps of dt / substeps, semi-implicit Euler:
-   v += h (u - b v) / m, clip ||v|| to v_max (eq. 44), p += h v (eqs. 1-4, 20);
+   v += h (u - b v) / m, clip ||v|| to v_max (eq. 44), p += h v (eqs. 1-4, 20); then the
+   contacts (``swarm_env.contacts``): solid obstacles and walls along the motion (swept), and
+   with ``contacts="solid"`` solid robot bodies, then the obstacles again;
 3. advance time;
 4. advance the contour controller (eqs. 57-60) exactly over dt with the channel pressure F_C
    held constant at its value for the target pose at the start of the step (zero-order hold),
@@ -553,12 +555,15 @@ class World:
         v, p = self.velocities, self.positions
         solid = cfg.contacts == "solid"
         e, mu = float(cfg.restitution), float(cfg.contact_friction)
+        edges, r = self.obstacle_edges, rp.body_radius
         for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
-            moved = p + h * v
-            if solid:
-                moved, v = contact_model.resolve_robots(moved, v, rp.body_radius, e, mu)
-            moved, v = contact_model.resolve_obstacles(p, moved, v, self.obstacle_edges, rp.body_radius, e, mu)
+            moved, v, held = contact_model.resolve_obstacles(p, p + h * v, v, edges, r, e, mu)
+            for _ in range(contact_model.ROUNDS if solid else 0):
+                # robots, then the obstacles again (a crowd never pushes a body into a wall)
+                start = moved
+                moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held)
+                moved, v, held = contact_model.resolve_obstacles(start, moved, v, edges, r, e, mu)
             p = moved
         self.velocities, self.positions = v, p
         self.time = self.time + cfg.dt

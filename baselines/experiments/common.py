@@ -63,6 +63,7 @@ class Settings:
         shapes: the convergence shapes.
         channel_shapes: the shapes sent through the channel.
         dpi: resolution of the PNG figures.
+        overrides: scenario overrides every run takes (``--set``, e.g. contacts="solid").
         contour_forces: "exact" (the K-point sums) or "grid" (the tabulated fields,
             ``swarm_env.contour_field``); the verdicts must agree.
     """
@@ -78,6 +79,7 @@ class Settings:
     channel_shapes: tuple[str, ...] = ("square", "triangle")
     dpi: int = 90
     contour_forces: str = "exact"
+    overrides: dict = field(default_factory=dict)
 
     @classmethod
     def for_mode(cls, quick: bool = False, seeds: int | None = None, contour_forces: str = "exact") -> Settings:
@@ -95,6 +97,11 @@ class Settings:
                 channel_horizon=280.0,
             )
         return cls(seeds=5 if seeds is None else int(seeds), contour_forces=contour_forces)
+
+
+#: overrides every simulated run of this process takes (``swarm-env reproduce --set``, e.g.
+#: {"contacts": "solid"}); set by ``baselines.reproduce`` from ``Settings.overrides``
+WORLD_OVERRIDES: dict[str, Any] = {}
 
 
 @dataclass
@@ -203,7 +210,7 @@ def simulate(scenario: str, seeds: int, probe: tuple[int, int] | None = None, **
         overrides: scenario overrides (shape, horizon, attraction, ...).
     """
     start = time.perf_counter()
-    core = make_core(scenario, seeds, converge_speed=0.0, **overrides)
+    core = make_core(scenario, seeds, converge_speed=0.0, **{**WORLD_OVERRIDES, **overrides})
     recorder = StateRecorder(core, probe)
     metrics = rollout(
         core, ExactController(core), range(FIRST_SEED, FIRST_SEED + seeds), recorders=[recorder]
