@@ -58,15 +58,15 @@ METRIC_NAMES = (
     "time",
 )
 
-#: the unit of each metric, for tables ("0-1": a fraction; "count": events per episode)
+#: the unit of each metric, for tables ("0-1": a fraction; "onsets": contact onsets per episode)
 METRIC_UNITS = {
     "inside_fraction": "0-1",
     "inside_fraction_tail": "0-1",
     "all_inside_time": "s",
     "converged": "0-1",
     "min_separation": "m",
-    "collisions": "count",
-    "obstacle_contacts": "count",
+    "collisions": "onsets",
+    "obstacle_contacts": "onsets",
     "contact_time": "s",
     "obstacle_contact_time": "s",
     "max_robot_penetration": "m",
