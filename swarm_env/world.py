@@ -449,7 +449,11 @@ class World:
         self.pressure = np.zeros(E)
         self._contour_key: tuple[np.ndarray, ...] | None = None  # what the contour was built from
         self._update_target(np.arange(E))
-        self._observe_contacts()
+        # no contacts before the robots are placed (all at the origin until ``reset``)
+        self.robot_touching = np.zeros((E, N), dtype=bool)
+        self.robot_penetration = np.zeros(E)
+        self.obstacle_depth = np.full((E, N), -np.inf)
+        self.obstacle_penetration = np.zeros(E)
 
     # ----------------------------------------------------------------- properties
     @property
@@ -559,7 +563,8 @@ class World:
         for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
             moved, v, held = contact_model.resolve_obstacles(p, p + h * v, v, edges, r, e, mu)
-            for _ in range(contact_model.ROUNDS if solid else 0):
+            # without obstacles one robot pass is all there is to do
+            for _ in range((contact_model.ROUNDS if edges is not None else 1) if solid else 0):
                 # robots, then the obstacles again (a crowd never pushes a body into a wall)
                 start = moved
                 moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held)
