@@ -173,13 +173,13 @@ def main(argv: list[str] | None = None) -> int:
                 pair_modes = {"both": ["cells", "dense"], "auto": ["auto"]}.get(args.pairs, [args.pairs])
             else:
                 pair_modes = ["auto"]  # the reference has no cell list
-            for contour in contours if label == "this" else ["default"]:
+            for contour in contours:  # the reference too (a mode it lacks shows "unavailable")
                 for pairs in pair_modes:
                     if pairs == "dense" and n * n * 88 > 2 * 2**30:
                         r = {"status": "does not fit"}
                     else:
                         cell_args = argparse.Namespace(**{**vars(args), "steps": steps})
-                        r = _run_cell(code, n, pairs, contour if label == "this" else "default", cell_args)
+                        r = _run_cell(code, n, pairs, contour, cell_args)
                     shown = "exact" if contour == "default" else contour
                     row = {"code": label, "n": n, "pairs": pairs, "contour": shown, **r}
                     rows.append(row)
