@@ -270,3 +270,11 @@ def test_harm_metrics_of_a_resting_overlap_and_a_wall_contact():
         venv.step(np.tile(np.array([0.0, 1.0], np.float32), (1, 3, 1)))
     m = venv.core.metrics.summary(0)
     assert m["obstacle_contact_time"] > 1.0 and m["max_obstacle_penetration"] <= 0.01 * R
+
+
+def test_reproduce_set_refuses_a_bad_contact_mode_before_running(tmp_path):
+    from baselines.reproduce import reproduce
+
+    with pytest.raises(ValueError, match="'soft'"):
+        reproduce(tmp_path, quick=True, cases=["profile"], overrides={"contacts": "soft"}, verbose=False)
+    assert not (tmp_path / "results.json").exists()
