@@ -115,7 +115,9 @@ def test_env_rewards_are_the_core_total():
     env = formation_v0.parallel_env("obstacles", num_robots=3, max_cycles=5)
     env.reset(seed=0, options={"positions": [[0.0, 29.7], [0.3, 29.7], [0.0, 130.0]]})
     _, rewards, *_ = env.step({a: np.zeros(2) for a in env.agents})
-    assert rewards["robot_0"] == pytest.approx(-1.0 - 1.0 + 0.1 / 3, abs=1e-12)  # contact, collision, team
+    # contact, collision, team, and progress -0.2: the solid wall (swarm_env.contacts) pushes the
+    # body that starts 0.2 m into it back out to y = 29.5, 0.2 m further from the target
+    assert rewards["robot_0"] == pytest.approx(-1.0 - 1.0 - 0.2 + 0.1 / 3, abs=1e-12)
     assert rewards["robot_2"] == pytest.approx(0.1 + 0.1 / 3, abs=1e-12)
 
 
