@@ -248,8 +248,14 @@ def test_options_reach_the_world_from_every_front_end():
         SwarmVectorEnv(2, "obstacles", **kw).core.world,
         SwarmCore(make_config("obstacles", **kw)).world,
     ]
+    pytest.importorskip("stable_baselines3")
+    from agents.sb3 import SwarmVecEnv
+
+    worlds.append(SwarmVecEnv(2, "obstacles", **kw).venv.core.world)
     for w in worlds:
         assert (w.config.contacts, w.config.restitution, w.config.contact_friction) == ("solid", 0.3, 0.4)
+    with pytest.raises(ValueError, match="'soft'"):
+        SwarmVecEnv(2, "obstacles", contacts="soft")
 
 
 def test_harm_metrics_of_a_resting_overlap_and_a_wall_contact():
