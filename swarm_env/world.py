@@ -5,7 +5,9 @@ one step (written out once, here):
 
 1. clip ||u_i|| to m a_max (eq. 43);
 2. for each of ``substeps`` sub-steps of dt / substeps, semi-implicit Euler:
-   v += h (u - b v) / m, clip ||v|| to v_max (eq. 44), p += h v (eqs. 1-4, 20);
+   v += h (u - b v) / m, clip ||v|| to v_max (eq. 44), p += h v (eqs. 1-4, 20); then the
+   contacts (``swarm_env.contacts``): solid obstacles and walls along the motion (swept), and
+   with ``contacts="solid"`` solid robot bodies, then the obstacles again;
 3. advance time;
 4. advance the contour controller (eqs. 57-60) exactly over dt with the channel pressure F_C
    held constant at its value for the target pose at the start of the step (zero-order hold),
@@ -32,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarm_env import contacts as contact_model
 from swarm_env import geometry
 from swarm_env.shapes import circumradius, polygon
 from swarm_env.validation import (
@@ -325,6 +328,11 @@ class WorldParams:
         channel: two walls and the contour controller's pressure F_C (section 4), or None.
         contour: the contour controller (eqs. 57-60); ``enabled=False`` keeps a = 1.
         obstacle_spacing: metres between the samples of an obstacle's boundary.
+        contacts: "none" (the paper's point masses: bodies may overlap) or "solid" (robot
+            bodies do not interpenetrate; ``swarm_env.contacts``). Obstacles and walls are
+            always solid.
+        restitution: e in [0, 1] of every contact (0: plastic, the default).
+        contact_friction: Coulomb mu >= 0 of every contact (0: frictionless sliding).
     """
 
     num_robots: int = 30
@@ -337,8 +345,17 @@ class WorldParams:
     channel: Channel | None = None
     contour: ContourController = field(default_factory=ContourController)
     obstacle_spacing: float = 0.5
+    contacts: str = "none"
+    restitution: float = 0.0
+    contact_friction: float = 0.0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.contacts, str) or self.contacts not in contact_model.CONTACT_MODES:
+            raise ValueError(
+                f"contacts must be one of {list(contact_model.CONTACT_MODES)}, got {self.contacts!r}"
+            )
+        check_number("restitution", self.restitution)
+        check_number("contact_friction", self.contact_friction)
         for name in ("num_robots", "substeps"):  # normalised: 30.0 -> 30
             object.__setattr__(self, name, check_int(name, getattr(self, name)))
         check_number("dt", self.dt, positive=True)
@@ -451,6 +468,7 @@ class World:
         if config.channel is not None:
             obstacles += config.channel.walls()
         self.obstacle_polygons: list[np.ndarray] = obstacles
+        self.obstacle_edges = contact_model.obstacle_edges(obstacles)  # solid bodies (contacts.py)
         if obstacles:
             pts, wts = [], []
             for v in obstacles:
@@ -477,6 +495,11 @@ class World:
         self.pressure = np.zeros(E)
         self._contour_key: tuple[np.ndarray, ...] | None = None  # what the contour was built from
         self._update_target(np.arange(E))
+        # no contacts before the robots are placed (all at the origin until ``reset``)
+        self.robot_touching = np.zeros((E, N), dtype=bool)
+        self.robot_penetration = np.zeros(E)
+        self.obstacle_depth = np.full((E, N), -np.inf)
+        self.obstacle_penetration = np.zeros(E)
 
     # ----------------------------------------------------------------- properties
     @property
@@ -564,6 +587,7 @@ class World:
         self.deformation[idx] = 0.0
         self.pressure[idx] = 0.0
         self._update_target(idx)
+        self._observe_contacts()
 
     def step(self, u: np.ndarray) -> None:
         """Advance every world by dt under control forces u (E, N, 2) in newtons."""
@@ -574,17 +598,29 @@ class World:
             raise ValueError("u contains NaN or infinite values")
         from swarm_env.forces import limit_norm
 
-        rp = self.config.robot
+        cfg = self.config
+        rp = cfg.robot
         u = limit_norm(u, rp.max_force)
-        h = self.config.dt / self.config.substeps
+        h = cfg.dt / cfg.substeps
         v, p = self.velocities, self.positions
-        for _ in range(self.config.substeps):
+        solid = cfg.contacts == "solid"
+        e, mu = float(cfg.restitution), float(cfg.contact_friction)
+        edges, r = self.obstacle_edges, rp.body_radius
+        for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
-            p = p + h * v
+            moved, v, held = contact_model.resolve_obstacles(p, p + h * v, v, edges, r, e, mu)
+            # without obstacles one robot pass is all there is to do
+            for _ in range((contact_model.ROUNDS if edges is not None else 1) if solid else 0):
+                # robots, then the obstacles again (a crowd never pushes a body into a wall)
+                start = moved
+                moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held)
+                moved, v, held = contact_model.resolve_obstacles(start, moved, v, edges, r, e, mu)
+            p = moved
         self.velocities, self.positions = v, p
-        self.time = self.time + self.config.dt
+        self.time = self.time + cfg.dt
         self._advance_contour()
         self._update_target(np.arange(self.num_worlds))
+        self._observe_contacts()
 
     def _advance_contour(self) -> None:
         ctl = self.config.contour
@@ -647,14 +683,18 @@ class World:
         return np.sqrt((a * t[..., 0]) ** 2 + (t[..., 1] / a) ** 2)
 
     # ----------------------------------------------------------------- queries
+    def _observe_contacts(self) -> None:
+        """The contact state of the current positions (docs/model.md, "Contacts"):
+        ``robot_touching`` (E, N) bool and ``robot_penetration`` (E,) m, the deepest robot-robot
+        overlap 2 r - d; ``obstacle_depth`` (E, N) m (r minus the signed distance to the nearest
+        obstacle, <= 0 when clear) and ``obstacle_penetration`` (E,) m, its largest value (>= 0)."""
+        r = self.config.robot.body_radius
+        self.robot_touching, self.robot_penetration = contact_model.robot_overlap(self.positions, r)
+        self.obstacle_depth = contact_model.obstacle_depth(self.positions, self.obstacle_edges, r)
+        self.obstacle_penetration = np.maximum(self.obstacle_depth.max(axis=-1), 0.0)
+
     def obstacle_contact(self) -> np.ndarray:
-        """(E, N) bool: a robot is inside an obstacle or wall, or within its body radius of one."""
-        E, N = self.num_worlds, self.num_robots
-        if len(self.obstacle_polygons) == 0:
-            return np.zeros((E, N), dtype=bool)
-        O = len(self.obstacle_vertices)
-        flat = np.broadcast_to(self.positions.reshape(1, E * N, 2), (O, E * N, 2))
-        inside = geometry.points_in_polygon(flat, self.obstacle_vertices)
-        _, dist = geometry.nearest_on_contour(flat, self.obstacle_vertices)
-        hit = inside | (dist < self.config.robot.body_radius)
-        return np.any(hit, axis=0).reshape(E, N)
+        """(E, N) bool: a robot's body touches an obstacle or wall (its centre inside one, or
+        within its body radius of one, to ``contacts.TOUCH_SLOP``: a body resting against a
+        solid wall touches it)."""
+        return self.obstacle_depth > -contact_model.TOUCH_SLOP * self.config.robot.body_radius
