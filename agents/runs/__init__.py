@@ -9,6 +9,6 @@
 | ``agents.runs.checkpoints`` | checkpoint naming and the one finder                              |
 | ``agents.runs.resume``      | the config check and dropping what was logged after a checkpoint  |
 | ``agents.runs.resolve``     | run folder or model file -> policy + env options                  |
-| ``agents.runs.backend``     | the ``Backend`` interface and the registry (sb3, rllib)           |
+| ``agents.runs.backend``     | the ``Backend`` interface and the registry (sb3, rllib, torchrl)         |
 | ``agents.runs.cli``         | ``swarm-env train --backend NAME``                                |
 """

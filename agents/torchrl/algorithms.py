@@ -192,6 +192,7 @@ def ppo_update(opts: TorchRLOptions, loss, optim, data) -> dict[str, float]:
             total.backward()
             nn.utils.clip_grad_norm_(loss.parameters(), opts.max_grad_norm)
             optim.step()
+    assert out is not None  # n_epochs >= 1 and minibatches >= 1 (TorchRLTrainArgs checks)
     return {k: float(v.detach()) for k, v in out.items() if v.numel() == 1}
 
 

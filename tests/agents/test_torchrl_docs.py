@@ -1,5 +1,6 @@
 """docs/torchrl.md: its MAPPO loop over SwarmTorchRLEnv runs as written and is 15 lines after the
-imports; its throughput table is the one benchmarks/train_throughput.py prints from the committed JSON."""
+imports; its throughput and overhead tables are the ones benchmarks/train_throughput.py and
+benchmarks/torchrl_env.py print from the committed JSON."""
 
 from __future__ import annotations
 
@@ -43,3 +44,14 @@ def test_the_throughput_table_is_the_committed_json():
     (table,) = re.findall(r"<!-- throughput-table -->\n(.*?)\n<!-- /throughput-table -->", DOC.read_text(), flags=re.S)
     assert table == module.markdown_table(doc)
     assert {c["case"] for c in doc["cases"]} == {"sb3 ppo", "rllib ppo", "torchrl mappo", "torchrl ippo"}
+
+
+def test_the_env_overhead_table_is_the_committed_json():
+    pytest.importorskip("torchrl")
+    spec = importlib.util.spec_from_file_location("torchrl_env_bench", ROOT / "benchmarks" / "torchrl_env.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    doc = json.loads((ROOT / "docs" / "torchrl_env_overhead.json").read_text())
+    (table,) = re.findall(r"<!-- overhead-table -->\n(.*?)\n<!-- /overhead-table -->", DOC.read_text(), flags=re.S)
+    assert table == module.markdown_table(doc)
+    assert (doc["worlds"], doc["robots"]) == (64, 30)
