@@ -15,6 +15,7 @@ import numpy as np
 
 from swarm_env import contour_field, forces
 from swarm_env.forces import ForceParams
+from swarm_env.neighbours import PairView
 from swarm_env.validation import check_int
 from swarm_env.world import World
 
@@ -60,10 +61,11 @@ class Variants:
 
 
 def potential_field_components(
-    world: World, params: ForceParams, variants: Variants
+    world: World, params: ForceParams, variants: Variants, pairs: PairView | None = None
 ) -> dict[str, np.ndarray]:
     """Each force of the controller, (E, N, 2) each: keys "attraction", "repulsion",
-    "member", "obstacle"."""
+    "member", "obstacle". ``pairs``: the step's ``neighbours.PairView`` of the world's
+    positions (its path, dense or cells, is the member repulsion's)."""
     pos = world.positions
     points, w, inside = world.contour_points, world.contour_weights, world.inside
     if variants.contour_forces == "grid":
@@ -78,7 +80,7 @@ def potential_field_components(
     out = {
         "attraction": attraction,
         "repulsion": repulsion,
-        "member": forces.member_repulsion(pos, params, diameter=world.config.robot.diameter),
+        "member": forces.member_repulsion(pos, params, diameter=world.config.robot.diameter, pairs=pairs),
     }
     if len(world.obstacle_weights):
         out["obstacle"] = forces.obstacle_repulsion(
@@ -89,7 +91,9 @@ def potential_field_components(
     return out
 
 
-def potential_field_force(world: World, params: ForceParams, variants: Variants) -> np.ndarray:
+def potential_field_force(
+    world: World, params: ForceParams, variants: Variants, pairs: PairView | None = None
+) -> np.ndarray:
     """u = F_a + F_r + F_m + F_o for every robot, (E, N, 2) newtons, before the actuator limit."""
-    c = potential_field_components(world, params, variants)
+    c = potential_field_components(world, params, variants, pairs)
     return c["attraction"] + c["repulsion"] + c["member"] + c["obstacle"]

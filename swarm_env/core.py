@@ -8,10 +8,11 @@ order is written out once, in ``SwarmCore.step``:
 2. force: u = a m a_max, or with ``residual`` u = u_controller + s a m a_max (s the residual
    scale, u_controller the paper's controller at the current state);
 3. ``World.step(u)`` (actuator and speed limits, target motion, transitions, contour);
-4. joint quantities, once: inside flags, nearest contour points and signed distances,
-   pairwise distances (dense, or the cell list's pairs above ``neighbours.DENSE_MAX_ROBOTS``),
-   obstacle contacts, the controller force at the new state;
-5. observations, rewards, termination (convergence) and truncation (horizon), metrics.
+4. the step view (``swarm_env.step.StepView``), once: inside flags, nearest contour points and
+   signed distances, the pairs (``neighbours.step_pairs``: dense, or the cell list above
+   ``neighbours.DENSE_MAX_ROBOTS``), obstacle contacts, the controller force at the new state;
+5. observations, rewards, termination (convergence) and truncation (horizon), metrics, all
+   read from the view.
 
 ``SwarmCore.reset`` draws each world's target (with ``shape_choices`` / ``radius_range``: a
 shape, then a radius, from the world's own Generator) and then its start from the scenario's
@@ -31,9 +32,11 @@ from swarm_env import geometry, neighbours, terms
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
+from swarm_env.neighbours import PairView
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
 from swarm_env.scenarios import Scenario, UnknownOverrideError, make_scenario
+from swarm_env.step import StepView
 from swarm_env.validation import NonFiniteStateError, check_int, check_memory, check_number, estimate_bytes
 from swarm_env.world import RobotParams, World
 
@@ -152,20 +155,15 @@ class SwarmCore:
     No auto-reset here: ``step`` returns terminated/truncated flags and the caller decides
     (the PettingZoo env stops; the vector env resets the finished worlds).
 
-    Joint quantities of the current state, computed once per step by ``_compute_joint`` and
-    read (never written) by observations, rewards, termination and metrics:
-    ``nearest_contour`` (E, N, 2), ``signed_distance`` (E, N), ``pair_distances`` (E, N, N)
-    (inf on the diagonal), ``collision_pairs`` (E, N, N) bool, ``collision_counts`` (E, N)
-    int (robots closer than the collision distance to each), ``obstacle_contact`` (E, N)
-    bool, ``controller_force`` (E, N, 2) N (before the actuator limit) and
-    ``controller_action`` (E, N, 2) (after it, over m a_max).
-
-    Above ``neighbours.DENSE_MAX_ROBOTS`` robots (``dense_pairs`` False) the pair quantities
-    come from the cell list instead, without any (E, N, N) array: ``pairs`` (a
-    ``neighbours.PairSummary``: collisions, minimum separation, the k nearest within the
-    sensing radius) and ``collision_counts``; ``pair_distances`` and ``collision_pairs`` are
-    then built only when read (O(N^2) memory: for user terms at moderate N, not for 10,000
-    robots). Observations, rewards and metrics are the same numbers either way.
+    The current state's joint quantities are one read-only ``StepView`` (``core.view``),
+    built once per step (and at reset / set_state) and read, never written, by observations,
+    rewards, termination, metrics and the extension terms. The read-only properties
+    ``nearest_contour``, ``signed_distance``, ``obstacle_contact``, ``controller_force``,
+    ``controller_action``, ``pairs`` (``neighbours.PairView``), ``collision_counts``,
+    ``pair_distances`` and ``collision_pairs`` read it. Above ``neighbours.DENSE_MAX_ROBOTS``
+    robots the pairs come from the cell list, without any (E, N, N) array (``pair_distances``
+    and ``collision_pairs`` are then built when read: O(N^2) memory, for moderate N only);
+    observations, rewards and metrics are the same numbers either way.
     """
 
     def __init__(self, config: EnvConfig, num_worlds: int = 1) -> None:
@@ -175,11 +173,9 @@ class SwarmCore:
         num_worlds = check_int("num_worlds", num_worlds)
         wc = sc.world_config()
         window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
-        self.dense_pairs = not neighbours.uses_cells(sc.num_robots)
+        dense = neighbours.pair_method(sc.num_robots) == "dense"  # for the memory estimate only
         check_memory(
-            estimate_bytes(
-                num_worlds, sc.num_robots, wc.num_contour_points, metric_window=window, dense_pairs=self.dense_pairs
-            ),
+            estimate_bytes(num_worlds, sc.num_robots, wc.num_contour_points, metric_window=window, dense_pairs=dense),
             context=f"num_worlds={num_worlds}, num_robots={sc.num_robots}, "
             f"num_contour_points={wc.num_contour_points}, dt={sc.dt:g}",
         )
@@ -201,7 +197,8 @@ class SwarmCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
-        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt, dense=self.dense_pairs)
+        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
+        self._view: StepView | None = None  # built at reset / set_state, or when first read
         self._last_schedule_time = float(self.world.shape_times[-1])
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
@@ -210,10 +207,6 @@ class SwarmCore:
                 self.world.positions,
                 scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]),
             )
-        if self.dense_pairs:
-            self._compute_joint()
-        # else: first at reset / set_state (before it every robot sits at the origin, and N
-        # coincident robots are N^2 / 2 pairs for the cell list); read earlier, it is computed then
 
     # ---------------------------------------------------------------- episode control
     def reset(self, worlds: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
@@ -288,24 +281,7 @@ class SwarmCore:
         self._compute_joint()
         self._check_finite()
         self.metrics.reset(idx)
-        if self.dense_pairs:
-            self.metrics.observe_start(
-                idx,
-                self.world.inside[idx],
-                self.pair_distances[idx],
-                self.collision_distance,
-                self.obstacle_contact[idx],
-            )
-        else:
-            self.metrics.observe_start(
-                idx,
-                self.world.inside[idx],
-                None,
-                self.collision_distance,
-                self.obstacle_contact[idx],
-                pairs=self.pairs,
-                positions=self.world.positions,
-            )
+        self.metrics.observe_start(idx, self.view)
         return self.observations()
 
     def _initial_vertices(self, shape: int = 0, scale: float = 1.0) -> np.ndarray:
@@ -390,23 +366,9 @@ class SwarmCore:
         )
         terminated = self._converged()
         truncated = (self.steps >= self.max_cycles) & ~terminated
-        dense = self.dense_pairs
-        self.metrics.update(
-            time=self.world.time,
-            inside=self.world.inside,
-            pair_distances=self.pair_distances if dense else None,
-            collision_distance=self.collision_distance,
-            obstacle_contact=self.obstacle_contact,
-            displacement=self.world.positions - before_pos,
-            applied_force=u_applied,
-            max_force=self.max_force,
-            converged=terminated,
-            collision_pairs=self.collision_pairs if dense else None,
-            pairs=None if dense else self.pairs,
-            positions=None if dense else self.world.positions,
-        )
+        self.metrics.update(self.view, self.world.positions - before_pos, u_applied, self.max_force, terminated)
         for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
-            reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self)
+            reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self.view)
         info = {"reward_terms": reward_parts, "applied_force": u_applied}
         rewards = total_reward(reward_parts)
         self._check_finite(rewards)
@@ -455,84 +417,105 @@ class SwarmCore:
         self._settled_for = np.where(settled, self._settled_for + self.scenario.dt, 0.0)
         return settled & (self._settled_for >= cfg.settle_time - 1e-9)
 
-    # ---------------------------------------------------------------- joint quantities
+    # ---------------------------------------------------------------- the step view
     def _compute_joint(self) -> None:
         """Every quantity of the current state that more than one consumer reads, once."""
-        for name, value in self._joint(self.world).items():
-            setattr(self, name, value)
+        self._view = self._build_view(self.world)
 
-    def _joint(self, w: World) -> dict[str, np.ndarray]:
+    def _build_view(self, w: World) -> StepView:
         nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
-        force = potential_field_force(w, self.scenario.params, self.variants)
-        out = {
-            "nearest_contour": nearest,
-            "signed_distance": np.where(w.inside, -dist, dist),
-        }
-        if self.dense_pairs:
-            d = geometry.pairwise_distances(w.positions)  # (E, N, N), inf on the diagonal
-            close = d < self.collision_distance
-            out.update(pair_distances=d, collision_pairs=close, collision_counts=close.sum(axis=-1))
-        else:  # the cell list: no (E, N, N) array
-            pairs = neighbours.PairSummary(
-                w.positions, self.collision_distance, self.config.sensing_radius, self.layout.num_neighbours
-            )
-            out.update(pairs=pairs, collision_counts=pairs.collision_counts)
-        out.update(
+        obs = self.config.observation
+        pairs = neighbours.step_pairs(
+            w.positions, self.collision_distance, self.config.sensing_radius, obs.num_neighbours
+        )
+        force = potential_field_force(w, self.scenario.params, self.variants, pairs)
+        return StepView(
+            positions=w.positions,
+            velocities=w.velocities,
+            inside=w.inside,
+            nearest_contour=nearest,
+            signed_distance=np.where(w.inside, -dist, dist),
             obstacle_contact=w.obstacle_contact(),
             controller_force=force,
             controller_action=limit_norm(force, self.max_force) / self.max_force,
+            pairs=pairs,
+            time=w.time,
+            steps=self.steps.copy(),
+            origin=w.origin,
+            target_velocity=w.target_velocity,
+            theta=w.theta,
+            contour_vertices=w.contour_vertices,
+            obstacle_points=w.obstacle_points,
+            distance_scale=self.distance_scale,
+            scenario=self.scenario,
         )
-        return out
 
-    _JOINT = (
-        "nearest_contour",
-        "signed_distance",
-        "pairs",
-        "collision_counts",
-        "obstacle_contact",
-        "controller_force",
-        "controller_action",
-    )
+    @property
+    def view(self) -> StepView:
+        """The current state as observations, metrics and terms read it (``StepView``)."""
+        if self._view is None:  # read before the first reset / set_state
+            self._compute_joint()
+        assert self._view is not None
+        return self._view
 
-    def __getattr__(self, name: str):
-        if not self.__dict__.get("dense_pairs", True):
-            # above the dense switch the (E, N, N) pair arrays are built only when read
-            if name in ("pair_distances", "collision_pairs"):
-                d = geometry.pairwise_distances(self.world.positions)
-                return d if name == "pair_distances" else d < self.collision_distance
-            if name in self._JOINT and "world" in self.__dict__:  # read before the first reset
-                self._compute_joint()
-                return self.__dict__[name]
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+    @property
+    def pairs(self) -> PairView:
+        """The current robot pairs (``neighbours.PairView``)."""
+        return self.view.pairs
+
+    @property
+    def dense_pairs(self) -> bool:
+        """True when the pairs take the dense (E, N, N) path (N <= ``neighbours.DENSE_MAX_ROBOTS``)."""
+        return self.view.pairs.method == "dense"
+
+    @property
+    def nearest_contour(self) -> np.ndarray:
+        """(E, N, 2) the nearest point of the target contour (m)."""
+        return self.view.nearest_contour
+
+    @property
+    def signed_distance(self) -> np.ndarray:
+        """(E, N) distance to the target contour (m), negative inside."""
+        return self.view.signed_distance
+
+    @property
+    def obstacle_contact(self) -> np.ndarray:
+        """(E, N) bool: touching an obstacle or wall."""
+        return self.view.obstacle_contact
+
+    @property
+    def controller_force(self) -> np.ndarray:
+        """(E, N, 2) the paper's controller force (N), before the actuator limit."""
+        return self.view.controller_force
+
+    @property
+    def controller_action(self) -> np.ndarray:
+        """(E, N, 2) the controller's force after the actuator limit, over m a_max."""
+        return self.view.controller_action
+
+    @property
+    def collision_counts(self) -> np.ndarray:
+        """(E, N) int: robots closer than the collision distance to each."""
+        return self.view.pairs.collision_counts
+
+    @property
+    def pair_distances(self) -> np.ndarray:
+        """(E, N, N) pair distances, inf on the diagonal (built when read above the switch)."""
+        return self.view.pair_distances
+
+    @property
+    def collision_pairs(self) -> np.ndarray:
+        """(E, N, N) bool: pairs closer than the collision distance."""
+        return self.view.pairs.collision_pairs()
 
     def observations(self) -> np.ndarray:
         """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``), then
         the env's ``extra_observations`` terms (``swarm_env.terms``)."""
-        w = self.world
-        obs = observe(
-            positions=w.positions,
-            velocities=w.velocities,
-            nearest_contour=self.nearest_contour,
-            signed_distance=self.signed_distance,
-            inside=w.inside,
-            origin=w.origin,
-            target_velocity=w.target_velocity,
-            pair_distances=self.pair_distances if self.dense_pairs else None,
-            obstacle_points=w.obstacle_points,
-            controller_action=self.controller_action,
-            layout=self.layout,
-            sensing_radius=self.config.sensing_radius,
-            distance_scale=self.distance_scale,
-            v_max=self.scenario.robot.v_max,
-            nearest=None
-            if self.dense_pairs or not self.layout.num_neighbours
-            else (self.pairs.neighbour_index, self.pairs.neighbour_valid),
-        )
+        view = self.view
+        obs = observe(view, self.layout, self.config.sensing_radius, self.scenario.robot.v_max)
         if not self._extra_observations:
             return obs
-        extra = [
-            terms.evaluate_observation_term(t, self).astype(np.float32) for t in self._extra_observations
-        ]
+        extra = [terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations]
         return np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
 
     def controller_actions(self) -> np.ndarray:

@@ -394,6 +394,7 @@ def member_repulsion(
     *,
     method: Literal["auto", "dense", "cells"] = "auto",
     tolerance: float | None = None,
+    pairs: neighbours.PairView | None = None,
 ) -> np.ndarray:
     """Inter-member repulsion within each world.
 
@@ -406,7 +407,9 @@ def member_repulsion(
     j within r_c = d_t + ln(1 / tolerance) / beta_m through ``swarm_env.neighbours``' cell
     list, O(N) time and memory: every dropped term is below tolerance k_m (default
     ``neighbours.MEMBER_TOLERANCE`` = 1e-6; r_c = 276 m at beta_m = 0.05). "auto" is dense
-    up to ``neighbours.DENSE_MAX_ROBOTS`` robots per world, cells above.
+    up to ``neighbours.DENSE_MAX_ROBOTS`` robots per world, cells above (the choice is
+    ``neighbours.pair_method``'s); with ``pairs`` (the step's ``neighbours.PairView``) the
+    path its pairs took.
 
     Args:
         positions: (E, N, 2).
@@ -414,6 +417,7 @@ def member_repulsion(
         diameter: operational diameter d_t = tau_t l_m >= 0 (m).
         method: "auto", "dense" or "cells".
         tolerance: the cells' truncation, in (0, 1) (only with "cells" or "auto").
+        pairs: the step's pairs object; its ``method`` replaces "auto".
 
     Returns:
         (E, N, 2).
@@ -425,13 +429,18 @@ def member_repulsion(
         raise ValueError(f"diameter d_t must be a finite number >= 0, got {diameter!r}")
     if method not in MEMBER_METHODS:
         raise ValueError(f"unknown member_repulsion method {method!r}; choose one of {list(MEMBER_METHODS)}")
-    E, N, _ = p.shape
-    if method == "cells" or (method == "auto" and neighbours.uses_cells(N)):
-        tol = neighbours.MEMBER_TOLERANCE if tolerance is None else float(tolerance)
-        return neighbours.member_repulsion_cells(p, params.k_m, params.beta_m, diameter, tol)
     if tolerance is not None and method == "dense":
         raise ValueError(f"tolerance={tolerance!r} applies to the cell list only; the dense sum is exact")
-    k_m, beta_m = params.k_m, params.beta_m
+    if method == "auto":
+        method = pairs.method if pairs is not None else neighbours.pair_method(p.shape[1])
+    tol = neighbours.MEMBER_TOLERANCE if tolerance is None else float(tolerance)
+    return _MEMBER_SUMS[method](p, params.k_m, params.beta_m, float(diameter), tol)
+
+
+def _member_repulsion_dense(p: np.ndarray, k_m: float, beta_m: float, diameter: float, tolerance: float) -> np.ndarray:
+    """Eq. 10 / 38 over every pair with (E, N, N) temporaries in blocks of worlds (exact:
+    ``tolerance`` is unused)."""
+    E, N, _ = p.shape
     px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])  # (E, N)
     out = np.empty((E, N, 2))
     per_block = max(1, _BLOCK // (N * N))  # worlds per block
@@ -456,6 +465,9 @@ def member_repulsion(
         out[sl, :, 0] = np.einsum("enk,enk->en", C, X)
         out[sl, :, 1] = np.einsum("enk,enk->en", C, Y)
     return out
+
+
+_MEMBER_SUMS = {"dense": _member_repulsion_dense, "cells": neighbours.member_repulsion_cells}
 
 
 def _escape(basic: np.ndarray, variant: str) -> np.ndarray:

@@ -18,17 +18,17 @@
 | control_effort          | mean over robots and steps of ||u_i|| / (m a_max), in [0, 1]                |
 | time                    | episode time (s)                                                            |
 
-Pairs come as the dense (E, N, N) distances (``pair_distances``, small N) or, with
-``dense=False``, as the cell list's ``neighbours.PairSummary`` (large N: collisions as sorted
-pair keys, the minimum separation per world, uniformity from the positions through
-``neighbours.nearest_distances``); both give the same numbers.
+Pairs come from the step's ``neighbours.PairView`` (``StepView.pairs``): collisions as sorted
+pair keys, the minimum separation per world, the nearest-neighbour distances for uniformity;
+its dense and cell-list paths give the same numbers.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from swarm_env.neighbours import PairSummary, nearest_distances
+from swarm_env.neighbours import PairView
+from swarm_env.step import StepView
 
 __all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS"]
 
@@ -64,61 +64,38 @@ METRIC_UNITS = {
 
 
 class MetricsTracker:
-    """Running episode metrics for E worlds of N robots.
+    """Running episode metrics for E worlds of N robots, read from the step's ``StepView``
+    (its ``pairs``, ``neighbours.PairView``, give the collisions, the minimum separation and
+    the nearest-neighbour distances the same way at every N; no (E, N, N) array is held)."""
 
-    ``dense`` (default) takes the pair distances (E, N, N); ``dense=False`` takes a
-    ``neighbours.PairSummary`` and the positions instead, and holds no (E, N, N) array.
-    """
-
-    def __init__(
-        self,
-        num_worlds: int,
-        num_robots: int,
-        horizon: float,
-        tail_seconds: float = 50.0,
-        dt: float = 0.05,
-        *,
-        dense: bool = True,
-    ):
+    def __init__(self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05):
         self.E, self.N = num_worlds, num_robots
         self.horizon, self.tail_seconds = horizon, tail_seconds
-        self.dense = bool(dense)
         # the last tail_seconds of inside fractions, so that an episode ended early by
         # convergence still reports its own last 50 s
         self._window = int(np.ceil(tail_seconds / dt)) + 2
-        if self.dense:
-            self._upper = np.triu(np.ones((num_robots, num_robots), dtype=bool), k=1)  # pairs i < j
-        self.reset(np.arange(num_worlds))
+        E, N = num_worlds, num_robots
+        self._steps = np.zeros(E, dtype=np.int64)
+        self._ring_frac = np.zeros((E, self._window))
+        self._ring_time = np.full((E, self._window), -np.inf)
+        self._all_inside_time = np.full(E, np.nan)
+        self._min_sep = np.full(E, np.inf)
+        self._collisions = np.zeros(E, dtype=np.int64)
+        self._contacts = np.zeros(E, dtype=np.int64)
+        self._path = np.zeros((E, N))
+        self._effort = np.zeros(E)
+        self._prev_keys = np.zeros(0, dtype=np.int64)  # colliding pairs, sorted keys (e N + i) N + j, i < j
+        self._pairs: PairView | None = None  # the last step's pairs (uniformity in ``summary``)
+        self._prev_contact = np.zeros((E, N), dtype=bool)
+        self._inside_now = np.zeros(E)
+        self._inside = np.zeros((E, N), dtype=bool)
+        self._converged = np.zeros(E, dtype=bool)
+        self._time = np.zeros(E)
 
     def reset(self, worlds: np.ndarray) -> None:
         """Zero the accumulators of the given worlds."""
-        if not hasattr(self, "_steps"):
-            E, N = self.E, self.N
-            self._steps = np.zeros(E, dtype=np.int64)
-            self._ring_frac = np.zeros((E, self._window))
-            self._ring_time = np.full((E, self._window), -np.inf)
-            self._all_inside_time = np.full(E, np.nan)
-            self._min_sep = np.full(E, np.inf)
-            self._collisions = np.zeros(E, dtype=np.int64)
-            self._contacts = np.zeros(E, dtype=np.int64)
-            self._path = np.zeros((E, N))
-            self._effort = np.zeros(E)
-            if self.dense:
-                self._prev_pairs = np.zeros((E, N, N), dtype=bool)
-                self._pairs = np.full((E, N, N), np.inf)
-            else:  # colliding pairs as sorted keys (e N + i) N + j, i < j; positions for uniformity
-                self._prev_keys = np.zeros(0, dtype=np.int64)
-                self._positions = np.zeros((E, N, 2))
-            self._prev_contact = np.zeros((E, N), dtype=bool)
-            self._inside_now = np.zeros(E)
-            self._inside = np.zeros((E, N), dtype=bool)
-            self._converged = np.zeros(E, dtype=bool)
-            self._time = np.zeros(E)
         w = np.asarray(worlds)
         self._own_held()
-        pair_state = (
-            ((self._prev_pairs, False), (self._pairs, np.inf)) if self.dense else ((self._positions, 0.0),)
-        )
         for arr, value in (
             (self._steps, 0),
             (self._ring_frac, 0.0),
@@ -129,7 +106,6 @@ class MetricsTracker:
             (self._contacts, 0),
             (self._path, 0.0),
             (self._effort, 0.0),
-            *pair_state,
             (self._prev_contact, False),
             (self._inside_now, 0.0),
             (self._inside, False),
@@ -137,83 +113,47 @@ class MetricsTracker:
             (self._time, 0.0),
         ):
             arr[w] = value
-        if not self.dense:
-            self._prev_keys = self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)]
+        self._prev_keys = self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)]
 
     def _own_held(self) -> None:
         """Copy the arrays ``update`` keeps by reference before writing into them in place."""
-        held = ("_prev_pairs", "_pairs") if self.dense else ("_positions",)
-        for name in (*held, "_prev_contact", "_inside"):
-            setattr(self, name, getattr(self, name).copy())
+        self._prev_contact = self._prev_contact.copy()
+        self._inside = self._inside.copy()
 
-    def _check_pairs(self, pair_distances, pairs, positions) -> None:
-        if self.dense:
-            if pair_distances is None:
-                raise ValueError("a dense MetricsTracker needs pair_distances (E, N, N)")
-        elif not isinstance(pairs, PairSummary) or positions is None:
-            raise ValueError("a MetricsTracker with dense=False needs pairs (a PairSummary) and positions")
+    def _check(self, view: StepView) -> None:
+        if view.inside.shape != (self.E, self.N):
+            raise ValueError(f"the step view holds {view.inside.shape} robots, the tracker {(self.E, self.N)}")
 
-    def observe_start(
-        self,
-        worlds: np.ndarray,
-        inside: np.ndarray,
-        pair_distances: np.ndarray | None,
-        collision_distance: float,
-        obstacle_contact: np.ndarray,
-        *,
-        pairs: PairSummary | None = None,
-        positions: np.ndarray | None = None,
-    ) -> None:
-        """Record the state right after reset (contacts present at t = 0 are not onsets).
-
-        ``inside``, ``pair_distances`` and ``obstacle_contact`` are those of the given worlds;
-        with ``dense=False`` pass ``pair_distances=None`` and the ``pairs`` summary and
-        ``positions`` (E, N, 2) of *all* worlds instead.
-        """
+    def observe_start(self, worlds: np.ndarray, view: StepView) -> None:
+        """Record the state right after reset of the given worlds (``view``: the state of all
+        worlds); contacts present at t = 0 are not onsets."""
         w = np.asarray(worlds)
-        self._check_pairs(pair_distances, pairs, positions)
+        self._check(view)
         self._own_held()
-        self._inside_now[w] = inside.mean(axis=-1)
-        if self.dense:
-            self._min_sep[w] = pair_distances.min(axis=(-1, -2)) if self.N > 1 else np.inf
-            self._prev_pairs[w] = pair_distances < collision_distance
-            self._pairs[w] = pair_distances
-        else:
-            self._min_sep[w] = pairs.min_separation[w]
-            keys = pairs.collision_keys
-            mine = np.isin(keys // (self.N * self.N), w)
-            self._prev_keys = np.union1d(self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)], keys[mine])
-            self._positions[w] = positions[w]
-        self._prev_contact[w] = obstacle_contact
-        self._inside[w] = inside
+        pairs = view.pairs
+        self._inside_now[w] = view.inside[w].mean(axis=-1)
+        self._min_sep[w] = pairs.min_separation[w]
+        keys = pairs.collision_keys
+        mine = np.isin(keys // (self.N * self.N), w)
+        self._prev_keys = np.union1d(self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)], keys[mine])
+        self._pairs = pairs  # the other worlds' pairs are unchanged since their last step
+        self._prev_contact[w] = view.obstacle_contact[w]
+        self._inside[w] = view.inside[w]
 
     def update(
         self,
-        *,
-        time: np.ndarray,
-        inside: np.ndarray,
-        pair_distances: np.ndarray,
-        collision_distance: float,
-        obstacle_contact: np.ndarray,
+        view: StepView,
         displacement: np.ndarray,
         applied_force: np.ndarray,
         max_force: float,
         converged: np.ndarray,
-        collision_pairs: np.ndarray | None = None,
-        pairs: PairSummary | None = None,
-        positions: np.ndarray | None = None,
     ) -> None:
-        """Accumulate one step for all worlds. Shapes: time (E,), inside (E, N),
-        pair_distances (E, N, N), obstacle_contact (E, N), displacement and applied_force (E, N, 2),
-        converged (E,); ``collision_pairs`` (E, N, N) = pair_distances < collision_distance if
-        the caller has it already. With ``dense=False``: ``pair_distances=None``, and ``pairs``
-        (the step's ``PairSummary``) and ``positions`` (E, N, 2).
-
-        The tracker keeps references to ``inside``, ``pair_distances`` (or ``positions``) and
-        ``obstacle_contact`` (for the next step's onsets and for ``summary``): pass fresh
-        arrays, do not mutate them.
-        """
-        self._check_pairs(pair_distances, pairs, positions)
+        """Accumulate one step for all worlds: ``view`` the state after it, ``displacement``
+        and ``applied_force`` (E, N, 2) (after the actuator limit, of norm <= ``max_force``),
+        ``converged`` (E,). The tracker keeps references to the view's arrays (for the next
+        step's onsets and for ``summary``)."""
+        self._check(view)
+        time, inside, pairs = view.time, view.inside, view.pairs
         frac = np.count_nonzero(inside, axis=-1) / self.N
         self._steps += 1
         self._time = time.copy()
@@ -226,27 +166,17 @@ class MetricsTracker:
         if all_in.any():
             first = np.isnan(self._all_inside_time) & all_in
             self._all_inside_time[first] = time[first]
-        if not self.dense:
-            np.minimum(self._min_sep, pairs.min_separation, out=self._min_sep)
-            keys = pairs.collision_keys
-            new = keys[~np.isin(keys, self._prev_keys, assume_unique=True)]
-            if len(new):
-                self._collisions += np.bincount(new // (self.N * self.N), minlength=self.E)
-            self._prev_keys = keys
-            self._positions = positions
-        else:
-            if self.N > 1:
-                np.minimum(self._min_sep, pair_distances.min(axis=(-1, -2)), out=self._min_sep)
-            close = pair_distances < collision_distance if collision_pairs is None else collision_pairs
-            onsets = close & ~self._prev_pairs
-            if onsets.any():
-                onsets &= self._upper
-                self._collisions += onsets.sum(axis=(-1, -2))
-            self._prev_pairs = close
-            self._pairs = pair_distances
-        if obstacle_contact.any():
-            self._contacts += np.count_nonzero(obstacle_contact & ~self._prev_contact, axis=-1)
-        self._prev_contact = obstacle_contact
+        np.minimum(self._min_sep, pairs.min_separation, out=self._min_sep)
+        keys = pairs.collision_keys
+        new = keys[~np.isin(keys, self._prev_keys, assume_unique=True)]
+        if len(new):
+            self._collisions += np.bincount(new // (self.N * self.N), minlength=self.E)
+        self._prev_keys = keys
+        self._pairs = pairs
+        contact = view.obstacle_contact
+        if contact.any():
+            self._contacts += np.count_nonzero(contact & ~self._prev_contact, axis=-1)
+        self._prev_contact = contact
         sq = displacement * displacement
         self._path += np.sqrt(sq[..., 0] + sq[..., 1])
         sq = applied_force * applied_force
@@ -263,10 +193,7 @@ class MetricsTracker:
         tail = self._ring_frac[e][in_tail].mean() if in_tail.any() else float(self._inside_now[e])
         t_all = self._all_inside_time[e]
         inside = self._inside[e : e + 1]
-        if self.dense:
-            uni = _uniformity(inside, self._pairs[e : e + 1])[0]
-        else:
-            uni = _variation(inside, nearest_distances(self._positions[e : e + 1], inside))[0]
+        uni = np.nan if self._pairs is None else _variation(inside, self._pairs.nearest_among(inside, e))[0]
         sep = self._min_sep[e]
         return {
             "inside_fraction": float(self._inside_now[e]),
@@ -281,13 +208,6 @@ class MetricsTracker:
             "control_effort": float(self._effort[e] / steps),
             "time": float(self._time[e]),
         }
-
-
-def _uniformity(inside: np.ndarray, pair_distances: np.ndarray) -> np.ndarray:
-    """CV of nearest-neighbour distances among the robots inside, per world (E,); NaN if < 2."""
-    both = inside[:, :, None] & inside[:, None, :]
-    d = np.where(both, pair_distances, np.inf)
-    return _variation(inside, d.min(axis=-1))
 
 
 def _variation(inside: np.ndarray, nn: np.ndarray) -> np.ndarray:

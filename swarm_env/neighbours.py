@@ -28,9 +28,10 @@ broken by the lower robot index in both).
 | member_cutoff          | r_c = d_t + ln(1 / tolerance) / beta_m                             |
 | CellList               | the structure: ``pairs(radius)`` blocks of (i, j, dx, dy, d)       |
 | member_repulsion_cells | eqs. 10 / 38 summed over the pairs within r_c                      |
-| nearest_k              | the k nearest within a radius, nearest first, (E, N, k) + mask     |
 | nearest_distances      | each robot's exact nearest-neighbour distance among a subset       |
-| PairSummary            | what the env reads per step: collisions, min separation, k nearest |
+| PairSummary            | the cell list's per-step pairs: collisions, min separation, k nearest |
+| PairView / step_pairs  | the step's pairs object, dense or cells (chosen here, only here)   |
+| pairs_within           | (e, i, j, d) of every pair closer than a distance, either path     |
 
 The switch (``DENSE_MAX_ROBOTS = 256``) is where the cell list's step (its build, the queries
 and the bookkeeping) became cheaper than the dense arrays in ``benchmarks/scale.py``'s
@@ -41,8 +42,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+
+from swarm_env.geometry import pairwise_distances
 
 __all__ = [
     "DENSE_MAX_ROBOTS",
@@ -53,9 +57,13 @@ __all__ = [
     "CellList",
     "Pairs",
     "member_repulsion_cells",
-    "nearest_k",
     "nearest_distances",
     "PairSummary",
+    "PairView",
+    "PairMethod",
+    "pair_method",
+    "step_pairs",
+    "pairs_within",
 ]
 
 DENSE_MAX_ROBOTS = 256
@@ -73,6 +81,14 @@ MAX_PAIRS = 1 << 21
 def uses_cells(num_robots: int) -> bool:
     """True when a world of ``num_robots`` robots takes the cell list (N > DENSE_MAX_ROBOTS)."""
     return int(num_robots) > DENSE_MAX_ROBOTS
+
+
+PairMethod = Literal["dense", "cells"]
+
+
+def pair_method(num_robots: int) -> PairMethod:
+    """"cells" above ``DENSE_MAX_ROBOTS`` robots per world, else "dense": the one switch."""
+    return "cells" if uses_cells(num_robots) else "dense"
 
 
 def member_cutoff(beta_m: float, diameter: float = 0.0, tolerance: float = MEMBER_TOLERANCE) -> float:
@@ -314,6 +330,65 @@ def member_repulsion_cells(
     return out.reshape(E, N, 2)
 
 
+def _take_last(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``np.take_along_axis(a, idx, axis=-1)`` through one flat ``take`` (faster for big batches)."""
+    n, k = a.shape[-1], idx.shape[-1]
+    rows = int(np.prod(a.shape[:-1], dtype=np.int64))
+    flat = idx.reshape(rows, k) + (np.arange(rows) * n)[:, None]
+    return a.reshape(-1).take(flat).reshape(idx.shape)
+
+
+def _nearest_k(
+    dist: np.ndarray, k: int, radius: float, ties_by_index: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (..., k) of the k smallest values along the last axis, nearest first, and the
+    mask of those <= ``radius`` (pass squared distances with a squared radius if you like).
+
+    Short rows are sorted whole; long rows (more than 8 k entries) are partitioned first
+    (``argpartition``), then only the k candidates are sorted. Both are deterministic: the same
+    row gives the same indices whatever batch it sits in. Rows shorter than k are zero-padded
+    with invalid entries.
+
+    With ``ties_by_index`` equal values within the radius are ordered by the lower index (and
+    a k-th place shared by several goes to the lowest indices), as the cell list's
+    ``neighbours.nearest_k`` orders them; numpy's own sorts leave ties in an order that depends
+    on the CPU's SIMD kernels. Rows without such a tie (almost all, with real-valued
+    positions) are not re-sorted, so their result is bit for bit the plain one.
+    """
+    n = dist.shape[-1]
+    kk = min(k, n)
+    if kk == 0:
+        shape = dist.shape[:-1] + (k,)
+        return np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool)
+    if n > 8 * kk:
+        cand = np.argpartition(dist, kk - 1, axis=-1)[..., :kk]
+        d = _take_last(dist, cand)
+        order = np.argsort(d, axis=-1)
+        idx = _take_last(cand, order)
+        d = _take_last(d, order)
+    else:
+        idx = np.argsort(dist, axis=-1)[..., :kk]
+        d = _take_last(dist, idx)
+    valid = d <= radius
+    if ties_by_index:
+        tie = ((d[..., 1:] == d[..., :-1]) & valid[..., 1:]).any(axis=-1)
+        if kk < n:  # the k-th value shared with an entry left out
+            tie |= valid[..., kk - 1] & (np.count_nonzero(dist <= d[..., kk - 1 : kk], axis=-1) > kk)
+        if tie.any():
+            rows = dist[tie]
+            fixed = np.argsort(rows, axis=-1, kind="stable")[..., :kk]
+            idx[tie] = fixed
+            d[tie] = np.take_along_axis(rows, fixed, axis=-1)
+            valid = d <= radius
+    if kk < k:  # pad with index 0, marked invalid
+        out_idx = np.zeros(dist.shape[:-1] + (k,), dtype=idx.dtype)
+        out_valid = np.zeros(dist.shape[:-1] + (k,), dtype=bool)
+        out_idx[..., :kk] = idx
+        out_valid[..., :kk] = valid
+        return out_idx, out_valid
+    return idx, valid
+
+
 def _order(q: np.ndarray, d: np.ndarray, j: np.ndarray) -> np.ndarray:
     """The permutation sorting pairs by (q, d, j) lexicographically, exactly, as ``np.lexsort((j,
     d, q))`` does but faster: one unstable sort of the key q (max d + 1) + d (monotone in d for
@@ -340,28 +415,6 @@ def _rank_within(group: np.ndarray) -> np.ndarray:
     starts = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
     first = np.repeat(starts, np.diff(np.r_[starts, n]))
     return np.arange(n) - first
-
-
-def nearest_k(cells: CellList, k: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """The k nearest robots within ``radius`` of every robot: local indices (E, N, k) int64
-    and the mask (E, N, k) bool, nearest first, ties by the lower index; invalid slots hold 0.
-
-    Equal to ``observations._nearest_k`` on the dense pair distances wherever the mask is set.
-    """
-    E, N = cells.E, cells.N
-    idx = np.zeros((E * N, k), dtype=np.int64)
-    valid = np.zeros((E * N, k), dtype=bool)
-    if k == 0:
-        return idx.reshape(E, N, k), valid.reshape(E, N, k)
-    for pr in cells.pairs(radius, half=False):  # blocks hold whole query robots
-        i, j = cells.sorted[pr.i], cells.sorted[pr.j]
-        order = _order(pr.i, pr.d, j)  # by robot, then distance, then index
-        i, j = i[order], j[order]
-        rank = _rank_within(i)
-        keep = rank < k
-        idx[i[keep], rank[keep]] = j[keep] % N
-        valid[i[keep], rank[keep]] = True
-    return idx.reshape(E, N, k), valid.reshape(E, N, k)
 
 
 def nearest_distances(positions: np.ndarray, members: np.ndarray | None = None, start: float = 1.0) -> np.ndarray:
@@ -446,3 +499,153 @@ class PairSummary:
         self.min_separation = minimum
         self.neighbour_index = idx.reshape(E, N, k) if k else None
         self.neighbour_valid = valid.reshape(E, N, k) if k else None
+
+
+def _upper_keys(close: np.ndarray) -> np.ndarray:
+    """Sorted keys (e N + i) N + j, i < j, of the True entries of a symmetric (E, N, N) mask."""
+    N = close.shape[-1]
+    return np.flatnonzero(close & np.triu(np.ones((N, N), dtype=bool), k=1))
+
+
+def pairs_within(positions: np.ndarray, distance: float, method: PairMethod | None = None):
+    """Every pair of robots of one world closer than ``distance`` (d < distance), each once.
+
+    Returns (e, i, j, d), each (P,): world, robot i < robot j, their distance (bit for bit
+    ``geometry.pairwise_distances``), sorted by (e, i, j); the same on both paths. ``method``
+    None chooses by N (``pair_method``); "dense" builds the (E, N, N) distances, "cells" a
+    cell list of side ``distance`` (no (E, N, N) array).
+    """
+    p = _check_positions(positions)
+    E, N, _ = p.shape
+    if not (math.isfinite(distance) and distance > 0):
+        raise ValueError(f"distance must be finite and > 0, got {distance!r}")
+    if (method or pair_method(N)) == "dense":
+        d = pairwise_distances(p)
+        return _split_keys(_upper_keys(d < distance), N, d)
+    cells = CellList(p, cell_size=float(distance))
+    keys, dists = [], []
+    for pr in cells.pairs(float(distance), half=True):
+        hit = pr.d < distance
+        a, b = cells.sorted[pr.i[hit]], cells.sorted[pr.j[hit]]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        keys.append(lo * N + hi % N)
+        dists.append(pr.d[hit])
+    if not keys:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, z, np.zeros(0)
+    key, d = np.concatenate(keys), np.concatenate(dists)
+    order = np.argsort(key, kind="stable")
+    key, d = key[order], d[order]
+    return key // (N * N), key // N % N, key % N, d
+
+
+def _split_keys(keys: np.ndarray, N: int, d: np.ndarray):
+    e, i, j = keys // (N * N), keys // N % N, keys % N
+    return e, i, j, d[e, i, j]
+
+
+class PairView:
+    """The step's robot pairs, one interface over both paths, built once per step by
+    ``step_pairs`` (which chooses: dense (E, N, N) arrays at or below ``DENSE_MAX_ROBOTS``
+    robots, the cell list's ``PairSummary`` above) and read by the controller's member
+    repulsion, the observations, the rewards, the metrics and the extension terms.
+
+    Attributes:
+        method: "dense" or "cells" (the choice; nothing outside this module branches on it).
+        positions: (E, N, 2) the positions the pairs are of.
+        collision_distance: robots closer than this (m) collide.
+        sensing_radius, num_neighbours: R_obs (m) and k of the neighbour query (``nearest``).
+        collision_counts: (E, N) int64, the robots closer than the collision distance to each.
+        collision_keys: sorted int64 keys (e N + i) N + j, i < j, of the colliding pairs.
+        min_separation: (E,) each world's smallest pair distance (inf with one robot).
+    """
+
+    def __init__(
+        self,
+        positions: np.ndarray,
+        collision_distance: float,
+        sensing_radius: float,
+        num_neighbours: int,
+        method: PairMethod | None = None,
+    ) -> None:
+        p = _check_positions(positions)
+        E, N, _ = p.shape
+        self.method: PairMethod = method or pair_method(N)
+        if self.method not in ("dense", "cells"):
+            raise ValueError(f"unknown pair method {self.method!r}; choose 'dense' or 'cells'")
+        self.positions = p
+        self.collision_distance = float(collision_distance)
+        self.sensing_radius = float(sensing_radius)
+        self.num_neighbours = int(num_neighbours)
+        self._distances: np.ndarray | None = None
+        self._nearest: tuple[np.ndarray, np.ndarray] | None = None
+        if self.method == "dense":
+            d = pairwise_distances(p)
+            close = d < self.collision_distance
+            self._distances, self._close = d, close
+            self.collision_counts = close.sum(axis=-1)
+            self.min_separation = d.min(axis=(-1, -2)) if N > 1 else np.full(E, np.inf)
+            self._keys: np.ndarray | None = None
+        else:
+            s = PairSummary(p, self.collision_distance, self.sensing_radius, self.num_neighbours)
+            self.collision_counts, self.min_separation = s.collision_counts, s.min_separation
+            self._keys = s.collision_keys
+            if s.neighbour_index is not None and s.neighbour_valid is not None:
+                self._nearest = (s.neighbour_index, s.neighbour_valid)
+
+    @property
+    def num_worlds(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def num_robots(self) -> int:
+        return int(self.positions.shape[1])
+
+    @property
+    def collision_keys(self) -> np.ndarray:
+        if self._keys is None:
+            self._keys = _upper_keys(self._close)
+        return self._keys
+
+    def distances(self) -> np.ndarray:
+        """(E, N, N) pair distances, inf on the diagonal (above the switch built when asked:
+        O(N^2) memory, for user terms at moderate N, not for 10,000 robots)."""
+        if self._distances is None:
+            return pairwise_distances(self.positions)
+        return self._distances
+
+    def collision_pairs(self) -> np.ndarray:
+        """(E, N, N) bool: pair closer than the collision distance (built when asked above the switch)."""
+        return self._close if self.method == "dense" else self.distances() < self.collision_distance
+
+    def nearest(self) -> tuple[np.ndarray, np.ndarray]:
+        """The k nearest robots within R_obs of each robot: local indices (E, N, k) int64 and
+        the mask (E, N, k), nearest first, ties by the lower index (both paths the same)."""
+        if self._nearest is None:
+            if self.method == "dense" and self._distances is not None:
+                self._nearest = _nearest_k(self._distances, self.num_neighbours, self.sensing_radius, ties_by_index=True)
+            else:  # k = 0
+                shape = (self.num_worlds, self.num_robots, self.num_neighbours)
+                self._nearest = (np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool))
+        return self._nearest
+
+    def within(self, distance: float):
+        """(e, i, j, d) of every pair closer than ``distance`` (see ``pairs_within``)."""
+        if self.method == "dense" and self._distances is not None:
+            return _split_keys(_upper_keys(self._distances < distance), self.num_robots, self._distances)
+        return pairs_within(self.positions, distance, self.method)
+
+    def nearest_among(self, members: np.ndarray, world: int) -> np.ndarray:
+        """(1, N): each member robot's nearest-neighbour distance among the members of world
+        ``world`` (``members`` (1, N) bool), inf for the others and a member alone."""
+        if self.method == "dense" and self._distances is not None:
+            both = members[:, :, None] & members[:, None, :]
+            return np.where(both, self._distances[world : world + 1], np.inf).min(axis=-1)
+        return nearest_distances(self.positions[world : world + 1], members)
+
+
+def step_pairs(
+    positions: np.ndarray, collision_distance: float, sensing_radius: float, num_neighbours: int
+) -> PairView:
+    """The step's ``PairView``: dense at or below ``DENSE_MAX_ROBOTS`` robots, cells above."""
+    return PairView(positions, collision_distance, sensing_radius, num_neighbours)

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarm_env.neighbours import PairView, _nearest_k, _take_last
+from swarm_env.step import StepView
 from swarm_env.validation import check_int, check_number
 
 __all__ = ["ObservationConfig", "ObservationLayout", "squash", "observe"]
@@ -107,76 +109,11 @@ def squash(v: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
     return v * factor[..., None]
 
 
-def _take_last(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """``np.take_along_axis(a, idx, axis=-1)`` through one flat ``take`` (faster for big batches)."""
-    n, k = a.shape[-1], idx.shape[-1]
-    rows = int(np.prod(a.shape[:-1], dtype=np.int64))
-    flat = idx.reshape(rows, k) + (np.arange(rows) * n)[:, None]
-    return a.reshape(-1).take(flat).reshape(idx.shape)
-
-
-def _nearest_k(
-    dist: np.ndarray, k: int, radius: float, ties_by_index: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """Indices (..., k) of the k smallest values along the last axis, nearest first, and the
-    mask of those <= ``radius`` (pass squared distances with a squared radius if you like).
-
-    Short rows are sorted whole; long rows (more than 8 k entries) are partitioned first
-    (``argpartition``), then only the k candidates are sorted. Both are deterministic: the same
-    row gives the same indices whatever batch it sits in. Rows shorter than k are zero-padded
-    with invalid entries.
-
-    With ``ties_by_index`` equal values within the radius are ordered by the lower index (and
-    a k-th place shared by several goes to the lowest indices), as the cell list's
-    ``neighbours.nearest_k`` orders them; numpy's own sorts leave ties in an order that depends
-    on the CPU's SIMD kernels. Rows without such a tie (almost all, with real-valued
-    positions) are not re-sorted, so their result is bit for bit the plain one.
-    """
-    n = dist.shape[-1]
-    kk = min(k, n)
-    if kk == 0:
-        shape = dist.shape[:-1] + (k,)
-        return np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool)
-    if n > 8 * kk:
-        cand = np.argpartition(dist, kk - 1, axis=-1)[..., :kk]
-        d = _take_last(dist, cand)
-        order = np.argsort(d, axis=-1)
-        idx = _take_last(cand, order)
-        d = _take_last(d, order)
-    else:
-        idx = np.argsort(dist, axis=-1)[..., :kk]
-        d = _take_last(dist, idx)
-    valid = d <= radius
-    if ties_by_index:
-        tie = ((d[..., 1:] == d[..., :-1]) & valid[..., 1:]).any(axis=-1)
-        if kk < n:  # the k-th value shared with an entry left out
-            tie |= valid[..., kk - 1] & (np.count_nonzero(dist <= d[..., kk - 1 : kk], axis=-1) > kk)
-        if tie.any():
-            rows = dist[tie]
-            fixed = np.argsort(rows, axis=-1, kind="stable")[..., :kk]
-            idx[tie] = fixed
-            d[tie] = np.take_along_axis(rows, fixed, axis=-1)
-            valid = d <= radius
-    if kk < k:  # pad with index 0, marked invalid
-        out_idx = np.zeros(dist.shape[:-1] + (k,), dtype=idx.dtype)
-        out_valid = np.zeros(dist.shape[:-1] + (k,), dtype=bool)
-        out_idx[..., :kk] = idx
-        out_valid[..., :kk] = valid
-        return out_idx, out_valid
-    return idx, valid
-
-
-def _neighbour_block(
-    positions, velocities, pair_distances, k: int, sensing_radius: float, v_max: float, nearest=None
-):
-    """(E, N, 5 k): the k nearest robots within the sensing radius, relative position / R_obs,
-    relative velocity / (2 v_max) and a mask, zero-padded. ``nearest`` = (index, valid), each
-    (E, N, k), from the cell list replaces the dense ``pair_distances``."""
+def _neighbour_block(positions, velocities, pairs: PairView, k: int, sensing_radius: float, v_max: float):
+    """(E, N, 5 k): the k nearest robots within the sensing radius (``pairs.nearest()``),
+    relative position / R_obs, relative velocity / (2 v_max) and a mask, zero-padded."""
     E, N, _ = positions.shape
-    if nearest is None:
-        idx, valid = _nearest_k(pair_distances, k, sensing_radius, ties_by_index=True)  # (E, N, k)
-    else:
-        idx, valid = nearest
+    idx, valid = pairs.nearest()  # (E, N, k)
     state = np.concatenate([positions, velocities], axis=-1)  # (E, N, 4)
     flat = idx + (np.arange(E) * N)[:, None, None]  # robot j of world e is row e N + j
     rel = state.reshape(E * N, 4).take(flat, axis=0) - state[:, :, None, :]  # (E, N, k, 4)
@@ -204,46 +141,22 @@ def _obstacle_block(positions, obstacle_points, m: int, sensing_radius: float):
     return block.reshape(E, N, 3 * m)
 
 
-def observe(
-    *,
-    positions: np.ndarray,
-    velocities: np.ndarray,
-    nearest_contour: np.ndarray,
-    signed_distance: np.ndarray,
-    inside: np.ndarray,
-    origin: np.ndarray,
-    target_velocity: np.ndarray,
-    pair_distances: np.ndarray | None,
-    obstacle_points: np.ndarray,
-    controller_action: np.ndarray,
-    layout: ObservationLayout,
-    sensing_radius: float,
-    distance_scale: float | np.ndarray,
-    v_max: float,
-    nearest: tuple[np.ndarray, np.ndarray] | None = None,
-) -> np.ndarray:
+def observe(view: StepView, layout: ObservationLayout, sensing_radius: float, v_max: float) -> np.ndarray:
     """Observations (E, N, layout.size) float32 for every robot of every world.
 
     Args:
-        positions, velocities: (E, N, 2).
-        nearest_contour: (E, N, 2) nearest point of the target contour.
-        signed_distance: (E, N), negative inside.
-        inside: (E, N) bool.
-        origin, target_velocity: (E, 2) the target frame.
-        pair_distances: (E, N, N), inf on the diagonal (the dense path), or None with
-            ``nearest``.
-        obstacle_points: (P, 2) obstacle and wall samples (P may be 0).
-        controller_action: (E, N, 2) the paper's controller force after the actuator limit,
-            over m a_max (``SwarmCore.controller_actions``).
-        layout: the slices to fill.
-        sensing_radius: R_obs (m); distance_scale: D (m), one number or one per world (E,);
-            v_max (m/s).
-        nearest: (index, valid), each (E, N, k): the k nearest robots within R_obs from the
-            cell list (``neighbours.PairSummary``), in place of ``pair_distances``; equal to
-            what the dense path finds (same robots, same order, ties by the lower index).
+        view: the step's state (``swarm_env.step.StepView``): positions, velocities, the
+            nearest contour points, signed distances, inside flags, the target frame, the
+            obstacle samples, the controller's action, D per world, and the pairs (the k
+            nearest robots within R_obs, the same on the dense and the cell-list path).
+        layout: the slices to fill (its ``num_neighbours`` must be the pairs' k).
+        sensing_radius: R_obs (m); v_max (m/s).
 
     Every value is computed in float64 and rounded once to float32 on assignment.
     """
+    positions, velocities = view.positions, view.velocities
+    nearest_contour, origin, target_velocity = view.nearest_contour, view.origin, view.target_velocity
+    signed_distance, inside, distance_scale = view.signed_distance, view.inside, view.distance_scale
     E, N, _ = positions.shape
     L = layout
     obs = np.zeros((E, N, layout.size), dtype=np.float32)
@@ -271,14 +184,18 @@ def observe(
     obs[..., L.inside.start] = inside
 
     if layout.num_neighbours:
+        if view.pairs.num_neighbours != layout.num_neighbours:
+            raise ValueError(
+                f"the pairs hold {view.pairs.num_neighbours} neighbours, the layout {layout.num_neighbours}"
+            )
         obs[..., L.neighbours] = _neighbour_block(
-            positions, velocities, pair_distances, layout.num_neighbours, sensing_radius, v_max, nearest
+            positions, velocities, view.pairs, layout.num_neighbours, sensing_radius, v_max
         )
-    if layout.num_obstacle_points and len(obstacle_points):
+    if layout.num_obstacle_points and len(view.obstacle_points):
         obs[..., L.obstacles] = _obstacle_block(
-            positions, obstacle_points, layout.num_obstacle_points, sensing_radius
+            positions, view.obstacle_points, layout.num_obstacle_points, sensing_radius
         )
-    obs[..., L.controller] = controller_action
+    obs[..., L.controller] = view.controller_action
     # float rounding can put a value a hair outside [-1, 1]; everything is bounded by design.
     np.clip(obs, -1.0, 1.0, out=obs)
     return obs

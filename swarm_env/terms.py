@@ -6,22 +6,28 @@ The env's own observation layout (``swarm_env.observations``) and reward terms
 
     from swarm_env import formation_v0, terms
 
-    def spread(core):                       # (E, N) per robot, unweighted
-        return -core.signed_distance / core.config.distance_scale
+    def depth(view):                        # (E, N) per robot, unweighted
+        return -view.signed_distance / view.distance_scale[:, None]
 
-    terms.register_reward_term("depth", spread)
-    terms.register_observation_term("clock", 1, lambda core: (core.world.time / core.scenario.horizon)[:, None, None].repeat(core.num_robots, 1))
+    def clock(view):                        # (E, N, 1) in [-1, 1]
+        t = view.time / view.scenario.horizon
+        return np.broadcast_to(t[:, None, None], (view.num_worlds, view.num_robots, 1))
+
+    terms.register_reward_term("depth", depth)
+    terms.register_observation_term("clock", 1, clock)
 
     env = formation_v0.parallel_env("convergence", extra_rewards={"depth": 0.5}, extra_observations=("clock",))
 
 A term is opt-in per env (``extra_observations``: names, appended in that order after the
 built-in layout, so every built-in slice keeps its index; ``extra_rewards``: name -> weight,
 added to the reward and reported in ``infos``' ``reward_terms``), so registering one never
-changes an env that does not ask for it. Term functions receive the ``SwarmCore`` after the
-step's joint quantities are computed (``core.world.positions``, ``core.world.inside``,
-``core.signed_distance``, ``core.pair_distances``, ``core.controller_action`` ...), must not
-modify it, and must be batched (no Python loop over robots). New scenarios need no hook:
-``swarm_env.scenarios.register`` / ``derive`` (see docs/extending.md).
+changes an env that does not ask for it. Term functions receive the step's
+``swarm_env.step.StepView``, a frozen dataclass of read-only arrays with declared fields
+(``positions``, ``velocities``, ``inside``, ``signed_distance``, ``nearest_contour``,
+``obstacle_contact``, ``controller_force``, ``controller_action``, ``pairs``, ``time``,
+``distance_scale``, ``scenario`` ...; docs/extending.md lists them), and must be batched (no
+Python loop over robots). New scenarios need no hook: ``swarm_env.scenarios.register`` /
+``derive`` (see docs/extending.md).
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from swarm_env.step import StepView
 
 __all__ = [
     "ObservationTerm",
@@ -48,19 +56,21 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ObservationTerm:
-    """``fn(core) -> (E, N, size)`` values in [-1, 1], appended to every robot's observation."""
+    """``fn(view) -> (E, N, size)`` values in [-1, 1], appended to every robot's observation
+    (``view`` the step's ``StepView``)."""
 
     name: str
     size: int
-    fn: Callable[[Any], np.ndarray]
+    fn: Callable[[StepView], np.ndarray]
 
 
 @dataclass(frozen=True)
 class RewardTerm:
-    """``fn(core) -> (E, N)`` per-robot values; the env multiplies them by their weight."""
+    """``fn(view) -> (E, N)`` per-robot values (``view`` the step's ``StepView``); the env
+    multiplies them by their weight."""
 
     name: str
-    fn: Callable[[Any], np.ndarray]
+    fn: Callable[[StepView], np.ndarray]
 
 
 OBSERVATION_TERMS: dict[str, ObservationTerm] = {}
@@ -77,7 +87,7 @@ def _check_name(name: str, taken: dict, kind: str, reserved: tuple[str, ...] = (
 
 
 def register_observation_term(
-    name: str, size: int, fn: Callable[[Any], np.ndarray], *, replace: bool = False
+    name: str, size: int, fn: Callable[[StepView], np.ndarray], *, replace: bool = False
 ) -> ObservationTerm:
     """Make an observation term available to envs under ``name`` (enable it per env with
     ``extra_observations=(name, ...)``). ``size`` features per robot; returns the term."""
@@ -86,13 +96,13 @@ def register_observation_term(
     if isinstance(size, bool) or int(size) != size or size < 1:
         raise ValueError(f"observation term {name!r}: size must be a positive integer, got {size!r}")
     if not callable(fn):
-        raise TypeError(f"observation term {name!r}: fn must be callable core -> (E, N, size), got {fn!r}")
+        raise TypeError(f"observation term {name!r}: fn must be callable view -> (E, N, size), got {fn!r}")
     term = ObservationTerm(name, int(size), fn)
     OBSERVATION_TERMS[name] = term
     return term
 
 
-def register_reward_term(name: str, fn: Callable[[Any], np.ndarray], *, replace: bool = False) -> RewardTerm:
+def register_reward_term(name: str, fn: Callable[[StepView], np.ndarray], *, replace: bool = False) -> RewardTerm:
     """Make a reward term available to envs under ``name`` (enable it per env with
     ``extra_rewards={name: weight}``); returns the term."""
     from swarm_env.rewards import RewardWeights
@@ -100,7 +110,7 @@ def register_reward_term(name: str, fn: Callable[[Any], np.ndarray], *, replace:
     if not replace:
         _check_name(name, REWARD_TERMS, "reward", tuple(RewardWeights.__dataclass_fields__))
     if not callable(fn):
-        raise TypeError(f"reward term {name!r}: fn must be callable core -> (E, N), got {fn!r}")
+        raise TypeError(f"reward term {name!r}: fn must be callable view -> (E, N), got {fn!r}")
     term = RewardTerm(name, fn)
     REWARD_TERMS[name] = term
     return term
@@ -133,11 +143,11 @@ def _checked(name: str, values: Any, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
-def evaluate_observation_term(term: ObservationTerm, core) -> np.ndarray:
-    """``term.fn(core)`` checked: shape (E, N, size), finite and inside [-1, 1] (the
+def evaluate_observation_term(term: ObservationTerm, view: StepView) -> np.ndarray:
+    """``term.fn(view)`` checked: shape (E, N, size), finite and inside [-1, 1] (the
     observation space's bounds: out-of-range values raise rather than being clipped; only
     round-off of 1e-9 beyond a bound is)."""
-    a = _checked(term.name, term.fn(core), (core.num_worlds, core.num_robots, term.size))
+    a = _checked(term.name, term.fn(view), (view.num_worlds, view.num_robots, term.size))
     if np.abs(a).max(initial=0.0) > 1.0 + 1e-9:  # beyond round-off (a clock at t = horizon)
         raise ValueError(
             f"observation term {term.name!r} returned values outside [-1, 1] (max |x| = {np.abs(a).max():g}); "
@@ -146,6 +156,6 @@ def evaluate_observation_term(term: ObservationTerm, core) -> np.ndarray:
     return np.clip(a, -1.0, 1.0)  # only round-off is clipped
 
 
-def evaluate_reward_term(term: RewardTerm, core) -> np.ndarray:
-    """``term.fn(core)`` checked: shape (E, N) and finite."""
-    return _checked(term.name, term.fn(core), (core.num_worlds, core.num_robots))
+def evaluate_reward_term(term: RewardTerm, view: StepView) -> np.ndarray:
+    """``term.fn(view)`` checked: shape (E, N) and finite."""
+    return _checked(term.name, term.fn(view), (view.num_worlds, view.num_robots))
