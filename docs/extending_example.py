@@ -11,6 +11,7 @@ import numpy as np
 from baselines import PotentialFieldPolicy
 from swarm_env import formation_v0, terms
 from swarm_env.scenarios import Layout, Scenario, derive, register
+from swarm_env.step import StepView
 
 # 1. Scenarios are data: derive one from a registered case, or build one from scratch.
 register(derive("convergence", "pentagon_small", "12 robots into a pentagon of R = 60 m", shape="pentagon",
@@ -28,20 +29,25 @@ register(
 )
 
 
-# 2. A reward term: fn(core) -> (E, N) per robot, unweighted; the env multiplies it by its weight.
-def crowding(core) -> np.ndarray:
-    """-1 for every other robot closer than 20 m (pair_distances is (E, N, N), inf on the diagonal)."""
-    return -(core.pair_distances < 20.0).sum(axis=-1).astype(np.float64)
+# 2. A reward term: fn(view) -> (E, N) per robot, unweighted; the env multiplies it by its weight.
+#    ``view`` is the step's swarm_env.step.StepView (typed, read-only).
+def crowding(view: StepView) -> np.ndarray:
+    """-1 for every other robot closer than 20 m (``pairs.within``: each pair once, both paths)."""
+    e, i, j, _ = view.pairs.within(20.0)
+    count = np.zeros((view.num_worlds, view.num_robots))
+    np.add.at(count, (e, i), 1.0)
+    np.add.at(count, (e, j), 1.0)
+    return -count
 
 
 terms.register_reward_term("crowding", crowding, replace=True)
 
 
-# 3. An observation term: fn(core) -> (E, N, size) in [-1, 1], appended after the built-in layout.
-def episode_clock(core) -> np.ndarray:
+# 3. An observation term: fn(view) -> (E, N, size) in [-1, 1], appended after the built-in layout.
+def episode_clock(view: StepView) -> np.ndarray:
     """The fraction of the horizon that has passed, the same for every robot of a world."""
-    t = core.world.time / core.scenario.horizon  # (E,)
-    return np.broadcast_to(t[:, None, None], (core.num_worlds, core.num_robots, 1))
+    t = view.time / view.scenario.horizon  # (E,)
+    return np.broadcast_to(t[:, None, None], (view.num_worlds, view.num_robots, 1))
 
 
 terms.register_observation_term("clock", 1, episode_clock, replace=True)
@@ -63,7 +69,7 @@ def main() -> dict:
     while env.agents:
         obs, rewards, _, _, infos = env.step(policy(obs))
         base_obs, base_rewards, *_ = base.step(base_policy(base_obs))
-        term = crowding(env.unwrapped.core)[0]  # the term at the new state, per robot
+        term = crowding(env.unwrapped.core.view)[0]  # the term at the new state, per robot
         crowding_total += float(term.sum())
         gap = np.array([rewards[a] - base_rewards[a] for a in rewards]) - weight * term
         largest_gap = max(largest_gap, float(np.abs(gap).max()))

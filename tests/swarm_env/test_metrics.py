@@ -8,34 +8,57 @@ import pytest
 from swarm_env import formation_v0
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.metrics import METRIC_NAMES, MetricsTracker
+from swarm_env.neighbours import PairView
+from swarm_env.scenarios import SCENARIOS
+from swarm_env.step import StepView
 
 
 def _pairs(*distances):
-    """(1, 2, 2) pair distances of two robots, inf on the diagonal."""
-    out = []
-    for d in distances:
-        out.append(np.array([[[np.inf, d], [d, np.inf]]]))
-    return out
+    """(1, 2, 2) positions of two robots ``d`` apart on the x axis, one per distance."""
+    return [np.array([[[0.0, 0.0], [d, 0.0]]]) for d in distances]
+
+
+def _view(positions, inside, contact=None, t=0.0) -> StepView:
+    """A step view of one world with the given positions, inside and contact flags (the
+    fields the metrics read; the others zero); collision distance 1 m."""
+    p = np.asarray(positions, dtype=np.float64)
+    E, N, _ = p.shape
+    zeros = np.zeros((E, N, 2))
+    return StepView(
+        positions=p,
+        velocities=zeros,
+        inside=np.asarray(inside, dtype=bool).reshape(E, N),
+        nearest_contour=zeros,
+        signed_distance=np.zeros((E, N)),
+        obstacle_contact=np.zeros((E, N), bool) if contact is None else np.asarray(contact, bool).reshape(E, N),
+        controller_force=zeros,
+        controller_action=zeros,
+        pairs=PairView(p, collision_distance=1.0, sensing_radius=10.0, num_neighbours=0),
+        time=np.full(E, t),
+        steps=np.zeros(E, np.int64),
+        origin=np.zeros((E, 2)),
+        target_velocity=np.zeros((E, 2)),
+        theta=np.zeros(E),
+        contour_vertices=np.zeros((E, 3, 2)),
+        obstacle_points=np.zeros((0, 2)),
+        distance_scale=np.ones(E),
+        scenario=SCENARIOS["convergence"],
+    )
+
+
+def _start(tracker, positions, inside, contact=None):
+    tracker.observe_start(np.array([0]), _view(positions, inside, contact))
 
 
 def _update(tracker, t, pairs, inside=(True, True), contact=(False, False), disp=0.0, force=0.0):
-    tracker.update(
-        time=np.array([t]),
-        inside=np.array([inside]),
-        pair_distances=pairs,
-        collision_distance=1.0,
-        obstacle_contact=np.array([contact]),
-        displacement=np.full((1, 2, 2), disp),
-        applied_force=np.full((1, 2, 2), force),
-        max_force=2.0,
-        converged=np.array([False]),
-    )
+    view = _view(pairs, [inside], [contact], t)
+    tracker.update(view, np.full((1, 2, 2), disp), np.full((1, 2, 2), force), 2.0, np.array([False]))
 
 
 def test_collision_onsets_are_counted_once_per_contact():
     tr = MetricsTracker(1, 2, horizon=10.0)
     start = _pairs(0.5)[0]  # already in contact at t = 0: not an onset
-    tr.observe_start(np.array([0]), np.array([[True, True]]), start, 1.0, np.zeros((1, 2), bool))
+    _start(tr, start, [[True, True]])
     distances = [0.5, 0.8, 2.0, 0.9, 0.7, 3.0, 0.2]  # onsets at steps 4 and 7
     for i, p in enumerate(_pairs(*distances)):
         _update(tr, 0.1 * (i + 1), p)
@@ -47,15 +70,13 @@ def test_collision_onsets_are_counted_once_per_contact():
 def test_min_separation_includes_the_start_and_three_robots():
     tr = MetricsTracker(1, 3, horizon=10.0)
     pos = np.array([[[0.0, 0.0], [3.0, 4.0], [10.0, 0.0]]])
-    d = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)
-    d[:, range(3), range(3)] = np.inf
-    tr.observe_start(np.array([0]), np.ones((1, 3), bool), d, 1.0, np.zeros((1, 3), bool))
+    _start(tr, pos, np.ones((1, 3), bool))
     assert tr.summary(0)["min_separation"] == 5.0
 
 
 def test_obstacle_contact_onsets():
     tr = MetricsTracker(1, 2, horizon=10.0)
-    tr.observe_start(np.array([0]), np.ones((1, 2), bool), _pairs(5.0)[0], 1.0, np.array([[True, False]]))
+    _start(tr, _pairs(5.0)[0], np.ones((1, 2), bool), [[True, False]])
     contacts = [(True, False), (False, True), (False, True), (True, True), (False, False), (True, False)]
     for i, c in enumerate(contacts):
         _update(tr, 0.1 * (i + 1), _pairs(5.0)[0], contact=c)
@@ -65,7 +86,7 @@ def test_obstacle_contact_onsets():
 
 def test_all_inside_time_inside_fraction_path_and_effort():
     tr = MetricsTracker(1, 2, horizon=0.4, tail_seconds=0.2)
-    tr.observe_start(np.array([0]), np.array([[False, False]]), _pairs(5.0)[0], 1.0, np.zeros((1, 2), bool))
+    _start(tr, _pairs(5.0)[0], [[False, False]])
     inside = [(False, True), (True, True), (True, False), (True, True)]
     for i, ins in enumerate(inside):
         _update(tr, 0.1 * (i + 1), _pairs(5.0)[0], inside=ins, disp=3.0, force=1.0)
@@ -83,7 +104,7 @@ def test_all_inside_time_inside_fraction_path_and_effort():
 
 def test_never_all_inside_gives_none():
     tr = MetricsTracker(1, 2, horizon=1.0)
-    tr.observe_start(np.array([0]), np.array([[False, False]]), _pairs(5.0)[0], 1.0, np.zeros((1, 2), bool))
+    _start(tr, _pairs(5.0)[0], [[False, False]])
     _update(tr, 0.1, _pairs(5.0)[0], inside=(True, False))
     m = tr.summary(0)
     assert m["all_inside_time"] is None and m["uniformity"] is None
@@ -144,7 +165,7 @@ def test_tail_is_the_last_seconds_of_an_episode_that_ends_early():
     # the horizon is far away (as when convergence terminates the episode): the tail must still
     # be the episode's own last 0.2 s, not the whole episode
     tr = MetricsTracker(1, 2, horizon=100.0, tail_seconds=0.2, dt=0.1)
-    tr.observe_start(np.array([0]), np.array([[False, False]]), _pairs(5.0)[0], 1.0, np.zeros((1, 2), bool))
+    _start(tr, _pairs(5.0)[0], [[False, False]])
     for i, ins in enumerate([(False, False)] * 6 + [(True, False), (True, True)]):
         _update(tr, 0.1 * (i + 1), _pairs(5.0)[0], inside=ins)
     assert tr.summary(0)["inside_fraction_tail"] == pytest.approx(0.75)

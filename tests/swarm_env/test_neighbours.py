@@ -120,13 +120,34 @@ def test_nearest_k_equals_the_dense_path_with_ties_by_index(name, p, k):
     R = 7.0
     d = geometry.pairwise_distances(p)
     want_idx, want_valid = _nearest_k(d, k, R, ties_by_index=True)
-    for cell in (R, 2.5):
-        idx, valid = neighbours.nearest_k(neighbours.CellList(p, cell), k, R)
+    for method in ("dense", "cells"):  # the pairs object on both paths, as observations read it
+        idx, valid = neighbours.PairView(p, 1.0, R, k, method=method).nearest()
         assert np.array_equal(valid, want_valid)
         assert np.array_equal(np.where(valid, idx, 0), np.where(want_valid, want_idx, 0))
-    summary = neighbours.PairSummary(p, 1.0, R, k)
-    assert np.array_equal(summary.neighbour_valid, want_valid)
-    assert np.array_equal(np.where(want_valid, summary.neighbour_index, 0), np.where(want_valid, want_idx, 0))
+
+
+@pytest.mark.parametrize(("name", "p"), LAYOUTS, ids=[n for n, _ in LAYOUTS])
+def test_pair_view_is_the_same_on_both_paths(name, p):
+    dense = neighbours.PairView(p, 3.5, 7.0, 6, method="dense")
+    cells = neighbours.PairView(p, 3.5, 7.0, 6, method="cells")
+    d = geometry.pairwise_distances(p)
+    for view in (dense, cells):
+        assert np.array_equal(view.collision_counts, (d < 3.5).sum(axis=-1))
+        assert np.array_equal(view.min_separation, d.min(axis=(-1, -2)))
+        assert np.array_equal(view.collision_keys, dense.collision_keys)
+        assert np.array_equal(view.distances(), d) and np.array_equal(view.collision_pairs(), d < 3.5)
+        members = np.zeros((1, p.shape[1]), bool)
+        members[0, ::2] = True
+        assert np.array_equal(view.nearest_among(members, 0), dense.nearest_among(members, 0))
+    for r in (0.5, 3.0, 2.0 * 1.7):  # the contact query: every pair closer than r, each once
+        e, i, j = np.nonzero(np.triu(d < r, k=1))
+        for got in (dense.within(r), cells.within(r), neighbours.pairs_within(p, r, "cells")):
+            assert [a.tolist() for a in got[:3]] == [e.tolist(), i.tolist(), j.tolist()]
+            assert np.array_equal(got[3], d[e, i, j])  # bit for bit the dense distances
+    with pytest.raises(ValueError, match="distance must be finite and > 0"):
+        neighbours.pairs_within(p, 0.0)
+    with pytest.raises(ValueError, match="unknown pair method 'grid'"):
+        neighbours.PairView(p, 1.0, 7.0, 6, method="grid")  # type: ignore[arg-type]
 
 
 def test_dense_ties_go_to_the_lower_index_and_untied_rows_are_unchanged():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -168,10 +170,15 @@ def test_partial_reset_joint_quantities_equal_full_recompute():
     held_copy = held.copy()
     core.set_state(rng.uniform(-20, 20, (2, 6, 2)), worlds=np.array([1, 3]))
     assert np.array_equal(held, held_copy)  # arrays handed out earlier are not modified
-    partial = {n: getattr(core, n) for n in core._joint(core.world)}
+    partial = core.view
     core._compute_joint()
-    for name, value in partial.items():
-        assert np.array_equal(value, getattr(core, name)), name
+    full = core.view
+    assert full is not partial
+    for f in dataclasses.fields(partial):
+        value = getattr(partial, f.name)
+        if isinstance(value, np.ndarray):
+            assert np.array_equal(value, getattr(full, f.name)), f.name
+    assert np.array_equal(partial.pairs.distances(), full.pairs.distances())
 
 
 def test_residual_is_added_to_the_limited_controller_force():
