@@ -54,7 +54,7 @@ def _did_you_mean(word: str, choices, what: str) -> str:
 
 
 def _check_scenario(name: str) -> str:
-    from swarm_env.scenarios import scenario_names
+    from swarm_env.catalogue import scenario_names
 
     if name not in scenario_names():
         raise UsageError(_did_you_mean(name, scenario_names(), "scenario"))

@@ -50,7 +50,7 @@ def __getattr__(name: str) -> Any:
     if name in _MODULES:
         return importlib.import_module(f"swarm_env.{name}")
     if name in _SCENARIO_NAMES:
-        return getattr(importlib.import_module("swarm_env.scenarios"), name)
+        return getattr(importlib.import_module("swarm_env.catalogue"), name)  # every registered case
     raise AttributeError(f"module 'swarm_env' has no attribute {name!r}")
 
 

@@ -29,13 +29,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarm_env import geometry, neighbours, terms
+from swarm_env.catalogue import make_scenario
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
 from swarm_env.metrics import MetricsTracker
 from swarm_env.neighbours import PairView
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
-from swarm_env.scenarios import Scenario, UnknownOverrideError, make_scenario
+from swarm_env.scenarios import Scenario, UnknownOverrideError
 from swarm_env.step import StepView
 from swarm_env.validation import NonFiniteStateError, check_int, check_memory, check_number, estimate_bytes
 from swarm_env.world import RobotParams, World

@@ -541,6 +541,5 @@ register(
     derive("channel", "channel_triangle", "Fig. 9b-d: the channel case with a triangle (R = 30 m).", shape="triangle")
 )
 
-# FormationBench's task scenarios (bench_chatter, bench_trap, ...), registered with the paper's
-from swarm_env import bench_scenarios as _bench_scenarios  # noqa: E402, F401
-from swarm_env import swarm_scenario as _swarm_scenario  # noqa: E402, F401  (the large-N "swarm")
+# FormationBench's task scenarios (bench_chatter, ...) and the large-N "swarm" build on this
+# module and register themselves when imported: ``swarm_env.catalogue`` imports all of them.

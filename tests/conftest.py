@@ -31,9 +31,9 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "exact_sums: depends on the exact K-point sums' trajectory (skipped with grid)")
     if config.getoption("--contour-forces") == "grid":
-        from swarm_env import scenarios
+        from swarm_env import catalogue, scenarios
 
-        for name, sc in list(scenarios.SCENARIOS.items()):
+        for name, sc in list(catalogue.SCENARIOS.items()):
             variants = dataclasses.replace(
                 sc.variants, contour_forces="grid", grid_resolution=GRID_SUITE_RESOLUTION
             )

@@ -20,9 +20,10 @@ from pettingzoo.test import (
 )
 
 from swarm_env import formation_v0
+from swarm_env.catalogue import scenario_names
 from swarm_env.env import FormationEnv
 from swarm_env.metrics import METRIC_NAMES
-from swarm_env.scenarios import Layout, scenario_names
+from swarm_env.scenarios import Layout
 
 SCENARIOS = scenario_names()
 # small episodes so every checker runs through at least one truncation

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from swarm_env import formation_v0
+from swarm_env.catalogue import scenario_names
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.observations import ObservationConfig, ObservationLayout, _nearest_k, squash
-from swarm_env.scenarios import scenario_names
 
 
 def _run_random(env, steps, seed=0):

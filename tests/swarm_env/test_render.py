@@ -7,6 +7,7 @@ import pytest
 
 pytest.importorskip("pygame")
 
+from swarm_env.catalogue import make_scenario, scenario_names  # noqa: E402
 from swarm_env.controller import potential_field_force  # noqa: E402
 from swarm_env.render import (  # noqa: E402
     OBSTACLE_FILL,
@@ -15,7 +16,6 @@ from swarm_env.render import (  # noqa: E402
     Renderer,
     unique_vertices,
 )
-from swarm_env.scenarios import make_scenario, scenario_names  # noqa: E402
 from swarm_env.world import World  # noqa: E402
 
 
