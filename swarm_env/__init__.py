@@ -1,8 +1,10 @@
 """Swarm formation control with the bounded artificial forces of Qin et al. (2013).
 
-Layers, bottom to top (nothing lower imports anything higher): geometry -> shapes -> forces
--> world -> controller -> scenarios -> observations / rewards / metrics -> core -> env
-(formation_v0) and vector. No torch, no SB3 here.
+Layers, bottom to top (nothing lower imports anything higher; tests/test_layering.py checks
+it): geometry -> shapes -> neighbours -> forces -> world -> controller -> scenarios (then
+bench_scenarios / swarm_scenario, gathered by catalogue) -> step (the step view) ->
+observations / rewards / metrics / terms -> core -> env (formation_v0) and vector.
+No torch, no SB3 here.
 
 The package imports its modules lazily: ``import swarm_env.geometry`` loads numpy and the
 geometry, not PettingZoo. ``swarm_env.formation_v0`` (the PettingZoo env) registers
@@ -28,7 +30,19 @@ __all__ = [
     "scenario_names",
     "register_with_pettingzoo",
 ]
-__version__ = "0.1.0"
+
+
+def _version() -> str:
+    """The installed distribution's version: pyproject.toml's ``version``, the one place it is written."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("swarm-formation-env")
+    except PackageNotFoundError:  # a source tree on sys.path without the package installed
+        return "0+unknown"
+
+
+__version__ = _version()
 
 ENV_ID = "swarm/formation-v0"
 _MODULES = ("forces", "formation_v0", "geometry", "shapes")
