@@ -35,6 +35,7 @@ demo: $(CORE)
 
 test: $(FULL)
 	$(PY) -m ruff check .
+	$(PY) -m mypy swarm_env
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider
 
 lint: $(FULL)
