@@ -10,6 +10,7 @@ The world applies the actuator limit (eq. 43) afterwards.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -35,9 +36,9 @@ class Variants:
     of each grid level.
     """
 
-    attraction: str = "modified"
-    repulsion: str = "paper"
-    obstacle: str = "escape"
+    attraction: Literal["basic", "modified"] = "modified"
+    repulsion: Literal["paper", "field"] = "paper"
+    obstacle: Literal["basic", "escape"] = "escape"
     contour_forces: str = "exact"
     grid_resolution: int = contour_field.DEFAULT_RESOLUTION
 

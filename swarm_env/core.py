@@ -83,9 +83,8 @@ class EnvConfig:
         object.__setattr__(
             self, "extra_observations", tuple(terms.observation_term(n).name for n in extra_obs)
         )
-        extra_rew = self.extra_rewards
-        if not isinstance(extra_rew, Mapping):
-            extra_rew = dict(extra_rew)
+        given: object = self.extra_rewards  # a mapping or (name, weight) pairs, normalised below
+        extra_rew: Mapping[str, float] = given if isinstance(given, Mapping) else dict(given)  # type: ignore[call-overload]
         for name, weight in extra_rew.items():
             terms.reward_term(name)
             check_number(f"extra_rewards[{name!r}]", weight)
@@ -173,6 +172,7 @@ class SwarmCore:
         self.scenario = sc
         num_worlds = check_int("num_worlds", num_worlds)
         wc = sc.world_config()
+        assert wc.num_contour_points is not None  # WorldConfig fills the default in
         window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
         dense = neighbours.pair_method(sc.num_robots) == "dense"  # for the memory estimate only
         check_memory(

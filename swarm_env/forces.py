@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -218,7 +219,7 @@ def _repulsion_magnitude(params: ForceParams, variant: str, weights: np.ndarray)
     _check_variant(variant, REPULSION_VARIANTS, "repulsion")
     k_r, beta_r = params.k_r, params.beta_r
     field = variant == "field"
-    h = _sample_spacing(weights) if field else None
+    h = _sample_spacing(weights) if field else np.zeros(0)  # the spacing is read only for "field"
 
     def magnitude(d, out, tmp, rows):
         np.multiply(d, -beta_r, out=out)
@@ -467,7 +468,7 @@ def _member_repulsion_dense(p: np.ndarray, k_m: float, beta_m: float, diameter: 
     return out
 
 
-_MEMBER_SUMS = {"dense": _member_repulsion_dense, "cells": neighbours.member_repulsion_cells}
+_MEMBER_SUMS: dict[str, Callable[..., np.ndarray]] = {"dense": _member_repulsion_dense, "cells": neighbours.member_repulsion_cells}
 
 
 def _escape(basic: np.ndarray, variant: str) -> np.ndarray:
@@ -528,6 +529,7 @@ def limit_norm(vectors: np.ndarray, max_norm: float | np.ndarray) -> np.ndarray:
     corrected controller force, say -- then changes nothing.
     """
     v = np.asarray(vectors, dtype=np.float64)
+    limit: float | np.ndarray
     if np.ndim(max_norm) == 0:
         limit = float(max_norm)
         if not (math.isfinite(limit) and limit >= 0):

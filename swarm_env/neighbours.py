@@ -238,12 +238,12 @@ class CellList:
         cx, cy = self.cx[slots], self.cy[slots]
         base = self.world_sorted[slots] * self.height
         o = 0
-        for dy, reach in rows:
-            ty = cy + dy
+        for row_dy, reach in rows:
+            ty = cy + row_dy
             ok = (ty >= 0) & (ty < self.height)
             row = (base + ty) * self.width
             hi_cell = np.searchsorted(keys, row + np.minimum(cx + reach, self.width - 1), side="right")
-            if dy == 0:
+            if row_dy == 0:
                 if half:  # the later robots of this row: own cell after the robot, cells to the right
                     first[:, o], count[:, o] = slots + 1, bound[hi_cell] - slots - 1
                     o += 1
@@ -283,8 +283,8 @@ class CellList:
             np.sqrt(d, out=d)
             far = d > radius  # rounding between d^2 <= r^2 and d <= r: compare as the dense path
             if far.any():
-                keep = ~far
-                qs, ps, dx, dy, d = qs[keep], ps[keep], dx[keep], dy[keep], d[keep]
+                near = ~far
+                qs, ps, dx, dy, d = qs[near], ps[near], dx[near], dy[near], d[near]
             yield Pairs(qs, ps, dx, dy, d)
 
 

@@ -270,7 +270,7 @@ def _check_shape_choices(choices) -> tuple | None:
         )
     if len(choices) == 0:
         raise ValueError("shape_choices must hold at least one shape, got an empty sequence")
-    out = []
+    out: list[str | tuple] = []
     for j, s in enumerate(choices):
         if isinstance(s, str):
             out.append(s)

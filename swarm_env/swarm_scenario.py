@@ -73,7 +73,7 @@ class SwarmScenario(Scenario):
         auto_radius = not self.derived or self.radius == self.derived[0]
         auto_layout = not self.derived or self.layout == self.derived[1]
         auto_radius &= isinstance(self.shape, str) and not self.schedule
-        if auto_radius:
+        if auto_radius and isinstance(self.shape, str):
             object.__setattr__(self, "radius", swarm_radius(int(self.num_robots), self.spacing, self.shape))
         if auto_layout:
             object.__setattr__(self, "layout", swarm_layout(int(self.num_robots), self.radius, self.spacing))
