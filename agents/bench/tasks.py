@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 from agents.bench.scores import PhaseEndsInside, ReachAndStay, ThroughClean, WindowInside
 from swarm_env.bench_scenarios import random_polygon
-from swarm_env.scenarios import Scenario, make_scenario
+from swarm_env.scenarios import Scenario
 
 __all__ = ["Task", "EvalCase", "TASKS", "task_names", "get_task", "REWARD_WEIGHTS", "HELD_OUT_SEEDS"]
 
@@ -91,9 +91,6 @@ class Task:
     def env_kwargs(self, **extra) -> dict:
         """Training env options: the reward, the task's training overrides and ``extra``."""
         return {"reward_weights": dict(REWARD_WEIGHTS), **self.train_overrides, **extra}
-
-    def scenario_of(self, case: EvalCase) -> Scenario:
-        return make_scenario(case.scenario, **case.overrides)
 
 
 def _last(seconds: float) -> Callable[[Scenario], WindowInside]:

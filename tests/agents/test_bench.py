@@ -21,7 +21,7 @@ def test_every_task_is_a_registered_scenario_with_a_score():
     for name, task in TASKS.items():
         assert task.scenario in scenario_names(), name
         for case in task.cases():
-            sc = task.scenario_of(case)
+            sc = make_core(case.scenario, num_worlds=1, **case.overrides).scenario  # as protocol.py builds it
             rec = task.make_score(sc)
             assert hasattr(rec, "start") and hasattr(rec, "finish"), name
         assert task.failure and task.layout and task.score_doc
