@@ -501,6 +501,11 @@ class PairSummary:
         self.neighbour_valid = valid.reshape(E, N, k) if k else None
 
 
+def _check_distance(distance: float) -> None:
+    if not (isinstance(distance, (int, float, np.floating, np.integer)) and math.isfinite(distance) and distance > 0):
+        raise ValueError(f"distance must be finite and > 0, got {distance!r}")
+
+
 def _upper_keys(close: np.ndarray) -> np.ndarray:
     """Sorted keys (e N + i) N + j, i < j, of the True entries of a symmetric (E, N, N) mask."""
     N = close.shape[-1]
@@ -517,8 +522,7 @@ def pairs_within(positions: np.ndarray, distance: float, method: PairMethod | No
     """
     p = _check_positions(positions)
     E, N, _ = p.shape
-    if not (math.isfinite(distance) and distance > 0):
-        raise ValueError(f"distance must be finite and > 0, got {distance!r}")
+    _check_distance(distance)
     if (method or pair_method(N)) == "dense":
         d = pairwise_distances(p)
         return _split_keys(_upper_keys(d < distance), N, d)
@@ -631,6 +635,7 @@ class PairView:
 
     def within(self, distance: float):
         """(e, i, j, d) of every pair closer than ``distance`` (see ``pairs_within``)."""
+        _check_distance(distance)
         if self.method == "dense" and self._distances is not None:
             return _split_keys(_upper_keys(self._distances < distance), self.num_robots, self._distances)
         return pairs_within(self.positions, distance, self.method)

@@ -146,6 +146,10 @@ def test_pair_view_is_the_same_on_both_paths(name, p):
             assert np.array_equal(got[3], d[e, i, j])  # bit for bit the dense distances
     with pytest.raises(ValueError, match="distance must be finite and > 0"):
         neighbours.pairs_within(p, 0.0)
+    for bad in (-1.0, float("nan"), float("inf")):
+        for view in (dense, cells):
+            with pytest.raises(ValueError, match="distance must be finite and > 0"):
+                view.within(bad)
     with pytest.raises(ValueError, match="unknown pair method 'grid'"):
         neighbours.PairView(p, 1.0, 7.0, 6, method="grid")  # type: ignore[arg-type]
 
