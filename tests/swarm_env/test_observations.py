@@ -163,3 +163,16 @@ def test_observation_is_fresh_array_each_step():
     env.step({a: np.ones(2, dtype=np.float32) for a in env.agents})
     for a in keep:
         assert np.array_equal(obs0[a], keep[a])
+
+
+def test_observe_reads_one_step_view_and_checks_its_pairs():
+    from swarm_env.observations import observe
+
+    core = SwarmCore(make_config("convergence", num_robots=5, num_neighbours=3))
+    core.reset(seeds=[0])
+    core.step(np.full((1, 5, 2), 0.5))  # moving robots: every slice is non-trivial
+    obs = core.observations()
+    again = observe(core.view, core.layout, core.config.sensing_radius, core.scenario.robot.v_max)
+    np.testing.assert_array_equal(again, obs)  # the built-in layout, from the view alone
+    with pytest.raises(ValueError, match="the pairs hold 3 neighbours, the layout 4"):
+        observe(core.view, ObservationLayout(4, 4), core.config.sensing_radius, core.scenario.robot.v_max)
