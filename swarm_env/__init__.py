@@ -1,6 +1,6 @@
 """Swarm formation control with the bounded artificial forces of Qin et al. (2013).
 
-Layers, bottom to top (nothing lower imports anything higher; tests/test_layering.py checks
+Layers, bottom to top (nothing lower imports anything higher; tests/test_import_graph.py checks
 it): geometry -> shapes -> neighbours -> forces -> world -> controller -> scenarios (then
 bench_scenarios / swarm_scenario, gathered by catalogue) -> step (the step view) ->
 observations / rewards / metrics / terms -> core -> env (formation_v0) and vector.
