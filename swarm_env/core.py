@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -185,6 +186,7 @@ def check_budget(config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_
     obstacle_vertices = sum(len(v) for v in outlines)
     obstacle_points = sum(obstacle_sample_count(v, wc.obstacle_spacing) for v in outlines)
     grid = sc.variants.contour_forces == "grid"
+    assert wc.num_contour_points is not None  # WorldConfig fills the default in
     K, N = wc.num_contour_points, sc.num_robots
     context = (
         f"num_worlds={num_worlds}, num_robots={N}, num_contour_points={K}, vertices={vertices}, "
@@ -227,7 +229,7 @@ def _same(a: object, b: object) -> bool:
         return False
 
 
-def _differences(current: object, base: object, skip: tuple[str, ...] = ()) -> list[str]:
+def _differences(current: Any, base: Any, skip: tuple[str, ...] = ()) -> list[str]:
     """``name=value`` of the dataclass fields of ``current`` that differ from ``base``'s, nested
     configurations (ForceParams, RobotParams, ...) by their own fields' (flat) names."""
     out = []
