@@ -64,7 +64,7 @@ def test_through_clean_needs_both_passing_and_no_collision():
     core.advance(rec, 1.0, collision_counts=np.zeros((1, 3), np.int64))
     out = rec.finish(core, 0)
     assert out["score"] == pytest.approx(1 / 3)  # only robot 0 is through and clean
-    assert out["through_fraction"] == pytest.approx(2 / 3) and out["collided_fraction"] == pytest.approx(2 / 3)
+    assert out["through_fraction"] == pytest.approx(2 / 3) and out["touched_fraction"] == pytest.approx(2 / 3)
 
 
 def test_phase_ends_takes_the_last_step_before_each_switch():
@@ -99,4 +99,44 @@ def test_window_inside_on_a_real_core_with_robots_held_still():
 
     core.reset = lambda seeds=None, worlds=None: core.set_state(start)  # hand-built start
     rows = rollout(core, Still(), seeds=[0], recorders=[rec])
-    assert rows[0]["score"] == 0.75
+    assert rows[0]["score"] == pytest.approx(0.75)
+
+
+def test_window_inside_holds_a_converged_episode_to_the_horizon():
+    # go-and-stop: every robot inside at t = 2 and the episode ends (converged) before the window
+    core, rec = FakeCore(1, 2), WindowInside(5.0, 10.0)
+    rec.start(core)
+    core.advance(rec, 1.0, inside=[[False, True]])
+    core.advance(rec, 1.0, inside=[[True, True]])
+    core.advance(rec, 1.0, active=[False], inside=[[False, False]])  # after its end: ignored
+    out = rec.finish(core, 0)
+    assert out["score"] == 1.0 and out["contact_share"] == 0.0
+
+
+def test_window_inside_pays_for_contact_time_not_onsets():
+    # one robot of two touches a neighbour for 5 s of a 10 s episode: share 0.25
+    core, rec = FakeCore(1, 2), WindowInside(0.0, 10.0)
+    rec.start(core)
+    for k in range(10):
+        core.advance(rec, 1.0, inside=[[True, True]], collision_counts=[[int(k < 5), 0]])
+    out = rec.finish(core, 0)
+    assert out["base_score"] == 1.0 and out["contact_share"] == pytest.approx(0.25)
+    assert out["score"] == pytest.approx(0.75)
+
+
+def test_reach_and_stay_pays_for_obstacle_contact_before_the_window():
+    # driving through an obstacle early, then holding the shape: the seconds inside it cost
+    core, rec = FakeCore(1, 1), ReachAndStay(hold=2.0, end=10.0)
+    rec.start(core)
+    for k in range(10):
+        core.advance(rec, 1.0, inside=[[k >= 5]], obstacle_contact=[[k < 4]])
+    out = rec.finish(core, 0)
+    assert out["base_score"] == 1.0 and out["score"] == pytest.approx(1.0 - 4 / 10)
+
+
+def test_contact_share_never_drives_a_score_below_zero():
+    core, rec = FakeCore(1, 1), WindowInside(0.0, 2.0)
+    rec.start(core)
+    core.advance(rec, 1.0, inside=[[False]], obstacle_contact=[[True]])
+    core.advance(rec, 1.0, inside=[[False]], obstacle_contact=[[True]])
+    assert rec.finish(core, 0)["score"] == 0.0
