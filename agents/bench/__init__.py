@@ -7,5 +7,10 @@ beat it (PPO from scratch, residual PPO), a protocol and its statistics.
 Modules: ``scores`` (one score per episode, as rollout recorders), ``tasks`` (the tasks),
 ``arms`` (controller, ppo, residual and the residual ablation), ``residual`` (the levers during
 training), ``protocol`` (train to budgets, evaluate on held-out seeds; resumable units),
-``aggregate`` (rliable statistics), ``report`` (results.md, results.json, figures), ``cli``.
+``aggregate`` (rliable statistics), ``report`` (results.md, results.json, figures), ``cli``,
+``evaluate`` (``agents.bench.evaluate(policy, task)``: anyone's policy on a task's held-out seeds).
 """
+
+from agents.bench.evaluate import evaluate, evaluate_run_or_name
+
+__all__ = ["evaluate", "evaluate_run_or_name"]

@@ -1,0 +1,58 @@
+"""Every FormationBench task scored under hand-written gaming policies (and the controller).
+
+    PYTHONPATH=. python benchmarks/bench_gaming.py                 # all tasks, 5 held-out seeds
+    PYTHONPATH=. python benchmarks/bench_gaming.py --tasks trap --seeds 20
+
+Prints one line per (task, policy): score, base score (before the contact share), contact
+share, contact onsets and, once the contacts branch has landed, contact times. The policies are
+in tests/agents/test_bench_gaming.py; the numbers go into the tasks' docstrings
+(agents/bench/tasks.py). trap's "straight_through" changes once obstacles are solid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from test_bench_gaming import GAMING
+
+    from agents.bench import evaluate
+    from agents.bench.tasks import HELD_OUT_SEEDS, task_names
+    from baselines.policies import ZeroPolicy
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tasks", default=",".join(task_names()))
+    p.add_argument("--seeds", type=int, default=5, help="the first k held-out seeds")
+    p.add_argument("--json", default=None, help="also append one JSON line per result to this file")
+    args = p.parse_args(argv)
+    seeds = HELD_OUT_SEEDS[: args.seeds]
+    policies = {"controller": (ZeroPolicy, True), **{k: (v, False) for k, v in GAMING.items()}}
+    print(f"seeds {seeds[0]}..{seeds[-1]} ({len(seeds)})", flush=True)
+    for task in args.tasks.split(","):
+        for name, (policy, residual) in policies.items():
+            t0 = time.perf_counter()
+            out = evaluate(policy, task, seeds=seeds, residual=residual)
+            eps = out["episodes"]
+            base = float(np.mean([e.get("base_score", e["score"]) for e in eps]))
+            share = float(np.mean([e.get("contact_share", 0.0) for e in eps]))
+            row = {"task": task, "policy": name, "score": out["score"], "base_score": base, "contact_share": share,
+                   **{k: out[k] for k in ("collisions", "obstacle_contacts", "contact_time", "obstacle_contact_time")}}  # fmt: skip
+            fmt = {k: ("--" if v is None else f"{v:.3f}") for k, v in row.items() if k not in ("task", "policy")}
+            print(f"{task:10s} {name:16s} " + " ".join(f"{k}={v}" for k, v in fmt.items()) + f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
+            if args.json:
+                with open(args.json, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
