@@ -1,11 +1,24 @@
-"""FormationBench's results.md, formatted from the analysis (no number typed in)."""
+"""FormationBench's results.md and the README's bench section, formatted from the analysis
+(no number typed in).
+
+    from agents.bench.markdown import readme_section
+    print(readme_section("docs/bench/results.json"))     # the README's bench section, regenerated
+"""
 
 from __future__ import annotations
 
-from agents.bench.arms import get_arm
-from agents.bench.tasks import get_task
+import json
+from pathlib import Path
 
-__all__ = ["results_markdown", "summary_table"]
+from agents.bench.tasks import TASKS
+
+__all__ = ["results_markdown", "summary_table", "readme_section", "budget_label"]
+
+
+def _learners(arms) -> list[str]:
+    from agents.bench.report import learns
+
+    return [a for a in arms if learns(a)]
 
 
 def _f(x, digits: int = 3) -> str:
@@ -14,73 +27,98 @@ def _f(x, digits: int = 3) -> str:
 
 def _k(b) -> str:
     b = int(b)
-    return f"{b // 1_000_000}M" if b >= 1_000_000 and b % 1_000_000 == 0 else f"{b // 1000}k" if b >= 1000 else str(b)
+    if b >= 1_000_000:
+        return f"{b / 1_000_000:.3g}M"
+    return f"{b / 1000:.3g}k" if b >= 1000 else str(b)
 
 
-def _cell(cell, c=None) -> str:
+def budget_label(analysis: dict, b) -> str:
+    """A budget named by the timesteps its runs actually trained (``215k``; a span when runs differ)."""
+    span = analysis.get("budget_timesteps", {}).get(str(b))
+    if not span:
+        return _k(b)
+    lo, hi = span
+    return _k(lo) if _k(lo) == _k(hi) else f"{_k(lo)}-{_k(hi)}"
+
+
+def _interval(cell) -> str:
+    if cell.get("low") is None:
+        return f"{cell['iqm']:.3f}"
+    return f"{cell['iqm']:.3f} [{cell['low']:.3f}, {cell['high']:.3f}]"
+
+
+def _safety(cell) -> str:
+    """Contact times (s per robot) when measured, else contact onsets per episode."""
+    if cell.get("contact_time") is not None:
+        return f"{cell['contact_time']:.2f} s / {_f(cell.get('obstacle_contact_time'), 2)} s contact"
+    return f"{_f(cell.get('collisions'), 2)} coll. / {_f(cell.get('obstacle_contacts'), 2)} obst. onsets"
+
+
+def _cell(cell) -> str:
     if cell is None:
         return "--"
-    mark = ""
-    if c is not None and cell["low"] > c["high"]:
-        mark = " (+)"
-    elif c is not None and cell["high"] < c["low"]:
-        mark = " (-)"
-    return f"{cell['iqm']:.3f} [{cell['low']:.3f}, {cell['high']:.3f}]{mark}; {cell['collisions']:.2f} coll. (n={cell['seeds']})"
+    mark = {"+": " (+)", "-": " (-)"}.get(cell.get("mark", ""), "")
+    return f"{_interval(cell)}{mark}; {_safety(cell)} (n={cell['seeds']})"
+
+
+def _controller_cell(c) -> str:
+    return "--" if c is None else f"{c['score']:.3f} [{c['low']:.3f}, {c['high']:.3f}]; {_safety(c)}"
 
 
 def summary_table(analysis, tasks, arms, budgets, at=(200_000, 2_000_000)) -> list[str]:
-    """task x arm at the given budgets: score IQM [95% CI] and collision onsets per episode."""
-    learners = [a for a in arms if get_arm(a).learns]
-    at = list(dict.fromkeys([b for b in at if b in budgets] + [budgets[-1]]))
-    head = ["task", "controller"] + [f"{a} @ {_k(b)}" for b in at for a in learners]
+    """task x arm at the given budgets: score IQM [95% CI] (+)/(-), contact, n."""
+    learners = _learners(arms)
+    if not budgets or not learners:
+        at = []
+    else:
+        at = list(dict.fromkeys([b for b in at if b in budgets] + [budgets[-1]]))
+    head = ["task", "controller"] + [f"{a} @ {budget_label(analysis, b)}" for b in at for a in learners]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for t in tasks:
         row = analysis["tasks"][t]
-        c = row["controller"]
-        cells = [t, "--" if c is None else f"{c['score']:.3f} [{c['low']:.3f}, {c['high']:.3f}]; {c['collisions']:.2f} coll."]
-        for b in at:
-            for a in learners:
-                cells.append(_cell(row["arms"].get(a, {}).get(str(b)), c))
+        cells = [t, _controller_cell(row["controller"])]
+        cells += [_cell(row["arms"].get(a, {}).get(str(b))) for b in at for a in learners]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
 def _task_table(analysis, tasks) -> list[str]:
-    lines = ["| task | scenario | targets (the controller's failure) | layout, and why | score | controller: score [95% CI]; collisions; obstacle contacts; min separation (m) |",
+    lines = ["| task | scenario | targets (the controller's failure) | layout, and why | score | controller: score [95% CI]; contact |",
              "|---|---|---|---|---|---|"]  # fmt: skip
     for t in tasks:
-        task = get_task(t)
+        task = TASKS.get(t)
         c = analysis["tasks"][t]["controller"]
-        ctl = "--" if c is None else (
-            f"{c['score']:.3f} [{c['low']:.3f}, {c['high']:.3f}]; {c['collisions']:.2f}; {c['obstacle_contacts']:.2f}; "
-            f"{_f(c['min_separation_mean'], 2)} (min {_f(c['min_separation_min'], 2)})"
-        )
-        lines.append(f"| {t} | `{task.scenario}` | {task.failure} | {task.layout} | {task.score_doc} | {ctl} |")
+        if task is None:
+            lines.append(f"| {t} | -- | -- | -- | -- | {_controller_cell(c)} |")
+            continue
+        lines.append(f"| {t} | `{task.scenario}` | {task.failure} | {task.layout} | {task.score_doc} | {_controller_cell(c)} |")
     return lines
 
 
 def _aggregate_table(analysis, arms, budgets) -> list[str]:
-    learners = [a for a in arms if get_arm(a).learns]
-    lines = ["| arm | " + " | ".join(_k(b) for b in budgets) + " |", "|---|" + "---|" * len(budgets)]
+    learners = _learners(arms)
+    lines = ["| arm | " + " | ".join(budget_label(analysis, b) for b in budgets) + " |", "|---|" + "---|" * len(budgets)]
+
+    def fmt(agg: dict) -> str:
+        runs = sum(agg["runs"].values())
+        ci = "" if agg["low"] is None else f" [{agg['low']:+.2f}, {agg['high']:+.2f}]"
+        return f"{agg['iqm']:+.2f}{ci} ({len(agg['tasks'])} tasks, {runs} runs)"
+
     for a in learners:
         agg = analysis["aggregate"].get(a, {})
-        cells = [
-            f"{agg[str(b)]['iqm']:+.2f} [{agg[str(b)]['low']:+.2f}, {agg[str(b)]['high']:+.2f}] "
-            f"({len(agg[str(b)]['tasks'])} tasks x {agg[str(b)]['runs']})" if str(b) in agg else "--"
-            for b in budgets
-        ]
-        lines.append(f"| {a} | " + " | ".join(cells) + " |")
+        lines.append(f"| {a} | " + " | ".join(fmt(agg[str(b)]) if str(b) in agg else "--" for b in budgets) + " |")
     return lines
 
 
 def _efficiency_table(analysis, arms) -> list[str]:
-    learners = [a for a in arms if get_arm(a).learns]
-    head = ["task"] + [f"{a}: > controller at" for a in learners] + [f"{a}: 90% of best final at" for a in learners]
+    learners = _learners(arms)
+    head = ["task"] + [f"{a}: beats controller from" for a in learners] + [f"{a}: 90% of best final at" for a in learners]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
     def when(row, a, key):
         if a not in row:
             return "--"
-        return "never" if row[a][key] is None else _k(row[a][key])
+        return "never" if row[a][key] is None else budget_label(analysis, row[a][key])
 
     for t, row in analysis["efficiency"].items():
         cells = [t] + [when(row, a, "exceeds_controller_at") for a in learners]
@@ -90,30 +128,28 @@ def _efficiency_table(analysis, arms) -> list[str]:
 
 
 def _safety_table(analysis, tasks, arms, budgets) -> list[str]:
-    learners = [a for a in arms if get_arm(a).learns]
-    lines = ["| task | arm | " + " | ".join(_k(b) for b in budgets) + " |", "|---|---|" + "---|" * len(budgets)]
+    learners = _learners(arms)
+    lines = ["| task | arm | " + " | ".join(budget_label(analysis, b) for b in budgets) + " |", "|---|---|" + "---|" * len(budgets)]
     for t in tasks:
         c = analysis["tasks"][t]["controller"]
         if c is not None:
-            lines.append(f"| {t} | controller | " + " | ".join([f"{c['collisions']:.2f} / {c['obstacle_contacts']:.2f} / {_f(c['min_separation_min'], 2)}"] * len(budgets)) + " |")
+            lines.append(f"| {t} | controller | " + " | ".join([_safety(c)] * len(budgets)) + " |")
         for a in learners:
             cells = analysis["tasks"][t]["arms"].get(a, {})
-            lines.append(f"| {t} | {a} | " + " | ".join(
-                f"{cells[str(b)]['collisions']:.2f} / {cells[str(b)]['obstacle_contacts']:.2f} / {_f(cells[str(b)]['min_separation_min'], 2)}"
-                if str(b) in cells else "--" for b in budgets) + " |")  # fmt: skip
+            lines.append(f"| {t} | {a} | " + " | ".join(_safety(cells[str(b)]) if str(b) in cells else "--" for b in budgets) + " |")
     return lines
 
 
 def _cases_table(analysis, task, arms, budgets) -> list[str]:
     row = analysis["tasks"][task]
     c = row["controller"]
-    if c is None:
+    if c is None or not budgets:
         return []
-    learners = [a for a in arms if get_arm(a).learns]
+    learners = _learners(arms)
     final = str(budgets[-1])
-    names = list(c["cases"])
-    lines = ["| case | controller | " + " | ".join(f"{a} @ {_k(final)}" for a in learners) + " |", "|---|---|" + "---|" * len(learners)]
-    for n in names:
+    lines = ["| case | controller | " + " | ".join(f"{a} @ {budget_label(analysis, final)}" for a in learners) + " |",
+             "|---|---|" + "---|" * len(learners)]  # fmt: skip
+    for n in c["cases"]:
         cells = [f"{c['cases'][n]:.3f}"]
         for a in learners:
             cell = row["arms"].get(a, {}).get(final)
@@ -122,71 +158,86 @@ def _cases_table(analysis, task, arms, budgets) -> list[str]:
     return lines
 
 
+def _verdict(d: dict) -> str:
+    if not d:
+        return "not measured (missing arms, budgets or seeds: an interval needs 3 seeds)"
+    missed = [k for k, v in d.items() if not v]
+    return f"{len(d) - len(missed)}/{len(d)} tasks" + (f"; missed on {', '.join(missed)}" if missed else "")
+
+
 def _targets_lines(analysis) -> list[str]:
     t = analysis["targets"]
-    out = []
-
-    def verdict(d: dict) -> str:
-        if not d:
-            return "not measured (missing arms or budgets)"
-        met = [k for k, v in d.items() if v]
-        missed = [k for k, v in d.items() if not v]
-        return f"{len(met)}/{len(d)} tasks" + (f"; missed on {', '.join(missed)}" if missed else "")
-
-    out.append(f"- Best RL arm beats the controller's score at the final budget with no more collision onsets: {verdict(t['best_beats_controller_safely'])}.")
-    out.append(f"- Residual PPO never below the controller (its interval's top >= the controller's interval's bottom) at any evaluation point: {verdict(t['residual_never_below_controller'])}.")
-    q = t["residual_reaches_scratch_final_within_quarter"]
-    out.append(f"- Residual PPO reaches scratch PPO's final score within a quarter of the budget: {verdict(q)} (target: at least half of the tasks).")
-    out.append(f"- Residual PPO beats scratch PPO at the final budget: {verdict(t['residual_beats_scratch_final'])} (target: trap and corridor).")
-    return out
+    if not t:
+        return ["- no learning arm: no target measured."]
+    keys = ", ".join(t.get("safety_keys", [])) or "contact"
+    return [
+        f"- The best learned arm beats the controller (lower bound of the difference > 0) at the final budget with no more {keys}: {_verdict(t['best_beats_controller_safely'])} (target: 6 of 7).",
+        f"- Residual PPO never below the controller (no point whose difference interval lies below 0): {_verdict(t['residual_never_below_controller'])}; with the lower bound >= 0 at every point: {_verdict(t['residual_never_below_controller_strict'])}.",
+        f"- Residual PPO reaches 90% of scratch PPO's final score in at most a quarter of scratch's timesteps: {_verdict(t['residual_90pct_of_scratch_within_quarter'])} (target: 3 of 7).",
+    ]
 
 
 def _seeds(seeds: list[int]) -> str:
     from agents.bench.tasks import HELD_OUT_SEEDS
 
+    if not seeds:
+        return "no evaluation seeds"
     span = f"seeds {seeds[0]}..{seeds[-1]}"
     if set(seeds) <= set(HELD_OUT_SEEDS):
         return f"{span} (held out: never used for training or for choosing settings)"
     return f"{span} (not the held-out seeds {HELD_OUT_SEEDS[0]}..{HELD_OUT_SEEDS[-1]}: these choose settings)"
 
 
-def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
+def _intro(meta, analysis, budgets) -> list[str]:
+    from agents.bench.report import SMOKE_BANNER
+
     seeds = ", ".join(str(s) for s in meta["train_seeds"])
-    lines = [
+    head = [SMOKE_BANNER, ""] if meta.get("smoke") else []
+    return head + [
         "# FormationBench results",
         "",
-        f"Produced by `{meta['command']}` at commit {meta['commit']} ({meta['date']}). Budgets "
-        f"{', '.join(_k(b) for b in budgets)} timesteps (robot-steps); training seeds {seeds}; "
+        f"Produced by `{meta['command']}` at commit {meta['commit']} ({meta['date']}). Budgets named by the "
+        f"timesteps (robot-steps) actually trained: {', '.join(budget_label(analysis, b) for b in budgets) or 'none'}; "
+        f"training seeds {seeds or 'none'}; "
         f"{'/'.join(str(n) for n in meta['eval_episodes'])} evaluation episodes per point, {_seeds(meta['eval_seeds'])}. "
-        "Scores: IQM over training seeds with a stratified-bootstrap "
-        "95% interval (rliable); the controller: mean over its episodes with a t95 interval clipped to "
-        "[0, 1] (baselines.stats). (+)/(-): the arm's interval lies wholly above/below the controller's. "
-        "n = training seeds in the cell (a partial suite has fewer than asked).",
+        "Scores: IQM over training seeds with a stratified-bootstrap 95% interval (rliable), given from 3 seeds on; "
+        "the controller: mean over its episodes with a t95 interval clipped to [0, 1]. (+)/(-): the 95% interval "
+        "of the difference arm - controller (a two-level bootstrap over training seeds, then their episodes, against "
+        "the controller's episodes) lies above/below 0; none below 3 seeds. n = training seeds in the cell. Contact: "
+        "seconds per robot touching another robot / an obstacle or wall (onsets where the env reports no times).",
         "",
+    ]
+
+
+def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
+    lines = [
+        *_intro(meta, analysis, budgets),
         "## Tasks",
         "",
         *_task_table(analysis, tasks),
         "",
-        "## Summary (score IQM [95% CI]; collision onsets per episode)",
+        "## Summary (score IQM [95% CI] (+)/(-); contact)",
         "",
         *summary_table(analysis, tasks, arms, budgets),
         "",
         "![learning curves](learning_curves.png)",
         "",
+        "![learning curves against training wall-clock](learning_curves_wallclock.png)",
+        "",
         "## Aggregate over tasks: IQM of the controller-normalised score (score - controller) / (1 - controller)",
         "",
-        "0 is the controller, 1 a perfect score; (k tasks x n runs): the tasks the arm has at that "
-        "budget, with as many runs as its least-run task (rliable needs a full runs x tasks matrix).",
+        "0 is the controller, 1 a perfect score. Each arm's curve uses one fixed task set (every task it has "
+        "run) and every run of it; a budget some task of the set lacks has no point.",
         "",
         *_aggregate_table(analysis, arms, budgets),
         "",
         "![aggregate](aggregate.png) ![performance profile](performance_profile.png)",
         "",
-        "## Sample efficiency (first budget at which the IQM score passes the mark)",
+        "## Sample efficiency (beats the controller: the first budget whose difference's lower bound is above 0)",
         "",
         *_efficiency_table(analysis, arms),
         "",
-        "## Safety at every evaluation point (collision onsets / obstacle contacts per episode / smallest separation in m)",
+        "## Safety at every evaluation point",
         "",
         *_safety_table(analysis, tasks, arms, budgets),
         "",
@@ -198,3 +249,26 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
     for a, d in meta["arms"].items():
         lines.append(f"| {a} | " + ", ".join(f"{k}={v}" for k, v in d.items() if k != "name") + " |")
     return "\n".join(lines) + "\n"
+
+
+def readme_section(results: str | Path | dict, link: str = "docs/bench/results.md") -> str:
+    """The README's FormationBench section from results.json (a path or the loaded dict): the
+    summary table at the final budget, the targets and the command that produced it."""
+    res = json.loads(Path(results).read_text()) if not isinstance(results, dict) else results
+    meta = res["meta"]
+    budgets = [int(b) for b in meta["budgets"]]
+    tasks = list(res["tasks"])
+    arms = list(meta["arms"])
+    lines = [SMOKE_LINE] if meta.get("smoke") else []
+    lines += [
+        f"Generated from results.json by `swarm-env bench --report-only --readme-section` (the run: "
+        f"`{meta['command']}`, commit {meta['commit']}, {meta['date']}); every cell in [{link}]({link}).",
+        "",
+        *summary_table(res, tasks, arms, budgets, at=()),
+        "",
+        *_targets_lines(res),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+SMOKE_LINE = "**Smoke run, not results** (`--quick`)."

@@ -14,30 +14,60 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.bench.aggregate import first_budget_at_least, iqm_interval, normalise
+from agents.bench.aggregate import (
+    MIN_SEEDS,
+    difference_interval,
+    first_budget_at_least,
+    first_budget_beating,
+    iqm_interval,
+    iqm_interval_ragged,
+    normalise,
+    verdict,
+)
 from agents.bench.arms import get_arm
 from agents.bench.protocol import read_evals, unit_dir
-from agents.bench.tasks import get_task
 from agents.runfiles import atomic_write_text
 from baselines.stats import summarize
 
-__all__ = ["load_results", "write_report"]
+__all__ = ["load_results", "write_report", "analyse", "SMOKE_BANNER"]
+
+#: the first line of every output of ``swarm-env bench --quick``
+SMOKE_BANNER = "**Smoke run, not results**: `--quick` trains one task for a few thousand steps to check the pipeline; no number here says anything about the methods."
+
+
+#: safety metrics kept per evaluation (means over its episodes; None when the env reports none):
+#: onsets, and the contacts branch's contact times and depths (``interfaces``: swarm_env metrics)
+SAFETY_KEYS = (
+    "collisions",
+    "obstacle_contacts",
+    "contact_time",
+    "obstacle_contact_time",
+    "max_robot_penetration",
+    "max_obstacle_penetration",
+    "collided_fraction",
+)
+
+#: the "safely" targets compare contact *time*; onsets only when an evaluation has no times
+SAFETY_PAIRS = (("contact_time", "collisions"), ("obstacle_contact_time", "obstacle_contacts"))
+
+
+def _mean_key(eps: list[dict], key: str) -> float | None:
+    vals = [e[key] for e in eps if e.get(key) is not None]
+    return float(np.mean(vals)) if vals else None
 
 
 def _episode_stats(result: dict) -> dict:
     """Mean score and safety over every episode of every case of one evaluation."""
     eps = [e for c in result["cases"].values() for e in c["episodes"]]
-    seps = [e["min_separation"] for e in eps if e["min_separation"] is not None]
+    seps = [e["min_separation"] for e in eps if e.get("min_separation") is not None]
     return {
         "score": float(result["score"]),
-        "collisions": float(np.mean([e["collisions"] for e in eps])),
-        "obstacle_contacts": float(np.mean([e["obstacle_contacts"] for e in eps])),
+        **{k: _mean_key(eps, k) for k in SAFETY_KEYS},
         "min_separation_mean": float(np.mean(seps)) if seps else None,
         "min_separation_min": float(np.min(seps)) if seps else None,
         "episodes": len(eps),
         "cases": {k: float(c["score"]) for k, c in result["cases"].items()},
         "episode_scores": [float(e["score"]) for e in eps],
-        "episode_collisions": [float(e["collisions"]) for e in eps],
     }
 
 
@@ -59,25 +89,42 @@ def _controller(data, task) -> dict | None:
     return runs.get(0, {}).get(0)
 
 
-def _cell(data, task, arm, budget) -> dict | None:
-    """IQM over training seeds of the score at ``budget`` with its interval, and the mean safety."""
-    per_seed = [runs[budget] for runs in data[task].get(arm, {}).values() if budget in runs]
-    if not per_seed:
+def _cell(data, task, arm, budget, controller: dict | None) -> dict | None:
+    """One task x arm x budget over its training seeds: the IQM (its interval from 3 seeds on),
+    the difference against the controller (two-level bootstrap) and the mean safety."""
+    runs = {s: r[budget] for s, r in sorted(data[task].get(arm, {}).items()) if budget in r}
+    if not runs:
         return None
+    per_seed = list(runs.values())
     scores = np.array([r["score"] for r in per_seed])
     point, (lo, hi) = iqm_interval(scores)
+    if len(per_seed) < MIN_SEEDS:
+        lo = hi = None
+    diff = None
+    if controller is not None:
+        k = min(len(r["episode_scores"]) for r in per_seed)
+        diff = difference_interval([r["episode_scores"][:k] for r in per_seed], controller["episode_scores"])
     return {
         "iqm": point,
         "low": lo,
         "high": hi,
         "seeds": len(per_seed),
+        "seed_ids": list(runs),
         "seed_scores": scores.tolist(),
-        "collisions": float(np.mean([r["collisions"] for r in per_seed])),
-        "obstacle_contacts": float(np.mean([r["obstacle_contacts"] for r in per_seed])),
+        "diff": diff,
+        "mark": verdict(diff),
+        **{k: _mean_or_none([r.get(k) for r in per_seed]) for k in SAFETY_KEYS},
         "min_separation_min": _min_or_none([r["min_separation_min"] for r in per_seed]),
         "timesteps": int(np.mean([r["timesteps"] for r in per_seed])),
+        "seed_timesteps": [int(r["timesteps"]) for r in per_seed],
+        "seed_train_seconds": [float(r.get("train_seconds", 0.0)) for r in per_seed],
         "cases": {k: float(np.mean([r["cases"][k] for r in per_seed])) for k in per_seed[0]["cases"]},
     }
+
+
+def _mean_or_none(values):
+    vals = [v for v in values if v is not None]
+    return float(np.mean(vals)) if vals else None
 
 
 def _min_or_none(values):
@@ -85,50 +132,81 @@ def _min_or_none(values):
     return float(min(vals)) if vals else None
 
 
+def _controller_entry(c: dict) -> dict:
+    s = summarize(c["episode_scores"], low=0.0, high=1.0)
+    keep = ("score", *SAFETY_KEYS, "min_separation_mean", "min_separation_min", "cases", "episode_scores")
+    return {**{k: c.get(k) for k in keep}, "low": s.low, "high": s.high, "episodes": c["episodes"]}
+
+
 def _analyse(data, tasks, arms, budgets) -> dict:
-    learners = [a for a in arms if get_arm(a).learns]
+    learners = [a for a in arms if learns(a)]
     out: dict = {"tasks": {}, "aggregate": {}, "targets": {}}
     controller = {}
     for t in tasks:
         c = _controller(data, t)
-        entry: dict = {"controller": None, "arms": {}}
+        entry: dict = {"controller": None if c is None else _controller_entry(c), "arms": {}}
         if c is not None:
-            s = summarize(c["episode_scores"], low=0.0, high=1.0)
-            entry["controller"] = {**{k: c[k] for k in ("score", "collisions", "obstacle_contacts",
-                                   "min_separation_mean", "min_separation_min", "cases")},
-                                   "low": s.low, "high": s.high, "episodes": c["episodes"]}  # fmt: skip
             controller[t] = c["score"]
         for a in learners:
-            cells = {b: _cell(data, t, a, b) for b in budgets}
+            cells = {b: _cell(data, t, a, b, c) for b in budgets}
             entry["arms"][a] = {str(b): v for b, v in cells.items() if v is not None}
         out["tasks"][t] = entry
     out["controller_scores"] = controller
+    out["budget_timesteps"] = _budget_timesteps(out["tasks"], learners, budgets)
     out["aggregate"] = _aggregate(data, tasks, learners, budgets, controller)
-    out["efficiency"] = _efficiency(out["tasks"], learners, budgets, controller)
-    out["targets"] = _targets(out, tasks, learners, budgets)
+    out["efficiency"] = _efficiency(out["tasks"], learners, budgets, controller) if budgets else {}
+    out["targets"] = _targets(out, tasks, learners, budgets) if budgets else {}
+    out["cells"] = _cells_list(data, out["tasks"], tasks, arms, budgets)
     return out
 
 
-def _aggregate(data, tasks, learners, budgets, controller) -> dict:
-    """IQM of the controller-normalised score over (seeds x tasks) per arm and budget.
+def _budget_timesteps(rows, learners, budgets) -> dict:
+    """budget -> [fewest, most] timesteps actually trained by any run at it (PPO stops at the
+    first rollout boundary at or after a budget, so "200k" may be 215,040)."""
+    out = {}
+    for b in budgets:
+        ts = [t for row in rows.values() for a in learners for t in row["arms"][a].get(str(b), {}).get("seed_timesteps", [])]
+        if ts:
+            out[str(b)] = [int(min(ts)), int(max(ts))]
+    return out
 
-    rliable needs a full runs x tasks matrix: at each budget an arm is aggregated over the
-    tasks it has that budget on (generalize is evaluated at fewer budgets; a partial suite
-    may miss some), with as many runs as its least-run task has; both counts are recorded."""
+
+def _cells_list(data, rows, tasks, arms, budgets) -> list[dict]:
+    """results.json's ``cells``: one per task x arm x budget, the training seeds and their scores."""
+    cells = []
+    for t in tasks:
+        c = rows[t]["controller"]
+        if "controller" in arms and c is not None:
+            cells.append({"task": t, "arm": "controller", "budget": 0, "timesteps": [0], "seeds": [0], "scores": [c["score"]]})
+        for a in [a for a in arms if learns(a)]:
+            for b in budgets:
+                cell = rows[t]["arms"][a].get(str(b))
+                if cell is not None:
+                    cells.append({"task": t, "arm": a, "budget": int(b), "timesteps": cell["seed_timesteps"],
+                                  "seeds": cell["seed_ids"], "scores": cell["seed_scores"]})  # fmt: skip
+    return cells
+
+
+def _aggregate(data, tasks, learners, budgets, controller) -> dict:
+    """IQM of the controller-normalised score over every run of a fixed task set, per arm and budget.
+
+    The task set of an arm's curve is fixed: every task with a controller score < 1 on which the
+    arm has run; the curve has a point at each budget every task of the set has a run at (so a
+    point never changes the tasks it averages). Every run counts (``iqm_interval_ragged``)."""
     tasks = [t for t in tasks if t in controller and controller[t] < 1.0]
     agg: dict = {}
     for a in learners:
         agg[a] = {}
+        task_set = [t for t in tasks if data[t].get(a)]
         for b in budgets:
-            cols = {t: [r[b]["score"] for r in data[t].get(a, {}).values() if b in r] for t in tasks}
-            cols = {t: c for t, c in cols.items() if c}
-            if not cols:
+            cols = {t: [r[b]["score"] for r in data[t][a].values() if b in r] for t in task_set}
+            if not task_set or not all(cols.values()):
                 continue
-            n = min(len(c) for c in cols.values())
-            m = np.array([c[:n] for c in cols.values()]).T  # (runs, tasks)
-            norm = normalise(m, np.array([controller[t] for t in cols]))
-            point, (lo, hi) = iqm_interval(norm)
-            agg[a][str(b)] = {"iqm": point, "low": lo, "high": hi, "runs": n, "tasks": list(cols), "normalised": norm.tolist()}
+            norm = [normalise(np.array(c)[:, None], np.array([controller[t]]))[:, 0] for t, c in cols.items()]
+            point, ci = iqm_interval_ragged(norm)
+            agg[a][str(b)] = {"iqm": point, "low": None if ci is None else ci[0], "high": None if ci is None else ci[1],
+                              "runs": {t: len(c) for t, c in cols.items()}, "tasks": task_set,
+                              "normalised": {t: n.tolist() for t, n in zip(cols, norm, strict=True)}}  # fmt: skip
     return agg
 
 
@@ -143,21 +221,32 @@ def _efficiency(task_rows, learners, budgets, controller) -> dict:
         for a in learners:
             cells = row["arms"][a]
             bs = [b for b in budgets if str(b) in cells]
-            means = [cells[str(b)]["iqm"] for b in bs]
             if not bs:
                 continue
+            means = [cells[str(b)]["iqm"] for b in bs]
             out[t][a] = {
-                "exceeds_controller_at": first_budget_at_least(bs, means, controller[t], strict=True),
+                "exceeds_controller_at": first_budget_beating(bs, [cells[str(b)]["diff"] for b in bs]),
                 "reaches_90pct_best_at": None if best is None else first_budget_at_least(bs, means, 0.9 * best),
             }
     return out
+
+
+def _no_less_safe(cell: dict, c: dict) -> tuple[bool, list[str]]:
+    """The cell has no more contact time (onsets where times are not measured) than the controller."""
+    ok, used = True, []
+    for time_key, onset_key in SAFETY_PAIRS:
+        key = time_key if cell.get(time_key) is not None and c.get(time_key) is not None else onset_key
+        used.append(key)
+        ok &= cell.get(key) is not None and c.get(key) is not None and cell[key] <= c[key]
+    return bool(ok), used
 
 
 def _targets(out, tasks, learners, budgets) -> dict:
     final = str(budgets[-1])
     rows = out["tasks"]
     res: dict = {"best_beats_controller_safely": {}, "residual_never_below_controller": {},
-                 "residual_reaches_scratch_final_within_quarter": {}, "residual_beats_scratch_final": {}}  # fmt: skip
+                 "residual_never_below_controller_strict": {}, "residual_90pct_of_scratch_within_quarter": {},
+                 "safety_keys": []}  # fmt: skip
     for t in tasks:
         c = rows[t]["controller"]
         if c is None:
@@ -165,21 +254,29 @@ def _targets(out, tasks, learners, budgets) -> dict:
         best_ok = False
         for a in learners:
             cell = rows[t]["arms"][a].get(final)
-            if cell and cell["iqm"] > c["score"] and cell["collisions"] <= c["collisions"]:
-                best_ok = True
+            if cell and cell["mark"] == "+":
+                safe, used = _no_less_safe(cell, c)
+                res["safety_keys"] = sorted(set(res["safety_keys"]) | set(used))
+                best_ok |= safe
         res["best_beats_controller_safely"][t] = best_ok
-        res_arm = rows[t]["arms"].get("residual", {})
+        res_arm = {b: v for b, v in rows[t]["arms"].get("residual", {}).items() if v["diff"] and v["diff"]["low"] is not None}
         if res_arm:
-            res["residual_never_below_controller"][t] = all(v["high"] >= c["low"] for v in res_arm.values())
-        scratch = rows[t]["arms"].get("ppo", {}).get(final)
-        if res_arm and scratch:
-            quarter = [b for b in budgets if b <= budgets[-1] / 4]
-            res["residual_reaches_scratch_final_within_quarter"][t] = any(
-                str(b) in res_arm and res_arm[str(b)]["iqm"] >= scratch["iqm"] for b in quarter
-            )
-            if final in res_arm:
-                res["residual_beats_scratch_final"][t] = res_arm[final]["iqm"] > scratch["iqm"]
+            res["residual_never_below_controller"][t] = all(v["mark"] != "-" for v in res_arm.values())
+            res["residual_never_below_controller_strict"][t] = all(v["diff"]["low"] >= 0.0 for v in res_arm.values())
+        reached = _residual_90pct_quarter(rows[t]["arms"], final)
+        if reached is not None:
+            res["residual_90pct_of_scratch_within_quarter"][t] = reached
     return res
+
+
+def _residual_90pct_quarter(arms_rows: dict, final: str) -> bool | None:
+    """Residual reaches 90% of scratch PPO's final IQM in at most a quarter of scratch's timesteps."""
+    scratch = arms_rows.get("ppo", {}).get(final)
+    residual = arms_rows.get("residual", {})
+    if not scratch or not residual:
+        return None
+    limit = scratch["timesteps"] / 4
+    return any(v["timesteps"] <= limit and v["iqm"] >= 0.9 * scratch["iqm"] for v in residual.values())
 
 
 # --------------------------------------------------------------------------- writing
@@ -190,22 +287,48 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def write_report(units, runs: str | Path, out: Path, command: str) -> list[Path]:
-    """Write results.json, results.md and the figures for ``units`` from ``runs``."""
+def learns(arm: str) -> bool:
+    """True for a learning arm; an arm this checkout does not define (``ppo_blind``, ``mappo``,
+    ``ippo`` from other branches, read from results) learns unless it is the controller."""
+    try:
+        return bool(get_arm(arm).learns)
+    except ValueError:
+        return arm != "controller"
+
+
+def _arm_settings(arm: str) -> dict:
+    try:
+        return get_arm(arm).to_dict()
+    except ValueError:
+        return {"name": arm}
+
+
+def analyse(data: dict, tasks: list[str], arms: list[str], budgets: list[int]) -> dict:
+    """The statistics of ``data`` (task -> arm -> seed -> budget -> evaluation stats, as
+    ``load_results`` gives it): per cell, aggregate, efficiency, targets and results.json's cells."""
+    return _analyse(data, list(tasks), list(arms), sorted(int(b) for b in budgets))
+
+
+def write_report(units, runs: str | Path, out: Path, command: str, smoke: bool | None = None) -> list[Path]:
+    """Write results.json, results.md and the figures for ``units`` from ``runs``.
+
+    ``smoke`` (default: ``--quick`` in ``command``) puts ``SMOKE_BANNER`` at the top of
+    results.md and ``"smoke": true`` in results.json."""
     tasks = list(dict.fromkeys(u.task for u in units))
     arms = list(dict.fromkeys(u.arm for u in units))
-    budgets = sorted({b for u in units if get_arm(u.arm).learns for b in u.budgets})
+    budgets = sorted({b for u in units if learns(u.arm) for b in u.budgets})
     data = load_results(units, runs)
     analysis = _analyse(data, tasks, arms, budgets)
     meta = {
         "command": command,
+        "smoke": bool("--quick" in command.split() if smoke is None else smoke),
         "commit": _git_commit(),
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "budgets": budgets,
         "eval_episodes": sorted({len(u.eval_seeds) for u in units}),
         "eval_seeds": sorted({s for u in units for s in u.eval_seeds}),
-        "train_seeds": sorted({u.seed for u in units if get_arm(u.arm).learns}),
-        "arms": {a: get_arm(a).to_dict() for a in arms},
+        "train_seeds": sorted({u.seed for u in units if learns(u.arm)}),
+        "arms": {a: _arm_settings(a) for a in arms},
     }
     out.mkdir(parents=True, exist_ok=True)
     written = [atomic_write_text(out / "results.json", json.dumps({"meta": meta, **analysis}, indent=1))]
@@ -215,8 +338,3 @@ def write_report(units, runs: str | Path, out: Path, command: str) -> list[Path]
     written += write_figures(data, analysis, tasks, arms, budgets, out)
     written.append(atomic_write_text(out / "results.md", results_markdown(meta, analysis, tasks, arms, budgets)))
     return written
-
-
-def task_doc(name: str) -> dict:
-    t = get_task(name)
-    return {"failure": t.failure, "layout": t.layout, "score": t.score_doc, "scenario": t.scenario}
