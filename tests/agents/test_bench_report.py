@@ -1,0 +1,78 @@
+"""FormationBench's report files on synthetic units (no training): results.json's cells, the
+README section generated from it, the smoke banner, a controller-only run, any arm name."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("rliable")
+pytest.importorskip("matplotlib")
+
+from test_bench_stats import _episodes, write_unit  # noqa: E402
+
+from agents.bench.markdown import readme_section  # noqa: E402
+from agents.bench.report import SMOKE_BANNER, write_report  # noqa: E402
+
+
+def _units(runs, arms=("ppo", "residual"), seeds=3, budgets=(100_000, 200_000)):
+    units = [write_unit(runs, "chatter", "controller", 0, [(0, 0, 0.0, _episodes(0.5))])]
+    for arm in arms:
+        for s in range(seeds):
+            units.append(write_unit(runs, "chatter", arm, s, [(b, b + 7_520, 5.0 * (k + 1), _episodes(0.6 + 0.1 * k, seed=s)) for k, b in enumerate(budgets)]))
+    return units
+
+
+def test_results_json_lists_every_cell_with_its_seeds_and_scores(tmp_path):
+    units = _units(tmp_path / "runs")
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    cells = {(c["task"], c["arm"], c["budget"]): c for c in res["cells"]}
+    assert set(cells) == {("chatter", "controller", 0)} | {("chatter", a, b) for a in ("ppo", "residual") for b in (100_000, 200_000)}
+    ppo = cells[("chatter", "ppo", 200_000)]
+    assert ppo["seeds"] == [0, 1, 2] and len(ppo["scores"]) == 3 and ppo["timesteps"] == [207_520] * 3
+    assert res["meta"]["smoke"] is False
+    assert (tmp_path / "out" / "learning_curves_wallclock.png").stat().st_size > 0
+
+
+def test_controller_only_run_reports_without_crashing(tmp_path):
+    # swarm-env bench --arms controller used to raise IndexError (no learning arm, no budget)
+    units = _units(tmp_path / "runs", arms=())
+    paths = write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench --arms controller")
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert "| chatter |" in md and "no learning arm" in md
+    assert {p.name for p in paths} >= {"results.json", "results.md"}
+
+
+def test_quick_output_carries_the_smoke_banner(tmp_path):
+    units = _units(tmp_path / "runs", seeds=1)
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench --quick --out x")
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert md.startswith(SMOKE_BANNER)
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert res["meta"]["smoke"] is True
+    assert readme_section(tmp_path / "out" / "results.json").startswith("**Smoke run, not results**")
+    rows = [line for line in md.splitlines() if line.startswith("| chatter |") and "(n=" in line]
+    assert rows and all("(+)" not in r and "(n=1)" in r and "[" not in r.split("|")[3] for r in rows)  # no verdict, n printed
+
+
+def test_readme_section_is_generated_from_results_json(tmp_path):
+    units = _units(tmp_path / "runs")
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench --out docs/bench")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    text = readme_section(tmp_path / "out" / "results.json")
+    assert "`swarm-env bench --out docs/bench`" in text and "| chatter |" in text
+    cell = res["tasks"]["chatter"]["arms"]["ppo"]["200000"]
+    assert f"{cell['iqm']:.3f}" in text  # the number comes from results.json, not typed in
+    assert text == readme_section(res)
+
+
+def test_arms_from_other_branches_report_with_their_own_colours(tmp_path):
+    units = _units(tmp_path / "runs", arms=("mappo", "ppo_blind", "someone_elses_arm"))
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert "mappo @" in md and "someone_elses_arm @" in md
+    from agents.bench.figures import _colour
+
+    assert _colour("mappo") != _colour("ppo") and _colour("someone_elses_arm") == _colour("someone_elses_arm")
