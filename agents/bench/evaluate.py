@@ -44,7 +44,7 @@ import numpy as np
 from agents.bench.tasks import HELD_OUT_SEEDS, REWARD_WEIGHTS, Task, get_task
 from baselines.rollout import make_core
 
-__all__ = ["evaluate", "evaluate_run_or_name", "rollout_cases", "SAFETY_KEYS", "MIN_SEEDS_FOR_INTERVAL"]
+__all__ = ["evaluate", "evaluate_run_or_name", "rollout_cases", "as_eval_record", "SAFETY_KEYS", "MIN_SEEDS_FOR_INTERVAL"]
 
 #: per-episode safety metrics reported beside the score (means over episodes; a key the env does
 #: not report is None)
@@ -226,6 +226,20 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
         vals = [e.get(key) for e in episodes if e.get(key) is not None]
         out[key] = float(np.mean(vals)) if vals else None
     return out
+
+
+#: the per-episode keys a protocol evaluation record keeps (evals.jsonl)
+RECORD_KEYS = ("seed", "score", "base_score", "contact_share", "inside_fraction", *SAFETY_KEYS)
+
+
+def as_eval_record(out: dict) -> dict:
+    """``evaluate``'s result in the shape of a protocol evaluation (evals.jsonl, what
+    ``agents.bench.report.load_results`` reads): ``{"cases": {case: {"episodes", "score"}},
+    "score"}``, so the protocol can evaluate through ``evaluate`` (one lockstep rollout)."""
+    cases: dict = {c: {"episodes": [], "score": float(v)} for c, v in out["cases"].items()}
+    for e in out["episodes"]:
+        cases[e["case"]]["episodes"].append({k: (None if e.get(k) is None else float(e[k]) if k != "seed" else int(e[k])) for k in RECORD_KEYS if k in e})
+    return {"cases": cases, "score": float(out["score"])}
 
 
 def evaluate_run_or_name(run_or_name: str | Path, task, seeds: Iterable[int] | None = None) -> dict:

@@ -18,8 +18,23 @@ measured by ``swarm-env bench --arms controller`` and listed in docs/bench/resul
 | generalize | bench_generalize| trained on shapes, radii and swarm sizes drawn per episode;  |
 |            |                 | scored on held-out shapes and sizes (see ``GENERALIZE``)    |
 
-The safety metrics reported beside every score are the env's own: collision onsets,
-minimum separation and obstacle contacts (``swarm_env.metrics``).
+Every score but corridor's pays for contact by the second: ``s = max(b - c, 0)`` with ``c`` the
+mean over robots of the seconds touching another robot or an obstacle/wall, over the horizon
+(``agents.bench.scores``); corridor's drops every robot that touched anything. An episode the env
+ends early (every robot inside and slow for 5 s) counts its final state as held to the horizon,
+so holding the shape is never punished. The safety metrics reported beside every score are the
+env's own (``swarm_env.metrics``): contact onsets (``collisions``, ``obstacle_contacts``), contact
+times (``contact_time``, ``obstacle_contact_time``, from the contacts issue) and the minimum
+separation; the "safely" targets compare contact times.
+
+**Gaming policies** (``tests/agents/test_bench_gaming.py``: straight_through = blind PD straight
+to a point inside the target and stop; go_and_stop = the controller until inside, then brake and
+hold; never_settle = the controller plus a circling push, never converges; parked_contour = stop on
+the nearest contour point), mean score over the first 5 held-out seeds, from
+``PYTHONPATH=. python benchmarks/bench_gaming.py --seeds 5`` (obstacles not yet solid: trap's
+straight_through drives through the cup; rerun once the contacts branch has landed):
+
+GAMING_TABLE
 
 Training and evaluation use the same env per task (the scenario and ``REWARD_WEIGHTS``);
 the held-out evaluation seeds (``HELD_OUT_SEEDS``) are never used for training or for

@@ -101,3 +101,14 @@ def test_evaluate_run_or_name_knows_the_scripted_names_and_refuses_the_rest(tmp_
     assert out["score"] == agents.bench.evaluate(Still(), "chatter", seeds=[100_000], residual=True)["score"]
     with pytest.raises(FileNotFoundError, match="controller"):
         evaluate_run_or_name(str(tmp_path / "nothing"), "chatter")
+
+
+def test_eval_record_is_what_the_report_reads():
+    from agents.bench.evaluate import as_eval_record
+    from agents.bench.report import _episode_stats
+
+    out = agents.bench.evaluate(Still(), "chatter", seeds=[100_000, 100_001], residual=True)
+    rec = as_eval_record(out)
+    stats = _episode_stats(rec)
+    assert stats["score"] == out["score"] and stats["episodes"] == 2
+    assert stats["episode_scores"] == [e["score"] for e in out["episodes"]]
