@@ -2,6 +2,7 @@
 
     PYTHONPATH=. python benchmarks/bench_gaming.py                 # all tasks, 5 held-out seeds
     PYTHONPATH=. python benchmarks/bench_gaming.py --tasks trap --seeds 20
+    PYTHONPATH=. python benchmarks/bench_gaming.py --json out.jsonl && python benchmarks/bench_gaming.py --table out.jsonl
 
 Prints one line per (task, policy): score, base score (before the contact share), contact
 share, contact onsets and, once the contacts branch has landed, contact times. The policies are
@@ -33,7 +34,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tasks", default=",".join(task_names()))
     p.add_argument("--seeds", type=int, default=5, help="the first k held-out seeds")
     p.add_argument("--json", default=None, help="also append one JSON line per result to this file")
+    p.add_argument("--table", nargs="+", default=None, help="only print the markdown table of these --json files")
     args = p.parse_args(argv)
+    if args.table:
+        print("\n".join(table([json.loads(line) for f in args.table for line in Path(f).read_text().splitlines()])))
+        return 0
     seeds = HELD_OUT_SEEDS[: args.seeds]
     policies = {"controller": (ZeroPolicy, True), **{k: (v, False) for k, v in GAMING.items()}}
     print(f"seeds {seeds[0]}..{seeds[-1]} ({len(seeds)})", flush=True)
@@ -52,6 +57,17 @@ def main(argv: list[str] | None = None) -> int:
                 with open(args.json, "a") as f:
                     f.write(json.dumps(row) + "\n")
     return 0
+
+
+def table(rows: list[dict]) -> list[str]:
+    """task x policy: score (contact share) as the tasks' docstring shows it."""
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    out = ["| task | " + " | ".join(policies) + " |", "|---|" + "---|" * len(policies)]
+    for task in dict.fromkeys(r["task"] for r in rows):
+        got = {r["policy"]: r for r in rows if r["task"] == task}
+        cells = [f"{got[p]['score']:.3f} ({got[p]['contact_share']:.3f})" if p in got else "--" for p in policies]
+        out.append(f"| {task} | " + " | ".join(cells) + " |")
+    return out
 
 
 if __name__ == "__main__":
