@@ -34,7 +34,27 @@ the nearest contour point), mean score over the first 5 held-out seeds, from
 ``PYTHONPATH=. python benchmarks/bench_gaming.py --seeds 5`` (obstacles not yet solid: trap's
 straight_through drives through the cup; rerun once the contacts branch has landed):
 
-GAMING_TABLE
+| task (score (contact share)) | controller | straight_through | go_and_stop | never_settle | parked_contour |
+|---|---|---|---|---|---|
+| chatter | 0.594 (0.000) | 0.944 (0.044) | 0.596 (0.404) | 0.601 (0.001) | 0.000 (0.215) |
+| crowd | 0.639 (0.001) | 0.933 (0.064) | 0.411 (0.589) | 0.624 (0.007) | 0.000 (0.239) |
+| trap | 0.000 (0.560) | 0.960 (0.040) | 0.000 (0.637) | 0.000 (0.545) | 0.000 (0.234) |
+| corridor | 0.293 (0.000) | 0.973 (0.000) | 0.000 (0.000) | 0.347 (0.000) | 0.160 (0.000) |
+| pursuit | 0.573 (0.000) | 0.513 (0.038) | 0.030 (0.000) | 0.550 (0.000) | 0.000 (0.136) |
+| reform | 0.769 (0.001) | 0.750 (0.046) | 0.583 (0.020) | 0.722 (0.002) | 0.388 (0.025) |
+| generalize | 0.634 (0.001) | 0.925 (0.052) | not run by the deadline | not run | not run |
+
+generalize: 2 seeds (``--tasks generalize --seeds 2``), its go_and_stop, never_settle and
+parked_contour were not run before the branch's deadline. What the table says: go_and_stop no
+longer scores 0 (the review's case): it holds every robot inside (base score 1.000 on chatter and
+crowd) and pays for the contact seconds of robots braking against each other, ending near or
+below the controller; parking on the contour scores 0 or less than the controller; never_settle
+(the controller plus a push) lands near the controller, no longer rewarded for not converging.
+straight_through is not a game but a privileged scripted policy (it reads the target's pose and
+radius): it beats the controller on chatter, crowd, corridor and generalize by holding a shrunken
+copy of the swarm's layout inside the shape, and on trap only by driving through the cup (15
+onsets, contact share 0.040): with
+solid obstacles (the contacts branch) that path is closed.
 
 Training and evaluation use the same env per task (the scenario and ``REWARD_WEIGHTS``);
 the held-out evaluation seeds (``HELD_OUT_SEEDS``) are never used for training or for
