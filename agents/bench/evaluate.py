@@ -24,7 +24,10 @@ stepped for all its seeds at once, and one ``predict`` call per step on the obse
 every robot of every case and seed, concatenated case after case (robot-major within a world,
 worlds concatenated, as ``agents.sb3.SwarmVecEnv`` gives them). A case whose episodes have
 all ended is no longer stepped. ``benchmarks/bench_evaluate.py`` measures the speed-up against
-case-after-case evaluation (``agents.bench.protocol.evaluate_policy_on_task``).
+case-after-case evaluation (``agents.bench.protocol.evaluate_policy_on_task``): on generalize,
+an untrained SB3 PPO MlpPolicy, 4 seeds, ``python benchmarks/bench_evaluate.py --seeds 4`` gave
+805 s case after case and 487 s in lockstep (x1.65, scores identical), on the 2 shared cores
+under a load of about 9 (wall times; rerun on a quiet machine for the absolute cost).
 
 Returns ``{"score", "ci", "n", "episodes", "cases", ...safety}``: the score is the mean over
 seeds of the mean over cases, ``ci`` its t 95% interval over seeds (None below 3 seeds), the
