@@ -42,9 +42,9 @@ straight_through drives through the cup; rerun once the contacts branch has land
 | corridor | 0.293 (0.000) | 0.973 (0.000) | 0.000 (0.000) | 0.347 (0.000) | 0.160 (0.000) |
 | pursuit | 0.573 (0.000) | 0.513 (0.038) | 0.030 (0.000) | 0.550 (0.000) | 0.000 (0.136) |
 | reform | 0.769 (0.001) | 0.750 (0.046) | 0.583 (0.020) | 0.722 (0.002) | 0.388 (0.025) |
-| generalize | 0.634 (0.001) | 0.925 (0.052) | not run by the deadline | not run | not run |
+| generalize | 0.634 (0.001) | 0.925 (0.052) | 0.580 (0.414) | not run | not run |
 
-generalize: 2 seeds (``--tasks generalize --seeds 2``), its go_and_stop, never_settle and
+generalize: 2 seeds (``--tasks generalize --seeds 2``), its never_settle and
 parked_contour were not run before the branch's deadline. What the table says: go_and_stop no
 longer scores 0 (the review's case): it holds every robot inside (base score 1.000 on chatter and
 crowd) and pays for the contact seconds of robots braking against each other, ending near or
