@@ -238,32 +238,14 @@ def obstacle_depth(positions: np.ndarray, edges: ObstacleEdges | None, radius: f
 # ----------------------------------------------------------------------------- robots
 def find_pairs(positions: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
     """Every pair of robots of one world closer than ``cutoff`` (m), as flat indices a < b
-    into the (E N) robots, world-major. THE one place robot pairs are found for contacts: the
-    dense (E, N, N) distances up to ``neighbours.DENSE_MAX_ROBOTS`` robots, the cell list above."""
+    into the (E N) robots, world-major: ``neighbours.pairs_within`` (the pair seam, which
+    alone chooses the dense distances or the cell list) flattened."""
     E, N, _ = positions.shape
     if N < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
-    if not neighbours.uses_cells(N):
-        diff = positions[:, :, None, :] - positions[:, None, :, :]
-        d2 = diff[..., 0] ** 2 + diff[..., 1] ** 2
-        close = d2 < cutoff * cutoff
-        close &= np.triu(np.ones((N, N), dtype=bool), k=1)
-        e, i, j = np.nonzero(close)
-        return e * N + i, e * N + j
-    cells = neighbours.CellList(positions, cell_size=cutoff)
-    a_parts, b_parts = [], []
-    for block in cells.pairs(cutoff, half=True):
-        keep = block.d < cutoff
-        i, j = cells.sorted[block.i[keep]], cells.sorted[block.j[keep]]
-        a_parts.append(np.minimum(i, j))
-        b_parts.append(np.maximum(i, j))
-    if not a_parts:
-        empty = np.zeros(0, dtype=np.int64)
-        return empty, empty
-    a, b = np.concatenate(a_parts), np.concatenate(b_parts)
-    order = np.lexsort((b, a))  # world-major, independent of the other worlds
-    return a[order], b[order]
+    e, i, j, _ = neighbours.pairs_within(positions, cutoff)
+    return e * N + i, e * N + j
 
 
 def _pair_normals(P: np.ndarray, a: np.ndarray, b: np.ndarray):
