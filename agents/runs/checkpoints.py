@@ -2,7 +2,7 @@
 
 A checkpoint lives in ``<run>/checkpoints/`` under ``<prefix>_<timesteps><suffix>``: SB3's
 ``rl_model_<t>_steps.zip`` (plus its ``_vecnormalize_`` / ``_replay_buffer_`` files), RLlib's
-``rllib_<t>_steps/`` folder. A backend names its checkpoints with a ``CheckpointNaming`` and
+``rllib_<t>_steps/`` folder, TorchRL's ``torchrl_<t>_steps.pt``. A backend names its checkpoints with a ``CheckpointNaming`` and
 finds them with ``find_checkpoints`` / ``latest_checkpoint`` (``complete`` says whether a
 candidate is whole, e.g. RLlib's marker file); nothing else globs a checkpoint folder.
 """
@@ -14,7 +14,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["CheckpointNaming", "SB3_CHECKPOINTS", "RLLIB_CHECKPOINTS", "find_checkpoints", "latest_checkpoint"]
+__all__ = [
+    "CheckpointNaming", "SB3_CHECKPOINTS", "RLLIB_CHECKPOINTS", "TORCHRL_CHECKPOINTS", "find_checkpoints",
+    "latest_checkpoint",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,7 @@ class CheckpointNaming:
 
 SB3_CHECKPOINTS = CheckpointNaming("rl_model", "_steps.zip")
 RLLIB_CHECKPOINTS = CheckpointNaming("rllib", "_steps")
+TORCHRL_CHECKPOINTS = CheckpointNaming("torchrl", "_steps.pt")
 
 
 def find_checkpoints(

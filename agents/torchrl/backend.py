@@ -9,13 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from agents.runs.checkpoints import CheckpointNaming, latest_checkpoint
+from agents.runs.checkpoints import TORCHRL_CHECKPOINTS, latest_checkpoint
 from agents.runs.config import RunConfig
 
 __all__ = ["BACKEND", "TorchRLBackend", "TORCHRL_CHECKPOINTS", "find_model"]
-
-#: ``checkpoints/torchrl_<t>_steps.pt``
-TORCHRL_CHECKPOINTS = CheckpointNaming("torchrl", "_steps.pt")
 
 
 def find_model(path: Path, run_dir: Path) -> Path:

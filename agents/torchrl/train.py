@@ -39,10 +39,10 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.runs.checkpoints import TORCHRL_CHECKPOINTS
 from agents.runs.files import append_jsonl, atomic_save, atomic_write_text
 from agents.runs.folder import COMMON_ARTEFACTS, RunExistsError, TrainingInterrupted
 from agents.torchrl.args import TorchRLTrainArgs
-from agents.torchrl.backend import TORCHRL_CHECKPOINTS
 
 __all__ = ["TorchRLTrainArgs", "TorchRLHooks", "train", "validate", "RUN_ARTEFACTS", "RunExistsError"]
 
