@@ -40,7 +40,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-__all__ = ["Arm", "ARMS", "ABLATION_ARMS", "get_arm", "arm_names"]
+__all__ = ["Arm", "ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns"]
 
 
 @dataclass(frozen=True)
@@ -125,3 +125,12 @@ def get_arm(name: str) -> Arm:
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise ValueError(f"unknown arm {name!r}{hint}; arms: {valid}")
     return found
+
+
+def learns(arm: str) -> bool:
+    """True for a learning arm; an arm this checkout does not define (``ppo_blind``, ``mappo``,
+    ``ippo`` from other branches, read from results) learns unless it is the controller."""
+    try:
+        return bool(get_arm(arm).learns)
+    except ValueError:
+        return arm != "controller"

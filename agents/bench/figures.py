@@ -49,7 +49,7 @@ def _save(fig, path: Path) -> Path:
 
 
 def write_figures(data, analysis, tasks, arms, budgets, out: Path) -> list[Path]:
-    from agents.bench.report import learns
+    from agents.bench.arms import learns
 
     learners = [a for a in arms if learns(a)]
     paths = [_save(_learning_curves(data, analysis, tasks, learners), out / "learning_curves.png")]

@@ -12,11 +12,14 @@ from pathlib import Path
 
 from agents.bench.tasks import TASKS
 
-__all__ = ["results_markdown", "summary_table", "readme_section", "budget_label"]
+__all__ = ["results_markdown", "summary_table", "readme_section", "budget_label", "SMOKE_BANNER"]
+
+#: the first line of every output of ``swarm-env bench --quick``
+SMOKE_BANNER = "**Smoke run, not results**: `--quick` trains one task for a few thousand steps to check the pipeline; no number here says anything about the methods."
 
 
 def _learners(arms) -> list[str]:
-    from agents.bench.report import learns
+    from agents.bench.arms import learns
 
     return [a for a in arms if learns(a)]
 
@@ -189,8 +192,6 @@ def _seeds(seeds: list[int]) -> str:
 
 
 def _intro(meta, analysis, budgets) -> list[str]:
-    from agents.bench.report import SMOKE_BANNER
-
     seeds = ", ".join(str(s) for s in meta["train_seeds"])
     head = [SMOKE_BANNER, ""] if meta.get("smoke") else []
     return head + [

@@ -24,15 +24,14 @@ from agents.bench.aggregate import (
     normalise,
     verdict,
 )
-from agents.bench.arms import get_arm
+from agents.bench.arms import get_arm, learns
+from agents.bench.markdown import SMOKE_BANNER
 from agents.bench.protocol import read_evals, unit_dir
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
 
 __all__ = ["load_results", "write_report", "analyse", "SMOKE_BANNER"]
 
-#: the first line of every output of ``swarm-env bench --quick``
-SMOKE_BANNER = "**Smoke run, not results**: `--quick` trains one task for a few thousand steps to check the pipeline; no number here says anything about the methods."
 
 
 #: safety metrics kept per evaluation (means over its episodes; None when the env reports none):
@@ -285,15 +284,6 @@ def _git_commit() -> str:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
-
-
-def learns(arm: str) -> bool:
-    """True for a learning arm; an arm this checkout does not define (``ppo_blind``, ``mappo``,
-    ``ippo`` from other branches, read from results) learns unless it is the controller."""
-    try:
-        return bool(get_arm(arm).learns)
-    except ValueError:
-        return arm != "controller"
 
 
 def _arm_settings(arm: str) -> dict:

@@ -12,9 +12,9 @@ import pytest
 from swarm_env import terms
 
 
-def _clock(core):
-    t = core.world.time / core.scenario.horizon
-    return np.broadcast_to(np.clip(t, 0.0, 1.0)[:, None, None], (core.num_worlds, core.num_robots, 1))
+def _clock(view):
+    t = view.time / view.scenario.horizon
+    return np.broadcast_to(np.clip(t, 0.0, 1.0)[:, None, None], (view.num_worlds, view.num_robots, 1))
 
 
 @pytest.fixture
