@@ -29,39 +29,54 @@ def find_model(path: Path, run_dir: Path) -> Path:
 
 
 def _vecnormalize_for(model_path: Path, run_dir: Path) -> Path | None:
-    """The VecNormalize statistics saved with ``model_path``: a checkpoint's own, else the run's."""
+    """The VecNormalize pickle saved with ``model_path``: a checkpoint's own, else the run's
+    (its JSON statistics, ``agents.sb3.weights.stats_path``, sit beside it)."""
     from agents.sb3.callbacks import checkpoint_paths  # the one naming of a checkpoint set's files
+    from agents.sb3.weights import stats_path
 
     steps = SB3_CHECKPOINTS.steps_of(model_path.name)
     if model_path.parent.name == "checkpoints" and steps is not None:
         p = checkpoint_paths(model_path.parent, steps)["vecnormalize"]
-        if p.exists():
+        if p.exists() or stats_path(p).exists():
             return p
     p = run_dir / "vecnormalize.pkl"
-    return p if p.exists() else None
+    return p if p.exists() or stats_path(p).exists() else None
+
+
+def _normalizer(model_path: Path, run_dir: Path) -> Any:
+    """The observation statistics of a run that normalised observations: the JSON beside the
+    pickle; an older run's pickle only when trusted (``SWARM_ENV_TRUST_PICKLE=1``)."""
+    from agents.sb3.weights import TRUST_ENV, ModelFileError, load_obs_normalizer, stats_path, trust_pickle
+
+    pkl = _vecnormalize_for(model_path, run_dir)
+    if pkl is None:
+        raise FileNotFoundError(f"{run_dir} normalised observations but has no vecnormalize.json / .pkl")
+    if stats_path(pkl).exists():
+        return load_obs_normalizer(stats_path(pkl))
+    if not trust_pickle():
+        raise ModelFileError(
+            f"{pkl} is a pickle (an older run), which can run code when read; if you trust {run_dir}, "
+            f"rerun with {TRUST_ENV}=1 (or --trust-pickle)"
+        )
+    with pkl.open("rb") as f:
+        normalizer = pickle.load(f)  # noqa: S301 -- trusted explicitly by the user
+    normalizer.training = False
+    return normalizer
 
 
 def load_policy(model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu") -> Any:
     """An ``agents.policies.SB3Policy`` over the model at ``model_path`` (and the run's
-    observation statistics when it normalised observations)."""
+    observation statistics when it normalised observations), unpickling nothing: the network
+    is rebuilt from config.json and its weights read from the zip's ``policy.pth``
+    (``agents.sb3.weights``)."""
     from swarm_env.extras import require
 
-    sb3 = require("stable_baselines3", "rl", "loading a trained SB3 policy")
+    require("stable_baselines3", "rl", "loading a trained SB3 policy")
     from agents.policies import SB3Policy
+    from agents.sb3.weights import load_sb3_policy
 
-    name = config.options.get("algo", "ppo")
-    algo = {"ppo": sb3.PPO, "sac": sb3.SAC}.get(name)
-    if algo is None:
-        raise ValueError(f"{run_dir}/config.json: the sb3 backend knows algo 'ppo' and 'sac', got {name!r}")
-    model = algo.load(model_path, device=device)
-    normalizer = None
-    if config.options.get("norm_obs"):
-        stats = _vecnormalize_for(model_path, run_dir)
-        if stats is None:
-            raise FileNotFoundError(f"{run_dir} normalised observations but has no vecnormalize.pkl")
-        with stats.open("rb") as f:
-            normalizer = pickle.load(f)
-        normalizer.training = False
+    model = load_sb3_policy(model_path, config, device=device)
+    normalizer = _normalizer(model_path, run_dir) if config.options.get("norm_obs") else None
     return SB3Policy(model, normalizer, env_kwargs=config.env_kwargs, scenario=config.scenario)
 
 

@@ -92,7 +92,10 @@ def save_checkpoint(
         vec = model.get_vec_normalize_env()
         if vec is None:
             raise ValueError("save_checkpoint(vecnormalize=True): the model's env has no VecNormalize")
+        from agents.sb3.weights import save_vecnormalize_stats, stats_path
+
         atomic_save(paths["vecnormalize"], lambda tmp: vec.save(str(tmp)))
+        save_vecnormalize_stats(vec, stats_path(paths["vecnormalize"]))  # what evaluation reads (no pickle)
     if replay_buffer:
         atomic_save(paths["replay_buffer"], lambda tmp: model.save_replay_buffer(tmp))
     atomic_save(paths["model"], lambda tmp: model.save(tmp))

@@ -139,7 +139,7 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
 _RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")
 
 # What a run writes into its folder; --overwrite deletes these and nothing else.
-RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.zip", "vecnormalize.pkl", "eval", "best")
+RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.zip", "vecnormalize.pkl", "vecnormalize.json", "eval", "best")
 
 
 def ppo_batch_size(rollout: int, cap: int = 2048) -> int:
@@ -474,7 +474,10 @@ def _save_outputs(
     use_vecnorm = _uses_vecnormalize(args)
     save_checkpoint(model, run / "checkpoints", vecnormalize=use_vecnorm, replay_buffer=args.algo == "sac")
     if use_vecnorm:
+        from agents.sb3.weights import save_vecnormalize_stats
+
         atomic_save(run / "vecnormalize.pkl", lambda tmp: env.save(str(tmp)))
+        save_vecnormalize_stats(env, run / "vecnormalize.json")  # what evaluation reads (no pickle)
     atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
     trained = model.num_timesteps - start_steps
     summary = {

@@ -1,0 +1,246 @@
+"""Loading a trained SB3 policy without unpickling anything: run folders are data.
+
+An SB3 ``model.zip`` holds ``data`` (JSON whose non-JSON values -- the spaces, the schedules --
+are base64 cloudpickle under ``":serialized:"``), ``policy.pth`` (the policy's ``state_dict``)
+and the optimizer's state. ``SB3.load`` unpickles ``data``, so a model.zip from anyone can run
+code on load. Evaluating and rendering never call it:
+
+| name                                     | what it does                                              |
+|------------------------------------------|-----------------------------------------------------------|
+| ``check_model_zip(path)``                | one-line ``ModelFileError`` if the file is a folder, not a |
+|                                          | zip, truncated, or would decompress past ``MAX_BYTES``    |
+| ``load_sb3_policy(path, config, device)``| the policy rebuilt from config.json (algo, net_arch) and  |
+|                                          | the env's spaces, weights from ``policy.pth`` read with   |
+|                                          | ``torch.load(weights_only=True)``                         |
+| ``save_vecnormalize_stats(vec, path)``   | the observation statistics as JSON (beside the .pkl)      |
+| ``load_obs_normalizer(path)``            | those statistics as an ``ObsNormalizer``                  |
+
+Only ``--resume`` unpickles (the optimizer state, the replay buffer, VecNormalize's pickle): a
+run folder resumed is trusted input, and ``agents.sb3.resume`` resumes only folders whose
+config.json says this code wrote them (``written_by``), or any with ``SWARM_ENV_TRUST_PICKLE=1``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "MAX_BYTES",
+    "ModelFileError",
+    "ObsNormalizer",
+    "check_model_zip",
+    "load_sb3_policy",
+    "save_vecnormalize_stats",
+    "load_obs_normalizer",
+    "stats_path",
+    "trust_pickle",
+]
+
+#: the largest decompressed size of a model zip (all members) read; past it the file is refused
+MAX_BYTES = 1 << 30
+#: the largest compression ratio of a member (zip bombs compress far more than weights do)
+MAX_RATIO = 1000
+TRUST_ENV = "SWARM_ENV_TRUST_PICKLE"
+
+
+class ModelFileError(ValueError):
+    """A model file cannot be used; the message is one line naming the file and why."""
+
+
+def trust_pickle(flag: bool = False) -> bool:
+    """True if pickles of a run folder may be read: ``flag`` or ``SWARM_ENV_TRUST_PICKLE=1``."""
+    return bool(flag) or os.environ.get(TRUST_ENV, "") not in ("", "0")
+
+
+def check_model_zip(path: str | Path, members: tuple[str, ...] = ("policy.pth",)) -> None:
+    """Raise ModelFileError (one line) unless ``path`` is a readable zip holding ``members``
+    whose decompressed size stays under ``MAX_BYTES`` and no member compresses more than
+    ``MAX_RATIO`` to 1."""
+    path = Path(path)
+    if path.is_dir():
+        raise ModelFileError(f"{path} is a folder, not a model zip; pass the run folder or a .zip file")
+    if not path.is_file():
+        raise ModelFileError(f"{path}: no such model file")
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f"{path} is not a zip file (truncated or damaged?); use another checkpoint")
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
+        raise ModelFileError(f"{path} is unreadable ({err}); use another checkpoint") from None
+    names = {i.filename for i in infos}
+    missing = [m for m in members if m not in names]
+    if missing:
+        raise ModelFileError(f"{path} is not an SB3 model zip (no {', '.join(missing)})")
+    total = sum(i.file_size for i in infos)
+    if total > MAX_BYTES:
+        raise ModelFileError(f"{path} would decompress to {total:,} bytes (> {MAX_BYTES:,}); refused")
+    for i in infos:
+        if i.file_size > MAX_RATIO * max(i.compress_size, 1) and i.file_size > 1 << 20:
+            raise ModelFileError(
+                f"{path}: member {i.filename} compresses {i.file_size / max(i.compress_size, 1):.0f}:1 "
+                "(a zip bomb?); refused"
+            )
+
+
+def _read_member(path: Path, name: str) -> bytes:
+    """A member's bytes (its declared size, already checked, bounds what is decompressed)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return z.read(name)
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError, RuntimeError) as err:
+        raise ModelFileError(f"{path}: {name} is damaged ({type(err).__name__}: {err}); use another checkpoint") from None
+
+
+def _num_timesteps(path: Path) -> int | None:
+    """``num_timesteps`` from the zip's ``data`` JSON (plain JSON; nothing is unpickled)."""
+    try:
+        data = json.loads(_read_member(path, "data"))
+        value = data.get("num_timesteps") if isinstance(data, dict) else None
+        return int(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
+    except (ModelFileError, ValueError, RecursionError, UnicodeDecodeError):
+        return None
+
+
+def _spaces(config) -> tuple[Any, Any]:
+    """The observation and action spaces of one robot in the run's env (from config.json)."""
+    from agents.sb3.vecenv import SwarmVecEnv
+
+    vec = SwarmVecEnv(1, config.scenario, seed=0, **dict(config.env_kwargs))
+    try:
+        return vec.observation_space, vec.action_space
+    finally:
+        vec.close()
+
+
+def _net_arch(config) -> tuple[int, ...]:
+    from agents.runs.args import RunArgs
+
+    arch = config.arguments.get("net_arch", config.options.get("net_arch"))
+    if arch is None:
+        arch = RunArgs.__dataclass_fields__["net_arch"].default
+    if not isinstance(arch, (list, tuple)) or not all(isinstance(h, int) and h > 0 for h in arch):
+        raise ModelFileError(f"config.json: net_arch must be a list of positive integers, got {arch!r}")
+    return tuple(arch)
+
+
+@dataclass
+class LoadedSB3Model:
+    """What ``agents.policies.SB3Policy`` needs of a model: the policy network and its spaces."""
+
+    policy: Any
+    observation_space: Any
+    action_space: Any
+    num_timesteps: int | None = None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        return self.policy.predict(observation, state, episode_start, deterministic)
+
+
+def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3Model:
+    """The SB3 policy of the model zip ``path``, rebuilt from ``config`` (a RunConfig: algo,
+    net_arch, the env's spaces), its weights from ``policy.pth`` (``weights_only=True``).
+
+    Raises:
+        ModelFileError: the zip is unusable, or its weights do not fit config.json's network.
+    """
+    import torch
+
+    from agents.policies import policy_kwargs
+
+    path = Path(path)
+    check_model_zip(path)
+    algo = config.options.get("algo", "ppo")
+    if algo not in ("ppo", "sac"):
+        raise ModelFileError(f"config.json: the sb3 backend knows algo 'ppo' and 'sac', got {algo!r}")
+    try:
+        state = torch.load(io.BytesIO(_read_member(path, "policy.pth")), map_location=device, weights_only=True)
+    except ModelFileError:
+        raise
+    except Exception as err:  # noqa: BLE001 -- weights_only refuses anything but tensors
+        raise ModelFileError(f"{path}: policy.pth is not a plain state dict ({type(err).__name__}); refused") from None
+    obs_space, act_space = _spaces(config)
+    kwargs = policy_kwargs(algo, _net_arch(config), float(config.arguments.get("log_std_init") or 0.0))
+    if algo == "ppo":
+        from stable_baselines3.common.policies import ActorCriticPolicy as cls
+    else:
+        from stable_baselines3.sac.policies import SACPolicy as cls
+    policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs).to(device)
+    try:
+        policy.load_state_dict(state, strict=True)
+    except (RuntimeError, TypeError, AttributeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ModelFileError(
+            f"{path}: its weights do not fit the {algo} network of config.json "
+            f"(net_arch {list(_net_arch(config))}, observation size {obs_space.shape[0]}): {first}"
+        ) from None
+    policy.set_training_mode(False)
+    return LoadedSB3Model(policy, obs_space, act_space, _num_timesteps(path))
+
+
+# ---------------------------------------------------------------------------------- VecNormalize
+def stats_path(pkl: str | Path) -> Path:
+    """The JSON statistics written beside a VecNormalize pickle (same name, ``.json``)."""
+    return Path(pkl).with_suffix(".json")
+
+
+def save_vecnormalize_stats(vec, path: str | Path) -> Path:
+    """The observation statistics of a VecNormalize (``vec``) as JSON at ``path``, atomically."""
+    from agents.runs.files import atomic_write_text
+
+    rms = getattr(vec, "obs_rms", None) if vec.norm_obs else None  # SB3 keeps none without norm_obs
+    stats = {
+        "norm_obs": bool(vec.norm_obs),
+        "clip_obs": float(vec.clip_obs),
+        "epsilon": float(vec.epsilon),
+        "mean": [] if rms is None else np.asarray(rms.mean, dtype=np.float64).tolist(),
+        "var": [] if rms is None else np.asarray(rms.var, dtype=np.float64).tolist(),
+        "count": 0.0 if rms is None else float(rms.count),
+    }
+    return atomic_write_text(path, json.dumps(stats))
+
+
+@dataclass
+class ObsNormalizer:
+    """VecNormalize's ``normalize_obs`` from its statistics: clip((obs - mean) / sqrt(var + eps))."""
+
+    mean: np.ndarray
+    var: np.ndarray
+    clip_obs: float = 10.0
+    epsilon: float = 1e-8
+    norm_obs: bool = True
+
+    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
+        if not self.norm_obs:
+            return obs
+        out = (obs - self.mean) / np.sqrt(self.var + self.epsilon)
+        return np.clip(out, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+
+def load_obs_normalizer(path: str | Path) -> ObsNormalizer:
+    """The statistics written by ``save_vecnormalize_stats``. Raises ModelFileError (one line)."""
+    path = Path(path)
+    try:
+        if path.stat().st_size > 64 << 20:
+            raise ModelFileError(f"{path} is larger than 64 MiB; not VecNormalize statistics")
+        raw = json.loads(path.read_text(encoding="utf-8"))
+        mean = np.asarray(raw["mean"], dtype=np.float64)
+        var = np.asarray(raw["var"], dtype=np.float64)
+        clip, eps = float(raw.get("clip_obs", 10.0)), float(raw.get("epsilon", 1e-8))
+    except ModelFileError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as err:
+        raise ModelFileError(f"{path}: not VecNormalize statistics ({type(err).__name__}: {err})") from None
+    ok = mean.ndim == 1 and mean.shape == var.shape and np.isfinite(mean).all() and np.isfinite(var).all()
+    if not ok or (var < 0).any() or not (math.isfinite(clip) and clip > 0 and math.isfinite(eps) and eps >= 0):
+        raise ModelFileError(f"{path}: VecNormalize statistics are malformed (shapes, negative or non-finite values)")
+    return ObsNormalizer(mean, var, clip, eps, bool(raw.get("norm_obs", True)))
