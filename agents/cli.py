@@ -75,6 +75,8 @@ def _check_override_names(overrides: dict) -> dict:
 def _seeds(count: int, start: int) -> range:
     if count < 1:
         raise UsageError(f"--seeds must be >= 1 (the number of episodes), got {count}")
+    if start < 0:
+        raise UsageError(f"--seed-start must be >= 0 (seeds are non-negative), got {start}")
     return range(start, start + count)
 
 
@@ -332,7 +334,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _one_line(err: BaseException) -> str:
+    import errno
+
     text = str(err).strip() or type(err).__name__
+    if isinstance(err, OSError) and err.errno in (errno.ENOSPC, errno.EDQUOT):
+        where = f" writing {err.filename}" if err.filename else ""
+        text = f"the disk is full{where} ({err.strerror or err}); free some space and rerun (--resume continues a run)"
+    elif isinstance(err, RecursionError):
+        text = f"input nested too deeply to read ({err})"
     if isinstance(err, KeyError):
         text = f"missing key {text}"
     return " ".join(text.split())
@@ -357,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
             return int(own[argv[0]](argparse.Namespace(rest=argv[1:])) or 0)
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, TypeError, FileNotFoundError, ImportError) as err:
+    except (UsageError, ValueError, TypeError, OSError, ImportError, RecursionError) as err:
         if debug:
             raise
         print(f"{PROG}: error: {_one_line(err)}", file=sys.stderr)

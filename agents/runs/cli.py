@@ -156,7 +156,7 @@ def _check_requirements(backend_name: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse, validate (before the run folder is touched), train, print where the run is."""
-    from agents.runs.files import RunLockedError
+    from agents.runs.files import DiskFullError, RunLockedError
     from agents.runs.folder import RunExistsError, TrainingInterrupted
     from agents.runs.resume import ResumeError
 
@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         return user_error(err)
     try:
         run = backend.train(args)
-    except (RunLockedError, RunExistsError, ResumeError) as err:  # failures inside a library stay tracebacks
+    except (RunLockedError, RunExistsError, ResumeError, DiskFullError) as err:  # failures inside a library stay tracebacks
         return user_error(err)
     except TrainingInterrupted as err:  # Ctrl-C: a checkpoint was saved; one line, exit 130
         print(f"swarm-env train: {err}", file=sys.stderr)

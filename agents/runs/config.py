@@ -26,7 +26,7 @@ from typing import Any
 from agents.runs.args import RunArgs, shared_field_names
 from agents.runs.files import atomic_write_text
 
-__all__ = ["RunConfig", "SCHEMA_VERSION", "ConfigError", "read_config"]
+__all__ = ["RunConfig", "SCHEMA_VERSION", "ConfigError", "read_config", "read_config_dict", "WRITER"]
 
 SCHEMA_VERSION = 2
 #: the shared arguments stored at the top level of config.json
@@ -36,6 +36,10 @@ _CONTROL = ("out", "resume", "overwrite")
 _KNOWN = ("schema_version", "backend", "env_kwargs", "arguments", "options", "resumed_from",
           "resumes", "versions", *_TOP)  # fmt: skip
 _SB3_ALGOS = ("ppo", "sac")
+#: config.json's ``written_by``: this code wrote the run folder (what ``--resume`` trusts)
+WRITER = "swarm-formation-env agents.runs"
+#: the largest config.json read (a run's description is a few kB)
+MAX_CONFIG_BYTES = 16 << 20
 
 
 class ConfigError(ValueError):
@@ -85,7 +89,12 @@ class RunConfig:
 
     def to_dict(self) -> dict:
         out = {k: v for k, v in dataclasses.asdict(self).items() if k != "extra"}
-        return _jsonable({**self.extra, **out})
+        return _jsonable({**self.extra, **out, "written_by": WRITER})
+
+    @property
+    def written_here(self) -> bool:
+        """True if this code wrote the run folder (config.json's ``written_by``)."""
+        return self.extra.get("written_by") == WRITER
 
     def write(self, folder: str | Path) -> Path:
         """``folder/config.json``, atomically."""
@@ -111,6 +120,7 @@ class RunConfig:
         if missing:
             raise ConfigError(f"{where}: missing {missing}")
         known = {k: data[k] for k in _KNOWN if k in data}
+        _check_types(known, where)
         return cls(**known, extra={k: v for k, v in data.items() if k not in _KNOWN})
 
     @classmethod
@@ -136,6 +146,20 @@ class RunConfig:
         )
 
 
+_TYPES = {"backend": str, "scenario": str, "env_kwargs": dict, "arguments": dict, "options": dict,
+          "resumes": list, "versions": dict, "residual": bool, "residual_scale": (int, float),
+          "seed": int, "timesteps": int}  # fmt: skip
+
+
+def _check_types(known: dict, where: str) -> None:
+    """ConfigError naming the first key of config.json whose value has the wrong type."""
+    for key, kind in _TYPES.items():
+        value = known.get(key)
+        if key in known and (not isinstance(value, kind) or (kind is int and isinstance(value, bool))):
+            names = kind.__name__ if isinstance(kind, type) else "number"
+            raise ConfigError(f"{where}: {key!r} must be a {names}, got {type(value).__name__} {str(value)[:60]!r}")
+
+
 def _v1_backend(data: dict) -> str:
     args = data["args"]
     backend = data.get("backend") or args.get("backend")
@@ -151,10 +175,25 @@ def read_config(folder: str | Path) -> RunConfig:
     """The RunConfig of the run folder ``folder``. Raises ConfigError (one line) if config.json
     is missing, not valid JSON or not a run's description."""
     path = Path(folder) / "config.json"
+    return RunConfig.from_dict(read_config_dict(folder), str(path))
+
+
+def read_config_dict(folder: str | Path) -> dict:
+    """config.json of the run folder ``folder`` as a dict. Raises ConfigError (one line) if it
+    is missing, a folder, too large, not valid JSON, nested too deeply or not a JSON object."""
+    path = Path(folder) / "config.json"
     if not path.exists():
         raise ConfigError(f"{path} is missing")
+    if not path.is_file():
+        raise ConfigError(f"{path} is not a file")
+    if path.stat().st_size > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{path} is larger than {MAX_CONFIG_BYTES:,} bytes; not a run's config")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise ConfigError(f"{path} is not valid JSON ({err})") from None
-    return RunConfig.from_dict(data, str(path))
+    except RecursionError:
+        raise ConfigError(f"{path} is nested too deeply to be a run's config") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} is a JSON {type(data).__name__}, not an object (not a run's config)")
+    return data

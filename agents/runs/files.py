@@ -25,6 +25,7 @@ over final names (``rl_model_*_steps.zip``) never see a temporary file.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import os
@@ -41,8 +42,23 @@ __all__ = [
     "read_jsonl",
     "RunLock",
     "RunLockedError",
+    "DiskFullError",
     "temporary_path",
 ]
+
+
+class DiskFullError(OSError):
+    """A run file could not be written because the disk (or the quota) is full; one line."""
+
+
+def _disk_full(err: OSError, path: Path) -> OSError:
+    """``err`` as a one-line DiskFullError if it says the disk is full, else ``err`` itself."""
+    if isinstance(err, DiskFullError) or err.errno not in (errno.ENOSPC, errno.EDQUOT):
+        return err
+    return DiskFullError(
+        err.errno, f"the disk is full: cannot write {path} ({err.strerror or err}); free some space and rerun "
+        "(a training run continues with --resume; the previous file is intact)"
+    )
 
 
 def temporary_path(path: str | Path) -> Path:
@@ -93,9 +109,11 @@ def atomic_save(path: str | Path, save_fn: Callable[[Path], Any]) -> Path:
             raise FileNotFoundError(f"atomic_save: the save function did not write {tmp} (for {path})")
         _fsync_file(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(err, OSError) and _disk_full(err, path) is not err:
+            raise _disk_full(err, path) from None
         raise
     _fsync_dir(path.parent)
     return path
@@ -140,10 +158,15 @@ def append_jsonl(path: str | Path, record: dict) -> None:
             r.seek(-1, os.SEEK_END)
             if r.read(1) != b"\n":
                 line = "\n" + line
-    with path.open("a", encoding="utf-8") as f:
-        f.write(line)
-        f.flush()
-        os.fsync(f.fileno())
+    try:
+        with path.open("a", encoding="utf-8") as f:
+            f.write(line)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as err:
+        if _disk_full(err, path) is not err:
+            raise _disk_full(err, path) from None
+        raise
 
 
 def read_jsonl(path: str | Path) -> list[dict]:

@@ -33,7 +33,6 @@ the policy was trained on, raise ValueError naming the values.
 
 from __future__ import annotations
 
-import json
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -156,7 +155,8 @@ def register_backend(
 def backend_of(config: dict) -> str:
     """The backend of a run's config.json dict: ``backend`` (schema 2, or schema 1's top level
     or ``args``), or the one schema 1's ``args["algo"]`` belongs to."""
-    args = config.get("args", {})
+    args = config.get("args")
+    args = args if isinstance(args, dict) else {}
     backend = config.get("backend") or args.get("backend")
     if backend:
         return str(backend)
@@ -194,9 +194,9 @@ def resolve(path: str | Path, device: str = "cpu") -> ResolvedPolicy:
     """
     path = Path(path)
     run_dir = run_dir_of(path)
-    from agents.runs.config import RunConfig
+    from agents.runs.config import RunConfig, read_config_dict
 
-    raw = json.loads((run_dir / "config.json").read_text())
+    raw = read_config_dict(run_dir)  # ConfigError (one line) for a list, a torn or deeply nested file
     backend = backend_of(raw)
     config = RunConfig.from_dict({**raw, "backend": backend}, str(run_dir / "config.json"))
     find_model, load = _loader(backend, run_dir)

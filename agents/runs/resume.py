@@ -40,6 +40,7 @@ __all__ = [
     "read_run_config",
     "check_same_run",
     "drop_discarded_branch",
+    "require_trusted",
 ]
 
 
@@ -68,6 +69,27 @@ def read_run_config(run: str | Path) -> dict:
             f"cannot resume {run}: {path.name} has no 'args' object (not a training run's config)"
         )
     return config
+
+
+def require_trusted(run: str | Path) -> None:
+    """Resuming unpickles (SB3's model zip with its optimizer state, the replay buffer,
+    VecNormalize; RLlib's learner state), which can run code: a run folder resumed is trusted
+    input. Raise ResumeError unless config.json says this code wrote the folder
+    (``written_by``) or the user trusts it (``SWARM_ENV_TRUST_PICKLE=1``)."""
+    from agents.runs.config import ConfigError, RunConfig, read_config_dict
+    from agents.sb3.weights import TRUST_ENV, trust_pickle
+
+    if trust_pickle():
+        return
+    try:
+        written_here = RunConfig.from_dict(read_config_dict(run)).written_here
+    except ConfigError:
+        written_here = False
+    if not written_here:
+        raise ResumeError(
+            f"cannot resume {run}: its config.json does not say this code wrote it (no 'written_by'), and "
+            f"resuming unpickles its checkpoints, which can run code; if you trust it, rerun with {TRUST_ENV}=1"
+        )
 
 
 def check_same_run(old: dict, new: dict, keys: tuple[str, ...]) -> None:

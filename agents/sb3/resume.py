@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.runs.checkpoints import SB3_CHECKPOINTS, find_checkpoints
-from agents.runs.resume import ResumeError
+from agents.runs.resume import ResumeError, require_trusted
 from agents.sb3.callbacks import checkpoint_paths
 
 __all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point"]
@@ -93,6 +93,7 @@ def load_resume_point(
     steps_list = checkpoint_steps(run)
     if not steps_list:
         return None
+    require_trusted(run)  # everything below unpickles
     skipped: list[str] = []
     partial_candidate: tuple[int, list[str]] | None = None
     for steps in steps_list:
