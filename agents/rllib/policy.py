@@ -25,7 +25,7 @@ import numpy as np
 from agents.policies import _flatten
 from swarm_env.extras import require
 
-__all__ = ["RLlibPolicy", "module_path", "load", "POLICY_ID"]
+__all__ = ["RLlibPolicy", "module_path", "load", "load_weights", "POLICY_ID"]
 
 #: the id of the one policy every robot is mapped to
 POLICY_ID = "shared_policy"
@@ -109,11 +109,64 @@ class RLlibPolicy:
         return self.predict(observation)[0]
 
 
+def _build_module(config):
+    """The shared policy's RLModule as config.json describes it (net_arch, the env's spaces)."""
+    from gymnasium import spaces
+
+    rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
+    from agents.rllib.module import SwarmPPOTorchRLModule, module_config
+    from agents.sb3.weights import _net_arch
+    from swarm_env.core import make_config, observation_size
+
+    size = observation_size(make_config(config.scenario, **dict(config.env_kwargs)))
+    spec = rl_module.RLModuleSpec(
+        module_class=SwarmPPOTorchRLModule,
+        observation_space=spaces.Box(-1.0, 1.0, (size,), np.float32),
+        action_space=spaces.Box(-1.0, 1.0, (2,), np.float32),
+        model_config=module_config(_net_arch(config), 0.0),
+    )
+    return spec.build()
+
+
+def load_weights(checkpoint: Path, config, env_kwargs: dict | None = None, scenario: str | None = None) -> RLlibPolicy:
+    """The policy of an Algorithm checkpoint from its ``policy_weights.npz`` (numpy arrays,
+    ``allow_pickle=False``) in a module rebuilt from config.json: nothing is unpickled."""
+    import zipfile
+
+    import torch
+
+    from agents.rllib.checkpoints import WEIGHTS
+    from agents.sb3.weights import ModelFileError
+
+    path = Path(checkpoint) / WEIGHTS
+    module = _build_module(config)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            state = {k: torch.from_numpy(np.array(npz[k])) for k in npz.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise ModelFileError(f"{path} is damaged ({type(err).__name__}: {err}); use another checkpoint") from None
+    try:
+        module.load_state_dict(state, strict=True)
+    except RuntimeError as err:
+        first = str(err).strip().splitlines()[0]
+        raise ModelFileError(f"{path}: its weights do not fit the network of config.json: {first}") from None
+    return RLlibPolicy(module, env_kwargs=env_kwargs, scenario=scenario)
+
+
 def load(model_path: Path, run_dir: Path, config, device: str = "cpu") -> RLlibPolicy:
     """The loader of runs whose config.json (``agents.runs.config.RunConfig``) says
-    ``"backend": "rllib"``."""
+    ``"backend": "rllib"``: the checkpoint's pickle-free ``policy_weights.npz``; an older
+    checkpoint without it only when trusted (``SWARM_ENV_TRUST_PICKLE=1``: RLlib unpickles)."""
+    from agents.rllib.checkpoints import WEIGHTS
+    from agents.sb3.weights import TRUST_ENV, ModelFileError, trust_pickle
+
     if device != "cpu":
         raise ValueError(f"the RLlib policy loader runs on the CPU only, got device {device!r}")
-    return RLlibPolicy.from_checkpoint(
-        model_path, env_kwargs=config.env_kwargs, scenario=config.scenario
-    )
+    if (Path(model_path) / WEIGHTS).exists():
+        return load_weights(model_path, config, env_kwargs=config.env_kwargs, scenario=config.scenario)
+    if not trust_pickle():
+        raise ModelFileError(
+            f"{model_path} has no {WEIGHTS} (an older run): loading it unpickles RLlib's files, which can "
+            f"run code; if you trust {run_dir}, rerun with {TRUST_ENV}=1"
+        )
+    return RLlibPolicy.from_checkpoint(model_path, env_kwargs=config.env_kwargs, scenario=config.scenario)

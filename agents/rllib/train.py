@@ -339,9 +339,13 @@ def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
     history: list = []
     if (run / "config.json").exists() or latest_checkpoint(run):
         history = check_resumable(args, run, "rllib", _RESUME_KEYS)
-    resume_from = latest_checkpoint(run)
+    resume_from = latest_checkpoint(run)  # past damaged newer ones, with a warning line
     if resume_from is None:
         print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
+    else:
+        from agents.runs.resume import require_trusted
+
+        require_trusted(run)  # restoring unpickles the learner state
     for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
         shutil.rmtree(stale, ignore_errors=True)
     drop_after(run, 0 if resume_from is None else resume_from[1])
@@ -421,9 +425,9 @@ def checkpoint_dir_of(run: Path, timesteps: int) -> Path:
 
 def _save_checkpoint(run: Path, algo, timesteps: int) -> None:
     """``checkpoints/rllib_<timesteps>_steps/``, written to a temporary folder and renamed."""
-    from agents.rllib.checkpoints import atomic_save_dir, checkpoint_dir
+    from agents.rllib.checkpoints import checkpoint_dir, save_checkpoint
 
-    atomic_save_dir(checkpoint_dir(run, timesteps), lambda tmp: algo.save_to_path(str(tmp.resolve())))
+    save_checkpoint(checkpoint_dir(run, timesteps), algo)  # + pickle-free weights and a manifest
 
 
 def _save_outputs(
