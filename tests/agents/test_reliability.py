@@ -193,3 +193,39 @@ def test_resume_needs_a_run_this_code_wrote(tiny, tmp_path, capsys, monkeypatch)
     rc, err = _cli(["train", "--out", out, "--resume", "--timesteps", "300", *tiny.argv], capsys)
     assert rc == 2
     assert "SWARM_ENV_TRUST_PICKLE=1" in _one_error_line(err)
+
+
+def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(tmp_path, monkeypatch):
+    """Item 8: a FormationBench unit killed after its first evaluation and rerun records what
+    an uninterrupted unit records, bit for bit; a killed writer's temporary file is removed."""
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("rliable")
+    torch.set_num_threads(1)
+    from agents.bench import protocol
+    from agents.bench.protocol import PPOSettings, Unit, run_unit, unit_dir
+
+    ppo = PPOSettings(num_worlds=2, n_steps=2, n_minibatches=1, n_epochs=1, net_arch=(4,))
+    unit = Unit("chatter", "residual", 0, budgets=(100, 200), eval_seeds=(0,), ppo=ppo)
+    whole = run_unit(unit, tmp_path / "whole", log=lambda _: None)
+
+    real, calls = protocol._train_and_evaluate, []
+
+    def killed_after_first(*args, **kwargs):
+        if calls:
+            raise KeyboardInterrupt  # the process dies here, after the first evaluation
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(protocol, "_train_and_evaluate", killed_after_first)
+    with pytest.raises(KeyboardInterrupt):
+        run_unit(unit, tmp_path / "killed", log=lambda _: None)
+    monkeypatch.undo()
+    folder = unit_dir(tmp_path / "killed", unit)
+    stale = folder / "checkpoints" / ".rl_model_300_steps.tmp-99999-deadbeef.zip"
+    stale.write_bytes(b"half a zip")
+    rerun = run_unit(unit, tmp_path / "killed", log=lambda _: None)
+    assert not stale.exists()
+    drop = ("train_seconds", "eval_seconds")
+    assert [{k: v for k, v in e.items() if k not in drop} for e in rerun] == [
+        {k: v for k, v in e.items() if k not in drop} for e in whole
+    ]
