@@ -195,5 +195,5 @@ def read_config_dict(folder: str | Path) -> dict:
     except RecursionError:
         raise ConfigError(f"{path} is nested too deeply to be a run's config") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"{path} is a JSON {type(data).__name__}, not an object (not a run's config)")
+        raise ConfigError(f"{path} is not a JSON object (a JSON {type(data).__name__}; not a run's config)")
     return data

@@ -95,7 +95,7 @@ def test_vecnormalize_pickle_of_an_old_run_needs_trust(tiny, tmp_path, capsys, m
 @pytest.mark.parametrize(
     "content, says",
     [
-        ("[1, 2, 3]", "not an object"),
+        ("[1, 2, 3]", "not a JSON object"),
         ('{"schema_version": 2, "backend": "sb3"}', "missing ['scenario']"),
         ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
         ('{"schema_version": 2, "backend": "sb3", "scenario": ["x"]}', "'scenario' must be a str"),
