@@ -136,9 +136,10 @@ def load_weights(checkpoint: Path, config, env_kwargs: dict | None = None, scena
     import torch
 
     from agents.rllib.checkpoints import WEIGHTS
-    from agents.sb3.weights import ModelFileError
+    from agents.sb3.weights import ModelFileError, check_model_zip
 
     path = Path(checkpoint) / WEIGHTS
+    check_model_zip(path, members=())  # an npz is a zip: sizes checked before decompressing
     module = _build_module(config)
     try:
         with np.load(path, allow_pickle=False) as npz:

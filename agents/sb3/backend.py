@@ -56,7 +56,7 @@ def _normalizer(model_path: Path, run_dir: Path) -> Any:
     if not trust_pickle():
         raise ModelFileError(
             f"{pkl} is a pickle (an older run), which can run code when read; if you trust {run_dir}, "
-            f"rerun with {TRUST_ENV}=1 (or --trust-pickle)"
+            f"rerun with {TRUST_ENV}=1"
         )
     with pkl.open("rb") as f:
         normalizer = pickle.load(f)  # noqa: S301 -- trusted explicitly by the user

@@ -13,6 +13,7 @@ from typing import Any
 from agents.runs.checkpoints import SB3_CHECKPOINTS, find_checkpoints
 from agents.runs.resume import ResumeError, require_trusted
 from agents.sb3.callbacks import checkpoint_paths
+from agents.sb3.weights import ModelFileError, check_sizes
 
 __all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point"]
 
@@ -48,11 +49,14 @@ def _check_zip(path: Path) -> str | None:
             names = set(z.namelist())
             if "data" not in names or "policy.pth" not in names:
                 return "not an SB3 model (no data or policy.pth)"
+            check_sizes(path, z.infolist())  # a zip bomb is refused before testzip decompresses it
             bad = z.testzip()
             if bad is not None:
                 return f"damaged member {bad}"
     except (zipfile.BadZipFile, OSError, EOFError) as err:
         return f"unreadable ({err})"
+    except ModelFileError as err:
+        return str(err)
     return None
 
 

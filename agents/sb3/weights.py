@@ -48,7 +48,7 @@ __all__ = [
 #: the largest decompressed size of a model zip (all members) read; past it the file is refused
 MAX_BYTES = 1 << 30
 #: the largest compression ratio of a member (zip bombs compress far more than weights do)
-MAX_RATIO = 1000
+MAX_RATIO = 200
 TRUST_ENV = "SWARM_ENV_TRUST_PICKLE"
 
 
@@ -81,6 +81,12 @@ def check_model_zip(path: str | Path, members: tuple[str, ...] = ("policy.pth",)
     missing = [m for m in members if m not in names]
     if missing:
         raise ModelFileError(f"{path} is not an SB3 model zip (no {', '.join(missing)})")
+    check_sizes(path, infos)
+
+
+def check_sizes(path: Path, infos: list[zipfile.ZipInfo]) -> None:
+    """ModelFileError if the zip's members would decompress past ``MAX_BYTES`` or one member
+    compresses more than ``MAX_RATIO`` to 1 (the declared sizes bound what is decompressed)."""
     total = sum(i.file_size for i in infos)
     if total > MAX_BYTES:
         raise ModelFileError(f"{path} would decompress to {total:,} bytes (> {MAX_BYTES:,}); refused")

@@ -229,3 +229,21 @@ def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(
     assert [{k: v for k, v in e.items() if k not in drop} for e in rerun] == [
         {k: v for k, v in e.items() if k not in drop} for e in whole
     ]
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_pickle_free_policy_acts_as_sb3s_own_load(tiny, tmp_path, algo):
+    """The network rebuilt from config.json with policy.pth's weights is the one SB3 saved."""
+    import numpy as np
+    import stable_baselines3 as sb3
+
+    from agents.resolve import resolve
+    from agents.train import train
+
+    extra = {"learning_starts": 20, "batch_size": 16, "buffer_size": 500} if algo == "sac" else {}
+    out = train(tiny(tmp_path / algo, algo=algo, timesteps=150, eval_freq=0, checkpoint_freq=0, **extra))
+    ours = resolve(out).policy
+    theirs = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo].load(out / "model.zip")
+    obs = np.random.default_rng(3).uniform(-1, 1, (7, ours.observation_space.shape[0])).astype(np.float32)
+    np.testing.assert_array_equal(ours.predict(obs)[0], np.clip(theirs.predict(obs, deterministic=True)[0], -1, 1))
+    assert ours.model.num_timesteps == theirs.num_timesteps
