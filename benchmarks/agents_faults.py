@@ -5,10 +5,11 @@
 Every case is one damaged input to what ``swarm-env evaluate --policy RUN`` does (``resolve``,
 ``resolve_env``, one batch of actions): a config.json key replaced by a value of another type,
 model.zip truncated at an offset or with a byte flipped, vecnormalize.json damaged; and
-``--kills`` trainings SIGKILLed at random instants (half of them with the newest checkpoint then
-truncated) and resumed. A case ends as "finite" (actions all finite), "clear error" (a
-ValueError / TypeError / OSError / ImportError / RecursionError: what the CLI prints as one line,
-exit 2) or "crash" (anything else, or a non-finite action). Prints the counts per family.
+``--kills`` trainings SIGKILLed at random instants (half of them within 2 s of their first
+checkpoint, the newest checkpoint then truncated) and resumed. A case ends as "finite" (actions
+all finite), "clear error" (a ValueError / TypeError / OSError / ImportError / RecursionError:
+what the CLI prints as one line, exit 2) or "crash" (anything else, or a non-finite action).
+Prints the counts per family.
 """
 
 from __future__ import annotations
@@ -109,8 +110,12 @@ def kill_cases(tmp: Path, kills: int, rng: np.random.Generator) -> Counter:
     counts: Counter = Counter()
     for i in range(kills):
         try:
-            happened = kill_and_resume(tmp / f"k{i}", TinyTraining(), float(rng.uniform(0.2, 12.0)),
-                                       ("none", "truncate")[i % 2])  # fmt: skip
+            # even cases: killed 0.2-12 s after the start; odd: 0-2 s after the first checkpoint,
+            # whose newest checkpoint is then truncated
+            odd = i % 2
+            delay = float(rng.uniform(0.0, 2.0) if odd else rng.uniform(0.2, 12.0))
+            happened = kill_and_resume(tmp / f"k{i}", TinyTraining(), delay, ("none", "truncate")[odd],
+                                       after_steps=150 * odd)  # fmt: skip
             counts["finite" if happened["outcome"] == "resumed" else "clear error"] += 1
         except Exception:  # noqa: BLE001 -- counted
             traceback.print_exc(limit=3)
@@ -122,14 +127,16 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--kills", type=int, default=8)
     p.add_argument("--out", default=None)
+    p.add_argument("--only-kills", action="store_true", help="skip the damaged-input families")
     args = p.parse_args()
     rng = np.random.default_rng(22)
     results = {}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        base = _train(tmp / "base")
-        results["config.json"] = config_cases(base, tmp)
-        results["model.zip / vecnormalize.json"] = zip_cases(base, tmp, rng)
+        if not args.only_kills:
+            base = _train(tmp / "base")
+            results["config.json"] = config_cases(base, tmp)
+            results["model.zip / vecnormalize.json"] = zip_cases(base, tmp, rng)
         results["SIGKILL + resume"] = kill_cases(tmp, args.kills, rng)
     print(f"{'family':32} {'cases':>6} {'finite':>7} {'clear error':>12} {'crash':>6}")
     for family, c in results.items():

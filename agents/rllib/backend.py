@@ -16,12 +16,15 @@ __all__ = ["BACKEND", "RLlibBackend", "find_model"]
 
 def find_model(path: Path, run_dir: Path) -> Path:
     """An RLlib run's model: the checkpoint folder given, else the run's newest complete one."""
-    from agents.rllib.checkpoints import is_checkpoint, latest_checkpoint  # Ray-free
+    from agents.rllib.checkpoints import checkpoint_problem, latest_checkpoint  # Ray-free
 
     if path.resolve() != run_dir.resolve():
-        if is_checkpoint(path):
+        problem = checkpoint_problem(path)
+        if problem is None:
             return path
-        raise FileNotFoundError(f"{path} is not a complete RLlib checkpoint (checkpoints/rllib_<t>_steps/)")
+        raise FileNotFoundError(
+            f"{path} is not a complete RLlib checkpoint (checkpoints/rllib_<t>_steps/): {problem}"
+        )
     found = latest_checkpoint(run_dir)
     if found is None:
         raise FileNotFoundError(f"{run_dir} holds no complete RLlib checkpoint (checkpoints/rllib_<t>_steps/)")

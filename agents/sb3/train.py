@@ -13,7 +13,8 @@ The run folder (``--out``):
 | path                                   | what                                               |
 |----------------------------------------|----------------------------------------------------|
 | config.json                            | the arguments, env options and versions            |
-| model.zip, vecnormalize.pkl            | the final model and VecNormalize statistics        |
+| model.zip, vecnormalize.pkl (+ .json)  | the final model and VecNormalize statistics (the   |
+|                                        | JSON is what evaluation reads: no pickle)          |
 | checkpoints/rl_model_<t>_steps.zip     | every ``checkpoint_freq`` steps and at the end,    |
 | (+ _vecnormalize_, _replay_buffer_)    | what ``--resume`` continues from                   |
 | eval/evaluations.npz, eval/metrics.jsonl, best/best_model.zip | EvalCallback on fixed seeds |
