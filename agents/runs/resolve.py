@@ -25,6 +25,15 @@ or the older schema 1) says the backend (whose ``find_model`` and ``load_policy`
 ``agents.runs.backend``), the scenario and the env options (residual, residual_scale and the
 scenario overrides).
 
+A run folder is data: ``resolve`` unpickles nothing from it. The SB3 policy is rebuilt from
+config.json and the env's spaces with the zip's ``policy.pth`` weights (``torch.load(weights_only=True)``,
+decompressed sizes checked first: ``agents.sb3.weights``), VecNormalize statistics come from the
+JSON beside the pickle, an RLlib checkpoint's policy from its ``policy_weights.npz``. An older
+run with only pickles loads only with ``SWARM_ENV_TRUST_PICKLE=1`` (the error says so); ``--resume``
+does unpickle (optimizer state, replay buffer) and so resumes only folders this code wrote
+(config.json's ``written_by``: ``agents.runs.resume.require_trusted``). config.json that is not an
+object, nested too deeply or of the wrong types is a one-line ``ConfigError``.
+
 ``resolve_env`` makes results trustworthy: without an explicit ``scenario`` the run's is used;
 an explicit different one is allowed but warns (``ScenarioMismatchWarning``, one line); a
 ``residual`` override that contradicts the policy, or options that change the observation size
