@@ -7,6 +7,7 @@ Schema 2 (written since the run layer, ``SCHEMA_VERSION``)::
      "arguments": {the other shared arguments: learning_rate, gamma, net_arch, ...},
      "options": {the backend's own options: algo, n_steps, ...},
      "resumed_from": path | null, "resumes": [{"from", "steps"}], "versions": {...},
+     "written_by": "swarm-formation-env agents.runs" (``WRITER``: what ``--resume`` trusts),
      ...any further keys a caller adds (FormationBench: task, arm, budgets), kept in ``extra``}
 
 Schema 1 (every run before it: ``{"args": {every argument, flat}, "env_kwargs": ..., "backend"?}``,
@@ -34,7 +35,7 @@ _TOP = ("scenario", "residual", "residual_scale", "seed", "timesteps")
 #: what a run folder's caller controls, not what the run is: never stored in ``arguments``
 _CONTROL = ("out", "resume", "overwrite")
 _KNOWN = ("schema_version", "backend", "env_kwargs", "arguments", "options", "resumed_from",
-          "resumes", "versions", *_TOP)  # fmt: skip
+          "resumes", "versions", "written_by", *_TOP)  # fmt: skip
 _SB3_ALGOS = ("ppo", "sac")
 #: config.json's ``written_by``: this code wrote the run folder (what ``--resume`` trusts)
 WRITER = "swarm-formation-env agents.runs"
@@ -70,6 +71,8 @@ class RunConfig:
     versions: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
     schema_version: int = SCHEMA_VERSION
+    written_by: str = ""
+    """who wrote the folder: ``WRITER`` in every config.json this code writes (``to_dict``)"""
 
     @classmethod
     def from_args(cls, args: RunArgs, backend: str, **extra: Any) -> RunConfig:
@@ -89,12 +92,12 @@ class RunConfig:
 
     def to_dict(self) -> dict:
         out = {k: v for k, v in dataclasses.asdict(self).items() if k != "extra"}
-        return _jsonable({**self.extra, **out, "written_by": WRITER})
+        return _jsonable({**self.extra, **out, "written_by": WRITER})  # writing it is writing it here
 
     @property
     def written_here(self) -> bool:
         """True if this code wrote the run folder (config.json's ``written_by``)."""
-        return self.extra.get("written_by") == WRITER
+        return self.written_by == WRITER
 
     def write(self, folder: str | Path) -> Path:
         """``folder/config.json``, atomically."""
@@ -148,7 +151,7 @@ class RunConfig:
 
 _TYPES = {"backend": str, "scenario": str, "env_kwargs": dict, "arguments": dict, "options": dict,
           "resumes": list, "versions": dict, "residual": bool, "residual_scale": (int, float),
-          "seed": int, "timesteps": int}  # fmt: skip
+          "seed": int, "timesteps": int, "written_by": str}  # fmt: skip
 
 
 def _check_types(known: dict, where: str) -> None:
