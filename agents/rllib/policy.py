@@ -115,7 +115,7 @@ def _build_module(config):
 
     rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
     from agents.rllib.module import SwarmPPOTorchRLModule, module_config
-    from agents.sb3.weights import _net_arch
+    from agents.sb3.weights import net_arch_of
     from swarm_env.core import make_config, observation_size
 
     size = observation_size(make_config(config.scenario, **dict(config.env_kwargs)))
@@ -123,7 +123,7 @@ def _build_module(config):
         module_class=SwarmPPOTorchRLModule,
         observation_space=spaces.Box(-1.0, 1.0, (size,), np.float32),
         action_space=spaces.Box(-1.0, 1.0, (2,), np.float32),
-        model_config=module_config(_net_arch(config), 0.0),
+        model_config=module_config(net_arch_of(config), 0.0),
     )
     return spec.build()
 

@@ -128,7 +128,8 @@ def _spaces(config) -> tuple[Any, Any]:
         vec.close()
 
 
-def _net_arch(config) -> tuple[int, ...]:
+def net_arch_of(config) -> tuple[int, ...]:
+    """config.json's net_arch (the shared argument; the RunArgs default if absent)."""
     from agents.runs.args import RunArgs
 
     arch = config.arguments.get("net_arch", config.options.get("net_arch"))
@@ -175,7 +176,7 @@ def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3M
     except Exception as err:  # noqa: BLE001 -- weights_only refuses anything but tensors
         raise ModelFileError(f"{path}: policy.pth is not a plain state dict ({type(err).__name__}); refused") from None
     obs_space, act_space = _spaces(config)
-    kwargs = policy_kwargs(algo, _net_arch(config), float(config.arguments.get("log_std_init") or 0.0))
+    kwargs = policy_kwargs(algo, net_arch_of(config), float(config.arguments.get("log_std_init") or 0.0))
     if algo == "ppo":
         from stable_baselines3.common.policies import ActorCriticPolicy as cls
     else:
@@ -187,7 +188,7 @@ def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3M
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelFileError(
             f"{path}: its weights do not fit the {algo} network of config.json "
-            f"(net_arch {list(_net_arch(config))}, observation size {obs_space.shape[0]}): {first}"
+            f"(net_arch {list(net_arch_of(config))}, observation size {obs_space.shape[0]}): {first}"
         ) from None
     policy.set_training_mode(False)
     return LoadedSB3Model(policy, obs_space, act_space, _num_timesteps(path))

@@ -82,3 +82,19 @@ def test_damaged_newest_checkpoint_is_skipped_by_evaluate_and_resume(rllib_run, 
     lines = [json.loads(line) for line in (run / "train_metrics.jsonl").read_text().splitlines()]
     assert [r["timesteps"] for r in lines] == [400, 800]  # the damaged branch's record was replaced
     assert resolve(run).model_path.name == "rllib_800_steps"  # rewritten whole
+
+
+def test_an_older_checkpoint_without_weights_needs_trust(rllib_run, tmp_path, capsys, monkeypatch):
+    from agents.rllib.checkpoints import WEIGHTS, write_manifest
+
+    run = Path(shutil.copytree(rllib_run, tmp_path / "run"))
+    for ck in (run / "checkpoints").iterdir():
+        (ck / WEIGHTS).unlink()
+        write_manifest(ck)
+    monkeypatch.delenv("SWARM_ENV_TRUST_PICKLE", raising=False)
+    capsys.readouterr()
+    assert cli_main(["evaluate", "--policy", str(run), "--seeds", "1", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "SWARM_ENV_TRUST_PICKLE=1" in err and "Traceback" not in err
+    monkeypatch.setenv("SWARM_ENV_TRUST_PICKLE", "1")
+    assert cli_main(["evaluate", "--policy", str(run), "--seeds", "1", "--no-progress"]) == 0
