@@ -101,8 +101,8 @@ def test_non_finite_observations_are_caught_with_the_state_and_name_the_override
     env.reset(seed=0)
     observe = core_module.observe
 
-    def overflowing(**kw):  # what an observation overflowing float32 would give
-        out = observe(**kw)
+    def overflowing(*args, **kw):  # what an observation overflowing float32 would give
+        out = observe(*args, **kw)
         out[0, 0, 0] = np.inf
         return out
 
