@@ -319,10 +319,14 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce", help="the paper's experiments: figures and a results table", add_help=False
     )
     rp.set_defaults(func=_cmd_reproduce)
+    from agents.runs.backend import backend_names  # names only: no backend is imported
+
     t = sub.add_parser(
-        "train", help="train a (residual) policy with Stable-Baselines3 (or --backend rllib: Ray RLlib)",
+        "train",
+        help=f"train a (residual) policy; --backend {' | '.join(backend_names())} (default sb3); "
+        "swarm-env train [--backend NAME] --help lists its options",
         add_help=False,
-    )  # fmt: skip
+    )
     t.set_defaults(func=_cmd_train)
     b = sub.add_parser(
         "bench", help="FormationBench: RL vs the paper's controller on tasks where it fails", add_help=False

@@ -371,7 +371,7 @@ class UnknownScenarioError(ValueError):
 
     def __init__(self, name: str, registered: list[str]) -> None:
         self.name, self.registered = name, list(registered)
-        super().__init__(f"unknown scenario {name!r}; registered: {self.registered}")
+        super().__init__(f"unknown scenario {name!r}{_near(name, self.registered)}; registered: {self.registered}")
 
 
 class UnknownOverrideError(ValueError):
@@ -380,7 +380,16 @@ class UnknownOverrideError(ValueError):
 
     def __init__(self, unknown: list[str], valid: list[str], what: str = "override") -> None:
         self.unknown, self.valid = sorted(unknown), sorted(valid)
-        super().__init__(f"unknown {what}(s) {self.unknown}; valid: {self.valid}")
+        hint = "".join(_near(str(u), self.valid) for u in self.unknown[:1])
+        super().__init__(f"unknown {what}(s) {self.unknown}{hint}; valid: {self.valid}")
+
+
+def _near(word: str, choices: list[str]) -> str:
+    """``" (did you mean 'x'?)"`` for the closest of ``choices`` (difflib), or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(word, [str(c) for c in choices], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 _SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "name")

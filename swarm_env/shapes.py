@@ -151,6 +151,10 @@ def make_shape(shape: str | object, radius: float = 1.0) -> np.ndarray:
     """
     if isinstance(shape, str):
         if shape not in SHAPES:
-            raise ValueError(f"unknown shape {shape!r}; registered shapes: {sorted(SHAPES)}")
+            import difflib
+
+            near = difflib.get_close_matches(shape, sorted(SHAPES), n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise ValueError(f"unknown shape {shape!r}{hint}; registered shapes: {sorted(SHAPES)}")
         return polygon(SHAPES[shape](radius))
     return polygon(shape)

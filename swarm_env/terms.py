@@ -108,8 +108,12 @@ def register_reward_term(name: str, fn: Callable[[Any], np.ndarray], *, replace:
 
 def _lookup(name: str, registry: dict, kind: str):
     if name not in registry:
+        import difflib
+
+        near = difflib.get_close_matches(str(name), sorted(registry), n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise ValueError(
-            f"unknown {kind} term {name!r}; registered: {sorted(registry)} (see swarm_env.terms)"
+            f"unknown {kind} term {name!r}{hint}; registered: {sorted(registry)} (see swarm_env.terms)"
         )
     return registry[name]
 

@@ -60,6 +60,13 @@ def one_line_error(proc: subprocess.CompletedProcess) -> str:
         (("train", "--gamma", "0"), "gamma must be in (0, 1], got 0.0"),
         (("train", "--net-arch", "0,64"), "net_arch must be one or more positive layer sizes"),
         (("train", "--backend", "rlib"), "unknown backend 'rlib' (did you mean 'rllib'?)"),
+        # a did-you-mean for every name a user types (issue 21, item 4)
+        (("train", "--scenario", "convergance"), "unknown scenario 'convergance' (did you mean 'convergence'?)"),
+        (("train", "--set", "shape=hexagone"), "unknown shape 'hexagone' (did you mean 'hexagon'?)"),
+        (("train", "--set", "shap=pentagon"), "['shap'] (did you mean 'shape'?)"),
+        (("evaluate", "--set", "shape=hexagone", "--seeds", "1"), "(did you mean 'hexagon'?)"),
+        (("bench", "--tasks", "chater", "--quick"), "unknown task 'chater' (did you mean 'chatter'?)"),
+        (("bench", "--arms", "pp", "--quick"), "unknown arm 'pp' (did you mean 'ppo'?)"),
     ],
 )
 def test_user_errors_are_one_line_with_exit_status_2(argv, expected, tmp_path):
