@@ -78,12 +78,13 @@ def _seeds(count: int, start: int) -> range:
     return range(start, start + count)
 
 
-def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: str):
+def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: str, threads: int = 1):
     """(policy name or object, scenario, env options) for ``--policy spec``.
 
     A scripted policy's name runs on ``scenario`` (default ``default_scenario``) with the
     overrides; a run folder or model file runs on its run's scenario and options with the
-    explicit ones on top (``agents.resolve.resolve_env``)."""
+    explicit ones on top (``agents.resolve.resolve_env``), its network on ``threads`` torch
+    threads (``agents.evaluate.limit_torch_threads``)."""
     from baselines.evaluate import POLICY_NAMES
 
     if spec in POLICY_NAMES:
@@ -93,10 +94,12 @@ def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: 
         if path.suffix == ".zip" or os.sep in spec or "/" in spec:
             raise UsageError(f"no run folder or model file at {spec}")
         raise UsageError(_did_you_mean(spec, POLICY_NAMES, "policy") + " or a run folder / model.zip")
+    from agents.evaluate import limit_torch_threads
     from agents.resolve import resolve, resolve_env
 
     if scenario is not None:
         _check_scenario(scenario)
+    limit_torch_threads(threads)
     resolved = resolve(path)
     scenario, kwargs = resolve_env(resolved, scenario, **overrides)
     print(f"policy {resolved.name}: scenario {scenario!r}, options {_short(kwargs)}", file=sys.stderr)
@@ -123,7 +126,9 @@ def _cmd_evaluate(args) -> int:
     overrides = _check_override_names(parse_overrides(args.set))
     seeds = _seeds(args.seeds, args.seed_start)
     for scenario_arg in args.scenario or [None]:
-        policy, scenario, kwargs = _policy(args.policy, scenario_arg, overrides, "convergence")
+        policy, scenario, kwargs = _policy(
+            args.policy, scenario_arg, overrides, "convergence", threads=args.torch_threads
+        )
         result = evaluate(
             policy,
             scenario,
@@ -216,7 +221,7 @@ def _cmd_render(args) -> int:
     if args.max_cycles is not None:
         overrides["max_cycles"] = args.max_cycles
     writer = AnimationWriter(args.out, fps=args.fps)  # checks the format and its writer first
-    policy, scenario, kwargs = _policy(args.policy, args.scenario, overrides, "channel")
+    policy, scenario, kwargs = _policy(args.policy, args.scenario, overrides, "channel", args.torch_threads)
     env = formation_v0.parallel_env(scenario=scenario, render_mode="rgb_array", **kwargs)
     agent = make_policy(policy, env, seed=args.seed) if isinstance(policy, str) else policy
     obs, _ = env.reset(seed=args.seed)
@@ -273,6 +278,14 @@ def _cmd_bench(args) -> int:
     return bench_main(args.rest)
 
 
+def _add_torch_threads(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--torch-threads", type=int, default=1,
+        help="torch threads for a trained policy's network (default 1: a batch of a few hundred "
+        "robots is too small to gain from more, and on a busy machine more threads are ~10x slower)",
+    )  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog=PROG,
@@ -299,6 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed-start", type=int, default=0)
     e.add_argument("--out", default=None)
     add_set_argument(e)
+    _add_torch_threads(e)
     e.add_argument("--no-progress", action="store_true")
     e.set_defaults(func=_cmd_evaluate)
 
@@ -312,6 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fps", type=float, default=20.0)
     r.add_argument("--max-cycles", type=int, default=None)
     add_set_argument(r)
+    _add_torch_threads(r)
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=_cmd_render)
 

@@ -26,7 +26,28 @@ __all__ = [
     "run_config",
     "evaluate_metrics",
     "evaluate_run",
+    "limit_torch_threads",
 ]
+
+
+def limit_torch_threads(threads: int = 1) -> None:
+    """``torch.set_num_threads(threads)`` if torch is installed (a no-op otherwise).
+
+    Evaluating a trained policy runs its network once per step on all robots of all worlds
+    (a few hundred rows): torch's default of one thread per core gains nothing there, and on a
+    loaded machine it made ``swarm-env evaluate --policy RUN`` about 10x slower than the
+    controller (benchmarks/evaluate_speed.py measures both).
+
+    Raises:
+        ValueError: ``threads`` is not an integer >= 1.
+    """
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"torch threads must be an integer >= 1, got {threads!r}")
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(threads)
 
 
 def run_config(path: str | Path) -> dict:
@@ -65,12 +86,15 @@ def evaluate_run(
     variant: str | None = None,
     progress: bool = False,
     deterministic: bool = True,
+    torch_threads: int = 1,
     **overrides,
 ):
     """Evaluate the run at ``path`` on its own scenario and options (explicit ``scenario`` and
-    ``overrides`` win, checked by ``resolve_env``); a ``baselines.evaluate.EvalResult``."""
+    ``overrides`` win, checked by ``resolve_env``); a ``baselines.evaluate.EvalResult``. The
+    network runs on ``torch_threads`` threads (``limit_torch_threads``)."""
     from baselines.evaluate import evaluate
 
+    limit_torch_threads(torch_threads)
     resolved = resolve(path)
     scenario, kwargs = resolve_env(resolved, scenario, **overrides)
     return evaluate(
