@@ -287,6 +287,8 @@ def _add_torch_threads(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from baselines.evaluate import EVAL_SEED_START
+
     p = _Parser(
         prog=PROG,
         description=__doc__.split("\n\n")[0] + " The model: docs/model.md.",
@@ -309,7 +311,11 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--policy", default="potential-field", help=policy_help)
     e.add_argument("--variant", choices=["basic", "modified", "field"], default=None)
     e.add_argument("--seeds", type=int, default=10, help="number of episodes (seeds seed-start ...)")
-    e.add_argument("--seed-start", type=int, default=0)
+    e.add_argument(
+        "--seed-start", type=int, default=EVAL_SEED_START,
+        help=f"first episode seed (default {EVAL_SEED_START:,}: held out, no training world uses it; "
+        "baselines.evaluate.EVAL_SEED_START)",
+    )  # fmt: skip
     e.add_argument("--out", default=None)
     add_set_argument(e)
     _add_torch_threads(e)

@@ -1,7 +1,7 @@
 """Measure a trained run on fixed seeds (thin helpers over ``agents.resolve``).
 
     from agents.evaluate import load_policy, policy_env_kwargs, evaluate_metrics, evaluate_run
-    result = evaluate_run("runs/residual-r50", seeds=range(1000, 1020))   # the run's scenario and options
+    result = evaluate_run("runs/residual-r50")          # 10 held-out seeds, the run's scenario and options
     policy = load_policy("runs/residual-r50/model.zip")                   # or the run folder
     kwargs = policy_env_kwargs("runs/residual-r50")                        # {"residual": True, ..., "radius": 50}
     per_seed = evaluate_metrics(policy, range(1000, 1020), scenario=policy.scenario, **kwargs)
@@ -81,7 +81,7 @@ def load_policy(path: str | Path, device: str = "cpu"):
 
 def evaluate_run(
     path: str | Path,
-    seeds: Iterable[int] = range(10),
+    seeds: Iterable[int] | None = None,
     scenario: str | None = None,
     variant: str | None = None,
     progress: bool = False,
@@ -92,9 +92,10 @@ def evaluate_run(
     """Evaluate the run at ``path`` on its own scenario and options (explicit ``scenario`` and
     ``overrides`` win, checked by ``resolve_env``); a ``baselines.evaluate.EvalResult``. The
     network runs on ``torch_threads`` threads (``limit_torch_threads``)."""
-    from baselines.evaluate import evaluate
+    from baselines.evaluate import eval_seeds, evaluate
 
     limit_torch_threads(torch_threads)
+    seeds = eval_seeds(10) if seeds is None else seeds
     resolved = resolve(path)
     scenario, kwargs = resolve_env(resolved, scenario, **overrides)
     return evaluate(

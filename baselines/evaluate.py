@@ -33,9 +33,23 @@ from swarm_env.core import SwarmCore, make_config
 from swarm_env.metrics import METRIC_UNITS
 from swarm_env.validation import check_seed
 
-__all__ = ["EvalResult", "evaluate", "make_policy", "summarize", "jsonable", "POLICY_NAMES"]
+__all__ = [
+    "EvalResult", "evaluate", "make_policy", "summarize", "jsonable", "POLICY_NAMES",
+    "EVAL_SEED_START", "eval_seeds",
+]  # fmt: skip
 
 POLICY_NAMES = ("potential-field", "random", "zero")
+
+#: The first held-out evaluation seed. Training never resets a world with a seed this large:
+#: SB3 training worlds use ``seed + e`` (or ``world_seed + e``), the periodic evaluation during
+#: training ``eval_seed + e`` (default 10,000 + e) and FormationBench's held-out episodes
+#: 100,000 ... 100,019; evaluation defaults to 1,000,000, 1,000,001, ...
+EVAL_SEED_START = 1_000_000
+
+
+def eval_seeds(count: int = 10, start: int = EVAL_SEED_START) -> range:
+    """``count`` held-out evaluation seeds from ``start`` (default ``EVAL_SEED_START``)."""
+    return range(int(start), int(start) + int(count))
 
 @dataclass
 class EvalResult:
@@ -48,6 +62,9 @@ class EvalResult:
     env_kwargs: dict
     per_seed: list[dict] = field(default_factory=list)
     summary: dict[str, dict[str, float | int | None]] = field(default_factory=dict)
+    identical: bool = False
+    """every seed gave the same episode (a scenario without randomness): the summary is of one
+    episode (n = 1), not of len(seeds) copies of it"""
 
     @property
     def label(self) -> str:
@@ -61,6 +78,8 @@ class EvalResult:
         (a std of 6e-14 for identical values) prints as 0."""
         head = f"{'metric [unit]':<34} {'mean':>9} {'std':>9} {'95% CI of the mean':>23} {'n':>3}"
         lines = [f"{self.label}  ({len(self.seeds)} seeds)", head]
+        if self.identical:
+            lines.insert(1, IDENTICAL_NOTE.format(k=len(self.seeds)))
         clipped = False
         for name, s in self.summary.items():
             label = f"{name} [{METRIC_UNITS.get(name, '-')}]"
@@ -72,7 +91,7 @@ class EvalResult:
             std_text = "-" if std is None else _num(std if std > 1e-9 * scale else 0.0)
             mark = "*" if "clipped" in str(s.get("interval", "")) else " "
             clipped |= mark == "*"
-            ci = f"[{_num(s['ci95_low'], scale)}, {_num(s['ci95_high'], scale)}]{mark}"
+            ci = f"[{_num(s['ci95_low'], scale)}, {_num(s['ci95_high'], scale)}]{mark}" if s["n"] > 1 else "-"
             lines.append(f"{label:<34} {_num(mean, scale):>9} {std_text:>9} {ci:>23} {s['n']:>3}")
         if clipped:
             lines.append("* interval clipped to the metric's range")
@@ -86,6 +105,7 @@ class EvalResult:
             "seeds": self.seeds,
             "env_kwargs": jsonable(self.env_kwargs),
             "summary": self.summary,
+            "identical_episodes": self.identical,
             "per_seed": self.per_seed,
         }
 
@@ -105,6 +125,20 @@ class EvalResult:
             writer.writeheader()
             writer.writerows(self.per_seed)
         return jpath, cpath
+
+
+IDENTICAL_NOTE = (
+    "note: the {k} seeds gave identical episodes (this scenario's start and targets do not depend "
+    "on the seed), so the statistics are of one episode: n = 1"
+)
+
+
+def identical_episodes(per_seed: list[dict]) -> bool:
+    """Whether every row equals the first one in every metric (the seed left out)."""
+    if len(per_seed) < 2:
+        return False
+    first = {k: v for k, v in per_seed[0].items() if k != "seed"}
+    return all({k: v for k, v in row.items() if k != "seed"} == first for row in per_seed[1:])
 
 
 def jsonable(obj, digits: int | None = None):
@@ -188,7 +222,7 @@ def make_policy(policy: str, env, seed: int = 0):
 def evaluate(
     policy: str | Callable,
     scenario: str = "convergence",
-    seeds: Iterable[int] = range(10),
+    seeds: Iterable[int] = eval_seeds(10),
     variant: str | None = None,
     progress: bool = True,
     deterministic: bool = True,
@@ -201,7 +235,9 @@ def evaluate(
             (e.g. ``agents.resolve.resolve(path).policy``), or a factory callable
             ``core -> policy`` (called with the batched ``SwarmCore``). No file formats here.
         scenario: a registered scenario name.
-        seeds: one episode per seed.
+        seeds: one episode per seed (default 10 held-out seeds from ``EVAL_SEED_START``).
+            If every seed gives the same episode (a deterministic scenario) the result says so
+            (``identical``) and its summary is of one episode, n = 1.
         variant: "basic" | "modified" | "field" sets attraction/obstacle/repulsion together
             (see ``baselines.policies.VARIANTS``); None keeps the scenario's (or env_kwargs').
         progress: show a progress bar over steps.
@@ -236,6 +272,7 @@ def evaluate(
         agent = policy(core)
     label = f"{scenario} {policy_name} {variant or ''}".strip()
     per_seed = rollout(core, agent, seeds, deterministic=deterministic, progress=label if progress else False)
+    identical = identical_episodes(per_seed)
     return EvalResult(
         scenario=scenario if isinstance(scenario, str) else scenario.name,
         policy=policy_name,
@@ -243,5 +280,6 @@ def evaluate(
         seeds=seeds,
         env_kwargs=kwargs,
         per_seed=per_seed,
-        summary=summarize(per_seed),
+        summary=summarize(per_seed[:1] if identical else per_seed),
+        identical=identical,
     )

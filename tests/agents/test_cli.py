@@ -189,5 +189,22 @@ def test_evaluate_writes_json_and_csv(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "inside_fraction" in out and "95% CI" in out
     data = json.loads((tmp_path / "transition_potential-field_field.json").read_text())
-    assert data["seeds"] == [0, 1] and len(data["per_seed"]) == 2
+    assert data["seeds"] == [1_000_000, 1_000_001] and len(data["per_seed"]) == 2  # held out by default
     assert (tmp_path / "transition_potential-field_field.csv").read_text().count("\n") == 3
+
+
+def test_evaluate_defaults_to_held_out_seeds_and_a_deterministic_scenario_reports_n_1(capsys):
+    from baselines.evaluate import EVAL_SEED_START
+
+    assert EVAL_SEED_START >= 1_000_000  # above training (seed + e), periodic eval (10,000 + e), bench (100,000 +)
+    code = main(["evaluate", "--scenario", "obstacles", "--seeds", "3", "--set", "max_cycles=20", "--no-progress"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "3 seeds gave identical episodes" in out and "n = 1" in out
+    row = next(line for line in out.splitlines() if line.startswith("min_separation"))
+    assert row.split()[-1] == "1"  # n
+    code = main(["evaluate", "--scenario", "convergence", "--seeds", "2", "--set", "max_cycles=20", "--no-progress"])
+    out = capsys.readouterr().out
+    assert "identical" not in out
+    row = next(line for line in out.splitlines() if line.startswith("min_separation"))
+    assert row.split()[-1] == "2"
