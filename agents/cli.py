@@ -3,6 +3,7 @@
     swarm-env demo                                   # the baseline on paper scenarios, metrics + figure
     swarm-env evaluate --scenario convergence --policy potential-field --variant modified --seeds 10 --out results/
     swarm-env evaluate --policy runs/NAME --seeds 20          # a trained run, on its own scenario and options
+    swarm-env compare potential-field runs/NAME --seeds 20   # side by side on the same seeds, paired differences
     swarm-env reproduce [--quick] [--out results/reproduce]
     swarm-env render --scenario channel --policy potential-field --out channel.gif
     swarm-env train --scenario convergence --algo ppo --residual --timesteps 200000 --out runs/NAME
@@ -142,6 +143,49 @@ def _cmd_evaluate(args) -> int:
             jpath, cpath = result.save(args.out)
             print(f"wrote {jpath} and {cpath}")
     return 0
+
+
+def _cmd_compare(args) -> int:
+    """Every policy on the same scenario, env options and seeds; one table with paired differences."""
+    from agents.evaluate import compare_table
+    from baselines.evaluate import IDENTICAL_NOTE, evaluate
+
+    if len(args.policies) < 2:
+        raise UsageError(f"compare needs at least two policies (names or run folders), got {len(args.policies)}")
+    overrides = _check_override_names(parse_overrides(args.set))
+    seeds = _seeds(args.seeds, args.seed_start)
+    scenario, shared = _compare_env(args.policies, args.scenario, overrides)
+    results, labels = [], []
+    for i, spec in enumerate(args.policies):
+        policy, sc, kwargs = _policy(spec, scenario, dict(shared), scenario, threads=args.torch_threads)
+        if not isinstance(policy, str):  # a run: its own options (residual, ...) with the shared ones on top
+            kwargs = {**kwargs, **{k: v for k, v in shared.items() if k not in kwargs}}
+        result = evaluate(policy, sc, seeds=seeds, progress=not args.no_progress, **kwargs)
+        results.append(result)
+        labels.append(chr(ord("A") + i))
+        print(f"{labels[-1]}: {spec} ({_short(kwargs, 100) or 'scenario defaults'})")
+    first, last = seeds[0], seeds[-1]
+    print(f"scenario {scenario!r}, seeds {first:,}..{last:,}: every policy on the same {len(seeds)} episodes")
+    if all(r.identical for r in results):
+        print(IDENTICAL_NOTE.format(k=len(seeds)))
+    print(compare_table(results, labels=labels))
+    return 0
+
+
+def _compare_env(specs: list[str], scenario: str | None, overrides: dict) -> tuple[str, dict]:
+    """The scenario and the env options every policy shares: explicit ones, else the first
+    trained run's scenario and options without its residual (so the controller runs on the
+    run's swarm, shape and horizon)."""
+    from baselines.evaluate import POLICY_NAMES
+
+    for spec in specs:
+        if spec not in POLICY_NAMES and Path(spec).exists():
+            from agents.evaluate import policy_env_kwargs, policy_scenario
+
+            run_kwargs = policy_env_kwargs(spec)
+            shared = {k: v for k, v in run_kwargs.items() if k not in ("residual", "residual_scale")}
+            return _check_scenario(scenario or policy_scenario(spec)), {**shared, **overrides}
+    return _check_scenario(scenario or "convergence"), overrides
 
 
 def _cmd_demo(args) -> int:
@@ -321,6 +365,21 @@ def build_parser() -> argparse.ArgumentParser:
     _add_torch_threads(e)
     e.add_argument("--no-progress", action="store_true")
     e.set_defaults(func=_cmd_evaluate)
+
+    c = sub.add_parser(
+        "compare", help="several policies on the same seeds: one table, paired differences with intervals"
+    )
+    c.add_argument("policies", nargs="+", metavar="RUN_OR_POLICY", help=policy_help)
+    c.add_argument(
+        "--scenario", default=None,
+        help="default: the first trained run's scenario (and its env options), else convergence",
+    )  # fmt: skip
+    c.add_argument("--seeds", type=int, default=10, help="number of episodes, the same for every policy")
+    c.add_argument("--seed-start", type=int, default=EVAL_SEED_START, help="first episode seed (held out)")
+    add_set_argument(c)
+    _add_torch_threads(c)
+    c.add_argument("--no-progress", action="store_true")
+    c.set_defaults(func=_cmd_compare)
 
     r = sub.add_parser("render", help="write an animation (gif or mp4) of one episode")
     r.add_argument("--scenario", default=None, help="default channel, or a trained run's own scenario")

@@ -5,6 +5,7 @@
     policy = load_policy("runs/residual-r50/model.zip")                   # or the run folder
     kwargs = policy_env_kwargs("runs/residual-r50")                        # {"residual": True, ..., "radius": 50}
     per_seed = evaluate_metrics(policy, range(1000, 1020), scenario=policy.scenario, **kwargs)
+    print(compare_table([controller_result, result]))                      # side by side, paired
 
 Which model file a path means, and how the run's ``config.json`` decides the scenario and env
 options, is ``agents.resolve``'s job (one resolver for the CLI, the benchmarks and every
@@ -27,6 +28,9 @@ __all__ = [
     "evaluate_metrics",
     "evaluate_run",
     "limit_torch_threads",
+    "compare_table",
+    "paired_differences",
+    "COMPARE_METRICS",
 ]
 
 
@@ -137,3 +141,76 @@ def evaluate_metrics(
         raise ValueError("seeds is empty: pass at least one episode seed")
     result = evaluate(policy, scenario, seeds, progress=False, deterministic=deterministic, **env_kwargs)
     return [{k: v for k, v in row.items() if k != "mean_return"} for row in result.per_seed]
+
+
+#: The metrics ``compare_table`` shows by default (those present in the rows), in this order.
+COMPARE_METRICS = (
+    "inside_fraction_tail",
+    "inside_fraction",
+    "all_inside_time",
+    "collisions",
+    "contact_time",
+    "obstacle_contacts",
+    "min_separation",
+    "control_effort",
+    "mean_return",
+)
+
+
+def paired_differences(a, b, metric: str) -> list[float | None]:
+    """``b - a`` of ``metric`` seed by seed (``EvalResult`` rows on the same seeds); None where
+    either is undefined.
+
+    Raises:
+        ValueError: the two results were not run on the same seeds.
+    """
+    if list(a.seeds) != list(b.seeds):
+        raise ValueError(f"paired differences need the same seeds: {a.seeds[:3]}... vs {b.seeds[:3]}...")
+    out: list[float | None] = []
+    for ra, rb in zip(a.per_seed, b.per_seed, strict=True):
+        va, vb = ra.get(metric), rb.get(metric)
+        out.append(None if va is None or vb is None else float(vb) - float(va))
+    return out
+
+
+def compare_table(results: list, metrics: Iterable[str] | None = None, labels: list[str] | None = None) -> str:
+    """One table, side by side: each result's mean [95% interval] per metric, then the paired
+    difference (result - the first) with its 95% interval (``baselines.stats.summarize`` of the
+    per-seed differences: the same seeds, so the seed-to-seed spread shared by both cancels).
+
+    Args:
+        results: ``baselines.evaluate.EvalResult`` objects on the same scenario and seeds.
+        metrics: which metrics (default ``COMPARE_METRICS``, those the rows have).
+        labels: a column name per result (default A, B, C, ...).
+    """
+    from baselines.stats import METRIC_RANGES, summarize
+    from swarm_env.metrics import METRIC_UNITS
+
+    if len(results) < 2:
+        raise ValueError(f"compare needs at least two policies, got {len(results)}")
+    if all(getattr(r, "identical", False) for r in results):  # deterministic scenario: one episode each
+        import dataclasses
+
+        results = [dataclasses.replace(r, per_seed=r.per_seed[:1], seeds=r.seeds[:1]) for r in results]
+    labels = labels or [chr(ord("A") + i) for i in range(len(results))]
+    names = [m for m in (metrics or COMPARE_METRICS) if m in results[0].per_seed[0]]
+    col = 30
+    head = f"{'metric [unit]':<30}" + "".join(f"  {lab:>{col}}" for lab in labels)
+    head += "".join(f"  {f'{lab} - {labels[0]} (paired)':>{col}}" for lab in labels[1:])
+    lines = [head]
+    for m in names:
+        low, high = METRIC_RANGES.get(m, (None, None))
+        cells = [_cell(summarize([r.get(m) for r in res.per_seed], low=low, high=high)) for res in results]
+        cells += [_cell(summarize(paired_differences(results[0], res, m)), sign=True) for res in results[1:]]
+        lines.append(f"{f'{m} [{METRIC_UNITS.get(m, chr(45))}]':<30}" + "".join(f"  {c:>{col}}" for c in cells))
+    return "\n".join(lines)
+
+
+def _cell(s, sign: bool = False) -> str:
+    """``mean [low, high]`` (4 significant digits), ``mean`` for n = 1, ``-`` for no values."""
+    if s.n == 0:
+        return "-"
+    fmt = "{:+.3g}" if sign else "{:.4g}"
+    if s.n == 1:
+        return fmt.format(s.mean)
+    return f"{fmt.format(s.mean)} [{s.low:.3g}, {s.high:.3g}]"

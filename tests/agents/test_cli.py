@@ -208,3 +208,27 @@ def test_evaluate_defaults_to_held_out_seeds_and_a_deterministic_scenario_report
     assert "identical" not in out
     row = next(line for line in out.splitlines() if line.startswith("min_separation"))
     assert row.split()[-1] == "2"
+
+
+def test_compare_prints_policies_side_by_side_with_paired_differences(capsys):
+    code = main(["compare", "zero", "potential-field", "--scenario", "convergence", "--seeds", "3",
+                 "--set", "max_cycles=60", "num_robots=4", "--no-progress"])  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "A: zero" in out and "B: potential-field" in out and "B - A (paired)" in out
+    assert "seeds 1,000,000..1,000,002" in out
+    effort = next(line for line in out.splitlines() if line.startswith("control_effort"))
+    a, b, diff = (float(cell.split()[0]) for cell in effort[30:].split("  ") if cell.strip() and cell.strip()[0] in "+-0123456789")
+    assert a == 0 and b > 0 and diff == pytest.approx(b - a, rel=1e-2)
+
+
+def test_compare_needs_two_policies_and_the_same_seeds(capsys):
+    from agents.evaluate import paired_differences
+    from baselines.evaluate import evaluate
+
+    assert main(["compare", "zero"]) == 2
+    assert "at least two policies" in capsys.readouterr().err
+    a = evaluate("zero", "convergence", seeds=[1, 2], progress=False, max_cycles=5)
+    b = evaluate("zero", "convergence", seeds=[1, 3], progress=False, max_cycles=5)
+    with pytest.raises(ValueError, match="same seeds"):
+        paired_differences(a, b, "inside_fraction")
