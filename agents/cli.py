@@ -135,7 +135,7 @@ def _cmd_evaluate(args) -> int:
             scenario,
             seeds=seeds,
             variant=args.variant,
-            progress=not args.no_progress,
+            progress=not args.no_progress and sys.stderr.isatty(),
             **kwargs,
         )
         print(result.table())
@@ -160,7 +160,7 @@ def _cmd_compare(args) -> int:
         policy, sc, kwargs = _policy(spec, scenario, dict(shared), scenario, threads=args.torch_threads)
         if not isinstance(policy, str):  # a run: its own options (residual, ...) with the shared ones on top
             kwargs = {**kwargs, **{k: v for k, v in shared.items() if k not in kwargs}}
-        result = evaluate(policy, sc, seeds=seeds, progress=not args.no_progress, **kwargs)
+        result = evaluate(policy, sc, seeds=seeds, progress=not args.no_progress and sys.stderr.isatty(), **kwargs)
         results.append(result)
         labels.append(chr(ord("A") + i))
         print(f"{labels[-1]}: {spec} ({_short(kwargs, 100) or 'scenario defaults'})")
@@ -291,7 +291,8 @@ def _cmd_render(args) -> int:
 
 
 def _progress(total: int, enabled: bool, desc: str):
-    if not enabled:
+    """A tqdm bar on a terminal (stderr); None elsewhere (no carriage returns in a log file)."""
+    if not enabled or not sys.stderr.isatty():
         return None
     try:
         from tqdm.auto import tqdm

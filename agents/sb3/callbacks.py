@@ -107,6 +107,18 @@ def save_checkpoint(
     return paths["model"]
 
 
+#: The episode-so-far metrics ``EpisodeMetrics`` logs at every rollout end (those the env has).
+RUNNING_METRICS = ("inside_fraction", "collisions", "contact_time", "obstacle_contacts", "obstacle_contact_time")
+
+
+def _cores(venv) -> list:
+    """The ``SwarmCore`` objects under SB3 wrappers (VecNormalize, VecMonitor) of a SwarmVecEnv;
+    [] for any other env."""
+    while not hasattr(venv, "cores") and hasattr(venv, "venv"):
+        venv = venv.venv
+    return list(getattr(venv, "cores", []))
+
+
 class EpisodeMetrics(BaseCallback):
     """Logs the episode metrics of the training worlds as they finish.
 
@@ -119,6 +131,16 @@ class EpisodeMetrics(BaseCallback):
         super().__init__(verbose)
         self.num_robots = int(num_robots)
         self.path = None if path is None else Path(path)
+
+    def _on_rollout_end(self) -> None:
+        """The training worlds' episodes so far, averaged over worlds, as ``swarm/now_<metric>``
+        (inside fraction, collision onsets, contact time when the env measures it): a run
+        shorter than one episode still shows the swarm in TensorBoard, not only ``time/fps``."""
+        rows = [core.metrics.summary(e) for core in _cores(self.training_env) for e in range(core.num_worlds)]
+        for name in RUNNING_METRICS:
+            values = [float(r[name]) for r in rows if r.get(name) is not None]
+            if values:
+                self.logger.record(f"swarm/now_{name}", float(np.mean(values)))
 
     def _on_step(self) -> bool:
         dones = self.locals["dones"]
@@ -137,8 +159,11 @@ class EpisodeMetrics(BaseCallback):
 class SwarmEvalCallback(EvalCallback):
     """EvalCallback on fixed worlds: seeds the eval env with ``eval_seed`` before every
     evaluation, and logs the mean episode metrics of its worlds (``eval/<metric>``) and writes
-    them to ``<log_path>/metrics.jsonl`` (one line per evaluation). With ``eval_at_start`` a
-    fresh run (0 timesteps) is also evaluated before training, the learning curve's origin.
+    them to ``<log_path>/metrics.jsonl`` (one line per evaluation). With ``eval_at_start``
+    (default off: on a small run it costs more than the training) a fresh run (0 timesteps)
+    is also evaluated before training, the learning curve's origin; that evaluation never
+    writes ``best/`` (an untrained model is not a best model): ``best/best_model.zip`` exists
+    only after an evaluation of a trained model.
 
     Crash-safe and resumable: ``evaluations.npz`` and ``best_model.zip`` are written to a
     temporary name and renamed into place; an ``evaluations.npz`` already in ``log_path`` (a
@@ -152,7 +177,7 @@ class SwarmEvalCallback(EvalCallback):
         *,
         num_robots: int,
         eval_seed: int,
-        eval_at_start: bool = True,
+        eval_at_start: bool = False,
         print_summary: bool = False,
         **kwargs,
     ) -> None:
@@ -204,7 +229,12 @@ class SwarmEvalCallback(EvalCallback):
     def _on_training_start(self) -> None:
         super()._on_training_start()
         if self.eval_at_start and self.num_timesteps == 0 and self.eval_freq > 0:
-            self._on_step()  # n_calls is 0 here, so this evaluates
+            best_path, best_bar = self.best_model_save_path, self.best_mean_reward
+            self.best_model_save_path = None  # the untrained model is not saved as best/
+            try:
+                self._on_step()  # n_calls is 0 here, so this evaluates
+            finally:
+                self.best_model_save_path, self.best_mean_reward = best_path, best_bar
 
     def _on_step(self) -> bool:
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
@@ -240,8 +270,9 @@ class SwarmEvalCallback(EvalCallback):
         super()._on_training_end()
         if self.best_model_save_path is not None:
             staging = Path(self.best_model_save_path)
-            if staging.is_dir() and not any(staging.iterdir()):
-                staging.rmdir()
+            for folder in (staging, self._best_dir):  # no empty best/ without a best model
+                if folder is not None and folder.is_dir() and not any(folder.iterdir()):
+                    folder.rmdir()
 
 
 class WallClockLimit(BaseCallback):
@@ -278,4 +309,46 @@ class Checkpoints(CheckpointCallback):
                 and getattr(self.model, "replay_buffer", None) is not None,
                 prefix=self.name_prefix,
             )
+        return True
+
+
+def on_terminal(stream=None) -> bool:
+    """Whether ``stream`` (default ``sys.stderr``) is a terminal: progress bars only there."""
+    import sys
+
+    stream = sys.stderr if stream is None else stream
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+class ProgressLines(BaseCallback):
+    """The progress bar's replacement outside a terminal (a log file, CI): one line every
+    ``every`` of the budget (default a tenth), instead of tqdm's carriage returns.
+
+    Args:
+        total: the robot-steps this ``learn`` call trains.
+        every: the fraction of ``total`` between two lines, in (0, 1].
+    """
+
+    def __init__(self, total: int, every: float = 0.1, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        if not 0 < every <= 1:
+            raise ValueError(f"every must be in (0, 1], got {every!r}")
+        self.total, self.every = max(int(total), 1), float(every)
+        self._start_steps, self._start, self._next = 0, 0.0, 0.0
+
+    def _on_training_start(self) -> None:
+        self._start_steps, self._start = int(self.num_timesteps), time.monotonic()
+        self._next = self.every
+
+    def _on_step(self) -> bool:
+        done = (int(self.num_timesteps) - self._start_steps) / self.total
+        if done + 1e-12 >= self._next:
+            rate = (int(self.num_timesteps) - self._start_steps) / max(time.monotonic() - self._start, 1e-9)
+            print(
+                f"train: {int(self.num_timesteps):,} robot-steps ({min(done, 1.0):.0%} of this run's "
+                f"{self.total:,}), {rate:,.0f} robot-steps/s",
+                flush=True,
+            )
+            while self._next <= done + 1e-12:
+                self._next += self.every
         return True

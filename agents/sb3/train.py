@@ -97,10 +97,12 @@ class TrainArgs(RunArgs):
     """worlds per evaluation, one episode each"""
     eval_seed: int = 10_000
     """eval world e is seeded eval_seed + e at every evaluation"""
+    eval_at_start: bool = False
+    """also evaluate the untrained model before training (the learning curve's origin; never saved as best/)"""
     device: str = "cpu"
     """torch device"""
     progress_bar: bool = True
-    """show SB3's progress bar (tqdm + rich)"""
+    """show SB3's progress bar (tqdm + rich) on a terminal; elsewhere a line per tenth of the budget"""
     verbose: int = 0
     """SB3 verbosity (0, 1, 2)"""
 
@@ -404,6 +406,7 @@ def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
                 warn=False,
                 verbose=args.verbose,
                 print_summary=True,
+                eval_at_start=args.eval_at_start,
             )
         )
     if args.max_minutes is not None:
@@ -430,13 +433,17 @@ def _learn(
         )
     t0 = time.monotonic()
     if planned > model.num_timesteps:
+        from agents.sb3.callbacks import ProgressLines, on_terminal
+
+        bar = args.progress_bar and on_terminal()  # tqdm only on a terminal, a line per tenth otherwise
+        lines = [ProgressLines(planned - model.num_timesteps)] if args.progress_bar and not bar else []
         try:
             model.learn(
                 total_timesteps=planned - model.num_timesteps,
-                callback=CallbackList(callbacks),
+                callback=CallbackList([*callbacks, *lines]),
                 tb_log_name=args.algo,
                 reset_num_timesteps=not resumed,
-                progress_bar=args.progress_bar,
+                progress_bar=bar,
             )
         except KeyboardInterrupt:
             _interrupted(args, run, model)

@@ -70,7 +70,7 @@ def test_resume_continues_the_step_count(tmp_path, algo, tiny):
     evals = [
         json.loads(line)["timesteps"] for line in (run / "eval" / "metrics.jsonl").read_text().splitlines()
     ]
-    assert evals[0] == 0 and evals == sorted(evals) and evals[-1] > 300  # evaluated at the start, once
+    assert evals[0] > 0 and evals == sorted(evals) and evals[-1] > 300  # no step-0 evaluation by default
     if algo == "sac":  # the replay buffer came back with the checkpoint: 300 + 300 transitions
         buffers = sorted((run / "checkpoints").glob("rl_model_replay_buffer_*_steps.pkl"))
         # the two newest are kept, so that a resume can fall back one checkpoint

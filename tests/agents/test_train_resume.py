@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import torch
 
+from agents.evaluate import load_policy
 from agents.runs.files import RunLock, RunLockedError
 from agents.runs.resume import ResumeError
 from agents.train import (
@@ -41,7 +42,7 @@ def _one_line_error(capsys) -> str:
 
 @pytest.mark.parametrize("damage", ["zero", "truncate"])
 def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys, damage, tiny):
-    run = train(tiny(tmp_path / "run", timesteps=450))
+    run = train(tiny(tmp_path / "run", timesteps=450, eval_at_start=True))
     newest = run / "checkpoints" / "rl_model_450_steps.zip"
     data = newest.read_bytes()
     newest.write_bytes(b"" if damage == "zero" else data[: len(data) // 2])
@@ -134,7 +135,7 @@ def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, t
     assert json.loads((run / "config.json").read_text())["resumes"][0]["steps"] <= killed_at
     assert latest_checkpoint(run)[1] >= killed_at + 150 and (run / "model.zip").exists()
     steps = _eval_steps(run)
-    assert steps[0] == 0 and steps == sorted(set(steps))
+    assert steps[0] > 0 and steps == sorted(set(steps))  # no step-0 evaluation by default
     assert not [p for p in run.rglob("*") if ".tmp-" in p.name]
 
 
@@ -196,7 +197,7 @@ def test_an_existing_run_is_not_overwritten_without_overwrite(tmp_path, capsys, 
 
 
 def test_budget_rounding_is_said_and_the_bar_ends_at_the_total(tmp_path, capsys, tiny):
-    run = train(tiny(tmp_path / "run", timesteps=200, eval_freq=150))
+    run = train(tiny(tmp_path / "run", timesteps=200, eval_freq=150, eval_at_start=True))
     out = capsys.readouterr().out
     # a PPO rollout is 25 steps x 6 slots = 150 robot-steps: 200 becomes 300, and we say so
     assert "timesteps: 200 rounded up to 300 (whole rollouts of 25 steps x 6 slots = 150 robot-steps)" in out
@@ -206,6 +207,8 @@ def test_budget_rounding_is_said_and_the_bar_ends_at_the_total(tmp_path, capsys,
     # the learning signal: one line per evaluation
     lines = [line for line in out.splitlines() if line.startswith("eval @ ")]
     assert [line.split(" steps")[0] for line in lines] == ["eval @ 0", "eval @ 150", "eval @ 300"]
+    best = run / "best" / "best_model.zip"  # written by the evaluations at 150 / 300, not by the one at 0
+    assert best.exists() and load_policy(best).model.num_timesteps > 0
     assert all(
         "reward " in line and "inside_fraction_tail " in line and "collisions " in line for line in lines
     )
