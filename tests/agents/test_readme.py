@@ -7,7 +7,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+ROOT = Path(__file__).resolve().parents[2]
+README = ROOT / "README.md"
+LAYOUT = ROOT / "docs" / "layout.md"
+PAGES = ("README.md", "docs/results.md", "docs/scenarios.md", "docs/speed.md", "docs/rllib.md",
+         "docs/reliability.md", "docs/layout.md")  # fmt: skip
 
 
 def _python_blocks() -> list[str]:
@@ -22,23 +26,50 @@ def test_the_readme_sb3_example_trains_and_evaluates():
 
 
 def test_the_readme_points_to_the_model_it_cites():
-    """The model page it cites exists, and so does every repository file it links or names
-    (``docs/...``, ``benchmarks/...``, ``agents/...``): no dangling reference."""
+    """The model page it cites exists, and so does every repository file the README and the
+    docs pages it links name or link (``docs/...``, ``benchmarks/...``, ``agents/...``; a
+    link is relative to its page): no dangling reference."""
+    assert "docs/model.md" in README.read_text() and (ROOT / "docs" / "model.md").exists()
+    missing = []
+    for page in PAGES:
+        path = ROOT / page
+        text = path.read_text()
+        linked = {path.parent / p for p in re.findall(r"\]\((?!https?:|#)([^)#\s]+)", text)}
+        named = {
+            ROOT / p
+            for p in re.findall(r"(?<![\w/.])((?:docs|benchmarks|agents|swarm_env|baselines)/[\w./-]+\.(?:md|py|json|png|gif))", text)
+        }
+        missing += sorted(f"{page}: {p.relative_to(ROOT)}" for p in linked | named if not p.exists())
+    assert not missing, f"pages name files that do not exist: {missing}"
+
+
+def test_the_readme_is_a_newcomers_page():
+    """At most 300 lines, with the two commands, the train-and-compare path and links to every page."""
     text = README.read_text()
-    assert "docs/model.md" in text and (README.parent / "docs" / "model.md").exists()
-    linked = set(re.findall(r"\]\((?!https?:|#)([^)#\s]+)", text))
-    named = set(re.findall(r"(?<![\w/.])((?:docs|benchmarks|agents|swarm_env|baselines)/[\w./-]+\.(?:md|py|json|png|gif))", text))
-    missing = sorted(p for p in linked | named if not (README.parent / p).exists())
-    assert not missing, f"README names files that do not exist: {missing}"
+    assert text.count("\n") <= 300
+    for needed in ("make demo", "make test", "swarm-env train", "swarm-env compare", *PAGES[1:]):
+        assert needed in text, needed
+
+
+def test_the_results_page_is_what_its_generator_writes():
+    """docs/results.md quotes the committed result files through ``agents.results_page`` (no
+    hand-copied number): regenerate it with ``python -m agents.results_page``."""
+    from agents.results_page import SECTIONS, render
+
+    text = (ROOT / "docs" / "results.md").read_text()
+    assert text == render(), "docs/results.md is stale: run python -m agents.results_page"
+    for s in SECTIONS:  # every quoted file is committed and its table is on the page
+        assert (ROOT / s.source).exists(), s.source
+        assert f"## {s.title}" in text
 
 
 def test_the_readme_layout_names_every_module_of_the_tree():
-    """The "Layout" section under Development lists every module of the packages and every
+    """The "Layout" section of docs/layout.md lists every module of the packages and every
     benchmark, so that it cannot fall behind the tree."""
-    text = README.read_text()
+    text = LAYOUT.read_text()
     layout = text[text.index("\nLayout:\n") : text.index("\nCI (`.ci/run`)")]
     named = set(re.findall(r"`([A-Za-z_][\w/]*)`", layout))
-    root = README.parent
+    root = ROOT
     missing = []
     for package in ("swarm_env", "baselines", "agents", "benchmarks"):
         for path in sorted((root / package).iterdir()):
@@ -46,4 +77,4 @@ def test_the_readme_layout_names_every_module_of_the_tree():
                 missing.append(f"{package}/{path.name}")
             if path.is_dir() and (path / "__init__.py").exists() and f"{path.name}/" not in named:
                 missing.append(f"{package}/{path.name}/")
-    assert not missing, f"README's Layout section does not name {missing}"
+    assert not missing, f"docs/layout.md's Layout section does not name {missing}"
