@@ -1,9 +1,11 @@
 # Two commands: `make demo` runs the main job, `make test` runs the whole suite.
 # Each creates (or reuses) .venv and installs what it needs, pinned by constraints.txt:
 #   make demo   the core + the viz extra (numpy, gymnasium, pettingzoo, matplotlib, imageio,
-#               pygame): no torch, about 150 MB
+#               pygame): no torch; a fresh .venv of about 250 MB (`du -sm .venv` after `make demo`
+#               on a fresh clone: 252), the demo itself prints its time (`done in ... s`)
 #   make test   adds the rl, video, bench, ray, torchrl and dev extras (torch CPU, Stable-Baselines3,
-#               tensorboard, imageio-ffmpeg, rliable, ray[rllib], torchrl, pytest, ...)
+#               tensorboard, imageio-ffmpeg, rliable, ray[rllib], torchrl, pytest, ...): about 2.2 GB
+#               (`du -sm .venv`: 2246)
 # pip prints what it collects and installs (no -q), so a first install shows its progress.
 PYTHON ?= python3
 VENV := .venv

@@ -340,7 +340,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    d = sub.add_parser("demo", help="run the paper's controller on two paper scenarios (< 1 min)")
+    d = sub.add_parser(
+        "demo",
+        help="the paper's controller on two paper scenarios: a metrics table and a figure "
+        "(a few minutes on a busy 2-core machine; it prints its own time)",
+    )
     d.add_argument("--out", default="results/demo")
     d.set_defaults(func=_cmd_demo)
 

@@ -214,7 +214,7 @@ class SwarmEvalCallback(EvalCallback):
         """Rename what SB3 just wrote to a temporary name onto the final names."""
         if self._npz_path is not None and Path(self.log_path).exists():
             atomic_save(self._npz_path, lambda tmp: os.replace(self.log_path, tmp))
-        if self._best_dir is not None:
+        if self._best_dir is not None and self.best_model_save_path is not None:  # None: the step-0 evaluation
             staged = Path(self.best_model_save_path) / "best_model.zip"
             if staged.exists():
                 atomic_save(self._best_dir / "best_model.zip", lambda tmp: os.replace(staged, tmp))

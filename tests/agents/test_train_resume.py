@@ -69,7 +69,7 @@ def test_resume_skips_a_damaged_newest_checkpoint(tmp_path, capsys, damage, tiny
 def test_tensorboard_keeps_no_step_of_the_discarded_branch(tmp_path, tiny):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    run = train(tiny(tmp_path / "run", timesteps=450))
+    run = train(tiny(tmp_path / "run", timesteps=450, eval_at_start=True))
     (run / "checkpoints" / "rl_model_450_steps.zip").write_bytes(b"")
     train(tiny(run, timesteps=600, resume=True))
     (folder,) = (run / "tb").iterdir()
