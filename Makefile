@@ -37,6 +37,7 @@ demo: $(CORE)
 
 test: $(FULL)
 	$(PY) -m ruff check .
+	$(PY) -m mypy swarm_env
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider
 
 lint: $(FULL)

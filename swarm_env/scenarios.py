@@ -308,7 +308,7 @@ def _check_shape_choices(choices) -> tuple | None:
         )
     if len(choices) == 0:
         raise ValueError("shape_choices must hold at least one shape, got an empty sequence")
-    out = []
+    out: list[str | tuple] = []
     for j, s in enumerate(choices):
         if isinstance(s, str):
             out.append(s)
@@ -585,6 +585,5 @@ register(
     derive("channel", "channel_triangle", "Fig. 9b-d: the channel case with a triangle (R = 30 m).", shape="triangle")
 )
 
-# FormationBench's task scenarios (bench_chatter, bench_trap, ...), registered with the paper's
-from swarm_env import bench_scenarios as _bench_scenarios  # noqa: E402, F401
-from swarm_env import swarm_scenario as _swarm_scenario  # noqa: E402, F401  (the large-N "swarm")
+# FormationBench's task scenarios (bench_chatter, ...) and the large-N "swarm" build on this
+# module and register themselves when imported: ``swarm_env.catalogue`` imports all of them.
