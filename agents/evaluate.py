@@ -211,6 +211,12 @@ def _cell(s, sign: bool = False) -> str:
     if s.n == 0:
         return "-"
     fmt = "{:+.3g}" if sign else "{:.4g}"
+    import dataclasses
+
+    def tiny(x: float) -> float:  # round-off (a paired difference of 6e-16) prints as 0
+        return 0.0 if abs(x) < 1e-9 else x
+
+    s = dataclasses.replace(s, mean=tiny(s.mean), low=tiny(s.low), high=tiny(s.high))
     if s.n == 1:
         return fmt.format(s.mean)
     return f"{fmt.format(s.mean)} [{s.low:.3g}, {s.high:.3g}]"
