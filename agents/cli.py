@@ -3,6 +3,7 @@
     swarm-env demo                                   # the baseline on paper scenarios, metrics + figure
     swarm-env evaluate --scenario convergence --policy potential-field --variant modified --seeds 10 --out results/
     swarm-env evaluate --policy runs/NAME --seeds 20          # a trained run, on its own scenario and options
+    swarm-env compare potential-field runs/NAME --seeds 20   # side by side on the same seeds, paired differences
     swarm-env reproduce [--quick] [--out results/reproduce]
     swarm-env render --scenario channel --policy potential-field --out channel.gif
     swarm-env train --scenario convergence --algo ppo --residual --timesteps 200000 --out runs/NAME
@@ -80,12 +81,13 @@ def _seeds(count: int, start: int) -> range:
     return range(start, start + count)
 
 
-def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: str):
+def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: str, threads: int = 1):
     """(policy name or object, scenario, env options) for ``--policy spec``.
 
     A scripted policy's name runs on ``scenario`` (default ``default_scenario``) with the
     overrides; a run folder or model file runs on its run's scenario and options with the
-    explicit ones on top (``agents.resolve.resolve_env``)."""
+    explicit ones on top (``agents.resolve.resolve_env``), its network on ``threads`` torch
+    threads (``agents.evaluate.limit_torch_threads``)."""
     from baselines.evaluate import POLICY_NAMES
 
     if spec in POLICY_NAMES:
@@ -95,10 +97,12 @@ def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: 
         if path.suffix == ".zip" or os.sep in spec or "/" in spec:
             raise UsageError(f"no run folder or model file at {spec}")
         raise UsageError(_did_you_mean(spec, POLICY_NAMES, "policy") + " or a run folder / model.zip")
+    from agents.evaluate import limit_torch_threads
     from agents.resolve import resolve, resolve_env
 
     if scenario is not None:
         _check_scenario(scenario)
+    limit_torch_threads(threads)
     resolved = resolve(path)
     scenario, kwargs = resolve_env(resolved, scenario, **overrides)
     print(f"policy {resolved.name}: scenario {scenario!r}, options {_short(kwargs)}", file=sys.stderr)
@@ -125,13 +129,15 @@ def _cmd_evaluate(args) -> int:
     overrides = _check_override_names(parse_overrides(args.set))
     seeds = _seeds(args.seeds, args.seed_start)
     for scenario_arg in args.scenario or [None]:
-        policy, scenario, kwargs = _policy(args.policy, scenario_arg, overrides, "convergence")
+        policy, scenario, kwargs = _policy(
+            args.policy, scenario_arg, overrides, "convergence", threads=args.torch_threads
+        )
         result = evaluate(
             policy,
             scenario,
             seeds=seeds,
             variant=args.variant,
-            progress=not args.no_progress,
+            progress=not args.no_progress and sys.stderr.isatty(),
             **kwargs,
         )
         print(result.table())
@@ -139,6 +145,49 @@ def _cmd_evaluate(args) -> int:
             jpath, cpath = result.save(args.out)
             print(f"wrote {jpath} and {cpath}")
     return 0
+
+
+def _cmd_compare(args) -> int:
+    """Every policy on the same scenario, env options and seeds; one table with paired differences."""
+    from agents.evaluate import compare_table
+    from baselines.evaluate import IDENTICAL_NOTE, evaluate
+
+    if len(args.policies) < 2:
+        raise UsageError(f"compare needs at least two policies (names or run folders), got {len(args.policies)}")
+    overrides = _check_override_names(parse_overrides(args.set))
+    seeds = _seeds(args.seeds, args.seed_start)
+    scenario, shared = _compare_env(args.policies, args.scenario, overrides)
+    results, labels = [], []
+    for i, spec in enumerate(args.policies):
+        policy, sc, kwargs = _policy(spec, scenario, dict(shared), scenario, threads=args.torch_threads)
+        if not isinstance(policy, str):  # a run: its own options (residual, ...) with the shared ones on top
+            kwargs = {**kwargs, **{k: v for k, v in shared.items() if k not in kwargs}}
+        result = evaluate(policy, sc, seeds=seeds, progress=not args.no_progress and sys.stderr.isatty(), **kwargs)
+        results.append(result)
+        labels.append(chr(ord("A") + i))
+        print(f"{labels[-1]}: {spec} ({_short(kwargs, 100) or 'scenario defaults'})")
+    first, last = seeds[0], seeds[-1]
+    print(f"scenario {scenario!r}, seeds {first:,}..{last:,}: every policy on the same {len(seeds)} episodes")
+    if all(r.identical for r in results):
+        print(IDENTICAL_NOTE.format(k=len(seeds)))
+    print(compare_table(results, labels=labels))
+    return 0
+
+
+def _compare_env(specs: list[str], scenario: str | None, overrides: dict) -> tuple[str, dict]:
+    """The scenario and the env options every policy shares: explicit ones, else the first
+    trained run's scenario and options without its residual (so the controller runs on the
+    run's swarm, shape and horizon)."""
+    from baselines.evaluate import POLICY_NAMES
+
+    for spec in specs:
+        if spec not in POLICY_NAMES and Path(spec).exists():
+            from agents.evaluate import policy_env_kwargs, policy_scenario
+
+            run_kwargs = policy_env_kwargs(spec)
+            shared = {k: v for k, v in run_kwargs.items() if k not in ("residual", "residual_scale")}
+            return _check_scenario(scenario or policy_scenario(spec)), {**shared, **overrides}
+    return _check_scenario(scenario or "convergence"), overrides
 
 
 def _cmd_demo(args) -> int:
@@ -218,7 +267,7 @@ def _cmd_render(args) -> int:
     if args.max_cycles is not None:
         overrides["max_cycles"] = args.max_cycles
     writer = AnimationWriter(args.out, fps=args.fps)  # checks the format and its writer first
-    policy, scenario, kwargs = _policy(args.policy, args.scenario, overrides, "channel")
+    policy, scenario, kwargs = _policy(args.policy, args.scenario, overrides, "channel", args.torch_threads)
     env = formation_v0.parallel_env(scenario=scenario, render_mode="rgb_array", **kwargs)
     agent = make_policy(policy, env, seed=args.seed) if isinstance(policy, str) else policy
     obs, _ = env.reset(seed=args.seed)
@@ -244,7 +293,8 @@ def _cmd_render(args) -> int:
 
 
 def _progress(total: int, enabled: bool, desc: str):
-    if not enabled:
+    """A tqdm bar on a terminal (stderr); None elsewhere (no carriage returns in a log file)."""
+    if not enabled or not sys.stderr.isatty():
         return None
     try:
         from tqdm.auto import tqdm
@@ -275,14 +325,28 @@ def _cmd_bench(args) -> int:
     return bench_main(args.rest)
 
 
+def _add_torch_threads(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--torch-threads", type=int, default=1,
+        help="torch threads for a trained policy's network (default 1: a batch of a few hundred "
+        "robots is too small to gain from more, and on a busy machine more threads are ~10x slower)",
+    )  # fmt: skip
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from baselines.evaluate import EVAL_SEED_START
+
     p = _Parser(
         prog=PROG,
         description=__doc__.split("\n\n")[0] + " The model: docs/model.md.",
     )
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    d = sub.add_parser("demo", help="run the paper's controller on two paper scenarios (< 1 min)")
+    d = sub.add_parser(
+        "demo",
+        help="the paper's controller on two paper scenarios: a metrics table and a figure "
+        "(a few minutes on a busy 2-core machine; it prints its own time)",
+    )
     d.add_argument("--out", default="results/demo")
     d.set_defaults(func=_cmd_demo)
 
@@ -298,11 +362,31 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--policy", default="potential-field", help=policy_help)
     e.add_argument("--variant", choices=["basic", "modified", "field"], default=None)
     e.add_argument("--seeds", type=int, default=10, help="number of episodes (seeds seed-start ...)")
-    e.add_argument("--seed-start", type=int, default=0)
+    e.add_argument(
+        "--seed-start", type=int, default=EVAL_SEED_START,
+        help=f"first episode seed (default {EVAL_SEED_START:,}: held out, no training world uses it; "
+        "baselines.evaluate.EVAL_SEED_START)",
+    )  # fmt: skip
     e.add_argument("--out", default=None)
     add_set_argument(e)
+    _add_torch_threads(e)
     e.add_argument("--no-progress", action="store_true")
     e.set_defaults(func=_cmd_evaluate)
+
+    c = sub.add_parser(
+        "compare", help="several policies on the same seeds: one table, paired differences with intervals"
+    )
+    c.add_argument("policies", nargs="+", metavar="RUN_OR_POLICY", help=policy_help)
+    c.add_argument(
+        "--scenario", default=None,
+        help="default: the first trained run's scenario (and its env options), else convergence",
+    )  # fmt: skip
+    c.add_argument("--seeds", type=int, default=10, help="number of episodes, the same for every policy")
+    c.add_argument("--seed-start", type=int, default=EVAL_SEED_START, help="first episode seed (held out)")
+    add_set_argument(c)
+    _add_torch_threads(c)
+    c.add_argument("--no-progress", action="store_true")
+    c.set_defaults(func=_cmd_compare)
 
     r = sub.add_parser("render", help="write an animation (gif or mp4) of one episode")
     r.add_argument("--scenario", default=None, help="default channel, or a trained run's own scenario")
@@ -314,6 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fps", type=float, default=20.0)
     r.add_argument("--max-cycles", type=int, default=None)
     add_set_argument(r)
+    _add_torch_threads(r)
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=_cmd_render)
 
@@ -321,10 +406,14 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce", help="the paper's experiments: figures and a results table", add_help=False
     )
     rp.set_defaults(func=_cmd_reproduce)
+    from agents.runs.backend import backend_names  # names only: no backend is imported
+
     t = sub.add_parser(
-        "train", help="train a (residual) policy with Stable-Baselines3 (or --backend rllib: Ray RLlib)",
+        "train",
+        help=f"train a (residual) policy; --backend {' | '.join(backend_names())} (default sb3); "
+        "swarm-env train [--backend NAME] --help lists its options",
         add_help=False,
-    )  # fmt: skip
+    )
     t.set_defaults(func=_cmd_train)
     b = sub.add_parser(
         "bench", help="FormationBench: RL vs the paper's controller on tasks where it fails", add_help=False
