@@ -51,7 +51,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names"]
+__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns"]
 
 
 @dataclass(frozen=True)
@@ -160,3 +160,12 @@ def get_arm(name: str) -> Arm:
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise ValueError(f"unknown arm {name!r}{hint}; arms: {valid}")
     return found
+
+
+def learns(arm: str) -> bool:
+    """True for a learning arm; an arm this checkout does not define (``ppo_blind``, ``mappo``,
+    ``ippo`` from other branches, read from results) learns unless it is the controller."""
+    try:
+        return bool(get_arm(arm).learns)
+    except ValueError:
+        return arm != "controller"

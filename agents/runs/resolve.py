@@ -25,6 +25,15 @@ or the older schema 1) says the backend (whose ``find_model`` and ``load_policy`
 ``agents.runs.backend``), the scenario and the env options (residual, residual_scale and the
 scenario overrides).
 
+A run folder is data: ``resolve`` unpickles nothing from it. The SB3 policy is rebuilt from
+config.json and the env's spaces with the zip's ``policy.pth`` weights (``torch.load(weights_only=True)``,
+decompressed sizes checked first: ``agents.sb3.weights``), VecNormalize statistics come from the
+JSON beside the pickle, an RLlib checkpoint's policy from its ``policy_weights.npz``. An older
+run with only pickles loads only with ``SWARM_ENV_TRUST_PICKLE=1`` (the error says so); ``--resume``
+does unpickle (optimizer state, replay buffer) and so resumes only folders this code wrote
+(config.json's ``written_by``: ``agents.runs.resume.require_trusted``). config.json that is not an
+object, nested too deeply or of the wrong types is a one-line ``ConfigError``.
+
 ``resolve_env`` makes results trustworthy: without an explicit ``scenario`` the run's is used;
 an explicit different one is allowed but warns (``ScenarioMismatchWarning``, one line); a
 ``residual`` override that contradicts the policy, or options that change the observation size
@@ -33,7 +42,6 @@ the policy was trained on, raise ValueError naming the values.
 
 from __future__ import annotations
 
-import json
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -156,7 +164,8 @@ def register_backend(
 def backend_of(config: dict) -> str:
     """The backend of a run's config.json dict: ``backend`` (schema 2, or schema 1's top level
     or ``args``), or the one schema 1's ``args["algo"]`` belongs to."""
-    args = config.get("args", {})
+    args = config.get("args")
+    args = args if isinstance(args, dict) else {}
     backend = config.get("backend") or args.get("backend")
     if backend:
         return str(backend)
@@ -194,9 +203,9 @@ def resolve(path: str | Path, device: str = "cpu") -> ResolvedPolicy:
     """
     path = Path(path)
     run_dir = run_dir_of(path)
-    from agents.runs.config import RunConfig
+    from agents.runs.config import RunConfig, read_config_dict
 
-    raw = json.loads((run_dir / "config.json").read_text())
+    raw = read_config_dict(run_dir)  # ConfigError (one line) for a list, a torn or deeply nested file
     backend = backend_of(raw)
     config = RunConfig.from_dict({**raw, "backend": backend}, str(run_dir / "config.json"))
     find_model, load = _loader(backend, run_dir)

@@ -13,7 +13,8 @@ The run folder (``--out``):
 | path                                   | what                                               |
 |----------------------------------------|----------------------------------------------------|
 | config.json                            | the arguments, env options and versions            |
-| model.zip, vecnormalize.pkl            | the final model and VecNormalize statistics        |
+| model.zip, vecnormalize.pkl (+ .json)  | the final model and VecNormalize statistics (the   |
+|                                        | JSON is what evaluation reads: no pickle)          |
 | checkpoints/rl_model_<t>_steps.zip     | every ``checkpoint_freq`` steps and at the end,    |
 | (+ _vecnormalize_, _replay_buffer_)    | what ``--resume`` continues from                   |
 | eval/evaluations.npz, eval/metrics.jsonl, best/best_model.zip | EvalCallback on fixed seeds |
@@ -97,10 +98,12 @@ class TrainArgs(RunArgs):
     """worlds per evaluation, one episode each"""
     eval_seed: int = 10_000
     """eval world e is seeded eval_seed + e at every evaluation"""
+    eval_at_start: bool = False
+    """also evaluate the untrained model before training (the learning curve's origin; never saved as best/)"""
     device: str = "cpu"
     """torch device"""
     progress_bar: bool = True
-    """show SB3's progress bar (tqdm + rich)"""
+    """show SB3's progress bar (tqdm + rich) on a terminal; elsewhere a line per tenth of the budget"""
     verbose: int = 0
     """SB3 verbosity (0, 1, 2)"""
 
@@ -139,7 +142,7 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
 _RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")
 
 # What a run writes into its folder; --overwrite deletes these and nothing else.
-RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.zip", "vecnormalize.pkl", "eval", "best")
+RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.zip", "vecnormalize.pkl", "vecnormalize.json", "eval", "best")
 
 
 def ppo_batch_size(rollout: int, cap: int = 2048) -> int:
@@ -404,6 +407,7 @@ def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
                 warn=False,
                 verbose=args.verbose,
                 print_summary=True,
+                eval_at_start=args.eval_at_start,
             )
         )
     if args.max_minutes is not None:
@@ -430,13 +434,17 @@ def _learn(
         )
     t0 = time.monotonic()
     if planned > model.num_timesteps:
+        from agents.sb3.callbacks import ProgressLines, on_terminal
+
+        bar = args.progress_bar and on_terminal()  # tqdm only on a terminal, a line per tenth otherwise
+        lines = [ProgressLines(planned - model.num_timesteps)] if args.progress_bar and not bar else []
         try:
             model.learn(
                 total_timesteps=planned - model.num_timesteps,
-                callback=CallbackList(callbacks),
+                callback=CallbackList([*callbacks, *lines]),
                 tb_log_name=args.algo,
                 reset_num_timesteps=not resumed,
-                progress_bar=args.progress_bar,
+                progress_bar=bar,
             )
         except KeyboardInterrupt:
             _interrupted(args, run, model)
@@ -474,7 +482,10 @@ def _save_outputs(
     use_vecnorm = _uses_vecnormalize(args)
     save_checkpoint(model, run / "checkpoints", vecnormalize=use_vecnorm, replay_buffer=args.algo == "sac")
     if use_vecnorm:
+        from agents.sb3.weights import save_vecnormalize_stats
+
         atomic_save(run / "vecnormalize.pkl", lambda tmp: env.save(str(tmp)))
+        save_vecnormalize_stats(env, run / "vecnormalize.json")  # what evaluation reads (no pickle)
     atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
     trained = model.num_timesteps - start_steps
     summary = {
