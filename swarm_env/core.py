@@ -633,6 +633,8 @@ class SwarmCore:
         the env's ``extra_observations`` terms (``swarm_env.terms``)."""
         view = self.view
         obs = observe(view, self.layout, self.config.sensing_radius, self.scenario.robot.v_max)
+        if not self.config.observation.observe_controller:
+            obs[..., self.layout.controller] = 0.0  # the slice stays, empty (ObservationConfig)
         if not self._extra_observations:
             return obs
         extra = [terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations]

@@ -46,14 +46,21 @@ class ObservationConfig:
     """Observation options: neighbour and obstacle counts, sensing radius, distance scale (m).
 
     ``sensing_radius`` and ``distance_scale`` None take the scenario's R_s and circumradius.
+    ``observe_controller=False`` zeroes the ``controller`` slice (the layout keeps its size, so
+    every tool reads the same columns): a policy that cannot see the paper's controller, as
+    FormationBench's ``ppo_blind`` arm.
     """
 
     num_neighbours: int = 6
     num_obstacle_points: int = 4
     sensing_radius: float | None = None
     distance_scale: float | None = None
+    observe_controller: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.observe_controller, (bool, np.bool_)):
+            raise TypeError(f"observe_controller must be True or False, got {self.observe_controller!r}")
+        object.__setattr__(self, "observe_controller", bool(self.observe_controller))
         for name in ("num_neighbours", "num_obstacle_points"):  # normalised: 6.0 -> 6
             object.__setattr__(self, name, check_int(name, getattr(self, name), minimum=0))
         for name in ("sensing_radius", "distance_scale"):

@@ -5,6 +5,8 @@ levers the residual-RL literature uses, each named so that the ablation can comp
 |-------------------|---------------------------------------|----------------------------------------------|
 | controller        | the controller's (a zero residual)    | no learning; evaluated once                  |
 | ppo               | a m a_max                             | PPO from scratch, log std 0                  |
+| ppo_blind         | a m a_max                             | as ``ppo``, the controller's force zeroed in |
+|                   |                                       | the observation (it cannot see the controller)|
 | residual          | controller + s a m a_max, s = 1       | zero-initialised action mean, log std -1.5,  |
 |                   |                                       | critic warm-up over the first 50,000         |
 |                   |                                       | timesteps, residual effort 0.1               |
@@ -73,6 +75,8 @@ class Arm:
         residual_effort: weight of the reward term -||c||^2 on the correction c.
         backend: the run layer's backend it trains with ("sb3" or "torchrl").
         algo: the backend's algorithm ("ppo"; "mappo" or "ippo" on torchrl).
+        observe_controller: False zeroes the controller's force in the observation
+            (``ppo_blind``: scratch PPO that cannot see the controller; issue 18 item 4).
     """
 
     name: str
@@ -86,6 +90,7 @@ class Arm:
     residual_effort: float = 0.1
     backend: str = "sb3"
     algo: str = "ppo"
+    observe_controller: bool = True
 
     def __post_init__(self) -> None:
         algos = {"sb3": ("ppo",), "torchrl": ("mappo", "ippo")}
@@ -101,10 +106,11 @@ class Arm:
     def env_kwargs(self) -> dict:
         """The env options this arm needs (residual flag and scale, the residual effort weight
         is merged into the task's reward weights by the protocol)."""
+        blind = {} if self.observe_controller else {"observe_controller": False}
         if not self.residual:
-            return {"residual": False}
+            return {"residual": False, **blind}
         start = self.scale_ramp[0] if self.scale_ramp else self.residual_scale
-        return {"residual": True, "residual_scale": float(start)}
+        return {"residual": True, "residual_scale": float(start), **blind}
 
     def scale_at(self, timesteps: int) -> float:
         """s after ``timesteps`` of training (the ramp, or the fixed scale)."""
@@ -122,6 +128,11 @@ _RESIDUAL = Arm("residual")
 ARMS: dict[str, Arm] = {
     "controller": Arm("controller", learns=False, residual=True, critic_warmup=0, residual_effort=0.0),
     "ppo": Arm("ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0),
+    # scratch PPO that cannot see the controller: its force slice of the observation is zero
+    "ppo_blind": Arm(
+        "ppo_blind", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0,
+        observe_controller=False,
+    ),  # fmt: skip
     "residual": _RESIDUAL,
 }
 _SCRATCH = dict(residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0)

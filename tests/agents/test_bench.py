@@ -172,7 +172,7 @@ def test_bench_quick_runs_end_to_end(tmp_path):
     results = json.loads((out / "results.json").read_text())
     chatter = results["tasks"]["chatter"]
     assert 0.0 <= chatter["controller"]["score"] <= 1.0
-    assert set(chatter["arms"]) == {"ppo", "residual"}
+    assert set(chatter["arms"]) == {"ppo", "ppo_blind", "residual"}
     assert all(cell["seeds"] == 1 for cell in chatter["arms"]["ppo"].values())
     md = (out / "results.md").read_text()
     assert "| chatter |" in md and "swarm-env bench --quick" in md

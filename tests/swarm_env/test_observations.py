@@ -176,3 +176,20 @@ def test_observe_reads_one_step_view_and_checks_its_pairs():
     np.testing.assert_array_equal(again, obs)  # the built-in layout, from the view alone
     with pytest.raises(ValueError, match="the pairs hold 3 neighbours, the layout 4"):
         observe(core.view, ObservationLayout(4, 4), core.config.sensing_radius, core.scenario.robot.v_max)
+
+
+def test_observe_controller_false_zeroes_only_the_controller_slice():
+    """ppo_blind's option: the controller's force is gone from the observation, nothing else is."""
+    from swarm_env.vector import SwarmVectorEnv
+
+    seen = SwarmVectorEnv(2, "convergence", seed=3, num_robots=5)
+    blind = SwarmVectorEnv(2, "convergence", seed=3, num_robots=5, observe_controller=False)
+    a, b = seen.reset(), blind.reset()
+    c = seen.core.layout.controller
+    assert np.abs(a[..., c]).max() > 0.1  # the robots start far outside: the controller pushes
+    assert np.all(b[..., c] == 0.0)
+    rest = np.ones(a.shape[-1], dtype=bool)
+    rest[c] = False
+    assert np.array_equal(a[..., rest], b[..., rest])
+    with pytest.raises(TypeError, match="observe_controller"):
+        SwarmVectorEnv(1, "convergence", observe_controller="no")
