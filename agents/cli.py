@@ -257,7 +257,7 @@ def _cmd_render(args) -> int:
     import numpy as np
 
     from baselines.evaluate import make_policy
-    from swarm_env import formation_v0
+    from swarm_env import formation_v1
     from swarm_env.render import AnimationWriter
 
     if args.every < 1:
@@ -268,7 +268,7 @@ def _cmd_render(args) -> int:
         overrides["max_cycles"] = args.max_cycles
     writer = AnimationWriter(args.out, fps=args.fps)  # checks the format and its writer first
     policy, scenario, kwargs = _policy(args.policy, args.scenario, overrides, "channel", args.torch_threads)
-    env = formation_v0.parallel_env(scenario=scenario, render_mode="rgb_array", **kwargs)
+    env = formation_v1.parallel_env(scenario=scenario, render_mode="rgb_array", **kwargs)
     agent = make_policy(policy, env, seed=args.seed) if isinstance(policy, str) else policy
     obs, _ = env.reset(seed=args.seed)
     total = env.unwrapped.core.max_cycles

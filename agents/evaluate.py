@@ -122,7 +122,7 @@ def evaluate_metrics(
 ) -> list[dict]:
     """One episode per seed, through the baseline's harness (``baselines.evaluate.evaluate``):
     all seeds batched, world i reset with seed ``seeds[i]``, as
-    ``formation_v0.parallel_env(...).reset(seed=seeds[i])`` would be.
+    ``formation_v1.parallel_env(...).reset(seed=seeds[i])`` would be.
 
     Args:
         policy: anything with ``predict(obs (E * N, D), state, episode_start, deterministic)``,

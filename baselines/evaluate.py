@@ -3,7 +3,7 @@
 One path for scripted, RL and residual policies: anything with SB3's
 ``predict(observation, state, episode_start, deterministic)`` is run on all seeds of a
 scenario at once (one batched ``SwarmCore`` with a world per seed; world i reset with seed
-``seeds[i]``, which reproduces ``formation_v0.parallel_env(...).reset(seed=seeds[i])``), in
+``seeds[i]``, which reproduces ``formation_v1.parallel_env(...).reset(seed=seeds[i])``), in
 the one loop ``baselines.rollout.rollout``. Each metric is reported as mean, standard deviation (ddof = 1) and a 95% confidence interval
 of the mean (Student's t, clipped to the metric's range: ``baselines.stats``), in the terminal
 and as JSON/CSV files.

@@ -50,7 +50,7 @@ def find_env_config(env):
             except Exception:  # noqa: BLE001 -- some wrappers raise on attribute access
                 continue
     raise TypeError(
-        f"cannot find a swarm_env configuration in {type(env).__name__}; pass a formation_v0 env, "
+        f"cannot find a swarm_env configuration in {type(env).__name__}; pass a formation_v1 env, "
         "a SwarmVectorEnv or an agents.sb3.SwarmVecEnv"
     )
 

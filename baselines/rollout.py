@@ -5,7 +5,7 @@
     rows = rollout(core, policy, seeds=range(1000, 1020))       # one dict per seed
     rows[0]["inside_fraction_tail"], rows[0]["mean_return"], rows[0]["seed"]
 
-World i is reset with ``seeds[i]`` exactly as ``formation_v0.parallel_env(...).reset(seed=s)``
+World i is reset with ``seeds[i]`` exactly as ``formation_v1.parallel_env(...).reset(seed=s)``
 would be, so a row equals the single env's episode with that seed. Every world runs until its
 own episode ends (termination or truncation); worlds that ended keep being stepped (the batch
 stays whole) but nothing of theirs is recorded after their end.

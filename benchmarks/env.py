@@ -9,7 +9,7 @@ number of steps):
 
 | column        | what                                                                          |
 |---------------|-------------------------------------------------------------------------------|
-| api env/s     | ``formation_v0.parallel_env("convergence", num_robots=N)``: env.step(dict) per |
+| api env/s     | ``formation_v1.parallel_env("convergence", num_robots=N)``: env.step(dict) per |
 |               | second with random actions (E = 1; resets at episode end are included)         |
 | api agent/s   | the same times N                                                              |
 | vec64 agent/s | ``SwarmVectorEnv(64, "convergence")``: robots stepped per second (E N / t)     |
@@ -42,7 +42,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
-from swarm_env import formation_v0  # noqa: E402
+from swarm_env import formation_v1  # noqa: E402
 from swarm_env.overrides import add_set_argument, parse_overrides  # noqa: E402
 from swarm_env.vector import SwarmVectorEnv  # noqa: E402
 
@@ -132,7 +132,7 @@ def breakdown(num_robots: int = 30, repeats: int = 7, calls: int = 200) -> None:
     from swarm_env import geometry
     from swarm_env.controller import potential_field_force
 
-    env = formation_v0.parallel_env(SCENARIO, num_robots=num_robots)
+    env = formation_v1.parallel_env(SCENARIO, num_robots=num_robots)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(50):  # leave the start layout
@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     print("-" * len(header))
     for n in ns:
         api = _median_rate(
-            _dict_api_runner(formation_v0.parallel_env(SCENARIO, num_robots=n, **OVERRIDES), args.seconds),
+            _dict_api_runner(formation_v1.parallel_env(SCENARIO, num_robots=n, **OVERRIDES), args.seconds),
             args.repeats,
         )
         vec64 = _median_rate(_vector_runner(64, n, steps=5, seconds=args.seconds), args.repeats)

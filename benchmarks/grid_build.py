@@ -21,7 +21,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 _CHILD = """
 import resource, time
 import numpy as np
-from swarm_env.formation_v0 import parallel_env
+from swarm_env.formation_v1 import parallel_env
 t = time.perf_counter()
 env = parallel_env("convergence", contour_forces="grid", grid_resolution={res})
 env.reset(seed=0)

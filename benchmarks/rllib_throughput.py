@@ -9,7 +9,7 @@ Ray instance of 2 CPUs. Each RLlib case builds the Algorithm (not timed), runs o
 iteration, then ``--iterations`` timed iterations of ``--batch`` robot-steps, and reports:
 
 - sampling: robot-steps / RLlib's ``env_runner_sampling_timer`` (the env runners stepping
-  formation_v0 and the RLModule, in parallel when there are two);
+  formation_v1 and the RLModule, in parallel when there are two);
 - training: robot-steps / the whole iteration (sampling + the learner's update in the driver);
 - env-steps: robot-steps / N (one env step moves all N robots);
 - CPU: each env runner times one ``sample`` of its share of a batch with its own process CPU
@@ -143,9 +143,9 @@ def _sb3_case(robots: int, batch: int, iterations: int) -> dict:
 
 def _env_only(robots: int, steps: int = 300) -> dict:
     from agents.sb3 import SwarmVecEnv
-    from swarm_env import formation_v0
+    from swarm_env import formation_v1
 
-    env = formation_v0.parallel_env("convergence", num_robots=robots, residual=True, max_cycles=10**6)
+    env = formation_v1.parallel_env("convergence", num_robots=robots, residual=True, max_cycles=10**6)
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
     t0 = time.perf_counter()

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from baselines import PotentialFieldPolicy
-from swarm_env import formation_v0, terms
+from swarm_env import formation_v1, terms
 from swarm_env.scenarios import Layout, Scenario, derive, register
 from swarm_env.step import StepView
 
@@ -58,10 +58,10 @@ def main() -> dict:
     without them: the same trajectories (the controller ignores rewards and the extra
     feature), rewards that differ by exactly 0.2 x crowding, one more observation feature."""
     weight = 0.2
-    env = formation_v0.parallel_env(
+    env = formation_v1.parallel_env(
         "pentagon_small", extra_rewards={"crowding": weight}, extra_observations=("clock",), max_cycles=600
     )
-    base = formation_v0.parallel_env("pentagon_small", max_cycles=600)
+    base = formation_v1.parallel_env("pentagon_small", max_cycles=600)
     policy, base_policy = PotentialFieldPolicy(env), PotentialFieldPolicy(base)
     obs, _ = env.reset(seed=0)
     base_obs, _ = base.reset(seed=0)

@@ -3,14 +3,14 @@
 Layers, bottom to top (nothing lower imports anything higher; tests/test_import_graph.py checks
 it): geometry -> shapes -> neighbours -> forces -> contacts -> world -> controller -> scenarios (then
 bench_scenarios / swarm_scenario, gathered by catalogue) -> step (the step view) ->
-observations / rewards / metrics / terms -> core -> env (formation_v0) and vector.
+observations / rewards / metrics / terms -> core -> env (formation_v1) and vector.
 No torch, no SB3 here.
 
 The package imports its modules lazily: ``import swarm_env.geometry`` loads numpy and the
-geometry, not PettingZoo. ``swarm_env.formation_v0`` (the PettingZoo env) registers
-``"swarm/formation-v0"`` with PettingZoo's registry when it is first imported -- and at once if
+geometry, not PettingZoo. ``swarm_env.formation_v1`` (the PettingZoo env) registers
+``"swarm/formation-v1"`` with PettingZoo's registry when it is first imported -- and at once if
 PettingZoo was already imported before ``swarm_env`` -- so that
-``pettingzoo.make("parallel", "swarm/formation-v0")`` works after ``import swarm_env.formation_v0``.
+``pettingzoo.make("parallel", "swarm/formation-v1")`` works after ``import swarm_env.formation_v1``.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from typing import Any
 
 __all__ = [
     "forces",
-    "formation_v0",
+    "formation_v1",
     "geometry",
     "shapes",
     "SCENARIOS",
@@ -44,8 +44,8 @@ def _version() -> str:
 
 __version__ = _version()
 
-ENV_ID = "swarm/formation-v0"
-_MODULES = ("forces", "formation_v0", "geometry", "shapes")
+ENV_ID = "swarm/formation-v1"
+_MODULES = ("forces", "formation_v1", "geometry", "shapes")
 _SCENARIO_NAMES = ("SCENARIOS", "Scenario", "make_scenario", "scenario_names")
 
 
@@ -54,9 +54,9 @@ def register_with_pettingzoo() -> None:
     import pettingzoo
 
     if ENV_ID not in pettingzoo.parallel_registry:
-        pettingzoo.register("parallel", ENV_ID, entry_point="swarm_env.formation_v0:parallel_env")
+        pettingzoo.register("parallel", ENV_ID, entry_point="swarm_env.formation_v1:parallel_env")
     if ENV_ID not in pettingzoo.aec_registry:
-        pettingzoo.register("aec", ENV_ID, entry_point="swarm_env.formation_v0:env")
+        pettingzoo.register("aec", ENV_ID, entry_point="swarm_env.formation_v1:env")
 
 
 def __getattr__(name: str) -> Any:

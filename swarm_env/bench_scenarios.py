@@ -1,6 +1,6 @@
 """FormationBench's task scenarios: layouts where the paper's controller fails in known ways.
 
-Registered under ``bench_<task>`` (``formation_v0.parallel_env(scenario="bench_trap")``), so a
+Registered under ``bench_<task>`` (``formation_v1.parallel_env(scenario="bench_trap")``), so a
 saved run names its physics in full. The tasks built on them, with their scores and the reason
 each layout was chosen, are in ``agents.bench.tasks``; the controller's measured scores are in
 docs/bench/results.md.

@@ -1,6 +1,6 @@
 """The PettingZoo parallel environment: a thin dict adapter over ``SwarmCore`` with E = 1.
 
-| Import             | ``from swarm_env import formation_v0``                         |
+| Import             | ``from swarm_env import formation_v1``                         |
 |--------------------|-----------------------------------------------------------------|
 | Actions            | Continuous, Box(-1, 1, (2,), float32) per agent                 |
 | Parallel API       | Yes (``parallel_env``); AEC via PettingZoo's conversion (``env``)|
@@ -95,12 +95,21 @@ class FormationEnv(ParallelEnv):
     Unknown arguments raise ValueError.
 
     ## Version History
-    - v0: initial release.
+    - v1: bodies are physical (issue 17). Obstacles and walls are solid in every scenario (swept
+      tests along each sub-step's motion: no tunnelling, a body at most 1% of body_radius
+      inside). Robot bodies are solid with ``contacts="solid"`` (the default of the bench_* and
+      swarm scenarios; "none" keeps the paper's overlapping point masses); ``restitution`` and
+      ``contact_friction`` apply to every contact. New harm metrics: contact_time,
+      obstacle_contact_time, max_robot_penetration, max_obstacle_penetration,
+      collided_fraction; collisions and obstacle_contacts are onsets. ``observe_controller``
+      option. Why: under v0 a policy won bench_trap by driving through the cup's wall (score
+      1.000 with 15 obstacle-contact onsets per episode), and onset counts did not measure harm.
+    - v0: initial release: the paper's point masses, obstacles felt only through eqs. 40-41.
     """
 
     metadata = {
         "render_modes": ["human", "rgb_array"],
-        "name": "formation_v0",
+        "name": "formation_v1",
         "is_parallelizable": True,
         "render_fps": 20,
     }

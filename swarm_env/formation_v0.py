@@ -1,39 +1,11 @@
-"""formation_v0: swarm formation control (Qin et al. 2013) as a PettingZoo environment.
-
-    from swarm_env import formation_v0
-    env = formation_v0.parallel_env(scenario="convergence", render_mode=None, **overrides)
-    aec = formation_v0.env(scenario="obstacles")      # AEC, by PettingZoo's conversion
-
-Importing this module registers it with PettingZoo: ``pettingzoo.make("parallel", "swarm/formation-v0")``
-and ``pettingzoo.make("aec", "swarm/formation-v0")``. See ``swarm_env.env.FormationEnv`` for
-spaces, rewards and episode end.
-"""
+"""formation_v0 is retired: formation_v1 replaced it (solid obstacles and walls, robot contacts,
+harm metrics; see ``swarm_env.env.FormationEnv``'s Version History). Importing it raises, as
+PettingZoo does for an environment's old versions, so that no result is produced silently on
+changed physics."""
 
 from __future__ import annotations
 
-from pettingzoo.utils.conversions import parallel_to_aec
-
-from swarm_env.env import FormationEnv
-
-__all__ = ["env", "parallel_env", "raw_env"]
-
-raw_env = FormationEnv
-
-
-def parallel_env(scenario="convergence", render_mode: str | None = None, **kwargs) -> FormationEnv:
-    """The parallel environment (see ``FormationEnv``)."""
-    return FormationEnv(scenario=scenario, render_mode=render_mode, **kwargs)
-
-
-def env(scenario="convergence", render_mode: str | None = None, **kwargs):
-    """The AEC environment: PettingZoo's ``parallel_to_aec`` of ``parallel_env``."""
-    return parallel_to_aec(parallel_env(scenario=scenario, render_mode=render_mode, **kwargs))
-
-
-def _register() -> None:
-    from swarm_env import register_with_pettingzoo
-
-    register_with_pettingzoo()
-
-
-_register()
+raise ImportError(
+    "swarm_env.formation_v0 is retired: use `from swarm_env import formation_v1` (obstacles and walls "
+    "are solid since v1; see FormationEnv's Version History)"
+)

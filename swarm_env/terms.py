@@ -4,7 +4,7 @@ The env's own observation layout (``swarm_env.observations``) and reward terms
 (``swarm_env.rewards``) are fixed and documented; a researcher adds more without editing
 ``core.py``, the way VMAS scenarios add ``observation`` / ``reward`` hooks:
 
-    from swarm_env import formation_v0, terms
+    from swarm_env import formation_v1, terms
 
     def depth(view):                        # (E, N) per robot, unweighted
         return -view.signed_distance / view.distance_scale[:, None]
@@ -16,7 +16,7 @@ The env's own observation layout (``swarm_env.observations``) and reward terms
     terms.register_reward_term("depth", depth)
     terms.register_observation_term("clock", 1, clock)
 
-    env = formation_v0.parallel_env("convergence", extra_rewards={"depth": 0.5}, extra_observations=("clock",))
+    env = formation_v1.parallel_env("convergence", extra_rewards={"depth": 0.5}, extra_observations=("clock",))
 
 A term is opt-in per env (``extra_observations``: names, appended in that order after the
 built-in layout, so every built-in slice keeps its index; ``extra_rewards``: name -> weight,

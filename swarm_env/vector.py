@@ -6,7 +6,7 @@
     obs, rewards, terminated, truncated, infos = venv.step(actions)   # actions (E, N, 2)
 
 The same ``SwarmCore`` as the PettingZoo env (which is this with E = 1), so world i seeded
-s + i reproduces ``formation_v0.parallel_env`` reset with seed s + i, step by step, exactly.
+s + i reproduces ``formation_v1.parallel_env`` reset with seed s + i, step by step, exactly.
 When world i finishes (terminated or truncated), its final observation, metrics and target go
 into ``infos["final_observation"][i]``, ``infos["final_metrics"][i]`` and
 ``infos["final_target"][i]`` ({"shape": name, "radius": m}), and it is reset at once

@@ -13,7 +13,7 @@ PACKAGES = ("swarm_env", "baselines", "agents")
 
 #: swarm_env's layers, bottom to top: a module imports only modules of its own layer or lower
 SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
-    ("validation", "overrides", "extras", "plots"),  # leaves: checks, option parsing, optional deps
+    ("validation", "overrides", "extras", "plots", "formation_v0"),  # leaves: checks, option parsing, optional deps
     ("geometry",),
     ("shapes",),
     ("neighbours",),
@@ -30,7 +30,7 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
     ("core",),
     ("render",),
     ("env", "vector"),
-    ("formation_v0",),
+    ("formation_v1",),
 )
 
 

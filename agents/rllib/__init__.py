@@ -1,9 +1,9 @@
-"""The Ray RLlib backend: formation_v0 under RLlib's multi-agent API (new API stack), one shared policy.
+"""The Ray RLlib backend: formation_v1 under RLlib's multi-agent API (new API stack), one shared policy.
 
 | module                       | what it holds                                                        |
 |------------------------------|----------------------------------------------------------------------|
 | ``agents.rllib.env``         | the env creator ``make_env`` (registered as ``ENV_NAME``) over       |
-|                              | formation_v0 with any scenario overrides, residual or not; RLlib's   |
+|                              | formation_v1 with any scenario overrides, residual or not; RLlib's   |
 |                              | ``ParallelPettingZooEnv`` or ``SwarmMultiAgentEnv`` over the core    |
 | ``agents.rllib.module``      | ``SwarmPPOTorchRLModule``: RLlib's PPO module, SB3's initialisation  |
 | ``agents.rllib.callbacks``   | ``SwarmMetricsCallback``: inside_fraction, collisions, ... in results|

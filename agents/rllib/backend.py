@@ -32,7 +32,7 @@ def find_model(path: Path, run_dir: Path) -> Path:
 
 
 class RLlibBackend:
-    """PPO with one shared policy over formation_v0 (or the core adapter), local or on a cluster."""
+    """PPO with one shared policy over formation_v1 (or the core adapter), local or on a cluster."""
 
     name = "rllib"
     requires = (("ray.rllib", "ray"), ("torch", "ray"))

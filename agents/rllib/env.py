@@ -1,14 +1,14 @@
-"""formation_v0 under RLlib's multi-agent API: the env creator and the two adapters.
+"""formation_v1 under RLlib's multi-agent API: the env creator and the two adapters.
 
 | name                                  | what it is                                                       |
 |---------------------------------------|------------------------------------------------------------------|
-| ``ENV_NAME``                          | "swarm_formation_v0", the name ``register_env`` gives the creator |
+| ``ENV_NAME``                          | "swarm_formation_v1", the name ``register_env`` gives the creator |
 | ``make_env(config) -> MultiAgentEnv`` | the env creator: ``config`` = {"scenario", "env_kwargs",          |
 |                                       | "adapter"}; any scenario overrides, residual or not               |
 | ``SwarmMultiAgentEnv``                | a ``MultiAgentEnv`` over the batched ``SwarmCore`` (E = 1)        |
 | ``register()``                        | ``ray.tune.registry.register_env(ENV_NAME, make_env)``            |
 | ``ADAPTERS``                          | "pettingzoo" (RLlib's own ``ParallelPettingZooEnv`` over          |
-|                                       | ``formation_v0.parallel_env``) and "core" (``SwarmMultiAgentEnv``) |
+|                                       | ``formation_v1.parallel_env``) and "core" (``SwarmMultiAgentEnv``) |
 
     from agents.rllib.env import make_env
     env = make_env({"scenario": "convergence", "env_kwargs": {"num_robots": 5, "residual": True}})
@@ -41,7 +41,7 @@ MultiAgentEnv = _ma.MultiAgentEnv
 
 __all__ = ["ENV_NAME", "ADAPTERS", "make_env", "register", "SwarmMultiAgentEnv", "check_env"]
 
-ENV_NAME = "swarm_formation_v0"
+ENV_NAME = "swarm_formation_v1"
 ADAPTERS = ("pettingzoo", "core")
 _CONFIG_KEYS = ("scenario", "env_kwargs", "adapter")
 
@@ -51,7 +51,7 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
 
     Args:
         scenario: a registered scenario name.
-        **kwargs: env options and scenario overrides, as for ``formation_v0.parallel_env``
+        **kwargs: env options and scenario overrides, as for ``formation_v1.parallel_env``
             (residual, residual_scale, num_robots, max_cycles, reward_weights, ...).
     """
 
@@ -128,9 +128,9 @@ def make_env(config: Any = None):
         return SwarmMultiAgentEnv(scenario, **kwargs)
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
-    from swarm_env import formation_v0
+    from swarm_env import formation_v1
 
-    env = ParallelPettingZooEnv(formation_v0.parallel_env(scenario=scenario, **kwargs))
+    env = ParallelPettingZooEnv(formation_v1.parallel_env(scenario=scenario, **kwargs))
     # RLlib's wrapper lists agents from a set (no fixed order); keep robot_0 .. robot_{N-1}
     env.agents = list(env.par_env.possible_agents)
     env.possible_agents = list(env.par_env.possible_agents)

@@ -13,7 +13,7 @@ an existing cluster (``ray start --head`` on one node, ``ray start --address=HEA
 others, then ``--address auto`` on a node of it).
 
 RLlib's pieces, as they are: the env creator ``agents.rllib.env.make_env`` registered by name
-(every env runner builds its own formation_v0), every robot mapped to one policy
+(every env runner builds its own formation_v1), every robot mapped to one policy
 ``"shared_policy"`` (``.multi_agent(policies=..., policy_mapping_fn=...)``), PPO sampling
 ``train_batch_size`` robot-steps per iteration (``count_steps_by="agent_steps"``) from
 ``num_env_runners`` EnvRunner actors, the RLModule ``agents.rllib.module.SwarmPPOTorchRLModule``,
@@ -73,7 +73,7 @@ class RLlibTrainArgs(RunArgs):
     num_env_runners: int = 1
     """EnvRunner actors sampling in parallel (each one CPU); 0 samples in the driver"""
     num_envs_per_env_runner: int = 1
-    """formation_v0 worlds each env runner steps"""
+    """formation_v1 worlds each env runner steps"""
     address: str | None = None
     """join this Ray cluster ("auto", or HEAD:6379); default: start a local Ray instance"""
     num_cpus: int | None = None

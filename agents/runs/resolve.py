@@ -240,7 +240,7 @@ def resolve_env(resolved: ResolvedPolicy, scenario: str | None = None, **overrid
             win over the run's (e.g. max_cycles=600, num_robots=50).
 
     Returns:
-        (scenario, env_kwargs) for ``formation_v0.parallel_env(scenario, **env_kwargs)``,
+        (scenario, env_kwargs) for ``formation_v1.parallel_env(scenario, **env_kwargs)``,
         ``baselines.evaluate.evaluate(policy, scenario, **env_kwargs)`` and the like.
 
     Raises:

@@ -153,7 +153,7 @@ class SwarmVecEnv(VecEnv):
         render_mode: None, "rgb_array" (``render()`` returns world 0's frame) or "human".
         num_robots_choices: swarm sizes, one ``SwarmVectorEnv`` per size with the worlds split
             evenly among them (see the module docstring); None: one size, ``num_robots``.
-        **overrides: any option of ``formation_v0.parallel_env`` / ``SwarmVectorEnv``
+        **overrides: any option of ``formation_v1.parallel_env`` / ``SwarmVectorEnv``
             (num_robots, radius, shape, shape_choices, radius_range, max_cycles, horizon,
             residual, residual_scale, reward_weights, variants, ...). Unknown names raise
             ValueError.
@@ -202,7 +202,7 @@ class SwarmVecEnv(VecEnv):
         sizes_slots = [v.num_worlds * v.num_robots for v in self.venvs]
         self._slot_offsets = np.concatenate([[0], np.cumsum(sizes_slots)]).astype(int)
         self.render_mode = render_mode
-        self.env_metadata = {"render_modes": list(_RENDER_MODES), "render_fps": 20, "name": "formation_v0"}
+        self.env_metadata = {"render_modes": list(_RENDER_MODES), "render_fps": 20, "name": "formation_v1"}
         n = int(self._slot_offsets[-1])
         # VecEnv.__init__ reads the slots' render_mode through get_attr, which needs the views.
         self.num_envs = n

@@ -116,8 +116,8 @@ def test_core_only_install_runs_the_readme_snippet_and_hints_at_the_rest(tmp_pat
     code = (
         "import sys, functools\n"
         + "".join(f"sys.modules[{m!r}] = None\n" for m in extras)
-        + "from swarm_env import formation_v0\n"
-        + "formation_v0.parallel_env = functools.partial(formation_v0.parallel_env, max_cycles=5)\n"
+        + "from swarm_env import formation_v1\n"
+        + "formation_v1.parallel_env = functools.partial(formation_v1.parallel_env, max_cycles=5)\n"
         + snippet
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

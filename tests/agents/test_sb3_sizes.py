@@ -1,7 +1,7 @@
 """SwarmVecEnv(num_robots_choices=...): worlds of different swarm sizes in one SB3 VecEnv.
 
 One SwarmVectorEnv per size, worlds split evenly, slots concatenated; world w (over the whole
-list) equals ``formation_v0.parallel_env`` with that world's size reset with seed s + w, across
+list) equals ``formation_v1.parallel_env`` with that world's size reset with seed s + w, across
 auto-resets, slot by slot."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from agents.sb3 import SwarmVecEnv
 from baselines import PotentialFieldPolicy
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.scenarios import Layout
 
 torch.set_num_threads(1)
@@ -54,7 +54,7 @@ def test_each_world_equals_the_single_env_of_its_size_across_auto_resets(extra):
     kw = {**{k: v for k, v in KW.items() if not (k == "radius" and extra)}, **extra}
     vec = SwarmVecEnv(4, seed=seed, num_robots_choices=(2, 4), residual=True, **kw)
     sizes = vec.world_num_robots.tolist()
-    envs = [formation_v0.parallel_env(num_robots=n, residual=True, **kw) for n in sizes]
+    envs = [formation_v1.parallel_env(num_robots=n, residual=True, **kw) for n in sizes]
     obs = vec.reset()
     first = vec.world_first_slot
     for w, env in enumerate(envs):

@@ -1,7 +1,7 @@
 """SwarmVecEnv honours SB3's VecEnv contract exactly as DummyVecEnv does, slot by slot.
 
 The reference is SB3's own DummyVecEnv over E gymnasium envs, each one world of
-``formation_v0.parallel_env`` (observations (N, D), actions (N, 2), per-robot rewards in the
+``formation_v1.parallel_env`` (observations (N, D), actions (N, 2), per-robot rewards in the
 info), seeded alike: DummyVecEnv seeds env e with s + e, as SwarmVecEnv seeds world e.
 """
 
@@ -17,7 +17,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormali
 
 from agents.sb3 import SwarmVecEnv
 from baselines import ZeroPolicy
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.scenarios import Layout
 from swarm_env.vector import SwarmVectorEnv
 
@@ -46,7 +46,7 @@ class OneWorld(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, **kwargs) -> None:
-        self.par = formation_v0.parallel_env(**kwargs)
+        self.par = formation_v1.parallel_env(**kwargs)
         self.agents = self.par.possible_agents
         d = self.par.observation_space(self.agents[0]).shape[0]
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (len(self.agents), d), np.float32)
@@ -110,7 +110,7 @@ def test_seeding_world_e_with_s_plus_e():
     vec = SwarmVecEnv(E, seed=5, **kwargs)
     first = vec.reset()
     for e in range(E):
-        par = formation_v0.parallel_env(**kwargs)
+        par = formation_v1.parallel_env(**kwargs)
         obs, _ = par.reset(seed=5 + e)
         np.testing.assert_array_equal(first[e * N : (e + 1) * N], np.stack([obs[a] for a in par.agents]))
     # the constructor's seed is used once; seed(s) gives the same worlds again

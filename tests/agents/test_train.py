@@ -122,13 +122,13 @@ def test_baselines_harness_evaluates_a_trained_run(tmp_path, tiny):
     """The batched harness (agents.resolve -> baselines.evaluate) gives the numbers of a plain
     PettingZoo episode driven by the loaded policy, seed by seed."""
     from agents.evaluate import evaluate_run
-    from swarm_env import formation_v0
+    from swarm_env import formation_v1
 
     run = train(tiny(tmp_path / "harness", timesteps=150, eval_freq=0, checkpoint_freq=0))
     result = evaluate_run(run, seeds=[1000, 1001])
     policy = load_policy(run)
     for row in result.per_seed:
-        env = formation_v0.parallel_env(policy_scenario(run), **policy_env_kwargs(run))
+        env = formation_v1.parallel_env(policy_scenario(run), **policy_env_kwargs(run))
         obs, _ = env.reset(seed=row["seed"])
         while env.agents:
             obs, _, _, _, infos = env.step(policy(obs))

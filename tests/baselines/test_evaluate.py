@@ -11,7 +11,7 @@ import pytest
 
 from baselines import PotentialFieldPolicy
 from baselines.evaluate import evaluate, summarize
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.metrics import METRIC_NAMES
 
 FAST = {"max_cycles": 60}
@@ -29,7 +29,7 @@ def test_identical_seeds_give_identical_numbers():
 def test_batched_evaluation_matches_single_env_episodes():
     result = evaluate("potential-field", "transition", seeds=[4, 9], progress=False, **FAST)
     for row in result.per_seed:
-        env = formation_v0.parallel_env(scenario="transition", **FAST)
+        env = formation_v1.parallel_env(scenario="transition", **FAST)
         policy = PotentialFieldPolicy(env)
         obs, _ = env.reset(seed=row["seed"])
         total = np.zeros(env.unwrapped.core.num_robots)

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from baselines import VARIANTS, PotentialFieldPolicy, RandomPolicy, ZeroPolicy
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import limit_norm
 from swarm_env.vector import SwarmVectorEnv
 
 
 def test_potential_field_actions_lie_in_action_space_and_equal_the_controller():
-    env = formation_v0.parallel_env(scenario="obstacles", max_cycles=200)
+    env = formation_v1.parallel_env(scenario="obstacles", max_cycles=200)
     policy = PotentialFieldPolicy(env)
     obs, _ = env.reset(seed=3)
     core = env.unwrapped.core
@@ -35,7 +35,7 @@ def test_potential_field_actions_lie_in_action_space_and_equal_the_controller():
 
 def test_policy_uses_the_env_variant():
     for name, kw in VARIANTS.items():
-        env = formation_v0.parallel_env(scenario="convergence", max_cycles=5, **kw)
+        env = formation_v1.parallel_env(scenario="convergence", max_cycles=5, **kw)
         policy = PotentialFieldPolicy(env)
         assert policy.variants.attraction == kw["attraction"], name
         assert policy.variants.repulsion == kw["repulsion"], name
@@ -57,13 +57,13 @@ def test_predict_accepts_single_flat_and_batched_arrays():
 
 
 def test_predict_rejects_an_observation_of_the_wrong_size():
-    env = formation_v0.parallel_env(scenario="transition")
+    env = formation_v1.parallel_env(scenario="transition")
     with pytest.raises(ValueError, match="features"):
         PotentialFieldPolicy(env).predict(np.zeros((4, 7), dtype=np.float32))
 
 
 def test_policy_on_a_residual_env_is_the_zero_correction():
-    env = formation_v0.parallel_env(scenario="transition", residual=True)
+    env = formation_v1.parallel_env(scenario="transition", residual=True)
     obs, _ = env.reset(seed=0)
     actions = PotentialFieldPolicy(env)(obs)
     assert all(np.all(a == 0) for a in actions.values())
@@ -75,7 +75,7 @@ def test_policy_needs_a_swarm_env():
 
 
 def test_random_policy_is_seeded_and_bounded_and_zero_is_zero():
-    env = formation_v0.parallel_env(scenario="transition")
+    env = formation_v1.parallel_env(scenario="transition")
     obs, _ = env.reset(seed=0)
     a1 = RandomPolicy(env, seed=5)(obs)
     a2 = RandomPolicy(env, seed=5)(obs)
@@ -88,7 +88,7 @@ def test_random_policy_is_seeded_and_bounded_and_zero_is_zero():
 def test_policy_works_through_the_aec_env():
     """Through PettingZoo's AEC conversion the policy acts as in the parallel env: the same
     episode, to the metrics."""
-    aec = formation_v0.env(scenario="transition", max_cycles=3)
+    aec = formation_v1.env(scenario="transition", max_cycles=3)
     aec.reset(seed=0)
     policy = PotentialFieldPolicy(aec)
     acted = 0
@@ -99,7 +99,7 @@ def test_policy_works_through_the_aec_env():
             assert aec.action_space(_agent).contains(action)
             acted += 1
         aec.step(action)
-    par = formation_v0.parallel_env(scenario="transition", max_cycles=3)
+    par = formation_v1.parallel_env(scenario="transition", max_cycles=3)
     obs, _ = par.reset(seed=0)
     while par.agents:
         obs, *_ = par.step(PotentialFieldPolicy(par)(obs))

@@ -7,13 +7,13 @@ import pytest
 
 from baselines import PotentialFieldPolicy
 from baselines.rollout import make_core, rollout
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 
 CASE = {"num_robots": 6, "radius": 20.0, "max_cycles": 60}
 
 
 def _single_env_metrics(seed: int) -> tuple[dict, float]:
-    env = formation_v0.parallel_env(scenario="convergence", **CASE)
+    env = formation_v1.parallel_env(scenario="convergence", **CASE)
     policy = PotentialFieldPolicy(env)
     obs, _ = env.reset(seed=seed)
     total = 0.0

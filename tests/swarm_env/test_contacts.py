@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarm_env import contacts, formation_v0, neighbours
+from swarm_env import contacts, formation_v1, neighbours
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.scenarios import make_scenario
 from swarm_env.vector import SwarmVectorEnv
@@ -200,7 +200,7 @@ def test_determinism_and_batch_parity_with_contacts_on():
 
 def test_single_and_vector_env_agree_with_contacts_on():
     kw = dict(num_robots=8, max_cycles=100)
-    env = formation_v0.parallel_env("bench_trap", **kw)
+    env = formation_v1.parallel_env("bench_trap", **kw)
     env.reset(seed=3)
     venv = SwarmVectorEnv(1, "bench_trap", seed=3, **kw)
     venv.reset()
@@ -233,7 +233,7 @@ def test_bad_contact_options_raise_naming_the_value(kw, word):
     name = next(iter(kw))
     for build in (
         lambda: make_config("convergence", **kw),
-        lambda: formation_v0.parallel_env("bench_trap", **kw),
+        lambda: formation_v1.parallel_env("bench_trap", **kw),
         lambda: SwarmVectorEnv(2, "convergence", **kw),
     ):
         with pytest.raises((ValueError, TypeError)) as err:
@@ -244,7 +244,7 @@ def test_bad_contact_options_raise_naming_the_value(kw, word):
 def test_options_reach_the_world_from_every_front_end():
     kw = dict(contacts="solid", restitution=0.3, contact_friction=0.4)
     worlds = [
-        formation_v0.parallel_env("obstacles", **kw).unwrapped.core.world,
+        formation_v1.parallel_env("obstacles", **kw).unwrapped.core.world,
         SwarmVectorEnv(2, "obstacles", **kw).core.world,
         SwarmCore(make_config("obstacles", **kw)).world,
     ]
@@ -260,7 +260,7 @@ def test_options_reach_the_world_from_every_front_end():
 
 def test_harm_metrics_of_a_resting_overlap_and_a_wall_contact():
     # two robots overlapping by 0.4 m with contacts "none": in contact the whole episode
-    env = formation_v0.parallel_env("convergence", num_robots=2, max_cycles=20, contacts="none")
+    env = formation_v1.parallel_env("convergence", num_robots=2, max_cycles=20, contacts="none")
     env.reset(seed=0, options={"positions": [[0.0, 0.0], [0.6, 0.0]]})
     for _ in range(20):
         *_, infos = env.step({a: np.zeros(2) for a in env.agents})

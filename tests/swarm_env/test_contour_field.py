@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from swarm_env import contour_field, forces, formation_v0, geometry
+from swarm_env import contour_field, forces, formation_v1, geometry
 from swarm_env.controller import Variants, potential_field_components, potential_field_force
 from swarm_env.forces import limit_norm
 from swarm_env.scenarios import make_scenario
@@ -150,8 +150,8 @@ def test_each_contour_is_tabulated_once_and_shared():
 
 def test_the_option_takes_effect_on_every_front_end():
     options = {"scenario": "convergence", "num_robots": 12, "radius": 40.0}
-    exact = formation_v0.parallel_env(**options)
-    grid = formation_v0.parallel_env(**options, contour_forces="grid", grid_resolution=96)
+    exact = formation_v1.parallel_env(**options)
+    grid = formation_v1.parallel_env(**options, contour_forces="grid", grid_resolution=96)
     assert grid.unwrapped.core.variants.contour_forces == "grid"
     assert grid.unwrapped.core.variants.grid_resolution == 96
     obs_e, _ = exact.reset(seed=3)
@@ -175,7 +175,7 @@ def test_the_option_takes_effect_on_every_front_end():
 )
 def test_bad_options_raise_naming_the_value(overrides, error, message):
     with pytest.raises(error, match=message):
-        formation_v0.parallel_env(scenario="convergence", **overrides)
+        formation_v1.parallel_env(scenario="convergence", **overrides)
 
 
 def test_grid_episodes_are_deterministic():

@@ -19,7 +19,7 @@ from pettingzoo.test import (
     state_test,
 )
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.catalogue import scenario_names
 from swarm_env.env import FormationEnv
 from swarm_env.metrics import METRIC_NAMES
@@ -44,26 +44,26 @@ def _random_actions(env, rng):
 # ------------------------------------------------------------------ pettingzoo.test, every scenario
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_api(scenario):
-    parallel_api_test(formation_v0.parallel_env(scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=40)
+    parallel_api_test(formation_v1.parallel_env(scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=40)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_aec_api(scenario):
-    api_test(formation_v0.env(scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=40)
+    api_test(formation_v1.env(scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=40)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_seed(scenario):
     parallel_seed_test(
-        functools.partial(formation_v0.parallel_env, scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=30
+        functools.partial(formation_v1.parallel_env, scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=30
     )
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_max_cycles(scenario):
     shim = types.SimpleNamespace(
-        parallel_env=functools.partial(formation_v0.parallel_env, scenario, **SIZE.get(scenario, {})),
-        env=functools.partial(formation_v0.env, scenario, **SIZE.get(scenario, {})),
+        parallel_env=functools.partial(formation_v1.parallel_env, scenario, **SIZE.get(scenario, {})),
+        env=functools.partial(formation_v1.env, scenario, **SIZE.get(scenario, {})),
     )
     max_cycles_test(shim)
 
@@ -74,8 +74,8 @@ def test_state(scenario):
         # the state holds positions / D, unbounded by design: the Box is (-inf, inf)
         warnings.filterwarnings("ignore", message=".*state space value is .*infinity")
         size = SIZE.get(scenario, {})
-        state_test(formation_v0.env(scenario, **FAST, **size), formation_v0.parallel_env(scenario, **FAST, **size))
-    env = formation_v0.parallel_env(scenario, **FAST, **SIZE.get(scenario, {}))
+        state_test(formation_v1.env(scenario, **FAST, **size), formation_v1.parallel_env(scenario, **FAST, **size))
+    env = formation_v1.parallel_env(scenario, **FAST, **SIZE.get(scenario, {}))
     env.reset(seed=0)
     s = env.state()
     assert s.shape == env.state_space.shape == (4 * len(env.possible_agents) + 8,)
@@ -88,20 +88,20 @@ def test_render(scenario, monkeypatch):
     import swarm_env.render  # noqa: F401
 
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # "human" mode opens a window: no display here
-    render_test(functools.partial(formation_v0.env, scenario, **FAST, **SIZE.get(scenario, {})))
+    render_test(functools.partial(formation_v1.env, scenario, **FAST, **SIZE.get(scenario, {})))
 
 
 def test_registered_with_pettingzoo():
-    env = pettingzoo.make("parallel", "swarm/formation-v0", scenario="transition", max_cycles=5)
+    env = pettingzoo.make("parallel", "swarm/formation-v1", scenario="transition", max_cycles=5)
     assert isinstance(env.unwrapped, FormationEnv)
-    aec = pettingzoo.make("aec", "swarm/formation-v0", max_cycles=5)
+    aec = pettingzoo.make("aec", "swarm/formation-v1", max_cycles=5)
     assert isinstance(aec.unwrapped, FormationEnv)
-    assert formation_v0.raw_env is FormationEnv
+    assert formation_v1.raw_env is FormationEnv
 
 
 # ------------------------------------------------------------------ determinism
 def test_two_envs_same_seed_identical_for_200_steps():
-    envs = [formation_v0.parallel_env("obstacles", num_robots=8) for _ in range(2)]
+    envs = [formation_v1.parallel_env("obstacles", num_robots=8) for _ in range(2)]
     out = [e.reset(seed=7)[0] for e in envs]
     for agent in envs[0].agents:
         assert np.array_equal(out[0][agent], out[1][agent])
@@ -119,7 +119,7 @@ def test_two_envs_same_seed_identical_for_200_steps():
 
 
 def test_reset_with_seed_repeats_and_without_seed_continues():
-    env = formation_v0.parallel_env("convergence", num_robots=5, max_cycles=3)
+    env = formation_v1.parallel_env("convergence", num_robots=5, max_cycles=3)
     env.reset(seed=3)
     first = env.unwrapped.positions
     env.reset(seed=3)
@@ -131,7 +131,7 @@ def test_reset_with_seed_repeats_and_without_seed_continues():
 # ------------------------------------------------------------------ bad inputs
 @pytest.fixture
 def small_env():
-    env = formation_v0.parallel_env("transition", num_robots=3, max_cycles=4)
+    env = formation_v1.parallel_env("transition", num_robots=3, max_cycles=4)
     env.reset(seed=0)
     return env
 
@@ -177,7 +177,7 @@ def test_action_for_finished_agent(small_env):
 
 
 def test_step_before_reset():
-    env = formation_v0.parallel_env("transition", num_robots=2)
+    env = formation_v1.parallel_env("transition", num_robots=2)
     with pytest.raises(ValueError, match="reset"):
         env.step({"robot_0": np.zeros(2), "robot_1": np.zeros(2)})
 
@@ -189,15 +189,15 @@ def test_actions_not_a_dict(small_env):
 
 def test_unknown_kwarg_and_scenario():
     with pytest.raises(ValueError, match="num_robot"):
-        formation_v0.parallel_env(num_robot=3)
+        formation_v1.parallel_env(num_robot=3)
     with pytest.raises(ValueError, match="no_such_case"):
-        formation_v0.parallel_env("no_such_case")
+        formation_v1.parallel_env("no_such_case")
     with pytest.raises(ValueError, match="sideways"):
-        formation_v0.parallel_env(attraction="sideways")
+        formation_v1.parallel_env(attraction="sideways")
     with pytest.raises(ValueError, match="render_mode"):
-        formation_v0.parallel_env(render_mode="ascii")
+        formation_v1.parallel_env(render_mode="ascii")
     with pytest.raises(ValueError, match="colour"):
-        formation_v0.parallel_env(reward_weights={"colour": 1.0})
+        formation_v1.parallel_env(reward_weights={"colour": 1.0})
 
 
 def test_unknown_agent_for_spaces(small_env):
@@ -214,7 +214,7 @@ def test_out_of_box_actions_are_bounded_not_rejected(small_env):
 
 def test_integer_and_list_actions_accepted(small_env):
     """Lists, tuples and integer arrays act exactly as the same float32 actions do."""
-    twin = formation_v0.parallel_env("transition", num_robots=3, max_cycles=4)
+    twin = formation_v1.parallel_env("transition", num_robots=3, max_cycles=4)
     twin.reset(seed=0)
     obs, rewards, *_ = small_env.step(
         {"robot_0": [0, 1], "robot_1": (0.5, 0.5), "robot_2": np.array([1, 0], dtype=np.int8)}
@@ -231,7 +231,7 @@ def test_integer_and_list_actions_accepted(small_env):
 
 # ------------------------------------------------------------------ episode end
 def test_truncation_at_max_cycles_empties_agents_and_reports_metrics():
-    env = formation_v0.parallel_env("moving", num_robots=4, max_cycles=6)
+    env = formation_v1.parallel_env("moving", num_robots=4, max_cycles=6)
     env.reset(seed=1)
     for t in range(1, 7):
         obs, rewards, terms, truncs, infos = env.step(_zero_actions(env))
@@ -250,7 +250,7 @@ def test_truncation_at_max_cycles_empties_agents_and_reports_metrics():
 
 @pytest.mark.exact_sums  # its step budget was set on the exact sums' trajectory, which is chaotic
 def test_converged_termination_in_a_static_shape():
-    env = formation_v0.parallel_env(
+    env = formation_v1.parallel_env(
         "convergence",
         num_robots=5,
         radius=20.0,
@@ -275,7 +275,7 @@ def test_converged_termination_in_a_static_shape():
 
 
 def test_moving_target_never_terminates_only_truncates():
-    env = formation_v0.parallel_env(
+    env = formation_v1.parallel_env(
         "moving", num_robots=3, layout=Layout("shape"), residual=True, max_cycles=120, settle_time=0.5
     )
     env.reset(seed=0)
@@ -287,7 +287,7 @@ def test_moving_target_never_terminates_only_truncates():
 
 # ------------------------------------------------------------------ inspection and reset options
 def test_positions_velocities_contour_are_copies_in_world_frame():
-    env = formation_v0.parallel_env("obstacles", num_robots=4, max_cycles=5)
+    env = formation_v1.parallel_env("obstacles", num_robots=4, max_cycles=5)
     env.reset(seed=0)
     u = env.unwrapped
     p = u.positions
@@ -305,7 +305,7 @@ def test_positions_velocities_contour_are_copies_in_world_frame():
 
 
 def test_reset_options_place_robots():
-    env = formation_v0.parallel_env("convergence", num_robots=3, max_cycles=5)
+    env = formation_v1.parallel_env("convergence", num_robots=3, max_cycles=5)
     pos = np.array([[0.0, 0.0], [10.0, 0.0], [300.0, 300.0]])
     vel = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, -1.0]])
     obs, _ = env.reset(seed=0, options={"positions": pos, "velocities": vel})
@@ -322,7 +322,16 @@ def test_reset_options_place_robots():
 
 
 def test_spaces_are_identical_objects():
-    env = formation_v0.parallel_env("transition")
+    env = formation_v1.parallel_env("transition")
     assert env.observation_space("robot_0") is env.observation_space("robot_9")
     assert env.action_space("robot_0") is env.action_space("robot_3")
     assert env.observation_space("robot_0").shape == (env.unwrapped.observation_layout.size,)
+
+
+def test_the_retired_formation_v0_says_to_use_v1():
+    import importlib
+    import sys
+
+    sys.modules.pop("swarm_env.formation_v0", None)
+    with pytest.raises(ImportError, match="formation_v1"):
+        importlib.import_module("swarm_env.formation_v0")

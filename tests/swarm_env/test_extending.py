@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0, terms
+from swarm_env import formation_v1, terms
 from swarm_env.scenarios import SCENARIOS
 from swarm_env.vector import SwarmVectorEnv
 
@@ -50,9 +50,9 @@ def test_terms_are_opt_in_and_checked():
     np.testing.assert_allclose(r2 - r1, 3.0, rtol=0, atol=1e-12)
     assert np.all(infos["reward_terms"]["test_one"] == 3.0)
     with pytest.raises(ValueError, match="unknown observation term 'nope'"):
-        formation_v0.parallel_env("transition", extra_observations=["nope"])
+        formation_v1.parallel_env("transition", extra_observations=["nope"])
     with pytest.raises(ValueError, match="unknown reward term"):
-        formation_v0.parallel_env("transition", extra_rewards={"nope": 1.0})
+        formation_v1.parallel_env("transition", extra_rewards={"nope": 1.0})
     with pytest.raises(ValueError, match="already registered"):
         terms.register_reward_term("test_one", lambda view: None)
     with pytest.raises(ValueError, match="built-in"):

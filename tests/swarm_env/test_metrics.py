@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.metrics import METRIC_NAMES, MetricsTracker
 from swarm_env.neighbours import PairView
@@ -132,7 +132,7 @@ def test_uniformity_on_known_layouts():
 
 
 def test_metrics_through_the_env_and_reset():
-    env = formation_v0.parallel_env("convergence", num_robots=2, max_cycles=10)
+    env = formation_v1.parallel_env("convergence", num_robots=2, max_cycles=10)
     # two robots approach head-on at 4 m/s from 3 m apart: they pass through 1 m once
     env.reset(
         seed=0, options={"positions": [[-1.5, 0.0], [1.5, 0.0]], "velocities": [[4.0, 0.0], [-4.0, 0.0]]}

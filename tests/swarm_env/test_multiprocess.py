@@ -5,11 +5,11 @@ from __future__ import annotations
 from concurrent.futures import ProcessPoolExecutor
 
 from baselines import PotentialFieldPolicy
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 
 
 def episode(seed: int) -> dict:
-    env = formation_v0.parallel_env("convergence", num_robots=4, max_cycles=30)
+    env = formation_v1.parallel_env("convergence", num_robots=4, max_cycles=30)
     obs, _ = env.reset(seed=seed)
     policy = PotentialFieldPolicy(env)
     while env.agents:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.catalogue import scenario_names
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.observations import ObservationConfig, ObservationLayout, _nearest_k, squash
@@ -36,7 +36,7 @@ def _assert_in_space(env, obs_dict):
 def test_observations_stay_in_space_default_robot_count(scenario):
     # 1,000 robots x 500 steps take 30 s: just above the dense switch (the cell-list path), K = 256
     size = {"num_robots": 270, "num_contour_points": 256} if scenario == "swarm" else {}
-    env = formation_v0.parallel_env(scenario, max_cycles=250, **size)  # two episodes in 500 steps
+    env = formation_v1.parallel_env(scenario, max_cycles=250, **size)  # two episodes in 500 steps
     for obs in _run_random(env, 500):
         _assert_in_space(env, obs)
 
@@ -52,7 +52,7 @@ def test_observations_stay_in_space_default_robot_count(scenario):
 )
 @pytest.mark.parametrize("scenario", ["convergence", "obstacles_field", "channel"])
 def test_observations_stay_in_space_small_variants(scenario, overrides):
-    env = formation_v0.parallel_env(scenario, max_cycles=100, **overrides)
+    env = formation_v1.parallel_env(scenario, max_cycles=100, **overrides)
     layout = env.unwrapped.observation_layout
     assert env.observation_space("robot_0").shape == (layout.size,)
     for obs in _run_random(env, 300, seed=1):
@@ -157,7 +157,7 @@ def test_hand_built_obstacle_points():
 
 
 def test_observation_is_fresh_array_each_step():
-    env = formation_v0.parallel_env("transition", num_robots=3, max_cycles=5)
+    env = formation_v1.parallel_env("transition", num_robots=3, max_cycles=5)
     obs0, _ = env.reset(seed=0)
     keep = {a: o.copy() for a, o in obs0.items()}
     env.step({a: np.ones(2, dtype=np.float32) for a in env.agents})

@@ -22,8 +22,8 @@ def test_geometry_and_scenarios_import_without_pettingzoo_or_gymnasium():
 def test_lazy_attributes_and_pettingzoo_registration():
     code = (
         "import swarm_env; print(swarm_env.make_scenario('transition').num_robots); "
-        "import pettingzoo; from swarm_env import formation_v0; "
-        "env = pettingzoo.make('parallel', 'swarm/formation-v0', scenario='transition', max_cycles=2); "
+        "import pettingzoo; from swarm_env import formation_v1; "
+        "env = pettingzoo.make('parallel', 'swarm/formation-v1', scenario='transition', max_cycles=2); "
         "print(type(env.unwrapped).__name__)"
     )
     assert _run(code).split() == ["10", "FormationEnv"]

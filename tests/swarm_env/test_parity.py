@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0, scenario_names
+from swarm_env import formation_v1, scenario_names
 from swarm_env.vector import SwarmVectorEnv
 
 SEED = 5
@@ -40,7 +40,7 @@ def _vector_run(E: int, scenario: str, overrides: dict, steps: int, worlds: list
 
 
 def _single_run(scenario: str, overrides: dict, steps: int, world: int):
-    env = formation_v0.parallel_env(scenario, residual=True, **overrides)
+    env = formation_v1.parallel_env(scenario, residual=True, **overrides)
     env.reset(seed=SEED + world)
     agents = env.possible_agents
     zero = {a: np.zeros(2, dtype=np.float32) for a in agents}

@@ -15,7 +15,7 @@ import traceback
 import numpy as np
 import pytest
 
-from swarm_env import contour_field, formation_v0
+from swarm_env import contour_field, formation_v1
 from swarm_env.overrides import parse_overrides
 from swarm_env.scenarios import Layout, Scenario, make_scenario
 from swarm_env.validation import LIMITS, MAX_VERTICES, NonFiniteStateError
@@ -63,7 +63,7 @@ def _run_finite(env, steps: int = 3) -> None:
 )
 def test_values_that_overflowed_are_refused_naming_the_option(overrides, words):
     with pytest.raises(ValueError) as err:
-        formation_v0.parallel_env("convergence", **overrides, **SMALL)
+        formation_v1.parallel_env("convergence", **overrides, **SMALL)
     _one_line_by_us(err.value, *words)
 
 
@@ -75,7 +75,7 @@ def test_a_target_that_travels_out_of_range_is_refused():
 
 def test_eq_38_overflow_is_refused_naming_both_parameters():
     with pytest.raises(ValueError) as err:
-        formation_v0.parallel_env("convergence", beta_m=900.0, diameter=9000.0, **SMALL)
+        formation_v1.parallel_env("convergence", beta_m=900.0, diameter=9000.0, **SMALL)
     _one_line_by_us(err.value, "beta_m", "diameter", "eq. 38")
 
 
@@ -91,13 +91,13 @@ def test_eq_38_overflow_is_refused_naming_both_parameters():
     ],
 )
 def test_the_edges_of_the_ranges_stay_finite(overrides):
-    _run_finite(formation_v0.parallel_env("convergence", **overrides, **SMALL))
+    _run_finite(formation_v1.parallel_env("convergence", **overrides, **SMALL))
 
 
 def test_non_finite_observations_are_caught_with_the_state_and_name_the_overrides(monkeypatch):
     import swarm_env.core as core_module
 
-    env = formation_v0.parallel_env("convergence", k_a=2.0, sensing_radius=30.0, **SMALL)
+    env = formation_v1.parallel_env("convergence", k_a=2.0, sensing_radius=30.0, **SMALL)
     env.reset(seed=0)
     observe = core_module.observe
 
@@ -132,7 +132,7 @@ def test_non_finite_observations_are_caught_with_the_state_and_name_the_override
 def test_oversized_configurations_are_refused_in_under_a_second(overrides, words):
     t0 = time.perf_counter()
     with pytest.raises(ValueError) as err:
-        formation_v0.parallel_env("convergence", **overrides)
+        formation_v1.parallel_env("convergence", **overrides)
     assert time.perf_counter() - t0 < 1.0
     _one_line_by_us(err.value, *words)
 
@@ -180,7 +180,7 @@ def test_a_400_digit_integer_is_out_of_range_in_one_line(name, sign):
     kw = dict(SMALL)
     kw[name] = sign * HUGE
     with pytest.raises(ValueError) as err:
-        formation_v0.parallel_env("convergence", **kw)
+        formation_v1.parallel_env("convergence", **kw)
     _one_line_by_us(err.value, name)
 
 
@@ -214,7 +214,7 @@ def test_a_400_digit_integer_through_set_names_the_option():
 )
 def test_user_errors_are_one_line_naming_the_option(overrides, error, words):
     with pytest.raises(error) as err:
-        formation_v0.parallel_env("convergence", **overrides, **SMALL)
+        formation_v1.parallel_env("convergence", **overrides, **SMALL)
     _one_line_by_us(err.value, *words)
 
 

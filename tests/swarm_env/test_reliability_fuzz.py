@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.scenarios import scenario_names
 from swarm_env.validation import LIMITS, NonFiniteStateError
 from swarm_env.vector import SwarmVectorEnv
@@ -104,7 +104,7 @@ def test_fuzzed_overrides_are_refused_in_one_line_or_run_finite(scenario, kw, ve
     if isinstance(kw.get("horizon"), float) and 1.0 < kw["horizon"] < math.inf:
         kw["horizon"] = 0.2  # keep accepted episodes short
     try:
-        env = SwarmVectorEnv(2, scenario, **kw) if vector else formation_v0.parallel_env(scenario, **kw)
+        env = SwarmVectorEnv(2, scenario, **kw) if vector else formation_v1.parallel_env(scenario, **kw)
     except (TypeError, ValueError) as err:
         assert not isinstance(err, NonFiniteStateError), f"{kw}: {err}"
         _check_rejection(err, kw)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.controller import potential_field_force
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
@@ -112,7 +112,7 @@ def test_reward_weights_override_every_term():
 
 
 def test_env_rewards_are_the_core_total():
-    env = formation_v0.parallel_env("obstacles", num_robots=3, max_cycles=5)
+    env = formation_v1.parallel_env("obstacles", num_robots=3, max_cycles=5)
     env.reset(seed=0, options={"positions": [[0.0, 29.7], [0.3, 29.7], [0.0, 130.0]]})
     _, rewards, *_ = env.step({a: np.zeros(2) for a in env.agents})
     # contact, collision, team, and progress -0.2: the solid wall (swarm_env.contacts) pushes the
@@ -152,7 +152,7 @@ def test_reward_terms_function_shapes():
 # ------------------------------------------------------------------ residual parity
 @pytest.mark.parametrize("scenario", ["obstacles", "channel", "transition"])
 def test_residual_zero_action_is_exactly_the_papers_controller(scenario):
-    env = formation_v0.parallel_env(scenario, residual=True, residual_scale=0.3)
+    env = formation_v1.parallel_env(scenario, residual=True, residual_scale=0.3)
     env.reset(seed=4)
     sc = env.unwrapped.scenario
     world = World(sc.world_config(), 1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.scenarios import make_scenario
 from swarm_env.shapes import circumradius
 
@@ -13,7 +13,7 @@ TRIANGLE = [[0.0, 0.0], [20.0, 0.0], [10.0, 20.0]]
 
 
 def test_custom_vertices_are_metres_in_the_target_frame_placed_by_origin():
-    env = formation_v0.parallel_env(
+    env = formation_v1.parallel_env(
         "convergence", shape=TRIANGLE, origin=(5.0, 50.0), num_robots=3, max_cycles=2
     )
     env.reset(seed=0)
@@ -45,4 +45,4 @@ def test_horizon_and_max_cycles_together_raise():
 
 def test_reward_weights_given_as_text_say_what_is_expected():
     with pytest.raises(TypeError, match=r"reward_weights must be a dict of weights.*got 'collision'"):
-        formation_v0.parallel_env("transition", reward_weights="collision")
+        formation_v1.parallel_env("transition", reward_weights="collision")

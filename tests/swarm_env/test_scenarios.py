@@ -262,7 +262,7 @@ def test_one_default_for_num_contour_points():
 def test_the_world_fields_are_declared_once_and_reach_the_world_from_every_front_end():
     """Scenario inherits world.WorldParams' fields (it does not re-declare them) and passes each
     on to the world unchanged, whichever front end the flat override comes through."""
-    from swarm_env import formation_v0
+    from swarm_env import formation_v1
     from swarm_env.vector import SwarmVectorEnv
     from swarm_env.world import ContourController, RobotParams, TargetMotion, WorldParams
 
@@ -287,7 +287,7 @@ def test_the_world_fields_are_declared_once_and_reach_the_world_from_every_front
     )
     assert set(given) == set(WorldParams.field_names())  # every world field is tried here
     worlds = {
-        "parallel_env": formation_v0.parallel_env("obstacles", **given).unwrapped.core.world,
+        "parallel_env": formation_v1.parallel_env("obstacles", **given).unwrapped.core.world,
         "SwarmVectorEnv": SwarmVectorEnv(2, "obstacles", **given).core.world,
     }
     for front, world in worlds.items():
@@ -299,9 +299,9 @@ def test_the_world_fields_are_declared_once_and_reach_the_world_from_every_front
                 assert getattr(cfg, name) == value, (front, name)
         assert world.num_robots == 4 and world.obstacle_points.shape == (88 // 2, 2), front  # perimeter 88 m, 2 m apart
     # the default spacing (0.5 m) samples the same wall four times as densely
-    dense = formation_v0.parallel_env("obstacles", obstacles=[wall]).unwrapped.core.world
+    dense = formation_v1.parallel_env("obstacles", obstacles=[wall]).unwrapped.core.world
     assert dense.obstacle_points.shape == (176, 2)
     with pytest.raises(ValueError, match="obstacle_spacing"):
-        formation_v0.parallel_env("obstacles", obstacle_spacing=0.0)
+        formation_v1.parallel_env("obstacles", obstacle_spacing=0.0)
     with pytest.raises(TypeError, match="motion must be a TargetMotion"):
         make_scenario("moving", motion={"speed": 1.0})

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from swarm_env import formation_v0, geometry
+from swarm_env import formation_v1, geometry
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.scenarios import Layout
 from swarm_env.shapes import circumradius
@@ -80,7 +80,7 @@ def test_the_start_layout_is_below_each_worlds_own_shape():
 def test_a_world_of_the_vector_env_equals_the_single_env_across_auto_resets(overrides):
     E, seed, max_cycles = 3, 21, 5
     venv = SwarmVectorEnv(E, "convergence", seed=seed, max_cycles=max_cycles, **overrides)
-    envs = [formation_v0.parallel_env("convergence", max_cycles=max_cycles, **overrides) for _ in range(E)]
+    envs = [formation_v1.parallel_env("convergence", max_cycles=max_cycles, **overrides) for _ in range(E)]
     obs = venv.reset()
     agents = envs[0].possible_agents
     for i, env in enumerate(envs):
@@ -182,8 +182,8 @@ def test_radius_range_alone_keeps_the_scenarios_shape():
 
 
 def test_the_parallel_env_passes_pettingzoos_api_and_seed_tests_with_random_targets():
-    parallel_api_test(formation_v0.parallel_env("convergence", max_cycles=30, **RANDOM), num_cycles=40)
-    parallel_seed_test(lambda: formation_v0.parallel_env("convergence", max_cycles=30, **RANDOM))
+    parallel_api_test(formation_v1.parallel_env("convergence", max_cycles=30, **RANDOM), num_cycles=40)
+    parallel_seed_test(lambda: formation_v1.parallel_env("convergence", max_cycles=30, **RANDOM))
 
 
 def test_a_scenario_built_directly_normalises_the_choices():
@@ -219,7 +219,7 @@ def test_a_scenario_built_directly_normalises_the_choices():
 )
 def test_bad_inputs_raise_naming_the_value(overrides, match):
     with pytest.raises(ValueError, match=match):
-        formation_v0.parallel_env("convergence", **overrides)
+        formation_v1.parallel_env("convergence", **overrides)
     with pytest.raises(ValueError, match=match):
         SwarmVectorEnv(2, "convergence", **overrides)
 

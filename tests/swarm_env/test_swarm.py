@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from swarm_env import formation_v0, geometry, neighbours
+from swarm_env import formation_v1, geometry, neighbours
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.scenarios import Layout, make_scenario
 from swarm_env.swarm_scenario import SWARM_SPACING, swarm_radius
@@ -41,7 +41,7 @@ def test_overridden_radius_and_layout_are_kept_as_given():
 
 
 def test_the_controller_brings_a_small_swarm_inside_without_collisions():
-    env = formation_v0.parallel_env("swarm", num_robots=40, max_cycles=1200, residual=True)
+    env = formation_v1.parallel_env("swarm", num_robots=40, max_cycles=1200, residual=True)
     env.reset(seed=0)
     zero = {a: np.zeros(2, np.float32) for a in env.agents}
     for _ in range(1200):  # 60 s
@@ -54,7 +54,7 @@ def test_the_controller_brings_a_small_swarm_inside_without_collisions():
 
 
 def test_parallel_api_on_the_cell_list_path():
-    env = formation_v0.parallel_env("swarm", num_robots=neighbours.DENSE_MAX_ROBOTS + 20, max_cycles=10)
+    env = formation_v1.parallel_env("swarm", num_robots=neighbours.DENSE_MAX_ROBOTS + 20, max_cycles=10)
     assert not env.unwrapped.core.dense_pairs
     parallel_api_test(env, num_cycles=12)
 

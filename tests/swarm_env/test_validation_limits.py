@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.validation import (
     LIMITS,
@@ -89,11 +89,11 @@ def test_seed_check():
 def test_unstable_integrator_is_refused_with_the_stable_range():
     check_integrator(mass=3.0, friction=5.0, dt=0.05, substeps=1)  # the defaults: 0.083
     with pytest.raises(ValueError, match=r"friction \* dt / \(substeps \* mass\) = .* must be <= 1") as err:
-        formation_v0.parallel_env("convergence", mass=0.125, **SMALL)
+        formation_v1.parallel_env("convergence", mass=0.125, **SMALL)
     assert "mass >= 0.25 kg" in str(err.value) and "substeps >= 2" in str(err.value)
     with pytest.raises(ValueError, match="unstable integration"):
-        formation_v0.parallel_env("convergence", friction=300.0, **SMALL)
-    _finite_run(formation_v0.parallel_env("convergence", mass=0.125, substeps=2, **SMALL))  # the fix works
+        formation_v1.parallel_env("convergence", friction=300.0, **SMALL)
+    _finite_run(formation_v1.parallel_env("convergence", mass=0.125, substeps=2, **SMALL))  # the fix works
 
 
 # ---------------------------------------------------------------- overrides and arguments
@@ -125,7 +125,7 @@ def test_bad_overrides_raise_our_error_everywhere(overrides, error, words):
     if "max_cycles" in overrides or "dt" in overrides:
         kw = {"num_robots": 4, **overrides}
     for build in (
-        lambda: formation_v0.parallel_env("convergence", **kw),
+        lambda: formation_v1.parallel_env("convergence", **kw),
         lambda: SwarmVectorEnv(2, "convergence", **kw),
         lambda: make_config("convergence", **kw),
     ):
@@ -139,7 +139,7 @@ def test_vector_env_seed_is_checked_like_the_parallel_env():
         with pytest.raises(TypeError, match="seed must be an integer"):
             SwarmVectorEnv(2, "convergence", seed=bad, **SMALL)
         with pytest.raises(TypeError, match="seed must be an integer"):
-            formation_v0.parallel_env("convergence", **SMALL).reset(seed=bad)
+            formation_v1.parallel_env("convergence", **SMALL).reset(seed=bad)
     venv = SwarmVectorEnv(2, "convergence", **SMALL)
     with pytest.raises(TypeError, match="seed must be an integer"):
         venv.reset(seed=2.0)
@@ -149,7 +149,7 @@ def test_vector_env_seed_is_checked_like_the_parallel_env():
 
 # ---------------------------------------------------------------- what a step may cost
 def test_contour_samples_are_capped_so_a_huge_shape_steps_quickly():
-    env = formation_v0.parallel_env("convergence", radius=1e6, **SMALL)
+    env = formation_v1.parallel_env("convergence", radius=1e6, **SMALL)
     assert env.unwrapped.core.world.config.num_contour_points == MAX_CONTOUR_POINTS
     t0 = time.monotonic()
     _finite_run(env, steps=3)
@@ -168,11 +168,11 @@ def test_oversized_configurations_are_refused_before_allocating():
 def test_overflow_within_the_ranges_is_refused_naming_the_parameters():
     # each value is in range; together exp(beta_m (d_t - d)) would overflow in eq. 38
     with pytest.raises(ValueError, match=r"beta_m=900 x diameter=9000 .* eq. 38"):
-        formation_v0.parallel_env("convergence", beta_m=900.0, diameter=9000.0, **SMALL)
+        formation_v1.parallel_env("convergence", beta_m=900.0, diameter=9000.0, **SMALL)
 
 
 def test_a_non_finite_state_is_detected_and_names_the_overrides():
-    env = formation_v0.parallel_env("convergence", beta_m=0.5, diameter=2.0, **SMALL)
+    env = formation_v1.parallel_env("convergence", beta_m=0.5, diameter=2.0, **SMALL)
     env.reset(seed=0)
     env.unwrapped.core.world.velocities[:] = np.inf  # what an overflow would leave
     with pytest.raises(NonFiniteStateError, match=r"non-finite .*'convergence': .*diameter=2.0.*beta_m=0.5") as err:
@@ -204,7 +204,7 @@ def test_a_non_finite_state_is_detected_and_names_the_overrides():
     ],
 )
 def test_bad_start_states_are_rejected_and_leave_the_state_alone(options, error, words):
-    env = formation_v0.parallel_env("convergence", **SMALL)
+    env = formation_v1.parallel_env("convergence", **SMALL)
     env.reset(seed=3)
     env.step({a: np.ones(2, np.float32) for a in env.agents})
     before = (env.unwrapped.positions.copy(), env.unwrapped.velocities.copy(), env.state().copy())
@@ -266,7 +266,7 @@ def test_fuzzed_overrides_raise_our_errors_or_run_finite(kw, start_scale):
     ):
         kw["horizon"] = 0.2  # keep accepted episodes short
     try:
-        env = formation_v0.parallel_env("convergence", **kw)
+        env = formation_v1.parallel_env("convergence", **kw)
     except (TypeError, ValueError) as err:
         assert _raised_by_us(err), f"{kw}: {type(err).__name__}: {err}"
         return
@@ -290,7 +290,7 @@ def test_fuzzed_overrides_raise_our_errors_or_run_finite(kw, start_scale):
 # ---------------------------------------------------------------- copies
 def test_env_pickles_and_deep_copies_after_render():
     pytest.importorskip("pygame")
-    env = formation_v0.parallel_env("convergence", render_mode="rgb_array", **SMALL)
+    env = formation_v1.parallel_env("convergence", render_mode="rgb_array", **SMALL)
     env.reset(seed=0)
     frame = env.render()
     assert frame is not None

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from swarm_env import formation_v0
+from swarm_env import formation_v1
 from swarm_env.metrics import METRIC_NAMES
 from swarm_env.vector import SwarmVectorEnv
 
@@ -27,7 +27,7 @@ def test_worlds_reproduce_single_envs_across_auto_reset(scenario, overrides):
     if not overrides:
         E, max_cycles, steps = 4, 3, 7
     venv = SwarmVectorEnv(E, scenario, seed=seed, max_cycles=max_cycles, **overrides)
-    envs = [formation_v0.parallel_env(scenario, max_cycles=max_cycles, **overrides) for _ in range(E)]
+    envs = [formation_v1.parallel_env(scenario, max_cycles=max_cycles, **overrides) for _ in range(E)]
     N, D = venv.num_robots, venv.observation_size
     obs = venv.reset()
     assert obs.shape == (E, N, D) and obs.dtype == np.float32
@@ -137,7 +137,7 @@ def test_worlds_ending_at_different_steps_reproduce_single_envs():
     )
     E, seed = 3, 0
     venv = SwarmVectorEnv(E, "convergence", seed=seed, **kw)
-    envs = [formation_v0.parallel_env("convergence", **kw) for _ in range(E)]
+    envs = [formation_v1.parallel_env("convergence", **kw) for _ in range(E)]
     venv.reset()
     for i, env in enumerate(envs):
         env.reset(seed=seed + i)
