@@ -42,9 +42,10 @@ POLICY_NAMES = ("potential-field", "random", "zero")
 
 #: The first held-out evaluation seed. Training never resets a world with a seed this large:
 #: SB3 training worlds use ``seed + e`` (or ``world_seed + e``), the periodic evaluation during
-#: training ``eval_seed + e`` (default 10,000 + e) and FormationBench's held-out episodes
-#: 100,000 ... 100,019; evaluation defaults to 1,000,000, 1,000,001, ...
-EVAL_SEED_START = 1_000_000
+#: training ``eval_seed + e`` (default 10,000 + e), FormationBench's held-out episodes
+#: 100,000 ... 100,019, its training worlds 1,000,000 + ... and its ablation's 3,000,000 + ...
+#: (agents.bench.protocol); evaluation defaults to 9,000,000, 9,000,001, ...
+EVAL_SEED_START = 9_000_000
 
 
 def eval_seeds(count: int = 10, start: int = EVAL_SEED_START) -> range:

@@ -1,7 +1,7 @@
 """``swarm-env bench``: run FormationBench (or a part of it) and write its report.
 
     swarm-env bench --quick --out /tmp/bench          # CI smoke: one task, one seed, a few thousand steps
-    swarm-env bench --out docs/bench                  # every task x arm x 3 seeds to 2 M timesteps
+    swarm-env bench --out docs/bench                  # every task x arm x 5 seeds to 2 M timesteps
     swarm-env bench --tasks chatter,trap --arms controller,residual --train-seeds 1
     swarm-env bench --ablation --out docs/bench/ablation   # the residual levers, on training seeds
     swarm-env bench --report-only --out docs/bench    # rebuild the report from the runs on disk
@@ -39,14 +39,19 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     p = parser or OneLineParser(prog="swarm-env bench", description=__doc__.split("\n")[0])
     p.add_argument("--tasks", type=_csv, default=None, help=f"comma-separated tasks (default: all: {','.join(task_names())})")
     p.add_argument("--arms", type=_csv, default=None, help=f"comma-separated arms (default: {','.join(ARMS)})")
-    p.add_argument("--train-seeds", type=int, default=3, help="training seeds per learning arm (default 3)")
+    p.add_argument("--train-seeds", type=int, default=5, help="training seeds per learning arm (default 5)")
     p.add_argument("--budget", type=int, default=2_000_000, help="largest budget in timesteps (default 2,000,000)")
     p.add_argument("--eval-seeds", type=int, default=len(HELD_OUT_SEEDS), help="held-out episodes per evaluation (default 20)")
     p.add_argument("--workers", type=int, default=2, help="processes running units side by side (default 2)")
     p.add_argument("--quick", action="store_true", help="one task, one seed, a few thousand steps (CI smoke run)")
     p.add_argument("--ablation", action="store_true", help="the residual levers on training seeds (chatter, trap; 200k and 500k timesteps)")
     p.add_argument("--runs", default=None, help="where units are trained (default runs/bench, runs/bench-quick)")
-    p.add_argument("--out", default="docs/bench", help="report folder: results.md, results.json, figures")
+    p.add_argument(
+        "--out",
+        default="results/bench",
+        help="report folder: results.md, results.json, figures (default results/bench, git-ignored; "
+        "--out docs/bench regenerates the committed report)",
+    )
     p.add_argument("--report-only", action="store_true", help="only rebuild the report from the runs on disk")
     return p
 

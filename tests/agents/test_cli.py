@@ -189,14 +189,18 @@ def test_evaluate_writes_json_and_csv(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "inside_fraction" in out and "95% CI" in out
     data = json.loads((tmp_path / "transition_potential-field_field.json").read_text())
-    assert data["seeds"] == [1_000_000, 1_000_001] and len(data["per_seed"]) == 2  # held out by default
+    assert data["seeds"] == [9_000_000, 9_000_001] and len(data["per_seed"]) == 2  # held out by default
     assert (tmp_path / "transition_potential-field_field.csv").read_text().count("\n") == 3
 
 
 def test_evaluate_defaults_to_held_out_seeds_and_a_deterministic_scenario_reports_n_1(capsys):
     from baselines.evaluate import EVAL_SEED_START
 
-    assert EVAL_SEED_START >= 1_000_000  # above training (seed + e), periodic eval (10,000 + e), bench (100,000 +)
+    from agents.bench.protocol import ABLATION_WORLD_SEED_BASE, TRAIN_WORLD_SEED_BASE
+
+    # above training (seed + e), periodic eval (10,000 + e), bench's held-out (100,000 +) and clear
+    # of FormationBench's training and ablation worlds (base + seed * 10,000 + ...)
+    assert EVAL_SEED_START >= ABLATION_WORLD_SEED_BASE + 1_000_000 > TRAIN_WORLD_SEED_BASE + 1_000_000
     code = main(["evaluate", "--scenario", "obstacles", "--seeds", "3", "--set", "max_cycles=20", "--no-progress"])
     assert code == 0
     out = capsys.readouterr().out
@@ -216,7 +220,7 @@ def test_compare_prints_policies_side_by_side_with_paired_differences(capsys):
     assert code == 0
     out = capsys.readouterr().out
     assert "A: zero" in out and "B: potential-field" in out and "B - A (paired)" in out
-    assert "seeds 1,000,000..1,000,002" in out
+    assert "seeds 9,000,000..9,000,002" in out
     effort = next(line for line in out.splitlines() if line.startswith("control_effort"))
     a, b, diff = (float(cell.split()[0]) for cell in effort[30:].split("  ") if cell.strip() and cell.strip()[0] in "+-0123456789")
     assert a == 0 and b > 0 and diff == pytest.approx(b - a, rel=1e-2)
