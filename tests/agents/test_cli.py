@@ -194,9 +194,8 @@ def test_evaluate_writes_json_and_csv(tmp_path, capsys):
 
 
 def test_evaluate_defaults_to_held_out_seeds_and_a_deterministic_scenario_reports_n_1(capsys):
-    from baselines.evaluate import EVAL_SEED_START
-
     from agents.bench.protocol import ABLATION_WORLD_SEED_BASE, TRAIN_WORLD_SEED_BASE
+    from baselines.evaluate import EVAL_SEED_START
 
     # above training (seed + e), periodic eval (10,000 + e), bench's held-out (100,000 +) and clear
     # of FormationBench's training and ablation worlds (base + seed * 10,000 + ...)
