@@ -54,7 +54,7 @@ def field_parser(parser: Any, cls: type, names: Any = None) -> Any:
         if names is not None and f.name not in names:
             continue
         help_text = helps.get(f.name, "")
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc,operator]
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[operator]
         if f.name == "overrides":
             add_set_argument(parser, help=help_text, dest="overrides")
             continue
@@ -169,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parse_args(argv, backend_name)
         backend = get_backend(backend_name)
-        backend.validate(args)  # type: ignore[attr-defined]
+        backend.validate(args)
     except (TypeError, ValueError) as err:
         return user_error(err)
     try:

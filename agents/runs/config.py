@@ -149,7 +149,7 @@ class RunConfig:
         )
 
 
-_TYPES = {"backend": str, "scenario": str, "env_kwargs": dict, "arguments": dict, "options": dict,
+_TYPES: dict[str, type | tuple[type, ...]] = {"backend": str, "scenario": str, "env_kwargs": dict, "arguments": dict, "options": dict,
           "resumes": list, "versions": dict, "residual": bool, "residual_scale": (int, float),
           "seed": int, "timesteps": int, "written_by": str}  # fmt: skip
 
