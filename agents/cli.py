@@ -333,27 +333,10 @@ def _add_torch_threads(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_evaluation_parsers(sub, policy_help: str) -> None:
+    """``swarm-env evaluate`` and ``swarm-env compare`` (held-out seeds by default)."""
     from baselines.evaluate import EVAL_SEED_START
 
-    p = _Parser(
-        prog=PROG,
-        description=__doc__.split("\n\n")[0] + " The model: docs/model.md.",
-    )
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    d = sub.add_parser(
-        "demo",
-        help="the paper's controller on two paper scenarios: a metrics table and a figure "
-        "(a few minutes on a busy 2-core machine; it prints its own time)",
-    )
-    d.add_argument("--out", default="results/demo")
-    d.set_defaults(func=_cmd_demo)
-
-    policy_help = (
-        "potential-field | random | zero, or a trained run: its folder or a model file in it "
-        "(model.zip, checkpoints/..., best/best_model.zip)"
-    )
     e = sub.add_parser("evaluate", help="evaluate a policy over seeds; metrics table, JSON and CSV")
     e.add_argument(
         "--scenario", nargs="+", default=None,
@@ -387,6 +370,28 @@ def build_parser() -> argparse.ArgumentParser:
     _add_torch_threads(c)
     c.add_argument("--no-progress", action="store_true")
     c.set_defaults(func=_cmd_compare)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog=PROG,
+        description=__doc__.split("\n\n")[0] + " The model: docs/model.md.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    d = sub.add_parser(
+        "demo",
+        help="the paper's controller on two paper scenarios: a metrics table and a figure "
+        "(a few minutes on a busy 2-core machine; it prints its own time)",
+    )
+    d.add_argument("--out", default="results/demo")
+    d.set_defaults(func=_cmd_demo)
+
+    policy_help = (
+        "potential-field | random | zero, or a trained run: its folder or a model file in it "
+        "(model.zip, checkpoints/..., best/best_model.zip)"
+    )
+    _add_evaluation_parsers(sub, policy_help)
 
     r = sub.add_parser("render", help="write an animation (gif or mp4) of one episode")
     r.add_argument("--scenario", default=None, help="default channel, or a trained run's own scenario")

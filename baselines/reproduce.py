@@ -138,13 +138,7 @@ def reproduce(
     notes = [n for case, result in results.items() for n in EXPERIMENTS[case].notes(result)]
     elapsed = time.perf_counter() - start
     report = {
-        "command": "swarm-env reproduce"
-        + (" --quick" if quick else "")
-        + f" --seeds {settings.seeds}"
-        + (f" --cases {' '.join(chosen)}" if cases else "")
-        + (f" --contour-forces {contour_forces}" if contour_forces != "exact" else "")
-        + "".join(f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in (overrides or {}).items())
-        + f" --out {out}",
+        "command": _command(quick, settings.seeds, chosen if cases else None, contour_forces, overrides, out),
         "settings": asdict(settings),
         "runtime_s": round(elapsed, 1),
         "jobs": jobs,
@@ -160,6 +154,19 @@ def reproduce(
         print(terminal_table(rows))
         print(f"\nwrote {len(figures)} figures, results.md and results.json to {out} in {elapsed:.0f} s")
     return report
+
+
+def _command(quick, seeds, cases, contour_forces, overrides, out) -> str:
+    """The command line that reproduces this run (written into results.json)."""
+    return (
+        "swarm-env reproduce"
+        + (" --quick" if quick else "")
+        + f" --seeds {seeds}"
+        + (f" --cases {' '.join(cases)}" if cases else "")
+        + (f" --contour-forces {contour_forces}" if contour_forces != "exact" else "")
+        + "".join(f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in (overrides or {}).items())
+        + f" --out {out}"
+    )
 
 
 class _Now:
