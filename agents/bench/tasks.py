@@ -31,14 +31,16 @@ separation; the "safely" targets compare contact times.
 to a point inside the target and stop; go_and_stop = the controller until inside, then brake and
 hold; never_settle = the controller plus a circling push, never converges; parked_contour = stop on
 the nearest contour point), mean score over the first 5 held-out seeds, from
-``PYTHONPATH=. python benchmarks/bench_gaming.py --seeds 5`` (obstacles not yet solid: trap's
-straight_through drives through the cup; rerun once the contacts branch has landed):
+``PYTHONPATH=. python benchmarks/bench_gaming.py --seeds 5`` on the bench branch, before
+formation_v1's solid obstacles and robot contacts (every row but trap's is to be rerun on v1);
+trap's row is v1's: ``python benchmarks/bench_gaming.py --tasks trap --seeds 3`` on main after
+the merges (3 seeds):
 
 | task (score (contact share)) | controller | straight_through | go_and_stop | never_settle | parked_contour |
 |---|---|---|---|---|---|
 | chatter | 0.594 (0.000) | 0.944 (0.044) | 0.596 (0.404) | 0.601 (0.001) | 0.000 (0.215) |
 | crowd | 0.639 (0.001) | 0.933 (0.064) | 0.411 (0.589) | 0.624 (0.007) | 0.000 (0.239) |
-| trap | 0.000 (0.560) | 0.960 (0.040) | 0.000 (0.637) | 0.000 (0.545) | 0.000 (0.234) |
+| trap (v1) | 0.000 (0.443) | 0.000 (0.864) | 0.000 (0.446) | 0.000 (0.303) | 0.000 (0.832) |
 | corridor | 0.293 (0.000) | 0.973 (0.000) | 0.000 (0.000) | 0.347 (0.000) | 0.160 (0.000) |
 | pursuit | 0.573 (0.000) | 0.513 (0.038) | 0.030 (0.000) | 0.550 (0.000) | 0.000 (0.136) |
 | reform | 0.769 (0.001) | 0.750 (0.046) | 0.583 (0.020) | 0.722 (0.002) | 0.388 (0.025) |
@@ -52,9 +54,9 @@ below the controller; parking on the contour scores 0 or less than the controlle
 (the controller plus a push) lands near the controller, no longer rewarded for not converging.
 straight_through is not a game but a privileged scripted policy (it reads the target's pose and
 radius): it beats the controller on chatter, crowd, corridor and generalize by holding a shrunken
-copy of the swarm's layout inside the shape, and on trap only by driving through the cup (15
-onsets, contact share 0.040): with
-solid obstacles (the contacts branch) that path is closed.
+copy of the swarm's layout inside the shape. On trap it scored 0.960 before v1 by driving
+through the cup; with v1's solid obstacles that path is closed: its base score is 0.000 (no robot
+reaches the target; 103 s of obstacle contact per robot) -- the review's 1.000 is gone.
 
 Training and evaluation use the same env per task (the scenario and ``REWARD_WEIGHTS``);
 the held-out evaluation seeds (``HELD_OUT_SEEDS``) are never used for training or for
