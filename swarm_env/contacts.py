@@ -58,9 +58,11 @@ __all__ = [
 ]
 
 CONTACT_MODES = ("none", "solid")
-ROBOT_ITERATIONS = 8  # Jacobi sweeps of the robot-robot position correction per sub-step
+ROBOT_ITERATIONS = 64  # at most this many Gauss-Seidel sweeps of the robot-robot position correction
+ROBOT_TOLERANCE = 0.002  # x 2 r: the sweeps stop once the deepest overlap is below this
+MAX_COLOURS = 16  # matchings the Gauss-Seidel sweeps visit in turn (more pairs: one shared group)
 ROUNDS = 2  # robot passes per sub-step, each followed by an obstacle pass (the held set updated)
-VELOCITY_ITERATIONS = 2  # sweeps of the robot-robot velocity impulses
+VELOCITY_ITERATIONS = 8  # Gauss-Seidel sweeps of the robot-robot velocity impulses (at most)
 OBSTACLE_ITERATIONS = 4  # projections out of the deepest edge per sub-step
 FALLBACK_DEPTH = 0.005  # x r: deeper than this after the projections -> back to the sub-step start
 TOUCH_SLOP = 1e-6  # x r: a body within this of touching counts as touching (resting contact)
@@ -273,6 +275,143 @@ def _share(M: int, a: np.ndarray, b: np.ndarray, active: np.ndarray) -> np.ndarr
     return 1.0 / np.maximum(np.maximum(count[a], count[b]), 1)
 
 
+def _push_out(q: np.ndarray, edges: ObstacleEdges, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points (m, 2) moved out of their nearest obstacle edge to a distance r (one projection,
+    as in ``resolve_obstacles``), and (m,) bool: the body touches an obstacle there."""
+    d, near, normal, inside = _nearest_edge(q, edges)
+    depth = np.where(inside, r + d, r - d)
+    n = np.where((d > 0)[:, None], (q - near) / np.where(d > 0, d, 1.0)[:, None], normal)
+    n = np.where(inside[:, None], -n, n)
+    return q + np.where(depth > 0, depth, 0.0)[:, None] * n, depth > -TOUCH_SLOP * r
+
+
+def _parts(pin: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(K,) the share of a pair's overlap robot a moves: 1/2, 0 if only a is held by a wall
+    (infinite mass), 1 if only b is."""
+    return np.where(pin[a] & ~pin[b], 0.0, np.where(pin[b] & ~pin[a], 1.0, 0.5))
+
+
+def _colours(M: int, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
+    """The pairs split into matchings (no robot in two pairs of one matching), greedily: in each
+    pass every uncoloured pair that is the lowest-numbered uncoloured pair of both its robots
+    joins the pass's matching. At most ``MAX_COLOURS`` passes; the rest form one last group
+    (still correct, as a Jacobi group with shared corrections)."""
+    # a fixed pseudo-random priority (a hash of the pair): the lowest-numbered pair would pick
+    # only a handful per pass, as pair numbers follow the robots'
+    key = (a.astype(np.uint64) * np.uint64(2654435761) + b.astype(np.uint64) * np.uint64(40503)) % np.uint64(2**31)
+    rank = np.empty(len(a), dtype=np.int64)
+    rank[np.argsort(key, kind="stable")] = np.arange(len(a))
+    left = np.arange(len(a))
+    out = []
+    for _ in range(MAX_COLOURS):
+        if left.size == 0:
+            break
+        first = np.full(M, len(a))
+        np.minimum.at(first, a[left], rank[left])
+        np.minimum.at(first, b[left], rank[left])
+        pick = (first[a[left]] == rank[left]) & (first[b[left]] == rank[left])
+        out.append(left[pick])
+        left = left[~pick]
+    if left.size:
+        out.append(left)
+    return out
+
+
+def _project_positions(
+    P: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    contact: float,
+    pin: np.ndarray,
+    edges: ObstacleEdges | None,
+    r: float,
+    groups: list[np.ndarray],
+) -> np.ndarray:
+    """Positions (M, 2) with the pairs' overlaps projected out: Gauss-Seidel sweeps over the
+    pairs' matchings (``_colours``: within one, every robot is in at most one pair, so each
+    pair's overlap is removed whole, half by each robot) until the deepest overlap is below
+    ``ROBOT_TOLERANCE`` x 2 r or after ``ROBOT_ITERATIONS`` sweeps. A robot held by a wall is
+    of infinite mass (its partner takes the whole overlap). With ``edges``, every sweep ends
+    with one projection of the robots near an obstacle out of it, and a robot touching one is
+    held from then on: the wall pushes back through the stack within the sub-step."""
+    M = len(P)
+    near = np.zeros(0, dtype=np.int64)
+    if edges is not None:
+        near = np.flatnonzero(_near_boxes(P - 3.0 * r, P + 3.0 * r, edges))
+    pin = pin.copy()
+    for _ in range(ROBOT_ITERATIONS):
+        for g in groups:
+            ga, gb = a[g], b[g]
+            n, d = _pair_normals(P, ga, gb)
+            active = d < contact
+            corr = np.where(active, contact - d, 0.0) * (_share(M, ga, gb, active) if len(g) and g is groups[-1] and len(groups) > MAX_COLOURS else 1.0)
+            part_a = _parts(pin, ga, gb)
+            P += _scatter(M, ga, gb, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
+        if near.size:
+            P[near], touching = _push_out(P[near], edges, r)
+            pin[near] |= touching
+        _, d = _pair_normals(P, a, b)
+        if d.min() >= contact * (1.0 - ROBOT_TOLERANCE):
+            break
+    return P
+
+
+def _solve_velocities(
+    P: np.ndarray,
+    V: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    contact: float,
+    groups: list[np.ndarray],
+    edges: ObstacleEdges | None,
+    r: float,
+    restitution: float,
+    friction: float,
+) -> np.ndarray:
+    """Velocities (M, 2) after Gauss-Seidel sweeps (over the matchings ``groups``) of equal and
+    opposite normal impulses that remove each touching pair's approaching relative velocity
+    (times 1 + e; Coulomb friction mu on the tangential one), each sweep ending with the walls'
+    impulses on the robots touching one (``_bounce``), so a jam against a wall comes to rest."""
+    M = len(P)
+    n_all, d_all = _pair_normals(P, a, b)
+    touching_all = d_all < contact * (1.0 + TOUCH_SLOP)
+    wall = None
+    if edges is not None:
+        near = np.flatnonzero(_near_boxes(P - 1.5 * r, P + 1.5 * r, edges))
+        if near.size:
+            d, q, normal, inside = _nearest_edge(P[near], edges)
+            n = np.where((d > 0)[:, None], (P[near] - q) / np.where(d > 0, d, 1.0)[:, None], normal)
+            on = np.where(inside, r + d, r - d) > -TOUCH_SLOP * r
+            wall = (near[on], np.where(inside[:, None], -n, n)[on])
+    for _ in range(VELOCITY_ITERATIONS):
+        changed = False
+        for g in groups:
+            g = g[touching_all[g]]
+            if g.size == 0:
+                continue
+            ga, gb, n = a[g], b[g], n_all[g]
+            share = _share(M, ga, gb, np.ones(len(g), dtype=bool))
+            rel = V[gb] - V[ga]
+            vn = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
+            hit = vn < 0
+            if not hit.any():
+                continue
+            changed = True
+            jn = np.where(hit, -0.5 * (1.0 + restitution) * vn * share, 0.0)  # per robot, >= 0
+            impulse = jn[:, None] * n
+            if friction > 0:
+                vt = rel - vn[:, None] * n
+                speed = np.hypot(vt[:, 0], vt[:, 1])
+                jt = np.minimum(friction * jn, 0.5 * speed * share)
+                impulse -= (jt / np.where(speed > 0, speed, 1.0))[:, None] * vt
+            V += _scatter(M, ga, gb, impulse)
+        if wall is not None and wall[0].size:
+            V[wall[0]] = _bounce(V[wall[0]], wall[1], np.ones(len(wall[0]), dtype=bool), restitution, friction)
+        if not changed:
+            break
+    return V
+
+
 def resolve_robots(
     p: np.ndarray,
     v: np.ndarray,
@@ -280,11 +419,13 @@ def resolve_robots(
     restitution: float = 0.0,
     friction: float = 0.0,
     pinned: np.ndarray | None = None,
+    edges: ObstacleEdges | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities (E, N, 2) with solid robot-robot contacts resolved (module
-    docstring, step 1). ``pinned`` (E, N) bool: robots resting on an obstacle, which the
+    docstring, step 2). ``pinned`` (E, N) bool: robots resting on an obstacle, which the
     position correction does not move (their partner takes the whole overlap: the wall holds
-    them)."""
+    them). ``edges``: the obstacles, projected out inside every sweep (robots reaching one are
+    held from then on); None leaves them to the caller's ``resolve_obstacles`` pass."""
     shape = p.shape
     M = shape[0] * shape[1]
     contact = 2.0 * float(radius)
@@ -292,35 +433,10 @@ def resolve_robots(
     if a.size == 0:
         return p, v
     P, V = p.reshape(-1, 2).copy(), v.reshape(-1, 2).copy()
-    part_a = np.full(a.shape, 0.5)  # the share of the overlap robot a moves
-    if pinned is not None:
-        pin = pinned.reshape(-1)
-        part_a = np.where(pin[a] & ~pin[b], 0.0, np.where(pin[b] & ~pin[a], 1.0, 0.5))
-    for _ in range(ROBOT_ITERATIONS):
-        n, d = _pair_normals(P, a, b)
-        overlap = contact - d
-        active = overlap > 0
-        if not active.any():
-            break
-        corr = np.where(active, overlap * _share(M, a, b, active), 0.0)
-        P += _scatter(M, a, b, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
-    n, d = _pair_normals(P, a, b)
-    touching = d < contact * (1.0 + TOUCH_SLOP)
-    for _ in range(VELOCITY_ITERATIONS):
-        rel = V[b] - V[a]
-        vn = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
-        hit = touching & (vn < 0)
-        if not hit.any():
-            break
-        share = _share(M, a, b, hit)
-        jn = np.where(hit, -0.5 * (1.0 + restitution) * vn * share, 0.0)  # per robot, >= 0
-        impulse = jn[:, None] * n
-        if friction > 0:
-            vt = rel - vn[:, None] * n
-            speed = np.hypot(vt[:, 0], vt[:, 1])
-            jt = np.minimum(friction * jn, 0.5 * speed * share)
-            impulse -= (jt / np.where(speed > 0, speed, 1.0))[:, None] * vt
-        V += _scatter(M, a, b, impulse)
+    pin = np.zeros(M, dtype=bool) if pinned is None else pinned.reshape(-1)
+    groups = _colours(M, a, b)
+    P = _project_positions(P, a, b, contact, pin, edges, float(radius), groups)
+    V = _solve_velocities(P, V, a, b, contact, groups, edges, float(radius), restitution, friction)
     return P.reshape(shape), V.reshape(shape)
 
 

@@ -613,7 +613,7 @@ class World:
             for _ in range((contact_model.ROUNDS if edges is not None else 1) if solid else 0):
                 # robots, then the obstacles again (a crowd never pushes a body into a wall)
                 start = moved
-                moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held)
+                moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held, edges=edges)
                 moved, v, held = contact_model.resolve_obstacles(start, moved, v, edges, r, e, mu)
             p = moved
         self.velocities, self.positions = v, p

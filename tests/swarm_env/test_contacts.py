@@ -142,11 +142,6 @@ def test_a_crowd_of_60_pushed_into_a_corner_stays_out_of_the_walls():
     assert np.linalg.norm(w.positions[0] - [20.0, 20.0], axis=-1).min() < 2.0  # they reached it
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known limit: 60 robots at full thrust jam in a corner; the Jacobi solver leaves overlaps "
-    "far above 5% of the diameter there (docs/model.md, Contacts)",
-)
 def test_a_crowd_of_60_pushed_into_a_corner_keeps_overlaps_within_5_percent():
     w = _corner_crowd()
     worst = 0.0
