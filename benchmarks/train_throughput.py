@@ -1,6 +1,7 @@
 """Training throughput (robot-steps/s) of SB3 PPO, RLlib PPO and TorchRL MAPPO / IPPO on one task, in one run.
 
     python benchmarks/train_throughput.py [--robots 30 --worlds 8 --iterations 3 --no-rllib --out FILE.json]
+    python benchmarks/train_throughput.py --table docs/torchrl_throughput.json   # its Markdown table
 
 Task: the convergence scenario, N = 30 robots, residual, an MLP of (64, 64) for actor and critic,
 torch on 1 thread, rollouts of 15,360 robot-steps (64 steps of E = 8 worlds of 30 robots), 5 epochs
@@ -9,12 +10,13 @@ one warm-up rollout (construction not timed):
 
 - ``sb3 ppo``: ``stable_baselines3.PPO`` on ``agents.sb3.SwarmVecEnv`` (240 slots), ``model.learn``;
 - ``rllib ppo``: ``agents.rllib`` (1 env runner, the PettingZoo adapter, its faster one in docs/rllib), ``algo.train()`` of one rollout;
-- ``torchrl mappo`` / ``torchrl ippo``: ``agents.torchrl.algorithms.train`` (Collector over
+- ``torchrl mappo`` / ``torchrl ippo``: ``agents.torchrl.train.train`` (Collector over
   ``SwarmTorchRLEnv``, ClipPPOLoss + GAE, TensorBoard), its own robot-steps/s over the timed rollouts.
 
 Printed per case: robot-steps per wall-clock second, and (one-process cases) per CPU-second of this
 process, which depends less on the other load of a shared machine; the 1-minute load average
-beside them. JSON is written only with ``--out``.
+beside them. JSON is written only with ``--out``; ``--table FILE.json`` prints the Markdown table of
+a written file (docs/torchrl.md's, which ``tests/agents/test_torchrl_docs.py`` checks against it).
 """
 
 from __future__ import annotations
@@ -72,20 +74,35 @@ def _rllib(robots: int, worlds: int, iterations: int) -> tuple[float, None]:
 
 
 def _torchrl(algo: str, robots: int, worlds: int, iterations: int) -> tuple[float, float]:
-    from agents.torchrl.algorithms import TorchRLOptions, train
+    from agents.torchrl.train import TorchRLTrainArgs, train
 
     rollout = N_STEPS * worlds * robots
 
-    def opts(rollouts: int) -> TorchRLOptions:
-        return TorchRLOptions(algo=algo, num_worlds=worlds, overrides={"num_robots": robots}, n_steps=N_STEPS,
-                              minibatches=MINIBATCHES, n_epochs=EPOCHS, net_arch=NET, timesteps=rollouts * rollout,
-                              checkpoint_freq=0)  # fmt: skip
+    def args(rollouts: int, out: Path) -> TorchRLTrainArgs:
+        return TorchRLTrainArgs(algo=algo, num_worlds=worlds, overrides={"num_robots": robots}, n_steps=N_STEPS,
+                                minibatches=MINIBATCHES, n_epochs=EPOCHS, net_arch=NET, timesteps=rollouts * rollout,
+                                checkpoint_freq=0, out=str(out), verbose=0)  # fmt: skip
 
     with tempfile.TemporaryDirectory() as tmp:
-        train(opts(1), Path(tmp) / "warmup", log=None)
+        train(args(1, Path(tmp) / "warmup"))
         c0 = time.process_time()  # includes building the env and networks (small beside the rollouts)
-        summary = train(opts(iterations), Path(tmp) / "timed", log=None)
-        return summary["robot_steps_per_s"], iterations * rollout / (time.process_time() - c0)
+        run = train(args(iterations, Path(tmp) / "timed"))
+        summary = json.loads((run / "train_summary.json").read_text())
+        return summary["timesteps_per_second"], iterations * rollout / (time.process_time() - c0)
+
+
+def markdown_table(doc: dict) -> str:
+    """The Markdown table of a ``--out`` file: each case's rates, per CPU-second also against SB3 PPO's."""
+    ref = next((c["robot_steps_per_cpu_s"] for c in doc["cases"] if c["case"] == "sb3 ppo"), None)
+    lines = ["| case | robot-steps/s (wall) | robot-steps per CPU-second | per CPU-second / sb3 ppo's | load average (1 min) |",
+             "|------|------:|------:|------:|------:|"]  # fmt: skip
+    for c in doc["cases"]:
+        cpu = c["robot_steps_per_cpu_s"]
+        per_cpu = "n/a (env runner in another process)" if cpu is None else f"{cpu:,.0f}"
+        ratio = "n/a" if cpu is None or not ref else f"{cpu / ref:.2f}"
+        lines.append(f"| {c['case']} | {c['training_robot_steps_per_s']:,.0f} | {per_cpu} | {ratio} | "
+                     f"{c['load_average_1min']:.1f} |")  # fmt: skip
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -95,7 +112,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--iterations", type=int, default=3, help="timed rollouts per case")
     p.add_argument("--no-rllib", action="store_true", help="skip RLlib (starts a local Ray instance)")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
+    p.add_argument("--table", type=Path, default=None, help="print the Markdown table of this --out file and exit")
     args = p.parse_args(argv)
+    if args.table is not None:
+        print(markdown_table(json.loads(args.table.read_text())))
+        return []
     torch.set_num_threads(1)
     cases = [("sb3 ppo", lambda: _sb3(args.robots, args.worlds, args.iterations))]
     if not args.no_rllib:
