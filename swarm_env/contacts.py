@@ -6,13 +6,19 @@ felt only through the repulsion of eqs. 40-41. Here a robot is a disc of ``body_
 (eq. 20) has predicted the new positions:
 
 1. obstacles and walls (always), step 3 below, first;
-2. robot-robot (``contacts="solid"`` only): every pair closer than 2 r is pushed apart along
-   its centre line, each robot by half the overlap (equal masses: the centre of mass of the
-   pair does not move; a robot resting on an obstacle is held by it, its partner takes the
-   whole overlap), in ``ROBOT_ITERATIONS`` Jacobi sweeps; then an impulse along the
-   normal removes the approaching relative velocity (times 1 + e, restitution e), equal and
-   opposite, so each contact conserves momentum; Coulomb friction (``contact_friction`` mu)
-   takes at most mu times the normal impulse off the tangential relative velocity.
+2. robot-robot (``contacts="solid"`` only): the pairs closer than 2 r (1 + ``PAIR_MARGIN``)
+   are split into matchings (``_colours``: no robot twice in one), and Gauss-Seidel sweeps
+   visit the matchings in turn, pushing every overlapping pair apart along its centre line by
+   half the overlap each (equal masses: the pair's centre of mass does not move; a robot held
+   by an obstacle is of infinite mass, its partner takes the whole overlap); every sweep ends
+   with one projection of the robots near an obstacle out of it, and a robot touching one is
+   held from then on, so the wall pushes back through a stack within the sub-step. At most
+   ``ROBOT_ITERATIONS`` sweeps, fewer once the deepest overlap is below ``ROBOT_TOLERANCE``
+   2 r. Then ``VELOCITY_ITERATIONS`` Gauss-Seidel sweeps of equal and opposite normal
+   impulses remove each touching pair's approaching relative velocity (times 1 + e,
+   restitution e), so each contact conserves momentum; Coulomb friction (``contact_friction``
+   mu) takes at most mu times the normal impulse off the tangential relative velocity; each
+   sweep ends with the walls' impulses on the robots touching one, so a jam comes to rest.
 3. obstacles and walls (always, and again after step 2): a swept test along each robot's motion of the sub-step (its
    centre's segment from the start of the sub-step to the predicted position) against every
    obstacle edge; a robot whose centre would cross an edge stops just before the first
@@ -344,7 +350,9 @@ def _project_positions(
             ga, gb = a[g], b[g]
             n, d = _pair_normals(P, ga, gb)
             active = d < contact
-            corr = np.where(active, contact - d, 0.0) * (_share(M, ga, gb, active) if len(g) and g is groups[-1] and len(groups) > MAX_COLOURS else 1.0)
+            corr = np.where(active, contact - d, 0.0)
+            if g is groups[-1] and len(groups) > MAX_COLOURS:  # the rest: not a matching
+                corr = corr * _share(M, ga, gb, active)
             part_a = _parts(pin, ga, gb)
             P += _scatter(M, ga, gb, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
         if near.size:
