@@ -297,14 +297,18 @@ def _parts(pin: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(pin[a] & ~pin[b], 0.0, np.where(pin[b] & ~pin[a], 1.0, 0.5))
 
 
-def _colours(M: int, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
+def _colours(M: int, N: int, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
     """The pairs split into matchings (no robot in two pairs of one matching), greedily: in each
     pass every uncoloured pair that is the lowest-numbered uncoloured pair of both its robots
     joins the pass's matching. At most ``MAX_COLOURS`` passes; the rest form one last group
     (still correct, as a Jacobi group with shared corrections)."""
     # a fixed pseudo-random priority (a hash of the pair): the lowest-numbered pair would pick
     # only a handful per pass, as pair numbers follow the robots'
-    key = (a.astype(np.uint64) * np.uint64(2654435761) + b.astype(np.uint64) * np.uint64(40503)) % np.uint64(2**31)
+    # of the pair's robots within its world (N robots each), so a world's matchings do not depend
+    # on the worlds stepped beside it
+    la, lb = (a % N).astype(np.uint64), (b % N).astype(np.uint64)
+    key = (la * np.uint64(2654435761) + lb * np.uint64(40503)) % np.uint64(2**31)
+    key = (a // N).astype(np.uint64) * np.uint64(2**31) + key
     rank = np.empty(len(a), dtype=np.int64)
     rank[np.argsort(key, kind="stable")] = np.arange(len(a))
     left = np.arange(len(a))
@@ -332,6 +336,7 @@ def _project_positions(
     edges: ObstacleEdges | None,
     r: float,
     groups: list[np.ndarray],
+    N: int,
 ) -> np.ndarray:
     """Positions (M, 2) with the pairs' overlaps projected out: Gauss-Seidel sweeps over the
     pairs' matchings (``_colours``: within one, every robot is in at most one pair, so each
@@ -345,21 +350,26 @@ def _project_positions(
     if edges is not None:
         near = np.flatnonzero(_near_boxes(P - 3.0 * r, P + 3.0 * r, edges))
     pin = pin.copy()
+    done = np.zeros(M // N, dtype=bool)  # worlds whose sweeps have converged stay as they are
     for _ in range(ROBOT_ITERATIONS):
         for g in groups:
             ga, gb = a[g], b[g]
             n, d = _pair_normals(P, ga, gb)
-            active = d < contact
+            active = (d < contact) & ~done[ga // N]
             corr = np.where(active, contact - d, 0.0)
             if g is groups[-1] and len(groups) > MAX_COLOURS:  # the rest: not a matching
                 corr = corr * _share(M, ga, gb, active)
             part_a = _parts(pin, ga, gb)
             P += _scatter(M, ga, gb, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
         if near.size:
-            P[near], touching = _push_out(P[near], edges, r)
-            pin[near] |= touching
+            live = near[~done[near // N]]
+            P[live], touching = _push_out(P[live], edges, r)
+            pin[live] |= touching
         _, d = _pair_normals(P, a, b)
-        if d.min() >= contact * (1.0 - ROBOT_TOLERANCE):
+        worst = np.zeros(M // N)
+        np.maximum.at(worst, a // N, contact - d)
+        done |= worst <= ROBOT_TOLERANCE * contact
+        if done.all():
             break
     return P
 
@@ -442,8 +452,8 @@ def resolve_robots(
         return p, v
     P, V = p.reshape(-1, 2).copy(), v.reshape(-1, 2).copy()
     pin = np.zeros(M, dtype=bool) if pinned is None else pinned.reshape(-1)
-    groups = _colours(M, a, b)
-    P = _project_positions(P, a, b, contact, pin, edges, float(radius), groups)
+    groups = _colours(M, shape[1], a, b)
+    P = _project_positions(P, a, b, contact, pin, edges, float(radius), groups, shape[1])
     V = _solve_velocities(P, V, a, b, contact, groups, edges, float(radius), restitution, friction)
     return P.reshape(shape), V.reshape(shape)
 
