@@ -3,7 +3,7 @@
 One path for scripted, RL and residual policies: anything with SB3's
 ``predict(observation, state, episode_start, deterministic)`` is run on all seeds of a
 scenario at once (one batched ``SwarmCore`` with a world per seed; world i reset with seed
-``seeds[i]``, which reproduces ``formation_v0.parallel_env(...).reset(seed=seeds[i])``), in
+``seeds[i]``, which reproduces ``formation_v1.parallel_env(...).reset(seed=seeds[i])``), in
 the one loop ``baselines.rollout.rollout``. Each metric is reported as mean, standard deviation (ddof = 1) and a 95% confidence interval
 of the mean (Student's t, clipped to the metric's range: ``baselines.stats``), in the terminal
 and as JSON/CSV files.
@@ -42,9 +42,10 @@ POLICY_NAMES = ("potential-field", "random", "zero")
 
 #: The first held-out evaluation seed. Training never resets a world with a seed this large:
 #: SB3 training worlds use ``seed + e`` (or ``world_seed + e``), the periodic evaluation during
-#: training ``eval_seed + e`` (default 10,000 + e) and FormationBench's held-out episodes
-#: 100,000 ... 100,019; evaluation defaults to 1,000,000, 1,000,001, ...
-EVAL_SEED_START = 1_000_000
+#: training ``eval_seed + e`` (default 10,000 + e), FormationBench's held-out episodes
+#: 100,000 ... 100,019, its training worlds 1,000,000 + ... and its ablation's 3,000,000 + ...
+#: (agents.bench.protocol); evaluation defaults to 9,000,000, 9,000,001, ...
+EVAL_SEED_START = 9_000_000
 
 
 def eval_seeds(count: int = 10, start: int = EVAL_SEED_START) -> range:
