@@ -1,6 +1,6 @@
 """How deep solid robot bodies interpenetrate (issue 17's 5 %-of-the-diameter bound).
 
-    python benchmarks/contact_bound.py [--trap-seeds 3]
+    python benchmarks/contact_bound.py [--trap-seeds 3] [--seed-start 9000000]
 
 Prints the deepest robot-robot overlap over 400 steps of 60 robots driven at full thrust into a
 corner (the case of ``tests/swarm_env/test_contacts.py``), and ``max_robot_penetration`` of the
@@ -47,12 +47,13 @@ def crowd(steps: int = 400) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trap-seeds", type=int, default=3, help="bench_trap controller episodes")
+    parser.add_argument("--seed-start", type=int, default=EVAL_SEED_START, help="first bench_trap seed")
     args = parser.parse_args()
     t = time.process_time()
     robot, obstacle, r = crowd()
     print(f"corner crowd (60 robots, full thrust, 400 steps): deepest robot overlap {robot:.4f} m "
           f"= {robot / (2 * r):.2%} of the diameter; deepest in a wall {obstacle:.2e} m ({time.process_time() - t:.1f} s)")
-    seeds = range(EVAL_SEED_START, EVAL_SEED_START + args.trap_seeds)
+    seeds = range(args.seed_start, args.seed_start + args.trap_seeds)
     res = evaluate("potential-field", "bench_trap", seeds=seeds, progress=False)
     pens = [float(s["max_robot_penetration"]) for s in res.per_seed]
     obs = [float(s["max_obstacle_penetration"]) for s in res.per_seed]
