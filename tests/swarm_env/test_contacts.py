@@ -131,24 +131,20 @@ def _corner_crowd():
     return w
 
 
-def test_a_crowd_of_60_pushed_into_a_corner_stays_out_of_the_walls():
+def test_a_crowd_of_60_pushed_into_a_corner_stays_out_of_the_walls_and_overlaps_within_5_percent():
+    """One 400-step episode (the dense jam is the solver's costliest case) checks both bounds:
+    no body more than 1% of body_radius into a wall, no robot past it, robot overlaps within 5%
+    of the diameter."""
     w = _corner_crowd()
-    worst = 0.0
+    worst_wall = worst_robot = 0.0
     for _ in range(400):
         w.step(_thrust(w, [1.0, 1.0]))
-        worst = max(worst, float(w.obstacle_penetration[0]))
+        worst_wall = max(worst_wall, float(w.obstacle_penetration[0]))
+        worst_robot = max(worst_robot, float(w.robot_penetration[0]))
         assert np.all(w.positions[0, :, 0] < 20.0) and np.all(w.positions[0, :, 1] < 20.0)
-    assert worst <= 0.01 * R
+    assert worst_wall <= 0.01 * R
+    assert worst_robot <= 0.05 * 2 * R
     assert np.linalg.norm(w.positions[0] - [20.0, 20.0], axis=-1).min() < 2.0  # they reached it
-
-
-def test_a_crowd_of_60_pushed_into_a_corner_keeps_overlaps_within_5_percent():
-    w = _corner_crowd()
-    worst = 0.0
-    for _ in range(400):
-        w.step(_thrust(w, [1.0, 1.0]))
-        worst = max(worst, float(w.robot_penetration[0]))
-    assert worst <= 0.05 * 2 * R
 
 
 def test_cell_list_pairs_are_the_dense_pairs(monkeypatch):
