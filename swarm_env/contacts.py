@@ -361,7 +361,7 @@ def _project_positions(
                 corr = corr * _share(M, ga, gb, active)
             part_a = _parts(pin, ga, gb)
             P += _scatter(M, ga, gb, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
-        if near.size:
+        if near.size and edges is not None:  # near is empty without edges
             live = near[~done[near // N]]
             P[live], touching = _push_out(P[live], edges, r)
             pin[live] |= touching
