@@ -1,6 +1,6 @@
 """Evaluation cost: ``agents.bench.evaluate`` (every case in lockstep, one predict per step)
-against case-after-case evaluation (``agents.bench.protocol.evaluate_policy_on_task``, what the
-protocol used), same policy, same seeds, same run.
+against case-after-case evaluation (each case's core rolled out alone, what the protocol did
+before it evaluated through ``evaluate``), same policy, same seeds, same run.
 
     PYTHONPATH=. python benchmarks/bench_evaluate.py                       # generalize, 20 seeds
     PYTHONPATH=. python benchmarks/bench_evaluate.py --task chatter --seeds 20 --repeats 2
@@ -27,10 +27,22 @@ def _model(task):
     return PPO("MlpPolicy", vec, n_steps=64, batch_size=64, seed=0, device="cpu", policy_kwargs={"net_arch": [64, 64]})
 
 
+def _case_after_case(task, model, seeds) -> dict:
+    """Each evaluation case on its own (one ``rollout_cases`` call per case)."""
+    from agents.bench.evaluate import eval_env_kwargs, rollout_cases
+    from baselines.rollout import make_core
+
+    kwargs = eval_env_kwargs(False, None)
+    scores = {}
+    for case in task.cases():
+        core = make_core(case.scenario, num_worlds=len(seeds), **{**kwargs, **case.overrides})
+        (rows,) = rollout_cases([core], model, seeds, [task.make_score(core.scenario)])
+        scores[case.name] = sum(r["score"] for r in rows) / len(rows)
+    return scores
+
+
 def main(argv: list[str] | None = None) -> int:
     from agents.bench import evaluate
-    from agents.bench.arms import get_arm
-    from agents.bench.protocol import evaluate_policy_on_task
     from agents.bench.tasks import HELD_OUT_SEEDS, get_task
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -43,18 +55,18 @@ def main(argv: list[str] | None = None) -> int:
     before, after = [], []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        old = evaluate_policy_on_task(task, get_arm("ppo"), model, seeds)
+        old = _case_after_case(task, model, seeds)
         before.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         new = evaluate(model, task, seeds=seeds)
         after.append(time.perf_counter() - t0)
     same = all(
-        abs(old["cases"][c]["score"] - new["cases"][c]) == 0.0 for c in new["cases"]
+        abs(old[c] - new["cases"][c]) == 0.0 for c in new["cases"]
     )
     b, a = min(before), min(after)
     print(f"task {task.name}: {len(task.cases())} cases x {len(seeds)} seeds, best of {args.repeats}")
-    print(f"case after case (protocol.evaluate_policy_on_task): {b:.1f} s")
-    print(f"lockstep (agents.bench.evaluate):                   {a:.1f} s")
+    print(f"case after case: {b:.1f} s")
+    print(f"lockstep (agents.bench.evaluate): {a:.1f} s")
     print(f"speed-up x{b / a:.2f}; case scores identical: {same}")
     return 0
 

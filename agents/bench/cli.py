@@ -5,6 +5,8 @@
     swarm-env bench --tasks chatter,trap --arms controller,residual --train-seeds 1
     swarm-env bench --ablation --out docs/bench/ablation   # the residual levers, on training seeds
     swarm-env bench --report-only --out docs/bench    # rebuild the report from the runs on disk
+                                                      # (or from docs/bench/units, the committed copies)
+    swarm-env bench --policy runs/my-run --tasks chatter,trap   # score your own policy
 
 Units (task, arm, seed) are independent and resumable: rerunning the same command skips what
 is done and continues an interrupted unit from its newest evaluated checkpoint. ``--workers``
@@ -51,6 +53,12 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         default="results/bench",
         help="report folder: results.md, results.json, figures (default results/bench, git-ignored; "
         "--out docs/bench regenerates the committed report)",
+    )
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="score one policy instead of running the arms: a run folder, a model file, or controller / zero / "
+        "random (agents.bench.evaluate on the tasks' held-out seeds; prints a table, writes nothing)",
     )
     p.add_argument("--report-only", action="store_true", help="only rebuild the report from the runs on disk")
     return p
@@ -115,7 +123,25 @@ def _task_budgets(task: str, budgets: tuple[int, ...]) -> tuple[int, ...]:
     return kept or (budgets[-1],)
 
 
-def _run(job: tuple) -> str:
+def score_policy(policy: str, tasks: list[str], seeds) -> int:
+    """``swarm-env bench --policy``: the policy's score and safety on each task, one row each."""
+    from agents.bench.evaluate import evaluate_run_or_name
+
+    for t in tasks:
+        get_task(t)
+    if len(seeds) < 1:
+        raise ValueError(f"--eval-seeds must be >= 1, got {len(seeds)}")
+    print(f"| task | score [95% CI] | n | contact time (s) | obstacle contact time (s) |  ({policy})")
+    print("|---|---|---|---|---|")
+    for t in tasks:
+        out = evaluate_run_or_name(policy, t, seeds)
+        ci = "--" if out["ci"] is None else f"[{out['ci'][0]:.3f}, {out['ci'][1]:.3f}]"
+        fmt = lambda v: "--" if v is None else f"{v:.2f}"  # noqa: E731
+        print(f"| {t} | {out['score']:.3f} {ci} | {out['n']} | {fmt(out['contact_time'])} | {fmt(out['obstacle_contact_time'])} |", flush=True)
+    return 0
+
+
+def _run(job: tuple) -> tuple:
     unit, runs = job
     from agents.bench.protocol import run_unit
 
@@ -123,25 +149,47 @@ def _run(job: tuple) -> str:
         run_unit(unit, runs, log=lambda msg: print(msg, flush=True))
     except Exception as err:  # one failed unit must not stop the others; the report says which
         print(f"FAILED {unit.task} {unit.arm} s{unit.seed}: {type(err).__name__}: {err}", flush=True)
-        return f"{unit.task}/{unit.arm}/s{unit.seed}: {type(err).__name__}: {err}"
-    return ""
+        return unit, f"{unit.task}/{unit.arm}/s{unit.seed}: {type(err).__name__}: {err}"
+    return unit, ""
+
+
+def _run_units(units: list, runs: Path, out: Path, workers: int) -> list[str]:
+    """Run the units (``workers`` processes side by side); each finished unit's evaluations are
+    copied into ``out/units`` at once (``protocol.archive_unit``), so a long run can be committed
+    unit by unit and a report rebuilt from the copies."""
+    from agents.bench.protocol import archive_unit
+
+    jobs = [(u, str(runs)) for u in units]
+    failures: list[str] = []
+
+    def done(result: tuple) -> None:
+        unit, failure = result
+        archive_unit(runs, unit, out)
+        if failure:
+            failures.append(failure)
+
+    if workers <= 1:
+        for job in jobs:
+            done(_run(job))
+    else:
+        with mp.get_context("spawn").Pool(workers, maxtasksperchild=1) as pool:
+            for result in pool.imap_unordered(_run, jobs):
+                done(result)
+    return failures
 
 
 def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) -> int:
     if args is None:
         args = build_parser().parse_args(argv)
+    if args.policy is not None:
+        return score_policy(args.policy, args.tasks or task_names(), HELD_OUT_SEEDS[: args.eval_seeds])
     runs = Path(args.runs or ("runs/bench-quick" if args.quick else "runs/bench-ablation" if args.ablation else "runs/bench"))
     units = plan_units(args)
     failures: list[str] = []
     if not args.report_only:
         t0 = time.perf_counter()
         print(f"bench: {len(units)} units in {runs} with {args.workers} worker(s)", flush=True)
-        jobs = [(u, str(runs)) for u in units]
-        if args.workers <= 1:
-            failures = [f for f in map(_run, jobs) if f]
-        else:
-            with mp.get_context("spawn").Pool(args.workers, maxtasksperchild=1) as pool:
-                failures = [f for f in pool.imap_unordered(_run, jobs) if f]
+        failures = _run_units(units, runs, Path(args.out), args.workers)
         print(f"bench: done in {time.perf_counter() - t0:.0f} s", flush=True)
     from agents.bench.report import write_report
 

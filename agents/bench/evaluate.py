@@ -24,7 +24,7 @@ stepped for all its seeds at once, and one ``predict`` call per step on the obse
 every robot of every case and seed, concatenated case after case (robot-major within a world,
 worlds concatenated, as ``agents.sb3.SwarmVecEnv`` gives them). A case whose episodes have
 all ended is no longer stepped. ``benchmarks/bench_evaluate.py`` measures the speed-up against
-case-after-case evaluation (``agents.bench.protocol.evaluate_policy_on_task``): on generalize,
+case-after-case evaluation (what the protocol did before; it now evaluates through ``evaluate``): on generalize,
 an untrained SB3 PPO MlpPolicy, 4 seeds, ``python benchmarks/bench_evaluate.py --seeds 4`` gave
 805 s case after case and 487 s in lockstep (x1.65, scores identical), on the 2 shared cores
 under a load of about 9 (wall times; rerun on a quiet machine for the absolute cost).
@@ -39,6 +39,7 @@ own metrics (``collisions`` and ``obstacle_contacts`` are onsets; ``contact_time
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -46,8 +47,10 @@ import numpy as np
 
 from agents.bench.tasks import HELD_OUT_SEEDS, REWARD_WEIGHTS, Task, get_task
 from baselines.rollout import make_core
+from swarm_env.observations import ObservationConfig
 
-__all__ = ["evaluate", "evaluate_run_or_name", "rollout_cases", "as_eval_record", "SAFETY_KEYS", "MIN_SEEDS_FOR_INTERVAL"]
+__all__ = ["evaluate", "evaluate_run_or_name", "rollout_cases", "as_eval_record", "SAFETY_KEYS", "MIN_SEEDS_FOR_INTERVAL",
+           "OBSERVATION_OPTIONS"]
 
 #: per-episode safety metrics reported beside the score (means over episodes; a key the env does
 #: not report is None)
@@ -61,6 +64,9 @@ SAFETY_KEYS = (
     "collided_fraction",
     "min_separation",
 )
+
+#: the env options ``evaluate(env_options=...)`` accepts: what a policy's observation depends on
+OBSERVATION_OPTIONS = (*(f.name for f in dataclasses.fields(ObservationConfig)), "extra_observations")
 
 #: below this many seeds no interval is given (statistics rule of FormationBench)
 MIN_SEEDS_FOR_INTERVAL = 3
@@ -84,6 +90,15 @@ def _task(task) -> Task:
     if isinstance(task, str):
         return get_task(task)
     raise TypeError(f"task must be a task name or an agents.bench.tasks.Task, got {task!r}")
+
+
+def _observation_options(options: dict | None) -> dict:
+    """The env options a policy's observation depends on; any other key raises."""
+    options = dict(options or {})
+    bad = sorted(k for k in options if k not in OBSERVATION_OPTIONS)
+    if bad:
+        raise ValueError(f"env_options may hold only observation options {sorted(OBSERVATION_OPTIONS)}, got {bad}")
+    return options
 
 
 def _is_factory(policy) -> bool:
@@ -114,6 +129,7 @@ def evaluate(
     *,
     residual_scale: float | None = None,
     deterministic: bool = True,
+    env_options: dict | None = None,
 ) -> dict:
     """Score ``policy`` on every evaluation case of ``task`` (see the module docstring).
 
@@ -124,6 +140,10 @@ def evaluate(
         residual: True when the policy's actions are corrections to the controller.
         residual_scale: the correction's share of m a_max (only with ``residual``).
         deterministic: passed to ``predict``.
+        env_options: observation options the policy was trained with, applied to every case
+            (``observe_controller``, ``num_neighbours``, ``extra_observations``, ...;
+            ``OBSERVATION_OPTIONS``); anything else raises, since the task fixes the scenario
+            and the reward.
 
     Raises:
         ValueError / TypeError: an unknown task, bad seeds, residual_scale without residual,
@@ -132,7 +152,7 @@ def evaluate(
     t, seeds = _task(task), _seeds(seeds)
     if not (_is_factory(policy) or hasattr(policy, "predict")):
         raise TypeError(f"policy must have predict(obs, state, episode_start, deterministic) or be a factory, got {policy!r}")
-    kwargs = eval_env_kwargs(residual, residual_scale)
+    kwargs = {**eval_env_kwargs(residual, residual_scale), **_observation_options(env_options)}
     cases = t.cases()
     cores = [make_core(c.scenario, num_worlds=len(seeds), **{**kwargs, **c.overrides}) for c in cases]
     recorders = [t.make_score(core.scenario) for core in cores]
@@ -262,4 +282,5 @@ def evaluate_run_or_name(run_or_name: str | Path, task, seeds: Iterable[int] | N
 
     run = resolve(path)
     scale = run.env_kwargs.get("residual_scale") if run.residual else None
-    return evaluate(run.policy, task, seeds, residual=run.residual, residual_scale=scale)
+    options = {k: v for k, v in run.env_kwargs.items() if k in OBSERVATION_OPTIONS}
+    return evaluate(run.policy, task, seeds, residual=run.residual, residual_scale=scale, env_options=options)

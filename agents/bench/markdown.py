@@ -68,7 +68,7 @@ def _controller_cell(c) -> str:
     return "--" if c is None else f"{c['score']:.3f} [{c['low']:.3f}, {c['high']:.3f}]; {_safety(c)}"
 
 
-def summary_table(analysis, tasks, arms, budgets, at=(200_000, 2_000_000)) -> list[str]:
+def summary_table(analysis, tasks, arms, budgets, at=(300_000, 2_000_000)) -> list[str]:
     """task x arm at the given budgets: score IQM [95% CI] (+)/(-), contact, n."""
     learners = _learners(arms)
     if not budgets or not learners:

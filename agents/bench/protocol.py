@@ -38,17 +38,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from agents.bench.arms import Arm, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, Task, get_task
-from agents.runs.files import RunLock, append_jsonl, read_jsonl
+from agents.runs.files import RunLock, append_jsonl, atomic_write_text, read_jsonl
 from baselines.policies import ZeroPolicy
-from baselines.rollout import make_core, rollout
 
 __all__ = [
-    "PPOSettings", "Unit", "run_unit", "evaluate_policy_on_task", "unit_dir", "read_evals", "BUDGETS",
-    "train_args", "train_world_seeds", "TRAIN_WORLD_SEED_BASE", "ABLATION_WORLD_SEED_BASE", "WORLD_SEED_STRIDE",
+    "PPOSettings", "Unit", "run_unit", "evaluate_policy_on_task", "unit_dir", "read_evals", "archive_unit", "archive_path", "read_unit_evals", "BUDGETS",
+    "train_args", "train_world_seeds", "model_seed", "TRAIN_WORLD_SEED_BASE", "ABLATION_WORLD_SEED_BASE", "WORLD_SEED_STRIDE",
 ]  # fmt: skip
 
 #: world seeds of the main run's training: base + seed * stride + segment * E + e (see the docstring)
@@ -60,11 +57,9 @@ WORLD_SEED_STRIDE = 10_000
 #: training seeds per base (so that the main run's and the ablation's ranges never meet)
 MAX_TRAIN_SEEDS = (ABLATION_WORLD_SEED_BASE - TRAIN_WORLD_SEED_BASE) // WORLD_SEED_STRIDE
 
-#: Log-spaced evaluation budgets (timesteps); budget 0 is the untrained policy.
-BUDGETS = (0, 50_000, 100_000, 200_000, 500_000, 1_000_000, 2_000_000)
-
-#: the safety and task metrics kept per episode
-EPISODE_KEYS = ("score", "collisions", "min_separation", "obstacle_contacts", "inside_fraction")
+#: Evaluation budgets (timesteps), roughly log-spaced; budget 0 is the untrained policy. Four
+#: trained points (issue 18 item 6: evaluation was ~61% of the suite's cost at six points).
+BUDGETS = (0, 100_000, 300_000, 1_000_000, 2_000_000)
 
 
 @dataclass(frozen=True)
@@ -112,6 +107,33 @@ def read_evals(folder: str | Path) -> list[dict]:
     return read_jsonl(path) if path.exists() else []
 
 
+def archive_path(out: str | Path, unit: Unit) -> Path:
+    """Where a report folder keeps a copy of the unit's evaluations: ``OUT/units/<task>/<arm>/
+    s<seed>.jsonl`` (JSON lines, no models), committed with the report so that ``swarm-env bench
+    --report-only`` rebuilds every table and figure on a fresh clone."""
+    return Path(out) / "units" / unit.task / unit.arm / f"s{unit.seed}.jsonl"
+
+
+def archive_unit(runs: str | Path, unit: Unit, out: str | Path) -> bool:
+    """Copy the unit's evals.jsonl from its run folder into the report folder (atomically);
+    False when the run folder holds no evaluation of it."""
+    src = unit_dir(runs, unit) / "evals.jsonl"
+    if not src.exists():
+        return False
+    dst = archive_path(out, unit)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(dst, src.read_text())
+    return True
+
+
+def read_unit_evals(runs: str | Path, unit: Unit, out: str | Path | None = None) -> list[dict]:
+    """The unit's evaluations from its run folder, else from the report folder's archive."""
+    evals = read_evals(unit_dir(runs, unit))
+    if not evals and out is not None and archive_path(out, unit).exists():
+        evals = read_jsonl(archive_path(out, unit))
+    return evals
+
+
 def env_kwargs_for(task: Task, arm: Arm) -> dict:
     """The env options of (task, arm): the task's reward (plus the arm's residual effort
     weight) and the arm's residual flag and scale."""
@@ -122,28 +144,22 @@ def env_kwargs_for(task: Task, arm: Arm) -> dict:
 
 # --------------------------------------------------------------------------- evaluation
 def evaluate_policy_on_task(task: Task, arm: Arm, policy, seeds=HELD_OUT_SEEDS, residual_scale=None) -> dict:
-    """Every evaluation case of ``task``: one batched rollout of ``len(seeds)`` worlds each.
+    """Every evaluation case of ``task`` in one lockstep rollout (``agents.bench.evaluate``:
+    ``len(seeds)`` worlds per case, one ``predict`` per step), in the env the arm trained in
+    (its observation options, e.g. ``ppo_blind``'s ``observe_controller=False``).
 
-    Returns:
-        {"cases": {case: {"episodes": [{seed, score, collisions, ...}], "score": mean}},
-         "score": the mean of the cases' scores}
+    Returns ``as_eval_record``'s shape:
+        {"cases": {case: {"episodes": [{seed, score, base_score, contact_share, contact_time,
+         obstacle_contact_time, collisions, ...}], "score": mean}}, "score": mean over cases}
     """
-    kwargs = eval_env_kwargs(task, arm)
+    from agents.bench.evaluate import as_eval_record, evaluate
+
+    scale = None
     if arm.residual:
-        kwargs["residual_scale"] = float(arm.residual_scale if residual_scale is None else residual_scale)
-    cases = {}
-    for case in task.cases():
-        core = make_core(case.scenario, num_worlds=len(seeds), **{**kwargs, **case.overrides})
-        score = task.make_score(core.scenario)
-        p = policy(core) if isinstance(policy, type) or not hasattr(policy, "predict") else policy
-        rows = rollout(core, p, seeds, recorders=[score])
-        episodes = [{"seed": r["seed"], **{k: _num(r[k]) for k in EPISODE_KEYS}} for r in rows]
-        cases[case.name] = {"episodes": episodes, "score": float(np.mean([e["score"] for e in episodes]))}
-    return {"cases": cases, "score": float(np.mean([c["score"] for c in cases.values()]))}
-
-
-def _num(v):
-    return None if v is None else float(v)
+        scale = float(arm.residual_scale if residual_scale is None else residual_scale)
+    options = {k: v for k, v in arm.env_kwargs().items() if k not in ("residual", "residual_scale")}
+    out = evaluate(policy, task, seeds, residual=arm.residual, residual_scale=scale, env_options=options)
+    return as_eval_record(out)
 
 
 # --------------------------------------------------------------------------- training
@@ -177,6 +193,13 @@ def train_world_seeds(unit: Unit, budget: int, num_worlds: int) -> range:
     return range(start, start + num_worlds)
 
 
+def model_seed(unit: Unit) -> int:
+    """The backend's seed (network initialisation, exploration noise, minibatch order) of a unit:
+    ``world_seed_base + seed``, so that the main run's training seed s is another seed than the
+    ablation's s (settings chosen by the ablation are reported on fresh seeds, issue 18 item 2)."""
+    return int(unit.world_seed_base) + int(unit.seed)
+
+
 def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
     """The train arguments of the unit's training up to ``budget`` (resuming): the arm's
     backend's dataclass (``agents.sb3.TrainArgs``, ``agents.torchrl.args.TorchRLTrainArgs``)."""
@@ -187,7 +210,7 @@ def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
     overrides = {k: v for k, v in kwargs.items() if k not in ("residual", "residual_scale")}
     common = dict(
         scenario=task.scenario, residual=arm.residual, residual_scale=float(kwargs.get("residual_scale", 0.3)),
-        timesteps=max(int(budget), 1), seed=unit.seed, overrides=overrides, out=str(folder), resume=True,
+        timesteps=max(int(budget), 1), seed=model_seed(unit), overrides=overrides, out=str(folder), resume=True,
         learning_rate=s.learning_rate, gamma=s.gamma, net_arch=s.net_arch, log_std_init=arm.log_std_init,
         checkpoint_freq=0, num_worlds=s.num_worlds, world_seed=train_world_seeds(unit, budget, s.num_worlds).start,
         n_steps=s.n_steps, n_epochs=s.n_epochs, norm_reward=True, verbose=0,

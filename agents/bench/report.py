@@ -26,7 +26,7 @@ from agents.bench.aggregate import (
 )
 from agents.bench.arms import get_arm, learns
 from agents.bench.markdown import SMOKE_BANNER
-from agents.bench.protocol import read_evals, unit_dir
+from agents.bench.protocol import archive_unit, read_unit_evals
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
 
@@ -70,11 +70,12 @@ def _episode_stats(result: dict) -> dict:
     }
 
 
-def load_results(units, runs: str | Path) -> dict:
-    """task -> arm -> seed -> budget -> evaluation stats (with the timesteps reached)."""
+def load_results(units, runs: str | Path, archive: str | Path | None = None) -> dict:
+    """task -> arm -> seed -> budget -> evaluation stats (with the timesteps reached), from each
+    unit's run folder or, when that has none, the report folder ``archive``'s copy."""
     data: dict = defaultdict(lambda: defaultdict(dict))
     for unit in units:
-        for ev in read_evals(unit_dir(runs, unit)):
+        for ev in read_unit_evals(runs, unit, archive):
             stats = _episode_stats(ev)
             stats["timesteps"] = int(ev["timesteps"])
             stats["train_seconds"] = float(ev.get("train_seconds", 0.0))
@@ -307,7 +308,9 @@ def write_report(units, runs: str | Path, out: Path, command: str, smoke: bool |
     tasks = list(dict.fromkeys(u.task for u in units))
     arms = list(dict.fromkeys(u.arm for u in units))
     budgets = sorted({b for u in units if learns(u.arm) for b in u.budgets})
-    data = load_results(units, runs)
+    for unit in units:  # the committed copies of the units' evaluations (``archive_unit``)
+        archive_unit(runs, unit, out)
+    data = load_results(units, runs, out)
     analysis = _analyse(data, tasks, arms, budgets)
     meta = {
         "command": command,

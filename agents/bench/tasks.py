@@ -80,7 +80,8 @@ __all__ = ["Task", "EvalCase", "TASKS", "task_names", "get_task", "REWARD_WEIGHT
 #: independent credit.
 REWARD_WEIGHTS = {"inside": 1.0, "progress": 1.0, "collision": 10.0, "obstacle": 1.0, "effort": 0.01, "team": 0.0}
 
-#: Evaluation seeds: 20 episodes, never seen in training (training worlds use seeds < 1000).
+#: Evaluation seeds: 20 episodes, never seen in training (training worlds are seeded from
+#: ``agents.bench.protocol.TRAIN_WORLD_SEED_BASE`` = 1,000,000 up, the ablation's from 3,000,000).
 HELD_OUT_SEEDS = tuple(range(100_000, 100_020))
 
 
@@ -253,7 +254,7 @@ _TASKS = (
         make_score=_last(50.0),
         train_overrides={"num_robots_choices": (20, 30, 40)},
         eval_cases=GENERALIZE_CASES,
-        budgets=(200_000, 1_000_000, 2_000_000),
+        budgets=(300_000, 1_000_000, 2_000_000),
     ),
 )
 

@@ -196,3 +196,13 @@ def test_bench_bad_arguments_are_one_line_errors():
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "did you mean 'chatter'" in proc.stderr
+
+
+def test_main_run_and_ablation_seed_their_models_apart():
+    """Settings chosen by the ablation are reported on fresh seeds: the main run's seed s
+    initialises and explores with another backend seed than the ablation's s."""
+    from agents.bench.protocol import ABLATION_WORLD_SEED_BASE, Unit, model_seed
+
+    main = {model_seed(Unit("chatter", "residual_explore", s)) for s in range(5)}
+    ablation = {model_seed(Unit("chatter", "residual_explore", s, world_seed_base=ABLATION_WORLD_SEED_BASE)) for s in range(5)}
+    assert len(main) == 5 and not main & ablation

@@ -112,3 +112,33 @@ def test_eval_record_is_what_the_report_reads():
     stats = _episode_stats(rec)
     assert stats["score"] == out["score"] and stats["episodes"] == 2
     assert stats["episode_scores"] == [e["score"] for e in out["episodes"]]
+
+
+def test_env_options_reach_the_observation_and_anything_else_raises():
+    """A policy trained blind (``ppo_blind``) is scored blind: its controller slice is zero."""
+    seen = []
+
+    class Spy(Still):
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            seen.append(np.abs(obs[:, -2:]).max())  # the layout's last slice: the controller's force
+            return super().predict(obs, state, episode_start, deterministic)
+
+    agents.bench.evaluate(Spy(), "chatter", seeds=[100_000], env_options={"observe_controller": False})
+    assert max(seen) == 0.0
+    seen.clear()
+    agents.bench.evaluate(Spy(), "chatter", seeds=[100_000])
+    assert max(seen) > 0.0
+    with pytest.raises(ValueError, match="horizon"):
+        agents.bench.evaluate(Still(), "chatter", seeds=[100_000], env_options={"horizon": 5.0})
+
+
+def test_protocol_evaluations_record_contact_times_per_episode():
+    """evals.jsonl (what the report's "safely" targets read) holds contact *times*, not onsets alone."""
+    from agents.bench.protocol import evaluate_policy_on_task
+    from agents.bench.tasks import get_task
+    from baselines.policies import ZeroPolicy
+
+    rec = evaluate_policy_on_task(get_task("trap"), agents.bench.arms.get_arm("controller"), ZeroPolicy, seeds=[100_000])
+    (episode,) = rec["cases"]["default"]["episodes"]
+    assert {"contact_time", "obstacle_contact_time", "contact_share", "base_score", "collisions"} <= set(episode)
+    assert episode["contact_time"] > 0.0  # the controller jams in the cup

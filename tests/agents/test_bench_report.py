@@ -76,3 +76,13 @@ def test_arms_from_other_branches_report_with_their_own_colours(tmp_path):
     from agents.bench.figures import _colour
 
     assert _colour("mappo") != _colour("ppo") and _colour("someone_elses_arm") == _colour("someone_elses_arm")
+
+
+def test_report_only_rebuilds_from_the_committed_unit_copies(tmp_path):
+    """Issue 18 item 6: a fresh clone has no runs folder, only OUT/units/*.jsonl."""
+    units = _units(tmp_path / "runs")
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    first = json.loads((tmp_path / "out" / "results.json").read_text())["cells"]
+    assert (tmp_path / "out" / "units" / "chatter" / "ppo" / "s2.jsonl").exists()
+    write_report(units, tmp_path / "gone", tmp_path / "out", command="swarm-env bench")  # no run folders
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["cells"] == first
