@@ -141,6 +141,16 @@ def score_policy(policy: str, tasks: list[str], seeds) -> int:
     return 0
 
 
+def _archived_complete(unit, out: Path) -> bool:
+    """The report folder's copy of the unit holds every budget (another machine or session ran
+    it and committed OUT/units): nothing to train. A partial copy is run again (its run folder,
+    with the checkpoints to resume from, is not committed)."""
+    from agents.bench.protocol import archive_path, read_jsonl
+
+    path = archive_path(out, unit)
+    return path.exists() and set(unit.budgets) <= {int(e["budget"]) for e in read_jsonl(path)}
+
+
 def _run(job: tuple) -> tuple:
     unit, runs = job
     from agents.bench.protocol import run_unit
@@ -189,7 +199,10 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
     if not args.report_only:
         t0 = time.perf_counter()
         print(f"bench: {len(units)} units in {runs} with {args.workers} worker(s)", flush=True)
-        failures = _run_units(units, runs, Path(args.out), args.workers)
+        todo = [u for u in units if not _archived_complete(u, Path(args.out))]
+        if len(todo) < len(units):
+            print(f"bench: {len(units) - len(todo)} units complete in {args.out}/units (a run folder that is gone), skipped", flush=True)
+        failures = _run_units(todo, runs, Path(args.out), args.workers)
         print(f"bench: done in {time.perf_counter() - t0:.0f} s", flush=True)
     from agents.bench.report import write_report
 

@@ -86,3 +86,17 @@ def test_report_only_rebuilds_from_the_committed_unit_copies(tmp_path):
     assert (tmp_path / "out" / "units" / "chatter" / "ppo" / "s2.jsonl").exists()
     write_report(units, tmp_path / "gone", tmp_path / "out", command="swarm-env bench")  # no run folders
     assert json.loads((tmp_path / "out" / "results.json").read_text())["cells"] == first
+
+
+def test_a_rerun_skips_units_whose_committed_copy_is_complete(tmp_path, capsys):
+    """Resuming in another session: the run folders are gone, OUT/units holds the finished units."""
+    from agents.bench.cli import main
+
+    out = tmp_path / "out"
+    write_unit(tmp_path / "elsewhere", "chatter", "controller", 0, [(0, 0, 0.0, _episodes(0.5))])
+    (out / "units" / "chatter" / "controller").mkdir(parents=True)
+    (tmp_path / "elsewhere" / "chatter" / "controller" / "s0" / "evals.jsonl").rename(out / "units" / "chatter" / "controller" / "s0.jsonl")
+    assert main(["--tasks", "chatter", "--arms", "controller", "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+    assert "1 units complete" in capsys.readouterr().out
+    assert not (tmp_path / "runs" / "chatter").exists()  # nothing was evaluated again
+    assert (out / "results.md").exists()
