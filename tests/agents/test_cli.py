@@ -54,7 +54,17 @@ def test_help_lists_the_commands(capsys):
         assert command in out
 
 
-def test_demo_prints_the_metrics_table_and_writes_a_figure(tmp_path, capsys):
+def test_demo_prints_the_metrics_table_and_writes_a_figure(tmp_path, capsys, monkeypatch):
+    import baselines.evaluate
+
+    full = baselines.evaluate.evaluate
+
+    def short_convergence(policy, scenario, **kwargs):
+        # the convergence rows are only counted here (their physics: tests/baselines/test_paper_cases.py);
+        # 40 steps instead of up to 6,000 save half of the demo's time
+        return full(policy, scenario, **({"max_cycles": 40} if scenario == "convergence" else {}), **kwargs)
+
+    monkeypatch.setattr(baselines.evaluate, "evaluate", short_convergence)
     assert main(["demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     lines = [line for line in out.splitlines() if line.startswith(("obstacles", "convergence"))]
