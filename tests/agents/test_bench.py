@@ -163,10 +163,25 @@ def test_bad_score_matrices_raise():
         iqm(np.zeros((0, 2)))
 
 
+#: ``swarm-env bench ARGV`` with chatter's held-out episodes cut to 400 steps (20 s of its 100 s)
+#: and scored by the same WindowInside over their second half (its last 50 s do not fit in 20 s):
+#: evaluation is most of the quick run's time, and what the smoke run checks (the units train,
+#: evaluate, report and resume) does not depend on the episode's length
+QUICK_SHORT_EPISODES = """
+import dataclasses, sys
+from agents.bench import tasks
+chatter = tasks.TASKS["chatter"]
+cases = tuple(dataclasses.replace(c, overrides={**c.overrides, "max_cycles": 400}) for c in chatter.cases())
+tasks.TASKS["chatter"] = dataclasses.replace(chatter, eval_cases=cases, make_score=tasks._second_half)
+from agents.cli import main
+sys.exit(main(["bench", *sys.argv[1:]]))
+"""
+
+
 def test_bench_quick_runs_end_to_end(tmp_path):
     pytest.importorskip("stable_baselines3")
     out, runs = tmp_path / "report", tmp_path / "runs"
-    cmd = [sys.executable, "-m", "agents.cli", "bench", "--quick", "--workers", "1", "--runs", str(runs), "--out", str(out)]
+    cmd = [sys.executable, "-c", QUICK_SHORT_EPISODES, "--quick", "--workers", "1", "--runs", str(runs), "--out", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     results = json.loads((out / "results.json").read_text())
