@@ -65,6 +65,30 @@ def obstacles_run(tmp_path_factory):
     return train(TinyTraining()(out, scenario="obstacles", **changes))
 
 
+#: steps of a held-out chatter episode under ``short_chatter`` (20 s of the task's 100 s)
+SHORT_CHATTER_STEPS = 400
+
+
+@pytest.fixture
+def short_chatter(monkeypatch):
+    """FormationBench's ``chatter`` task (``agents.bench.get_task("chatter")``, as a name or in a
+    Unit) evaluated on ``SHORT_CHATTER_STEPS``-step episodes, scored by its WindowInside over
+    their second half (its last 50 s do not fit in 20 s): for the tests that check what the
+    evaluation and the protocol do with an episode, not the task's own numbers, at a fifth of
+    the cost. Training is unchanged."""
+    import dataclasses
+
+    from agents.bench import tasks
+
+    chatter = tasks.TASKS["chatter"]
+    cases = tuple(
+        dataclasses.replace(c, overrides={**c.overrides, "max_cycles": SHORT_CHATTER_STEPS}) for c in chatter.cases()
+    )
+    short = dataclasses.replace(chatter, eval_cases=cases, make_score=tasks._second_half)
+    monkeypatch.setitem(tasks.TASKS, "chatter", short)
+    return short
+
+
 def _robot_pixels(frame) -> int:
     """How many pixels of ``frame`` (H, W, 3 or 4) have a robot's colour (inside or outside the
     contour): 0 for a blank or background-only frame, which a render test must not accept."""

@@ -1,4 +1,7 @@
-"""agents.bench.evaluate: the documented example runs, batching changes no number, bad input raises."""
+"""agents.bench.evaluate: the documented example runs, batching changes no number, bad input raises.
+
+The tests that check what evaluate does with an episode (not chatter's own numbers) run chatter
+on short episodes (the ``short_chatter`` fixture, tests/agents/conftest.py)."""
 
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ def _example() -> str:
     return "\n".join(line[4:] for line in lines[:end]).strip()
 
 
-def test_the_documented_example_runs(capsys):
+def test_the_documented_example_runs(capsys, short_chatter):
     code = _example()
     assert len(code.splitlines()) <= 10
     exec(compile(code, "agents.bench.evaluate docstring", "exec"), {})
@@ -35,7 +38,7 @@ class Still:
         return np.zeros((len(obs), 2), np.float32), state
 
 
-def test_result_has_score_interval_episodes_and_safety():
+def test_result_has_score_interval_episodes_and_safety(short_chatter):
     out = agents.bench.evaluate(Still(), "chatter", seeds=[100_000, 100_001, 100_002], residual=True)
     assert 0.0 <= out["score"] <= 1.0 and out["n"] == 3 and len(out["episodes"]) == 3
     lo, hi = out["ci"]
@@ -60,7 +63,7 @@ def test_lockstep_cases_score_exactly_as_one_rollout_per_case():
         assert [r["collisions"] for r in rows] == [r["collisions"] for r in alone]
 
 
-def test_a_factory_policy_is_built_per_case():
+def test_a_factory_policy_is_built_per_case(short_chatter):
     out = agents.bench.evaluate(ZeroPolicy, "chatter", seeds=[100_000], residual=True)
     same = agents.bench.evaluate(Still(), "chatter", seeds=[100_000], residual=True)
     assert out["score"] == same["score"]
@@ -94,7 +97,7 @@ def test_wrong_action_shape_is_one_error():
         agents.bench.evaluate(Bad(), "chatter", seeds=[100_000])
 
 
-def test_evaluate_run_or_name_knows_the_scripted_names_and_refuses_the_rest(tmp_path):
+def test_evaluate_run_or_name_knows_the_scripted_names_and_refuses_the_rest(tmp_path, short_chatter):
     from agents.bench import evaluate_run_or_name
 
     out = evaluate_run_or_name("controller", "chatter", seeds=[100_000])
@@ -103,7 +106,7 @@ def test_evaluate_run_or_name_knows_the_scripted_names_and_refuses_the_rest(tmp_
         evaluate_run_or_name(str(tmp_path / "nothing"), "chatter")
 
 
-def test_eval_record_is_what_the_report_reads():
+def test_eval_record_is_what_the_report_reads(short_chatter):
     from agents.bench.evaluate import as_eval_record
     from agents.bench.report import _episode_stats
 
@@ -114,7 +117,7 @@ def test_eval_record_is_what_the_report_reads():
     assert stats["episode_scores"] == [e["score"] for e in out["episodes"]]
 
 
-def test_env_options_reach_the_observation_and_anything_else_raises():
+def test_env_options_reach_the_observation_and_anything_else_raises(short_chatter):
     """A policy trained blind (``ppo_blind``) is scored blind: its controller slice is zero."""
     seen = []
 

@@ -195,9 +195,10 @@ def test_resume_needs_a_run_this_code_wrote(tiny, tmp_path, capsys, monkeypatch)
     assert "SWARM_ENV_TRUST_PICKLE=1" in _one_error_line(err)
 
 
-def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(tmp_path, monkeypatch):
+def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(tmp_path, monkeypatch, short_chatter):
     """Item 8: a FormationBench unit killed after its first evaluation and rerun records what
-    an uninterrupted unit records, bit for bit; a killed writer's temporary file is removed."""
+    an uninterrupted unit records, bit for bit; a killed writer's temporary file is removed.
+    (Chatter is evaluated on short episodes, ``short_chatter``: both runs alike.)"""
     torch = pytest.importorskip("torch")
     pytest.importorskip("rliable")
     torch.set_num_threads(1)
@@ -216,10 +217,9 @@ def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(protocol, "_train_and_evaluate", killed_after_first)
-    with pytest.raises(KeyboardInterrupt):
+    with monkeypatch.context() as m, pytest.raises(KeyboardInterrupt):  # undoes this patch only
+        m.setattr(protocol, "_train_and_evaluate", killed_after_first)
         run_unit(unit, tmp_path / "killed", log=lambda _: None)
-    monkeypatch.undo()
     folder = unit_dir(tmp_path / "killed", unit)
     stale = folder / "checkpoints" / ".rl_model_300_steps.tmp-99999-deadbeef.zip"
     stale.write_bytes(b"half a zip")
