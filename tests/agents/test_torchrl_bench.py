@@ -16,7 +16,7 @@ TINY = PPOSettings(num_worlds=2, n_steps=8, n_minibatches=2, n_epochs=1, net_arc
 
 
 @pytest.mark.parametrize("arm", ["mappo", "ippo", "mappo_residual"])
-def test_a_tiny_torchrl_unit_trains_and_evaluates(tmp_path, arm):
+def test_a_tiny_torchrl_unit_trains_and_evaluates(tmp_path, arm, short_chatter):  # chatter on short episodes
     from agents.runs.config import read_config
     from agents.runs.resolve import resolve
 
