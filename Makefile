@@ -7,6 +7,8 @@
 #               tensorboard, imageio-ffmpeg, rliable, ray[rllib], torchrl, pytest, ...): about 2.2 GB
 #               (`du -sm .venv`: 2246)
 # pip prints what it collects and installs (no -q), so a first install shows its progress.
+# `make test` runs pytest on 2 worker processes (pytest-xdist, `-n 2`: CI's machine has 2 cores);
+# `pytest -m "not expensive"` alone runs the same tests in one process.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -28,7 +30,7 @@ $(CORE): pyproject.toml constraints.txt | $(PY)
 	touch $@
 
 $(FULL): $(CORE)
-	@echo "== installing the rl, video, bench, ray, torchrl and dev extras (torch CPU, SB3, ffmpeg, rliable, ray[rllib], torchrl, pytest) =="
+	@echo "== installing the rl, video, bench, ray, torchrl and dev extras (torch CPU, SB3, ffmpeg, rliable, ray[rllib], torchrl, pytest, pytest-xdist) =="
 	$(PIP) -e ".[rl,video,bench,ray,torchrl,dev]"
 	touch $@
 
@@ -39,7 +41,7 @@ test: $(FULL)
 	$(PY) -m ruff check .
 	$(PY) -m mypy swarm_env
 	$(PY) -m mypy agents/runs --follow-imports=silent
-	$(PY) -m pytest -m "not expensive" -p no:cacheprovider
+	$(PY) -m pytest -m "not expensive" -p no:cacheprovider -n 2
 
 lint: $(FULL)
 	$(PY) -m ruff check .
