@@ -60,6 +60,12 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         help="score one policy instead of running the arms: a run folder, a model file, or controller / zero / "
         "random (agents.bench.evaluate on the tasks' held-out seeds; prints a table, writes nothing)",
     )
+    p.add_argument(
+        "--readme-section",
+        default=None,
+        metavar="README",
+        help="also rewrite README's FormationBench section (between its bench-section markers) from OUT/results.json",
+    )
     p.add_argument("--report-only", action="store_true", help="only rebuild the report from the runs on disk")
     return p
 
@@ -212,6 +218,11 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
     paths = write_report(units, runs, Path(args.out), command=command)
     for p in paths:
         print(f"wrote {p}")
+    if args.readme_section:
+        from agents.bench.markdown import update_readme
+
+        changed = update_readme(args.readme_section, Path(args.out) / "results.json")
+        print(f"{'rewrote' if changed else 'unchanged:'} the bench section of {args.readme_section}")
     if failures:
         print("bench: failed units:\n  " + "\n  ".join(failures), file=sys.stderr)
         return 1

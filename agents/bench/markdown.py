@@ -3,16 +3,28 @@
 
     from agents.bench.markdown import readme_section
     print(readme_section("docs/bench/results.json"))     # the README's bench section, regenerated
+
+    swarm-env bench --report-only --out docs/bench-v1 --readme-section README.md   # rewrite it in place
+
+The README holds the section between ``<!-- bench-section: PATH/results.json -->`` and
+``<!-- /bench-section -->``; ``update_readme`` rewrites what lies between from that results.json
+and ``tests/agents/test_readme.py`` checks that the committed README is its output.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from agents.bench.tasks import TASKS
 
-__all__ = ["results_markdown", "summary_table", "readme_section", "budget_label", "SMOKE_BANNER"]
+__all__ = [
+    "results_markdown", "summary_table", "readme_section", "budget_label", "SMOKE_BANNER", "update_readme",
+    "readme_section_source",
+]  # fmt: skip
+
+_SECTION = re.compile(r"(<!-- bench-section: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /bench-section -->)", re.S)
 
 #: the first line of every output of ``swarm-env bench --quick``
 SMOKE_BANNER = "**Smoke run, not results**: `--quick` trains one task for a few thousand steps to check the pipeline; no number here says anything about the methods."
@@ -262,7 +274,8 @@ def readme_section(results: str | Path | dict, link: str = "docs/bench/results.m
     arms = list(meta["arms"])
     lines = [SMOKE_LINE] if meta.get("smoke") else []
     lines += [
-        f"Generated from results.json by `swarm-env bench --report-only --readme-section` (the run: "
+        f"Generated from {Path(link).parent.as_posix()}/results.json by `swarm-env bench --report-only --out "
+        f"{Path(link).parent.as_posix()} --readme-section README.md` (the run: "
         f"`{meta['command']}`, commit {meta['commit']}, {meta['date']}); every cell in [{link}]({link}).",
         "",
         *summary_table(res, tasks, arms, budgets, at=()),
@@ -273,3 +286,28 @@ def readme_section(results: str | Path | dict, link: str = "docs/bench/results.m
 
 
 SMOKE_LINE = "**Smoke run, not results** (`--quick`)."
+
+
+def readme_section_source(readme: str | Path) -> tuple[Path, str]:
+    """The results.json the README's bench section names (relative to the README) and the
+    section's current text; a README without the markers raises."""
+    text = Path(readme).read_text()
+    m = _SECTION.search(text)
+    if m is None:
+        raise ValueError(f"{readme} has no '<!-- bench-section: PATH/results.json -->' ... '<!-- /bench-section -->' markers")
+    return Path(readme).parent / m.group("path"), m.group("body")
+
+
+def update_readme(readme: str | Path, results: str | Path | None = None) -> bool:
+    """Rewrite the README's bench section from ``results`` (default: the results.json its marker
+    names; another path also rewrites the marker). True when the file changed."""
+    readme = Path(readme)
+    text = readme.read_text()
+    source, _ = readme_section_source(readme)
+    path = source if results is None else Path(results)
+    rel = Path(path).resolve().relative_to(readme.parent.resolve()).as_posix()
+    body = readme_section(path, link=str(Path(rel).with_name("results.md").as_posix()))
+    new = _SECTION.sub(lambda m: f"<!-- bench-section: {rel} -->\n{body}{m.group(4)}", text, count=1)
+    if new != text:
+        readme.write_text(new)
+    return new != text

@@ -9,7 +9,8 @@ backend's model (model.zip, model.pt) and checkpoints, train_metrics.jsonl, tb/,
 ``swarm-env evaluate --policy RUNS/<task>/<arm>/s<seed>`` works; and
 
     evals.jsonl                one line per evaluation: budget, timesteps reached, per-case
-                               per-episode scores and safety metrics
+                               per-episode scores and safety metrics, wall and CPU seconds
+                               of the training segment and of the evaluation
 
 Training to each budget is one ``train`` call of the arm's backend (``agents.runs.backend``,
 ``arm.backend``) with ``resume=True``: it
@@ -174,9 +175,9 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
         todo = [b for b in unit.budgets if b not in done]
         if not arm.learns:
             if todo:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 result = evaluate_policy_on_task(task, arm, ZeroPolicy, unit.eval_seeds)
-                _record(folder, unit, 0, 0, result, time.perf_counter() - t0, 0.0)
+                _record(folder, unit, 0, 0, result, (time.perf_counter() - t0, time.process_time() - c0), (0.0, 0.0))
                 log(f"{unit.task} {unit.arm}: score {result['score']:.3f}")
             return read_evals(folder)
         for budget in todo:
@@ -256,16 +257,17 @@ def _train_and_evaluate(unit: Unit, task: Task, arm: Arm, folder: Path, budget: 
     from agents.runs.resolve import resolve
 
     torch.set_num_threads(1)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     backend = get_backend(arm.backend)
     with contextlib.redirect_stdout(io.StringIO()):  # the backend's own progress lines
         backend.train(train_args(unit, task, arm, folder, budget), _hooks(unit, task, arm), locked=True)
     summary = json.loads((folder / "train_summary.json").read_text())
-    reached, train_seconds = int(summary["num_timesteps"]), time.perf_counter() - t0
-    t1 = time.perf_counter()
+    reached = int(summary["num_timesteps"])
+    train_seconds, train_cpu = time.perf_counter() - t0, time.process_time() - c0
+    t1, c1 = time.perf_counter(), time.process_time()
     policy = resolve(folder).policy  # the final model (model.zip, model.pt)
     result = evaluate_policy_on_task(task, arm, policy, unit.eval_seeds, arm.scale_at(reached))
-    _record(folder, unit, budget, reached, result, time.perf_counter() - t1, train_seconds)
+    _record(folder, unit, budget, reached, result, (time.perf_counter() - t1, time.process_time() - c1), (train_seconds, train_cpu))
     log(
         f"{unit.task} {unit.arm} s{unit.seed}: {reached:>9,} timesteps, score "
         f"{result['score']:.3f} (train {train_seconds:.0f} s, eval {time.perf_counter() - t1:.0f} s)"
@@ -293,7 +295,10 @@ def _check_unit(folder: Path, unit: Unit) -> None:
         raise ValueError(f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}")
 
 
-def _record(folder, unit, budget, reached, result, eval_seconds, train_seconds) -> None:
+def _record(folder, unit, budget, reached, result, eval_time: tuple, train_time: tuple) -> None:
+    """One evaluation line; the times are (wall seconds, CPU seconds of this process): the CPU
+    time is the unit's cost on a shared machine, where wall time depends on the load."""
+    (eval_seconds, eval_cpu), (train_seconds, train_cpu) = eval_time, train_time
     append_jsonl(
         folder / "evals.jsonl",
         {
@@ -304,6 +309,8 @@ def _record(folder, unit, budget, reached, result, eval_seconds, train_seconds) 
             "timesteps": int(reached),
             "train_seconds": float(train_seconds),
             "eval_seconds": float(eval_seconds),
+            "train_cpu_seconds": float(train_cpu),
+            "eval_cpu_seconds": float(eval_cpu),
             **result,
         },
     )

@@ -100,3 +100,20 @@ def test_a_rerun_skips_units_whose_committed_copy_is_complete(tmp_path, capsys):
     assert "1 units complete" in capsys.readouterr().out
     assert not (tmp_path / "runs" / "chatter").exists()  # nothing was evaluated again
     assert (out / "results.md").exists()
+
+
+def test_readme_section_is_rewritten_between_its_markers(tmp_path):
+    from agents.bench.markdown import readme_section_source, update_readme
+
+    units = _units(tmp_path / "runs")
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    readme = tmp_path / "README.md"
+    readme.write_text("# x\n\n<!-- bench-section: out/results.json -->\nstale 0.123\n<!-- /bench-section -->\n\nafter\n")
+    assert update_readme(readme) is True
+    text = readme.read_text()
+    assert "stale" not in text and text.endswith("<!-- /bench-section -->\n\nafter\n")
+    assert readme_section_source(readme)[1] == readme_section(tmp_path / "out" / "results.json", link="out/results.md")
+    assert update_readme(readme) is False  # idempotent
+    readme.write_text("no markers\n")
+    with pytest.raises(ValueError, match="bench-section"):
+        update_readme(readme)
