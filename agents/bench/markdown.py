@@ -21,7 +21,7 @@ from agents.bench.tasks import TASKS
 
 __all__ = [
     "results_markdown", "summary_table", "readme_section", "budget_label", "SMOKE_BANNER", "update_readme",
-    "readme_section_source",
+    "readme_section_source", "suite_cpu_hours", "findings_lines",
 ]  # fmt: skip
 
 _SECTION = re.compile(r"(<!-- bench-section: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /bench-section -->)", re.S)
@@ -258,6 +258,8 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
     if "generalize" in tasks:
         lines += ["## generalize: held-out cases", "", *_cases_table(analysis, "generalize", arms, budgets), ""]
     lines += ["## Targets", "", *_targets_lines(analysis), ""]
+    lines += ["## What the run says", "", *findings_lines(analysis), ""]
+    lines += ["## Cost", "", *_cost_lines(analysis, arms), ""]
     lines += ["## Arms", "", "| arm | settings |", "|---|---|"]
     for a, d in meta["arms"].items():
         lines.append(f"| {a} | " + ", ".join(f"{k}={v}" for k, v in d.items() if k != "name") + " |")
@@ -311,3 +313,80 @@ def update_readme(readme: str | Path, results: str | Path | None = None) -> bool
     if new != text:
         readme.write_text(new)
     return new != text
+
+
+def suite_cpu_hours(cost: dict, arms: list[str], seeds: int = 5) -> float | None:
+    """Projected CPU hours of ``arms`` x every task in ``cost`` x ``seeds`` training seeds (the
+    controller once) from results.json's median unit costs; None when a (task, arm) has none."""
+    total = 0.0
+    for row in cost.values():
+        for a in arms:
+            if a not in row:
+                return None
+            c = row[a]
+            total += (c["train_cpu_seconds"] + c["eval_cpu_seconds"]) * (1 if a == "controller" else seeds)
+    return total / 3600.0
+
+
+def _cost_lines(analysis, arms) -> list[str]:
+    cost = analysis.get("cost") or {}
+    if not cost:
+        return ["No unit with CPU times recorded."]
+    lines = [
+        "Median CPU seconds per unit (training to the last budget + every evaluation; torch at one thread, so a "
+        "unit's CPU time is what it costs on one core whatever the machine's load):",
+        "",
+        "| task | " + " | ".join(f"{a}: train + eval (units)" for a in arms) + " |",
+        "|---|" + "---|" * len(arms),
+    ]
+    for t, row in cost.items():
+        cells = [f"{row[a]['train_cpu_seconds']:.0f} + {row[a]['eval_cpu_seconds']:.0f} ({row[a]['units']})" if a in row else "--" for a in arms]
+        lines.append(f"| {t} | " + " | ".join(cells) + " |")
+    default = [a for a in ("controller", "ppo", "ppo_blind", "residual") if a in arms]
+    for name, chosen in (("the default suite (" + ", ".join(default) + ")", default), ("this run's arms", list(arms))):
+        h = suite_cpu_hours(cost, chosen)
+        if h is not None:
+            lines.append("")
+            lines.append(f"Projected for {name} x {len(cost)} tasks x 5 seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: 3 h).")
+    return lines
+
+
+def _fmt_diff(cell) -> str:
+    d = cell.get("diff")
+    if not d or d.get("low") is None:
+        return f"{cell['iqm']:.3f} (n={cell['seeds']}, no interval)"
+    return f"{cell['iqm']:.3f}, difference {d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] (n={cell['seeds']})"
+
+
+def findings_lines(analysis) -> list[str]:
+    """What the run says per task, in words, from the analysis (no number typed in): the best arm
+    at the final budget against the controller with its contact, the first budget each arm beats
+    the controller, and where the residual helps."""
+    rows, eff = analysis["tasks"], analysis.get("efficiency", {})
+    comp = analysis.get("completeness") or {}
+    lines = []
+    if comp and not comp.get("complete"):
+        lines += [f"**Partial run**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than 5 training seeds (fewest: {comp['fewest_seeds']}); every statement below is provisional.", ""]
+    for t, row in rows.items():
+        c = row["controller"]
+        finals = {a: max(cells, key=int) for a, cells in row["arms"].items() if cells}
+        if c is None or not finals:
+            continue
+        best = max(finals, key=lambda a: row["arms"][a][finals[a]]["iqm"])
+        cell = row["arms"][best][finals[best]]
+        ct = lambda x, k: "--" if x.get(k) is None else f"{x[k]:.2f}"  # noqa: E731
+        if (cell.get("diff") or {}).get("low") is None:
+            verdict = "gives no verdict (fewer than 3 seeds) against"
+        else:
+            verdict = {"+": "beats", "-": "is below"}.get(cell.get("mark") or "", "is not distinguishable from")
+        beats = [f"{a} at {budget_label(analysis, b)}" for a, e in eff.get(t, {}).items() if (b := e.get("exceeds_controller_at"))]
+        res = row["arms"].get("residual", {})
+        below = [budget_label(analysis, b) for b, v in res.items() if v.get("mark") == "-"]
+        lines.append(
+            f"- **{t}**: the controller scores {c['score']:.3f}. Best at the last budget: {best} "
+            f"{_fmt_diff(cell)}, which {verdict} the controller, at {ct(cell, 'contact_time')} s robot contact and "
+            f"{ct(cell, 'obstacle_contact_time')} s obstacle contact per robot (controller: {ct(c, 'contact_time')} s, "
+            f"{ct(c, 'obstacle_contact_time')} s). First budget beating the controller: {', '.join(beats) or 'none'}. "
+            f"Residual below the controller at: {', '.join(below) or 'no point'}."
+        )
+    return lines or ["No learning cell yet."]

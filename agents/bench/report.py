@@ -30,7 +30,7 @@ from agents.bench.protocol import archive_unit, read_unit_evals
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
 
-__all__ = ["load_results", "write_report", "analyse", "SMOKE_BANNER"]
+__all__ = ["load_results", "write_report", "analyse", "SMOKE_BANNER", "COMPLETE_SEEDS"]
 
 
 
@@ -79,6 +79,8 @@ def load_results(units, runs: str | Path, archive: str | Path | None = None) -> 
             stats = _episode_stats(ev)
             stats["timesteps"] = int(ev["timesteps"])
             stats["train_seconds"] = float(ev.get("train_seconds", 0.0))
+            for key in ("train_cpu_seconds", "eval_cpu_seconds"):  # absent in runs before they were recorded
+                stats[key] = None if ev.get(key) is None else float(ev[key])
             data[unit.task][unit.arm].setdefault(unit.seed, {})[int(ev["budget"])] = stats
     return data
 
@@ -157,6 +159,40 @@ def _analyse(data, tasks, arms, budgets) -> dict:
     out["efficiency"] = _efficiency(out["tasks"], learners, budgets, controller) if budgets else {}
     out["targets"] = _targets(out, tasks, learners, budgets) if budgets else {}
     out["cells"] = _cells_list(data, out["tasks"], tasks, arms, budgets)
+    out["cost"] = _cost(data, tasks, arms)
+    out["completeness"] = _completeness(out["cells"])
+    return out
+
+
+#: a committed run is complete when every learning cell has this many training seeds (issue 18)
+COMPLETE_SEEDS = 5
+
+
+def _completeness(cells: list[dict]) -> dict:
+    """How many learning cells hold fewer than ``COMPLETE_SEEDS`` seeds (a partial run)."""
+    learning = [c for c in cells if c["arm"] != "controller"]
+    short = [c for c in learning if len(c["seeds"]) < COMPLETE_SEEDS]
+    return {"cells": len(learning), "under_5_seeds": len(short), "complete": bool(learning) and not short,
+            "fewest_seeds": min((len(c["seeds"]) for c in learning), default=0)}  # fmt: skip
+
+
+def _cost(data, tasks, arms) -> dict:
+    """CPU seconds per unit (training + every evaluation of it), per task and arm, over the units
+    that ran every budget of the arm with CPU times recorded: the suite's cost on any machine
+    load (wall time depends on what else runs)."""
+    out: dict = {}
+    for t in tasks:
+        for a in arms:
+            units = []
+            for runs in data[t].get(a, {}).values():
+                evs = list(runs.values())
+                train = [e.get("train_cpu_seconds") for e in evs]
+                evals = [e.get("eval_cpu_seconds") for e in evs]
+                if evs and None not in train and None not in evals:
+                    units.append((float(sum(train)), float(sum(evals))))
+            if units:
+                tr, ev = np.median([u[0] for u in units]), np.median([u[1] for u in units])
+                out.setdefault(t, {})[a] = {"units": len(units), "train_cpu_seconds": float(tr), "eval_cpu_seconds": float(ev)}
     return out
 
 
@@ -251,14 +287,16 @@ def _targets(out, tasks, learners, budgets) -> dict:
         c = rows[t]["controller"]
         if c is None:
             continue
-        best_ok = False
+        best_ok, measured = False, False
         for a in learners:
             cell = rows[t]["arms"][a].get(final)
+            measured |= bool(cell and cell["diff"] and cell["diff"]["low"] is not None)
             if cell and cell["mark"] == "+":
                 safe, used = _no_less_safe(cell, c)
                 res["safety_keys"] = sorted(set(res["safety_keys"]) | set(used))
                 best_ok |= safe
-        res["best_beats_controller_safely"][t] = best_ok
+        if measured:  # a verdict needs a cell with an interval (3 seeds) at the final budget
+            res["best_beats_controller_safely"][t] = best_ok
         res_arm = {b: v for b, v in rows[t]["arms"].get("residual", {}).items() if v["diff"] and v["diff"]["low"] is not None}
         if res_arm:
             res["residual_never_below_controller"][t] = all(v["mark"] != "-" for v in res_arm.values())

@@ -117,3 +117,37 @@ def test_readme_section_is_rewritten_between_its_markers(tmp_path):
     readme.write_text("no markers\n")
     with pytest.raises(ValueError, match="bench-section"):
         update_readme(readme)
+
+
+def _add_cpu_times(runs, train=100.0, evaluation=50.0):
+    for path in runs.rglob("evals.jsonl"):
+        rows = [json.loads(line) for line in path.read_text().splitlines()]
+        path.write_text("".join(json.dumps({**r, "train_cpu_seconds": train, "eval_cpu_seconds": evaluation}) + "\n" for r in rows))
+
+
+def test_cost_projection_and_partial_run_are_reported(tmp_path):
+    from agents.bench.markdown import suite_cpu_hours
+
+    units = _units(tmp_path / "runs", arms=("ppo",), seeds=3)
+    _add_cpu_times(tmp_path / "runs")
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    # two budgets, each 100 s training + 50 s evaluation: 300 CPU-s per ppo unit; the controller one record: 150
+    assert res["cost"]["chatter"]["ppo"] == {"units": 3, "train_cpu_seconds": 200.0, "eval_cpu_seconds": 100.0}
+    assert suite_cpu_hours(res["cost"], ["controller", "ppo"]) == pytest.approx((150 + 5 * 300) / 3600)
+    assert suite_cpu_hours(res["cost"], ["controller", "residual"]) is None  # no residual unit: no projection
+    assert res["completeness"] == {"cells": 2, "under_5_seeds": 2, "complete": False, "fewest_seeds": 3}
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert "**Partial run**: 2 of 2 learning cells" in md and "CPU hours" in md
+
+
+def test_findings_name_the_best_arm_with_its_difference_and_contact(tmp_path):
+    units = _units(tmp_path / "runs", arms=("ppo",), seeds=5)
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    md = (tmp_path / "out" / "results.md").read_text()
+    findings = md.split("## What the run says")[1].split("##")[0]
+    assert "Partial run" not in findings and res["completeness"]["complete"] is True
+    cell = res["tasks"]["chatter"]["arms"]["ppo"]["200000"]
+    assert f"Best at the last budget: ppo {cell['iqm']:.3f}, difference {cell['diff']['diff']:+.3f}" in findings
+    assert ("beats" if cell["mark"] == "+" else "not distinguishable") in findings
