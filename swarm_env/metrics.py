@@ -37,14 +37,11 @@ import numpy as np
 from swarm_env.neighbours import PairView
 from swarm_env.step import StepView
 
-__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS"]
+__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS", "CONTACT_METRICS"]
 
-METRIC_NAMES = (
-    "inside_fraction",
-    "inside_fraction_tail",
-    "all_inside_time",
-    "converged",
-    "min_separation",
+#: the contact (safety) metrics: onsets, contact times, depths and the share of robots that
+#: touched; the one list of their names (FormationBench's ``SAFETY_KEYS`` derive from it)
+CONTACT_METRICS = (
     "collisions",
     "obstacle_contacts",
     "contact_time",
@@ -52,6 +49,15 @@ METRIC_NAMES = (
     "max_robot_penetration",
     "max_obstacle_penetration",
     "collided_fraction",
+)
+
+METRIC_NAMES = (
+    "inside_fraction",
+    "inside_fraction_tail",
+    "all_inside_time",
+    "converged",
+    "min_separation",
+    *CONTACT_METRICS,
     "uniformity",
     "mean_path_length",
     "control_effort",

@@ -78,13 +78,13 @@ class StepView:
 
     @property
     def num_worlds(self) -> int:
-        """E."""
-        return int(self.positions.shape[0])
+        """E (the pairs are of ``positions``: ``PairView.num_worlds``)."""
+        return self.pairs.num_worlds
 
     @property
     def num_robots(self) -> int:
-        """N."""
-        return int(self.positions.shape[1])
+        """N (``PairView.num_robots``)."""
+        return self.pairs.num_robots
 
     @property
     def pair_distances(self) -> np.ndarray:

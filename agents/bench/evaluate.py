@@ -47,23 +47,15 @@ import numpy as np
 
 from agents.bench.tasks import HELD_OUT_SEEDS, REWARD_WEIGHTS, Task, get_task
 from baselines.rollout import make_core
+from swarm_env.metrics import CONTACT_METRICS
 from swarm_env.observations import ObservationConfig
 
 __all__ = ["evaluate", "evaluate_run_or_name", "rollout_cases", "as_eval_record", "SAFETY_KEYS", "MIN_SEEDS_FOR_INTERVAL",
            "OBSERVATION_OPTIONS"]
 
 #: per-episode safety metrics reported beside the score (means over episodes; a key the env does
-#: not report is None)
-SAFETY_KEYS = (
-    "collisions",
-    "obstacle_contacts",
-    "contact_time",
-    "obstacle_contact_time",
-    "max_robot_penetration",
-    "max_obstacle_penetration",
-    "collided_fraction",
-    "min_separation",
-)
+#: not report is None): swarm_env's contact metrics and the closest approach
+SAFETY_KEYS = (*CONTACT_METRICS, "min_separation")
 
 #: the env options ``evaluate(env_options=...)`` accepts: what a policy's observation depends on
 OBSERVATION_OPTIONS = (*(f.name for f in dataclasses.fields(ObservationConfig)), "extra_observations")

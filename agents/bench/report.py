@@ -29,22 +29,15 @@ from agents.bench.markdown import SMOKE_BANNER
 from agents.bench.protocol import archive_unit, read_unit_evals
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
+from swarm_env.metrics import CONTACT_METRICS
 
 __all__ = ["load_results", "write_report", "analyse", "SMOKE_BANNER"]
 
 
 
 #: safety metrics kept per evaluation (means over its episodes; None when the env reports none):
-#: onsets, and the contacts branch's contact times and depths (``interfaces``: swarm_env metrics)
-SAFETY_KEYS = (
-    "collisions",
-    "obstacle_contacts",
-    "contact_time",
-    "obstacle_contact_time",
-    "max_robot_penetration",
-    "max_obstacle_penetration",
-    "collided_fraction",
-)
+#: onsets, contact times and depths (``swarm_env.metrics.CONTACT_METRICS``)
+SAFETY_KEYS = CONTACT_METRICS
 
 #: the "safely" targets compare contact *time*; onsets only when an evaluation has no times
 SAFETY_PAIRS = (("contact_time", "collisions"), ("obstacle_contact_time", "obstacle_contacts"))

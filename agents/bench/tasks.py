@@ -153,6 +153,21 @@ def _phase_ends(sc: Scenario) -> PhaseEndsInside:
     return PhaseEndsInside((*switches, sc.horizon))
 
 
+def _held_out(name: str, **options) -> EvalCase:
+    """A generalize evaluation case: one fixed shape (no per-episode shape or radius draw)."""
+    return EvalCase(name, "bench_generalize", {"shape_choices": None, "radius_range": None, **options})
+
+
+#: generalize's held-out cases: shapes never trained on (R = 55 m, the training range's middle)
+#: and swarm sizes never trained on (on a square R = 55 m)
+GENERALIZE_CASES = (
+    _held_out("hexagon", radius=55.0, shape="hexagon"),
+    _held_out("star", radius=55.0, shape="star"),
+    _held_out("polygon_a", shape=random_polygon(1, 7, 55.0)),
+    _held_out("polygon_b", shape=random_polygon(2, 7, 55.0)),
+    *(_held_out(f"N={n}", radius=55.0, shape="square", num_robots=n) for n in (10, 60, 100)),
+)
+
 _TASKS: tuple[Task, ...] = (
     Task(
         name="chatter",
@@ -224,23 +239,6 @@ _TASKS: tuple[Task, ...] = (
         score_doc="mean over the three phases of the fraction inside at the last step of each phase",
         make_score=_phase_ends,
     ),
-)
-
-#: generalize's held-out cases: shapes never trained on (R = 55 m, the training range's middle)
-#: and swarm sizes never trained on (on a square R = 55 m)
-GENERALIZE_CASES = (
-    EvalCase("hexagon", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "hexagon"}),
-    EvalCase("star", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "star"}),
-    EvalCase("polygon_a", "bench_generalize", {"shape_choices": None, "radius_range": None, "shape": random_polygon(1, 7, 55.0)}),
-    EvalCase("polygon_b", "bench_generalize", {"shape_choices": None, "radius_range": None, "shape": random_polygon(2, 7, 55.0)}),
-    *(
-        EvalCase(f"N={n}", "bench_generalize", {"shape_choices": None, "radius_range": None, "radius": 55.0, "shape": "square", "num_robots": n})
-        for n in (10, 60, 100)
-    ),
-)
-
-_TASKS = (
-    *_TASKS,
     Task(
         name="generalize",
         scenario="bench_generalize",

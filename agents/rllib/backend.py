@@ -8,8 +8,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from agents.runs.backend import LazyBackend
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
-from agents.runs.config import RunConfig
 
 __all__ = ["BACKEND", "RLlibBackend", "find_model"]
 
@@ -31,39 +31,27 @@ def find_model(path: Path, run_dir: Path) -> Path:
     return found[0]
 
 
-class RLlibBackend:
+class RLlibBackend(LazyBackend):
     """PPO with one shared policy over formation_v1 (or the core adapter), local or on a cluster."""
 
     name = "rllib"
     requires = (("ray.rllib", "ray"), ("torch", "ray"))
     checkpoints = RLLIB_CHECKPOINTS
+    args_ref = "agents.rllib.train:RLlibTrainArgs"
+    train_module = "agents.rllib.train"
+    loader_ref = "agents.rllib.policy:load"
+    load_requires = ("ray.rllib", "ray", "loading a trained RLlib policy")
 
-    @property
-    def args_type(self) -> type:
-        from agents.rllib.train import RLlibTrainArgs
-
-        return RLlibTrainArgs
-
-    def validate(self, args: Any) -> Any:
-        from agents.rllib.train import validate
-
-        return validate(args)
-
-    def train(self, args: Any) -> Path:
+    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
+        """RLlib's run takes no FormationBench hooks and locks its own folder."""
+        if hooks is not None or locked:
+            raise TypeError(f"the rllib backend takes neither hooks nor locked=True, got {hooks!r}, {locked!r}")
         from agents.rllib.train import train
 
         return train(args)
 
-    def model_path(self, path: Path, run_dir: Path) -> Path:
-        return find_model(Path(path), Path(run_dir))
-
-    def load_policy(self, model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu") -> Any:
-        from swarm_env.extras import require
-
-        require("ray.rllib", "ray", "loading a trained RLlib policy")
-        from agents.rllib.policy import load
-
-        return load(model_path, run_dir, config, device)
+    def find_model(self, path: Path, run_dir: Path) -> Path:
+        return find_model(path, run_dir)
 
 
 BACKEND = RLlibBackend()

@@ -21,7 +21,9 @@ A Policy is any object with SB3's ``predict(obs, state=None, episode_start=None,
 deterministic=True)``: obs (N * E, D) float32 as ``agents.sb3.SwarmVecEnv`` gives it
 (robot-major within a world, worlds concatenated), returning (actions (N * E, 2), state).
 
-Adding a backend: write the package and one line in ``BACKEND_MODULES``.
+Adding a backend: write the package and one line in ``BACKEND_MODULES``. ``LazyBackend`` is
+the shared body of the built-in ones (each names the modules it imports when called), and
+``find_model_file`` finds a backend's model when it is one file (SB3's zip, TorchRL's .pt).
 """
 
 from __future__ import annotations
@@ -34,7 +36,9 @@ from agents.runs.args import RunArgs
 from agents.runs.checkpoints import CheckpointNaming
 from agents.runs.config import RunConfig
 
-__all__ = ["Backend", "Policy", "BACKEND_MODULES", "backend_names", "get_backend"]
+__all__ = [
+    "Backend", "Policy", "BACKEND_MODULES", "LazyBackend", "backend_names", "find_model_file", "get_backend",
+]  # fmt: skip
 
 #: backend name -> the module holding its ``BACKEND`` object (imported on demand)
 BACKEND_MODULES: dict[str, str] = {
@@ -61,6 +65,79 @@ class Backend(Protocol):
     def model_path(self, path: Path, run_dir: Path) -> Path: ...
 
     def load_policy(self, model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu") -> Policy: ...
+
+
+def find_model_file(path: Path, run_dir: Path, naming: CheckpointNaming, final: str) -> Path:
+    """The model a path names when a model is one file: the file itself; a folder's ``final``
+    (e.g. ``model.zip``), else the run's newest checkpoint named by ``naming``."""
+    from agents.runs.checkpoints import latest_checkpoint
+
+    path = Path(path)
+    if path.is_file():
+        return path
+    if (path / final).exists():
+        return path / final
+    found = latest_checkpoint(run_dir, naming)
+    if found is None:
+        raise FileNotFoundError(
+            f"{path} holds neither {final} nor checkpoints/{naming.prefix}_<t>{naming.suffix}"
+        )
+    return found[0]
+
+
+def _imported(ref: str) -> Any:
+    """The object a ``"package.module:name"`` reference names, imported now."""
+    module, _, name = ref.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+class LazyBackend:
+    """A backend whose module imports its framework only when called (``swarm-env train
+    --help`` lists every backend's options without torch, SB3 or Ray). A subclass names:
+
+        name, requires, checkpoints      as in ``Backend``
+        args_ref                         "module:Class" of its argument dataclass
+        train_module                     the module with ``validate(args)`` and
+                                         ``train(args, hooks=None, *, locked=False)``
+        loader_ref                       "module:function" (model_path, run_dir, config, device)
+        load_requires                    (module, pip extra, what) checked before loading
+        final_model                      the file a finished run folder holds (``find_model``)
+    """
+
+    name: str
+    requires: tuple[tuple[str, str], ...]
+    checkpoints: CheckpointNaming
+    args_ref: str
+    train_module: str
+    loader_ref: str
+    load_requires: tuple[str, str, str]
+    final_model: str = ""
+
+    @property
+    def args_type(self) -> type:
+        args_type: type = _imported(self.args_ref)
+        return args_type
+
+    def validate(self, args: Any) -> Any:
+        return _imported(f"{self.train_module}:validate")(args)
+
+    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
+        run: Path = _imported(f"{self.train_module}:train")(args, hooks, locked=locked)
+        return run
+
+    def find_model(self, path: Path, run_dir: Path) -> Path:
+        """The model ``path`` names (a run folder: its ``final_model``, else its newest checkpoint)."""
+        return find_model_file(path, run_dir, self.checkpoints, self.final_model)
+
+    def model_path(self, path: Path, run_dir: Path) -> Path:
+        return self.find_model(Path(path), Path(run_dir))
+
+    def load_policy(self, model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu") -> Any:
+        from swarm_env.extras import require
+
+        module, extra, what = self.load_requires
+        require(module, extra, what)
+        return _imported(self.loader_ref)(model_path, run_dir, config, device)
 
 
 def backend_names() -> tuple[str, ...]:

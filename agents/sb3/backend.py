@@ -10,7 +10,8 @@ import pickle
 from pathlib import Path
 from typing import Any
 
-from agents.runs.checkpoints import SB3_CHECKPOINTS, latest_checkpoint
+from agents.runs.backend import LazyBackend, find_model_file
+from agents.runs.checkpoints import SB3_CHECKPOINTS
 from agents.runs.config import RunConfig
 
 __all__ = ["BACKEND", "SB3Backend", "find_model", "load_policy"]
@@ -18,14 +19,7 @@ __all__ = ["BACKEND", "SB3Backend", "find_model", "load_policy"]
 
 def find_model(path: Path, run_dir: Path) -> Path:
     """The model a path names: a file itself; a folder's model.zip, else its newest checkpoint."""
-    if path.is_file():
-        return path
-    if (path / "model.zip").exists():
-        return path / "model.zip"
-    found = latest_checkpoint(run_dir, SB3_CHECKPOINTS)
-    if found is None:
-        raise FileNotFoundError(f"{path} holds neither model.zip nor checkpoints/rl_model_<t>_steps.zip")
-    return found[0]
+    return find_model_file(path, run_dir, SB3_CHECKPOINTS, "model.zip")
 
 
 def _vecnormalize_for(model_path: Path, run_dir: Path) -> Path | None:
@@ -80,34 +74,17 @@ def load_policy(model_path: Path, run_dir: Path, config: RunConfig, device: str 
     return SB3Policy(model, normalizer, env_kwargs=config.env_kwargs, scenario=config.scenario)
 
 
-class SB3Backend:
+class SB3Backend(LazyBackend):
     """PPO / SAC with one shared policy over ``agents.sb3.SwarmVecEnv``."""
 
     name = "sb3"
     requires = (("torch", "rl"), ("stable_baselines3", "rl"))
     checkpoints = SB3_CHECKPOINTS
-
-    @property
-    def args_type(self) -> type:
-        from agents.sb3.train import TrainArgs
-
-        return TrainArgs
-
-    def validate(self, args: Any) -> Any:
-        from agents.sb3.train import validate
-
-        return validate(args)
-
-    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
-        from agents.sb3.train import train
-
-        return train(args, hooks, locked=locked)
-
-    def model_path(self, path: Path, run_dir: Path) -> Path:
-        return find_model(Path(path), Path(run_dir))
-
-    def load_policy(self, model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu") -> Any:
-        return load_policy(model_path, run_dir, config, device)
+    args_ref = "agents.sb3.train:TrainArgs"
+    train_module = "agents.sb3.train"
+    loader_ref = "agents.sb3.backend:load_policy"
+    load_requires = ("stable_baselines3", "rl", "loading a trained SB3 policy")
+    final_model = "model.zip"
 
 
 BACKEND = SB3Backend()
