@@ -4,16 +4,37 @@ from __future__ import annotations
 
 import pytest
 
-from baselines.experiments import EXPERIMENTS, Settings, convergence, transition
+from baselines.experiments import EXPERIMENTS, Settings, common, convergence, transition
 from baselines.policies import VARIANTS
 from swarm_env.scenarios import make_scenario
 
+#: the shortest run of each case that still has every phase of its scenario (transition
+#: switches at 20 s and 40 s), with few robots and long steps: a contract check, not results
+_TINY_WORLDS = {"num_robots": 8, "dt": 0.2}  # obstacles probes robot 7
+_TINY = Settings(
+    seeds=1, quick=True, convergence_horizon=4.0, transition_horizon=41.0, obstacles_horizon=4.0,
+    moving_horizon=4.0, channel_horizon=4.0, shapes=("square",), channel_shapes=("square",), dpi=20,
+)  # fmt: skip
 
-def test_every_case_has_run_figures_and_notes():
+
+@pytest.mark.parametrize("case", list(EXPERIMENTS))
+def test_every_case_has_run_figures_and_notes(case, tmp_path, monkeypatch):
+    """Each case's three functions fit together as reproduce calls them: run's result draws
+    (figures writes exactly the PNG files it names) and reads (notes gives its verdict
+    paragraphs); a result with no rows gives no notes."""
+    pytest.importorskip("matplotlib")
     assert set(EXPERIMENTS) == {"convergence", "transition", "obstacles", "moving", "channel", "profile"}
-    for module in EXPERIMENTS.values():
-        assert callable(module.run) and callable(module.figures) and callable(module.notes)
-    assert all(module.notes({"rows": []}) == [] for name, module in EXPERIMENTS.items() if name != "profile")
+    monkeypatch.setattr(common, "WORLD_OVERRIDES", dict(_TINY_WORLDS))
+    module = EXPERIMENTS[case]
+    result = module.run(_TINY)
+    assert case == "profile" or result["rows"], f"{case}: run gave no rows"
+    names = module.figures(result, tmp_path)
+    assert names and sorted(names) == sorted(p.name for p in tmp_path.iterdir()), case
+    assert all((tmp_path / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names), case
+    notes = module.notes(result)
+    assert notes and all(isinstance(n, str) and n.startswith("**") for n in notes), (case, notes)
+    if case != "profile":
+        assert module.notes({"rows": []}) == []
 
 
 def _stat(mean):
