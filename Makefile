@@ -38,7 +38,7 @@ demo: $(CORE)
 test: $(FULL)
 	$(PY) -m ruff check .
 	$(PY) -m mypy swarm_env
-	$(PY) -m mypy agents/runs --follow-imports=silent
+	$(PY) -m mypy agents/runs agents/sb3 agents/torchrl agents/rllib --follow-imports=silent
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider
 
 lint: $(FULL)

@@ -15,10 +15,14 @@ and to ``train_metrics.jsonl``.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from swarm_env.extras import require
 
-_cb = require("ray.rllib.callbacks.callbacks", "ray", "agents.rllib (the RLlib backend)")
+if TYPE_CHECKING:  # the base class as a type; at run time through require (its one-line hint)
+    from ray.rllib.callbacks.callbacks import RLlibCallback
+else:
+    RLlibCallback = require("ray.rllib.callbacks.callbacks", "ray", "agents.rllib (the RLlib backend)").RLlibCallback
 
 __all__ = ["SwarmMetricsCallback", "METRICS_KEY", "WINDOW", "episode_metrics"]
 
@@ -46,7 +50,7 @@ def episode_metrics(episode) -> dict[str, float]:
     return {}
 
 
-class SwarmMetricsCallback(_cb.RLlibCallback):
+class SwarmMetricsCallback(RLlibCallback):
     """Logs each finished episode's swarm metrics under ``("swarm", name)`` (mean, window 100)."""
 
     def on_episode_end(self, *, episode, metrics_logger=None, **kwargs) -> None:

@@ -112,7 +112,7 @@ def checkpoint_steps(run: str | Path) -> list[int]:
 def latest_checkpoint(run: str | Path, warn: bool = True) -> tuple[Path, int] | None:
     """The newest whole checkpoint of a run and its steps, or None (``agents.runs.checkpoints``).
     Newer damaged ones are skipped, with one warning line on stderr (``warn``) naming them."""
-    skipped = []
+    skipped: list[str] = []
     for steps, path in find_checkpoints(run, RLLIB_CHECKPOINTS):
         problem = checkpoint_problem(path)
         if problem is None:
@@ -160,7 +160,8 @@ def _write_weights(folder: Path) -> None:
         state = pickle.load(f)  # noqa: S301 -- written by this process a moment ago
     arrays = {str(k): np.asarray(v) for k, v in state.items()}
     with (folder / WEIGHTS).open("wb") as f:
-        np.savez(f, **arrays)
+        # numpy's stub also types **arrays as savez's allow_pickle: bool (a keyword of numpy >= 2.1)
+        np.savez(f, **arrays)  # type: ignore[arg-type]
 
 
 def save_checkpoint(path: str | Path, algo) -> Path:

@@ -29,15 +29,17 @@ the env's 43 us), not the env (docs/rllib/README.md).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
 
 from swarm_env.extras import require
 
-_ma = require("ray.rllib.env.multi_agent_env", "ray", "agents.rllib (the RLlib backend)")
-MultiAgentEnv = _ma.MultiAgentEnv
+if TYPE_CHECKING:  # the base class as a type; at run time through require (its one-line hint)
+    from ray.rllib.env.multi_agent_env import MultiAgentEnv
+else:
+    MultiAgentEnv = require("ray.rllib.env.multi_agent_env", "ray", "agents.rllib (the RLlib backend)").MultiAgentEnv
 
 __all__ = ["ENV_NAME", "ADAPTERS", "make_env", "register", "SwarmMultiAgentEnv", "check_env"]
 
@@ -61,14 +63,16 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
 
         self.core = SwarmCore(make_config(scenario, **kwargs), num_worlds=1)
         n = self.core.num_robots
-        self.possible_agents = [f"robot_{i}" for i in range(n)]
+        names = [f"robot_{i}" for i in range(n)]
+        self.possible_agents = [*names]
         self.agents = []
         obs_space = spaces.Box(-1.0, 1.0, (self.core.observation_size,), np.float32)
         act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_spaces = dict.fromkeys(self.possible_agents, obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, act_space)
-        self.observation_space = spaces.Dict(self.observation_spaces)
-        self.action_space = spaces.Dict(self.action_spaces)
+        # gymnasium's Dict wants str keys; MultiAgentEnv types agent ids as any hashable
+        self.observation_space = spaces.Dict(dict.fromkeys(names, obs_space))
+        self.action_space = spaces.Dict(dict.fromkeys(names, act_space))
         self._running = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -82,7 +86,7 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
             raise ValueError("the episode is over (or never started): call reset() before step()")
         missing = [a for a in self.agents if a not in action_dict]
         if missing or len(action_dict) != len(self.agents):
-            unknown = [a for a in action_dict if a not in self.action_spaces]
+            unknown = [a for a in action_dict if a not in self.possible_agents]
             raise ValueError(
                 f"actions must cover exactly the live agents; missing {missing}, unknown {unknown}"
             )

@@ -13,11 +13,16 @@ backends start from the same policy.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from swarm_env.extras import require
 
-_ppo = require(
-    "ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module", "ray", "agents.rllib (the RLlib backend)"
-)
+if TYPE_CHECKING:  # the base class as a type; at run time through require (its one-line hint)
+    from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
+else:
+    DefaultPPOTorchRLModule = require(
+        "ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module", "ray", "agents.rllib (the RLlib backend)"
+    ).DefaultPPOTorchRLModule
 
 __all__ = ["SwarmPPOTorchRLModule", "module_config", "OUTPUT_GAIN"]
 
@@ -37,7 +42,7 @@ def module_config(net_arch: tuple[int, ...], log_std_init: float) -> dict:
     }
 
 
-class SwarmPPOTorchRLModule(_ppo.DefaultPPOTorchRLModule):
+class SwarmPPOTorchRLModule(DefaultPPOTorchRLModule):
     """``DefaultPPOTorchRLModule`` with SB3's initial action noise and near-zero action mean."""
 
     def setup(self) -> None:

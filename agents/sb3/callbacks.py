@@ -215,8 +215,9 @@ class SwarmEvalCallback(EvalCallback):
 
     def _publish(self) -> None:
         """Rename what SB3 just wrote to a temporary name onto the final names."""
-        if self._npz_path is not None and Path(self.log_path).exists():
-            atomic_save(self._npz_path, lambda tmp: os.replace(self.log_path, tmp))
+        log = self.log_path  # SB3 writes the evaluations to log_path (None: it keeps no log)
+        if self._npz_path is not None and log is not None and Path(log).exists():
+            atomic_save(self._npz_path, lambda tmp: os.replace(log, tmp))
         if self._best_dir is not None and self.best_model_save_path is not None:  # None: the step-0 evaluation
             staged = Path(self.best_model_save_path) / "best_model.zip"
             if staged.exists():

@@ -320,19 +320,20 @@ def _seed_everything(args: TrainArgs, resume_from) -> int:
 def _make_envs(args: TrainArgs, seed: int, resume_from):
     """(the SwarmVecEnv, the training env wrapped in VecMonitor and VecNormalize -- the
     checkpoint's statistics when resuming --, the evaluation env likewise)."""
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
     from agents.sb3.vecenv import SwarmVecEnv
 
     kwargs = env_kwargs(args)
     vec = SwarmVecEnv(args.num_worlds, args.scenario, seed=seed, **kwargs)
-    env = VecMonitor(vec)
-    eval_env = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
+    env: VecEnv = VecMonitor(vec)
+    eval_env: VecEnv = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
     if _uses_vecnormalize(args):
         if resume_from is not None and resume_from.vecnormalize is not None:
-            env = resume_from.vecnormalize
-            env.set_venv(VecMonitor(vec))
-            env.training = True
+            norm: VecNormalize = resume_from.vecnormalize
+            norm.set_venv(VecMonitor(vec))
+            norm.training = True
+            env = norm
         else:
             env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
         eval_env = VecNormalize(
@@ -356,7 +357,7 @@ def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resum
         print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
         return model
     log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
-    common = dict(
+    common: dict[str, Any] = dict(
         learning_rate=args.learning_rate,
         gamma=args.gamma,
         policy_kwargs=policy_kwargs(args.algo, args.net_arch, log_std),
@@ -380,10 +381,12 @@ def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resum
 def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
     """Episode metrics, checkpoints, evaluations and the wall-clock limit, as ``args`` asks
     (frequencies are in robot-steps; SB3 counts vector-env steps of ``vec.num_envs``)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
     from agents.sb3.callbacks import Checkpoints, EpisodeMetrics, SwarmEvalCallback, WallClockLimit
 
     per_call, N = vec.num_envs, vec.num_robots
-    callbacks = [EpisodeMetrics(N, run / "train_metrics.jsonl")]
+    callbacks: list[BaseCallback] = [EpisodeMetrics(N, run / "train_metrics.jsonl")]
     if args.checkpoint_freq:
         callbacks.append(
             Checkpoints(

@@ -46,15 +46,18 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarm_env.extras import require
 from swarm_env.vector import SwarmVectorEnv
 
-_base = require("stable_baselines3.common.vec_env.base_vec_env", "rl", "agents.sb3 (SwarmVecEnv)")
-VecEnv, VecEnvIndices = _base.VecEnv, _base.VecEnvIndices
+if TYPE_CHECKING:  # the names as types; at run time through require (its one-line hint)
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+else:
+    _base = require("stable_baselines3.common.vec_env.base_vec_env", "rl", "agents.sb3 (SwarmVecEnv)")
+    VecEnv, VecEnvIndices = _base.VecEnv, _base.VecEnvIndices
 
 __all__ = ["SwarmVecEnv"]
 

@@ -29,9 +29,12 @@ import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.policies import BasePolicy
 
 __all__ = [
     "MAX_BYTES",
@@ -153,6 +156,17 @@ class LoadedSB3Model:
         return self.policy.predict(observation, state, episode_start, deterministic)
 
 
+def _build_policy(algo: str, obs_space: Any, act_space: Any, kwargs: dict[str, Any]) -> BasePolicy:
+    """A fresh PPO (``ActorCriticPolicy``) or SAC (``SACPolicy``) network for the spaces."""
+    if algo == "ppo":
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        return ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
+    from stable_baselines3.sac.policies import SACPolicy
+
+    return SACPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
+
+
 def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3Model:
     """The SB3 policy of the model zip ``path``, rebuilt from ``config`` (a RunConfig: algo,
     net_arch, the env's spaces), its weights from ``policy.pth`` (``weights_only=True``).
@@ -177,11 +191,7 @@ def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3M
         raise ModelFileError(f"{path}: policy.pth is not a plain state dict ({type(err).__name__}); refused") from None
     obs_space, act_space = _spaces(config)
     kwargs = policy_kwargs(algo, net_arch_of(config), float(config.arguments.get("log_std_init") or 0.0))
-    if algo == "ppo":
-        from stable_baselines3.common.policies import ActorCriticPolicy as cls
-    else:
-        from stable_baselines3.sac.policies import SACPolicy as cls
-    policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs).to(device)
+    policy = _build_policy(algo, obs_space, act_space, kwargs).to(device)
     try:
         policy.load_state_dict(state, strict=True)
     except (RuntimeError, TypeError, AttributeError) as err:

@@ -32,19 +32,27 @@ finished are kept and handed out by ``pop_episode_metrics()`` (for TensorBoard).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.extras import require
 from swarm_env.validation import check_int, check_seed
 
-torch = require("torch", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
-_td = require("tensordict", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
-_envs = require("torchrl.envs", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
-_specs = require("torchrl.data", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
-TensorDict = _td.TensorDict
-EnvBase = _envs.EnvBase
-Bounded, Categorical, Composite, Unbounded = _specs.Bounded, _specs.Categorical, _specs.Composite, _specs.Unbounded
+if TYPE_CHECKING:  # the names as types; at run time through require (its one-line hint)
+    import torch
+    from tensordict import TensorDict
+    from torchrl.data import Bounded, Categorical, Composite, Unbounded
+    from torchrl.envs import EnvBase
+else:
+    torch = require("torch", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
+    _td = require("tensordict", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
+    _envs = require("torchrl.envs", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
+    _specs = require("torchrl.data", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
+    TensorDict = _td.TensorDict
+    EnvBase = _envs.EnvBase
+    Bounded, Categorical, Composite, Unbounded = _specs.Bounded, _specs.Categorical, _specs.Composite, _specs.Unbounded
 
 __all__ = ["SwarmTorchRLEnv", "GROUP", "DONE_KEYS"]
 
@@ -119,7 +127,7 @@ class SwarmTorchRLEnv(EnvBase):
         mask = self._reset_mask(tensordict)
         if mask is None or mask.all():
             s = self._pending_seed
-            seeds = None if s is None else [int(s) + i for i in range(self.num_worlds)]
+            seeds: list[int | None] | None = None if s is None else [int(s) + i for i in range(self.num_worlds)]
             self._pending_seed = None
             obs = self.core.reset(seeds=seeds)
             self._done[:] = False
