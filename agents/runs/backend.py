@@ -10,7 +10,8 @@ A backend is a package (``agents/sb3/``, ``agents/rllib/``, ``agents/torchrl/``)
     checkpoints: CheckpointNaming    how its checkpoints are named (``agents.runs.checkpoints``)
     def validate(args)               raise ValueError/TypeError for env options that cannot be built
     def train(args, hooks=None, *, locked=False) -> Path
-                                     (hooks, locked: what FormationBench passes; sb3, torchrl)
+                                     (hooks, locked: what FormationBench passes; sb3, torchrl;
+                                     rllib raises TypeError for them)
                                      lock the run folder (``agents.runs.folder.RunFolder``), build
                                      from ``args``, learn ``args.timesteps`` (resuming if
                                      ``args.resume``), checkpoint, save; returns the run folder
@@ -60,7 +61,7 @@ class Backend(Protocol):
 
     def validate(self, args: Any) -> Any: ...
 
-    def train(self, args: Any) -> Path: ...
+    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path: ...
 
     def model_path(self, path: Path, run_dir: Path) -> Path: ...
 

@@ -83,6 +83,34 @@ def test_every_backend_is_found_by_name_without_its_library():
         get_backend("sb4")
 
 
+@pytest.mark.parametrize(("backend", "final", "checkpoint"), [
+    ("sb3", "model.zip", "rl_model_<t>_steps.zip"), ("torchrl", "model.pt", "torchrl_<t>_steps.pt"),
+])  # fmt: skip
+def test_a_run_folder_names_its_final_model_else_its_newest_checkpoint(tmp_path, backend, final, checkpoint):
+    """The model a path names (``agents.runs.backend.find_model_file``): a file is itself; a run
+    folder its final model, else its newest checkpoint; an empty folder raises naming both."""
+    b = get_backend(backend)
+    with pytest.raises(FileNotFoundError, match=f"holds neither {final} nor checkpoints/{checkpoint}"):
+        b.model_path(tmp_path, tmp_path)
+    old, new = b.checkpoints.path(tmp_path, 100), b.checkpoints.path(tmp_path, 2000)
+    old.parent.mkdir()
+    for p in (old, new):
+        p.write_bytes(b"")
+    assert b.model_path(tmp_path, tmp_path) == new
+    assert b.model_path(old, tmp_path) == old  # a checkpoint asked for by name, not the newest
+    (tmp_path / final).write_bytes(b"")
+    assert b.model_path(tmp_path, tmp_path) == tmp_path / final
+    assert b.model_path(str(tmp_path), str(tmp_path)) == tmp_path / final
+
+
+def test_rllib_backend_refuses_formationbench_hooks_instead_of_dropping_them(tmp_path):
+    """RLlib's run takes no hooks and locks its own folder: passing them raises, naming them."""
+    with pytest.raises(TypeError, match="takes neither hooks nor locked=True"):
+        get_backend("rllib").train(object(), hooks=object())
+    with pytest.raises(TypeError, match="locked=True"):
+        get_backend("rllib").train(object(), locked=True)
+
+
 def test_no_import_cycle_between_the_backends_and_the_run_layer():
     """agents.runs imports no backend at module level, and the RLlib backend does not import the
     SB3 one (issue 19: agents.train <-> agents.rllib.train was a cycle)."""
