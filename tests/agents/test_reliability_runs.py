@@ -225,7 +225,7 @@ def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(
     stale.write_bytes(b"half a zip")
     rerun = run_unit(unit, tmp_path / "killed", log=lambda _: None)
     assert not stale.exists()
-    drop = ("train_seconds", "eval_seconds")
+    drop = ("train_seconds", "eval_seconds", "train_cpu_seconds", "eval_cpu_seconds")  # timings differ per run
     assert [{k: v for k, v in e.items() if k not in drop} for e in rerun] == [
         {k: v for k, v in e.items() if k not in drop} for e in whole
     ]
