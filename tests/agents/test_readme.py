@@ -78,3 +78,15 @@ def test_the_readme_layout_names_every_module_of_the_tree():
             if path.is_dir() and (path / "__init__.py").exists() and f"{path.name}/" not in named:
                 missing.append(f"{package}/{path.name}/")
     assert not missing, f"docs/layout.md's Layout section does not name {missing}"
+
+
+def test_the_readme_bench_section_is_generated_from_the_committed_results():
+    """No hand-copied bench number: the section between the README's bench-section markers is
+    exactly ``readme_section`` of the results.json its marker names (``swarm-env bench
+    --report-only --out DIR --readme-section README.md`` rewrites it)."""
+    from agents.bench.markdown import readme_section, readme_section_source
+
+    source, body = readme_section_source(README)
+    assert source.exists(), f"the README's bench section names {source}, which is not committed"
+    link = (source.parent / "results.md").relative_to(ROOT).as_posix()
+    assert body == readme_section(source, link=link)
