@@ -147,6 +147,20 @@ def score_policy(policy: str, tasks: list[str], seeds) -> int:
     return 0
 
 
+def _run_arguments(given: list[str]) -> list[str]:
+    """The arguments that define the run (what the report names): without --report-only and
+    --readme-section (how this report was written, not what was run)."""
+    out, skip = [], False
+    for a in given:
+        if skip:
+            skip = False
+        elif a == "--readme-section":
+            skip = True
+        elif a != "--report-only" and not a.startswith("--readme-section="):
+            out.append(a)
+    return out
+
+
 def _archived_complete(unit, out: Path) -> bool:
     """The report folder's copy of the unit holds every budget (another machine or session ran
     it and committed OUT/units): nothing to train. A partial copy is run again (its run folder,
@@ -214,7 +228,7 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
 
     given = list(sys.argv[1:] if argv is None else argv)
     # the report names the command that produces the runs (a --report-only rebuild reads them)
-    command = " ".join(["swarm-env", "bench", *(a for a in given if a != "--report-only")])
+    command = " ".join(["swarm-env", "bench", *_run_arguments(given)])
     paths = write_report(units, runs, Path(args.out), command=command)
     for p in paths:
         print(f"wrote {p}")

@@ -275,6 +275,10 @@ def readme_section(results: str | Path | dict, link: str = "docs/bench/results.m
     tasks = list(res["tasks"])
     arms = list(meta["arms"])
     lines = [SMOKE_LINE] if meta.get("smoke") else []
+    comp = res.get("completeness") or {}
+    if comp and not comp.get("complete") and not meta.get("smoke"):
+        lines += [f"**Partial run, provisional**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than 5 "
+                  f"training seeds (fewest {comp['fewest_seeds']}); `--`: not run yet. Rerunning the command resumes it.", ""]  # fmt: skip
     lines += [
         f"Generated from {Path(link).parent.as_posix()}/results.json by `swarm-env bench --report-only --out "
         f"{Path(link).parent.as_posix()} --readme-section README.md` (the run: "
