@@ -66,19 +66,11 @@ class RLlibPolicy:
     @classmethod
     def from_checkpoint(cls, path: str | Path, env_kwargs: dict | None = None, scenario: str | None = None):
         """Load the shared policy of an Algorithm checkpoint (or an RLModule checkpoint)."""
-        import logging
+        from agents.rllib.quiet import silence_known_warnings
 
         rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
-        # RLlib warns here of its own deprecated RLModuleConfig, which it builds internally
-        logs = [logging.getLogger(name) for name in ("ray.rllib", "ray._common.deprecation")]
-        levels = [log.level for log in logs]
-        for log in logs:
-            log.setLevel(logging.ERROR)
-        try:
-            module = rl_module.RLModule.from_checkpoint(str(module_path(path).resolve()))
-        finally:
-            for log, level in zip(logs, levels, strict=True):
-                log.setLevel(level)
+        silence_known_warnings()  # RLlib warns of the deprecated RLModuleConfig it builds itself
+        module = rl_module.RLModule.from_checkpoint(str(module_path(path).resolve()))
         return cls(module, env_kwargs=env_kwargs, scenario=scenario)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
@@ -113,7 +105,10 @@ def _build_module(config):
     """The shared policy's RLModule as config.json describes it (net_arch, the env's spaces)."""
     from gymnasium import spaces
 
+    from agents.rllib.quiet import silence_known_warnings
+
     rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
+    silence_known_warnings()  # RLlib warns of the deprecated RLModuleConfig it builds itself
     from agents.rllib.module import SwarmPPOTorchRLModule, module_config
     from agents.sb3.weights import net_arch_of
     from swarm_env.core import make_config, observation_size

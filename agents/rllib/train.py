@@ -29,7 +29,7 @@ The run folder:
 | checkpoints/rllib_<t>_steps/       | ``Algorithm.save_to_path`` every ``checkpoint_freq`` robot-steps and at the end |
 | train_metrics.jsonl                | one line per iteration: timesteps, episode return, the swarm metrics, throughput |
 | train_summary.json                 | timesteps, wall time, throughput                       |
-| tb/rllib_ppo/                      | TensorBoard: every numeric entry of RLlib's results    |
+| tb/rllib_ppo/                      | TensorBoard: RLlib's results, per-robot entries as their mean over the robots (``agents.rllib.quiet``) |
 | .lock                              | held by the one process writing here                   |
 
 ``--resume`` continues from the newest complete checkpoint (``Algorithm.restore_from_path``:
@@ -243,22 +243,6 @@ def _agent_steps(result: dict) -> int:
     return int(sampled or 0)
 
 
-def _scalars(result: dict, prefix: str = "") -> dict[str, float]:
-    """Every finite numeric leaf of RLlib's (nested) result dict, keyed by its path."""
-    out = {}
-    for key, value in result.items():
-        name = f"{prefix}{key}"
-        if key == "config":
-            continue
-        if isinstance(value, dict):
-            out.update(_scalars(value, name + "/"))
-        elif isinstance(value, bool):
-            continue
-        elif isinstance(value, int | float) and math.isfinite(float(value)):
-            out[name] = float(value)
-    return out
-
-
 def _finite(value) -> float | None:
     """A number, or None for NaN / missing (RLlib reports NaN when no episode ended)."""
     try:
@@ -301,6 +285,9 @@ def _progress_line(record: dict) -> str:
 def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
     """The steps of ``train``, in order: the run folder, the config, Ray and the algorithm,
     the training loop, the final checkpoint and summary."""
+    from agents.rllib.quiet import silence_known_warnings
+
+    silence_known_warnings()  # RLlib's own notices (token auth, new API stack, ...): one filter each
     import ray
     import torch
 
@@ -378,6 +365,7 @@ def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int,
     ``checkpoint_freq``. Returns (the timesteps reached, the seconds it took)."""
     from torch.utils.tensorboard import SummaryWriter
 
+    from agents.rllib.quiet import tensorboard_scalars
     from agents.runs.files import append_jsonl
 
     timesteps, t0 = start, time.monotonic()
@@ -403,7 +391,7 @@ def _train_loop(args: RLlibTrainArgs, run: Path, algo, start: int) -> tuple[int,
             timesteps += steps
             record = _iteration_record(result, timesteps, time.monotonic() - t_iter, steps)
             append_jsonl(run / "train_metrics.jsonl", record)
-            for name, value in _scalars(result).items():
+            for name, value in tensorboard_scalars(result).items():
                 writer.add_scalar(name, value, timesteps)
             writer.flush()
             if args.verbose:
