@@ -52,8 +52,11 @@ bench: $(FULL)
 reproduce: $(CORE)
 	$(VENV)/bin/swarm-env reproduce
 
+# also rewrites the numbers of docs/speed.md, docs/rllib.md and docs/rllib/README.md from the
+# benchmarks' committed JSON (docs/speed/, docs/rllib/; benchmarks/doc_tables.py, stdlib only)
 docs: $(CORE)
 	$(VENV)/bin/swarm-env reproduce --out docs/reproduce
+	$(PY) benchmarks/doc_tables.py
 
 clean:
 	rm -rf $(VENV)

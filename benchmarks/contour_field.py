@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -160,17 +161,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="two shapes, fewer points and repeats")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--resolution", type=int, default=contour_field.DEFAULT_RESOLUTION)
+    parser.add_argument("--out", default=None, help="also write the three tables as JSON (docs/speed/contour_field.json)")
     args = parser.parse_args(argv)
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     shapes = ["square", "star"] if args.quick else sorted(SHAPES)
     count = 2000 if args.quick else 20000
     repeats = 3 if args.quick else args.repeats
     print(f"grid_resolution {args.resolution}, {contour_field.GRID_LEVELS} levels, one CPU, CPU time")
-    _print(error_table(shapes, count, args.resolution), "1. error against the exact sums (R = 100 m)")
+    error = error_table(shapes, count, args.resolution)
+    _print(error, "1. error against the exact sums (R = 100 m)")
     cases = [(1, 30), (64, 30), (1024, 30), (1, 1000)] if not args.quick else [(1, 30), (64, 30)]
-    _print(step_table(cases, repeats, args.resolution), "2. controller force per step, convergence")
-    _print([deformation_table(args.resolution, repeats)], "3. a deformed contour (channel, a = 0.7)")
+    step = step_table(cases, repeats, args.resolution)
+    _print(step, "2. controller force per step, convergence")
+    deformation = deformation_table(args.resolution, repeats)
+    _print([deformation], "3. a deformed contour (channel, a = 0.7)")
+    if args.out:
+        settings = {"resolution": args.resolution, "points": count, "repeats": repeats}
+        write_result(args.out, __file__, sys.argv[1:] if argv is None else argv, started,
+                     settings=settings, error=error, step=step, deformation=deformation)  # fmt: skip
     return 0
 
 

@@ -109,7 +109,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--min-time", type=float, default=0.3, help="seconds per timed run")
     parser.add_argument("--no-pin", action="store_true", help="do not pin the process to one CPU")
     parser.add_argument("--check", action="store_true", help="exit 1 if a target is missed")
+    parser.add_argument("--out", default=None, help="also write the rows as JSON (docs/speed/core.json)")
     args = parser.parse_args(argv)
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
 
     pinned = "no"
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
@@ -128,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     print(header)
     print("-" * len(header))
     missed = False
+    rows = []
     for E in args.worlds:
         _, step = make_core(E)
         timed = time_interleaved({"core": step, "reference": make_reference(E)}, args.min_time, args.repeats)
@@ -143,6 +148,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{E:>5} {E * N_ROBOTS:>7} {t_core * 1e3:>9.3f} {rate:>14,.0f} {ref_rate:>12,.0f} "
             f"{rate / ref_rate:>6.2f}  {verdict}"
         )
+        rows.append({"E": E, "rate": rate, "reference": ref_rate, "target": target})
+    if args.out:
+        argv_used = sys.argv[1:] if argv is None else argv
+        settings = {"robots": N_ROBOTS, "samples": N_SAMPLES, "repeats": args.repeats, "pinned": pinned}
+        write_result(args.out, __file__, argv_used, started, settings=settings, rows=rows)
     return 1 if (args.check and missed) else 0
 
 

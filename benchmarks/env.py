@@ -187,7 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--all-cores", action="store_true", help="do not pin the process to one CPU")
     parser.add_argument("--wall", action="store_true", help="time with the wall clock, not CPU time")
     add_set_argument(parser, help="scenario overrides, e.g. num_contour_points=256")
+    parser.add_argument("--out", default=None, help="also write the rows as JSON (docs/speed/env.json)")
     args = parser.parse_args(argv)
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
     OVERRIDES.update(parse_overrides(args.set))
     global clock
     clock = time.perf_counter if args.wall else time.process_time
@@ -208,6 +212,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(header)
     print("-" * len(header))
+    rows = []
     for n in ns:
         api = _median_rate(
             _dict_api_runner(formation_v1.parallel_env(SCENARIO, num_robots=n, **OVERRIDES), args.seconds),
@@ -219,12 +224,15 @@ def main(argv: list[str] | None = None) -> int:
         )
         mpe = {} if args.no_mpe else _mpe_envs(n)
         cells = []
+        row = {"N": n, "api": api, "vec64": vec64, "vec1024": vec1k, "spread": None, "formation": None}
         for name in ("spread", "formation"):
             if name in mpe:
                 rate = _median_rate(_dict_api_runner(mpe[name](), args.seconds), args.repeats)
                 cells.append((f"{rate:,.0f}", f"{api / rate:.2f}"))
+                row[name] = rate
             else:
                 cells.append(("-", "-"))
+        rows.append(row)
         print(
             f"{n:>4} {api:>10,.0f} {api * n:>12,.0f} {vec64:>14,.0f} {vec1k:>13,.0f}"
             f" {cells[0][0]:>13} {cells[0][1]:>6} {cells[1][0]:>16} {cells[1][1]:>6}",
@@ -232,7 +240,22 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.breakdown:
         breakdown(30, repeats=args.repeats)
+    if args.out:
+        settings = {"scenario": SCENARIO, "overrides": OVERRIDES, "repeats": args.repeats, "seconds": args.seconds,
+                    "clock": "wall" if args.wall else "CPU", "cpus": cpus}  # fmt: skip
+        write_result(args.out, __file__, sys.argv[1:] if argv is None else argv, started, settings=settings,
+                     peers=_peer_versions() if not args.no_mpe else None, rows=rows)  # fmt: skip
     return 0
+
+
+def _peer_versions() -> str | None:
+    """"mpe2 1.2.0" (the installed peer's version), or None without it."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"mpe2 {version('mpe2')}"
+    except PackageNotFoundError:
+        return None
 
 
 if __name__ == "__main__":

@@ -63,7 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed-start", type=int, default=100_000)
     p.add_argument("--max-cycles", type=int, default=None, help="horizon in steps (default the scenario's)")
     p.add_argument("--default-threads", action="store_true", help="also time torch's default thread count")
+    p.add_argument("--out", default=None, help="also write the times as JSON (docs/speed/evaluate_speed.json)")
     args = p.parse_args(argv)
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
 
     import torch
 
@@ -96,6 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ratio policy / controller: {t_pol / t_ctrl:.2f} (target <= 1.5)")
     print(f"ratio with the model load: {(t_pol + t_load) / t_ctrl:.2f}")
     assert len(r_pol.per_seed) == len(r_ctrl.per_seed) == args.seeds
+    if args.out:
+        arms = [{"arm": name, "seconds": t, "ms_per_step": 1000 * t / horizon} for name, t in rows]
+        write_result(
+            args.out, __file__, sys.argv[1:] if argv is None else argv, started, scenario=scenario,
+            seeds=args.seeds, seed_start=args.seed_start, horizon=horizon, arms=arms, load_seconds=t_load,
+            ratio=t_pol / t_ctrl, ratio_with_load=(t_pol + t_load) / t_ctrl,
+        )  # fmt: skip
     return 0
 
 

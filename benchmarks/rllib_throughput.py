@@ -29,7 +29,6 @@ measurement on a loaded machine understates the scaling.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
@@ -172,7 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     import ray
+    from doc_tables import machine_start
 
+    started = machine_start()
     load0 = os.getloadavg()
     ray.init(
         address="local", num_cpus=args.num_cpus, include_dashboard=False, log_to_driver=False,
@@ -227,13 +228,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"load average (1, 5, 15 min): before {load0}, after {summary['load_average_after']}")
     if args.out:
-        record = {
-            "command": "python benchmarks/rllib_throughput.py " + " ".join(sys.argv[1:] if argv is None else argv),
-            "settings": vars(args), "cases": rows, "env_alone": env, "summary": summary,
-        }  # fmt: skip
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps(record, indent=2))
-        print(f"wrote {args.out}")
+        from doc_tables import write_result
+
+        write_result(args.out, __file__, sys.argv[1:] if argv is None else argv, started,
+                     settings=vars(args), cases=rows, env_alone=env, summary=summary)  # fmt: skip
     return 0
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -83,8 +84,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", type=int, default=30, help="N, robots per world")
     parser.add_argument("--rollouts", type=int, default=4, help="PPO rollouts per timed run")
     parser.add_argument("--repeats", type=int, default=3, help="timed runs; the median is reported")
+    parser.add_argument("--out", default=None, help="also write the numbers as JSON (docs/speed/sb3_throughput.json)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
+    result = {"settings": vars(args), "mpe": None, "mpe_slots": None}
+
+    def done() -> int:
+        if args.out:
+            write_result(args.out, __file__, sys.argv[1:] if argv is None else argv, started, **result)
+        return 0
 
     from agents.sb3 import SwarmVecEnv
 
@@ -104,13 +115,14 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  swarm convergence via SwarmVecEnv (E={args.worlds}, N={args.robots}, {slots} slots): {ours:,.0f} timesteps/s"
     )
+    result.update(env_only=env_rate, swarm=ours, swarm_slots=slots)
 
     try:
         import supersuit as ss
         from mpe2 import simple_spread_v4  # mpe2 1.2.0 renamed simple_spread_v3
     except ImportError as err:
         print(f"  mpe2 simple_spread via SuperSuit: skipped ({err}; pip install -r benchmarks/requirements.txt)")
-        return 0
+        return done()
 
     def make_mpe(r: int):
         env = simple_spread_v4.parallel_env(N=3, continuous_actions=True, max_cycles=25)
@@ -121,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     mpe, mpe_slots = _time_learn(make_mpe, args.rollouts, args.repeats, seed_model=False)
     print(f"  mpe2 simple_spread via SuperSuit (8 copies, N=3, {mpe_slots} slots): {mpe:,.0f} timesteps/s")
     print(f"  ratio swarm / simple_spread: {ours / mpe:.2f}")
-    return 0
+    result.update(mpe=mpe, mpe_slots=mpe_slots)
+    return done()
 
 
 if __name__ == "__main__":

@@ -140,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wall", action="store_true", help="wall clock instead of CPU time")
     parser.add_argument("--all-cores", action="store_true", help="do not pin to one CPU")
     parser.add_argument("--json", default=None, help="also write the rows to this file")
+    parser.add_argument("--out", default=None, help="also write the rows, command and load as JSON (docs/speed/scale.json)")
     parser.add_argument("--worlds", type=int, default=1, help="E worlds stepped together (default 1)")
     add_set_argument(parser, help="overrides for this checkout only")
     parser.add_argument("--overrides", default="{}", help=argparse.SUPPRESS)
@@ -154,6 +155,9 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_cell(args)))
         return 0
 
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
     args.set_this = parse_overrides(args.set)
     ns = [int(x) for x in args.ns.split(",") if x]
     contours = [c.strip() for c in args.contour_forces.split(",") if c.strip()]
@@ -195,6 +199,9 @@ def main(argv: list[str] | None = None) -> int:
                         print(f"{label:>8} {n:>6} {pairs:>6} {shown:>12} {status:>40}", flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
+    if args.out:
+        settings = {"scenario": args.scenario, "worlds": args.worlds, "repeats": args.repeats, "clock": clock}
+        write_result(args.out, __file__, sys.argv[1:] if argv is None else argv, started, settings=settings, rows=rows)
     return 0
 
 
