@@ -88,6 +88,11 @@ def load_note(doc: dict) -> str:
     )
 
 
+def _loads(doc: dict) -> str:
+    m = doc["machine"]
+    return f"{m['load_average_start'][0]:.1f} before, {m['load_average_end'][0]:.1f} after"
+
+
 def table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -104,7 +109,7 @@ def speed_evaluate() -> str:
     rows = [[a["arm"], f"{a['seconds']:.2f}", f"{a['ms_per_step']:.2f}"] for a in doc["arms"]]
     return "\n".join([
         load_note(doc), "",
-        f"Scenario `{doc['scenario']}`, {doc['seeds']} seeds from {doc['seed_start']:,}, {doc['horizon']} steps:", "",
+        f"Scenario `{doc['scenario']}`, {doc['seeds']} seeds from {doc['seed_start']:,}, {doc['horizon']:,} steps:", "",
         table(["arm", "seconds", "ms/step"], rows), "",
         f"Policy / controller: **{doc['ratio']:.2f}** (target <= 1.5: {'met' if doc['ratio'] <= 1.5 else 'missed'}); "
         f"with the model load ({doc['load_seconds']:.2f} s, once per command) {doc['ratio_with_load']:.2f}.",
@@ -155,7 +160,7 @@ def speed_env_grid() -> str:
         f"2,500 env-steps/s through the API ({'met' if g['api'] >= 2500 else '**missed**'})."
     )
     return "\n".join([
-        load_note(exact), load_note(grid).replace("Measured", "Then"), "",
+        load_note(exact) + f" Then `{grid['command']}` (load average {_loads(grid)}).", "",
         table(["contour_forces", "PettingZoo API env-steps/s", "vector E = 64 agent-steps/s",
                "E = 1024 agent-steps/s"], rows),
         "", targets,
@@ -266,8 +271,9 @@ def rllib_throughput_summary() -> str:
         f"{sb3['training_robot_steps_per_s'] / one['training_robot_steps_per_s']:.1f}x faster "
         f"({n0(sb3['training_robot_steps_per_s'])} vs {n0(one['training_robot_steps_per_s'])}).",
         f"- A MultiAgentEnv straight over the batched core (`--adapter core`) samples "
-        f"x{s['core_vs_pettingzoo_adapter_sampling']:.2f} of RLlib's `ParallelPettingZooEnv`, which stays the "
-        "default: the per-robot dict bookkeeping is RLlib's.",
+        f"x{s['core_vs_pettingzoo_adapter_sampling']:.2f} of RLlib's `ParallelPettingZooEnv`"
+        + (", which stays the default: the per-robot dict bookkeeping is RLlib's."
+           if s["core_vs_pettingzoo_adapter_sampling"] < 1.1 else " in this run."),
     ])  # fmt: skip
 
 
