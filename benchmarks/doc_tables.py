@@ -380,15 +380,15 @@ SECTIONS: tuple[Section, ...] = (
 
 def section_text(doc_text: str, name: str) -> str | None:
     """The text between ``<!-- name -->`` and ``<!-- /name -->`` (None if the markers are missing)."""
-    found = re.findall(rf"<!-- {re.escape(name)} -->\n(.*?)\n<!-- /{re.escape(name)} -->", doc_text, flags=re.S)
-    return found[0] if len(found) == 1 else None
+    found = re.findall(rf"<!-- {re.escape(name)} -->\n(.*?)<!-- /{re.escape(name)} -->", doc_text, flags=re.S)
+    return found[0].removesuffix("\n") if len(found) == 1 else None
 
 
 def replace_section(doc_text: str, name: str, body: str) -> str:
     if section_text(doc_text, name) is None:
         raise ValueError(f"no single '<!-- {name} -->' ... '<!-- /{name} -->' section")
-    pattern = rf"(<!-- {re.escape(name)} -->\n).*?(\n<!-- /{re.escape(name)} -->)"
-    return re.sub(pattern, lambda m: m.group(1) + body + m.group(2), doc_text, count=1, flags=re.S)
+    pattern = rf"(<!-- {re.escape(name)} -->\n).*?(<!-- /{re.escape(name)} -->)"
+    return re.sub(pattern, lambda m: m.group(1) + body + "\n" + m.group(2), doc_text, count=1, flags=re.S)
 
 
 def stale_sections() -> list[str]:

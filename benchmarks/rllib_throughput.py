@@ -173,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     import ray
     from doc_tables import machine_start
 
+    from agents.rllib.quiet import silence_known_warnings
+
+    silence_known_warnings()
     started = machine_start()
     load0 = os.getloadavg()
     ray.init(

@@ -32,7 +32,7 @@ ALLOWED = {
 
 def _prose(text: str) -> str:
     """``text`` without generated sections, code blocks, inline code and link targets."""
-    text = re.sub(r"<!-- ([\w-]+) -->\n.*?\n<!-- /\1 -->", "", text, flags=re.S)
+    text = re.sub(r"<!-- ([\w-]+) -->\n.*?<!-- /\1 -->", "", text, flags=re.S)
     text = re.sub(r"```.*?```", "", text, flags=re.S)
     text = "\n".join(line for line in text.splitlines() if not line.startswith("    "))
     text = re.sub(r"`[^`]*`", "", text)
