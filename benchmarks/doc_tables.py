@@ -336,7 +336,7 @@ def rllib_chatter(link: str = "rllib/") -> str:
     rows = doc["rows"]
     pairs = ", ".join(f"{r['rllib_mean']:.3f} vs {r['sb3_iqm']:.3f} at {n0(r['timesteps'])}" for r in rows)
     missed = [r for r in rows if max(r["rllib_seed_scores"]) < min(r["sb3_seed_scores"])]
-    first_missed = f"from {n0(missed[0]['timesteps'])} timesteps on" if missed else "nowhere"
+    first_missed = "at " + ", ".join(n0(r["timesteps"]) for r in missed) + " timesteps" if missed else "at no budget"
     p = probe["rows"][-1]
     return "\n".join([
         f"From `{doc['command']}` ([chatter.md]({link}chatter.md); {len(rows[0]['rllib_seed_scores'])} RLlib "
