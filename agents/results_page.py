@@ -55,14 +55,18 @@ SECTIONS: tuple[Section, ...] = (
         "The same cases with `contour_forces=\"grid\"`: the verdicts match the exact run's.",
     ),
     Section(
-        "FormationBench: when does RL beat the paper's controller?",
-        "docs/bench/results.md",
-        "swarm-env bench --arms controller,ppo,residual,residual_explore --out docs/bench",
+        "FormationBench v1: when does RL beat the paper's controller?",
+        "docs/bench-v1/results.md",
+        "swarm-env bench --arms controller,ppo,ppo_blind,residual,residual_explore,mappo,ippo --train-seeds 5 "
+        "--runs runs/bench-v1 --out docs/bench-v1   # resumable; --report-only rebuilds from docs/bench-v1/units",
         "Seven tasks built on failures of the controller, each with one score in [0, 1] fixed before "
-        "training; the controller, PPO from scratch and residual PPO, evaluated on held-out seeds; "
-        "IQM over training seeds with rliable's stratified-bootstrap 95% intervals. The quoted table "
-        "is the summary; the file has the aggregate, sample efficiency, safety, generalisation and "
-        "the targets.",
+        "training that pays for contact time (solid obstacles and robots); the controller, PPO from scratch "
+        "(with and without the controller's force in its observation), residual PPO, and TorchRL's MAPPO and "
+        "IPPO, trained on disjoint world seeds and evaluated on held-out seeds; IQM over training seeds with "
+        "rliable's stratified-bootstrap 95% intervals, verdicts from the interval of the difference against "
+        "the controller. The quoted table is the summary; the file has the aggregate, sample efficiency, "
+        "safety, generalisation, the targets, what the run says and its cost. docs/bench holds the superseded "
+        "v0 run (obstacles not solid, scores not contact-aware).",
         after="## Summary",
     ),
     Section(
