@@ -40,7 +40,7 @@ demo: $(CORE)
 test: $(FULL)
 	$(PY) -m ruff check .
 	$(PY) -m mypy swarm_env
-	$(PY) -m mypy agents/runs --follow-imports=silent
+	$(PY) -m mypy agents/runs agents/sb3 agents/torchrl agents/rllib --follow-imports=silent
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider -n 2
 
 lint: $(FULL)
@@ -54,8 +54,11 @@ bench: $(FULL)
 reproduce: $(CORE)
 	$(VENV)/bin/swarm-env reproduce
 
+# also rewrites the numbers of docs/speed.md, docs/rllib.md and docs/rllib/README.md from the
+# benchmarks' committed JSON (docs/speed/, docs/rllib/; benchmarks/doc_tables.py, stdlib only)
 docs: $(CORE)
 	$(VENV)/bin/swarm-env reproduce --out docs/reproduce
+	$(PY) benchmarks/doc_tables.py
 
 clean:
 	rm -rf $(VENV)
