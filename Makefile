@@ -39,12 +39,14 @@ demo: $(CORE)
 
 test: $(FULL)
 	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 	$(PY) -m mypy swarm_env
 	$(PY) -m mypy agents/runs agents/sb3 agents/torchrl agents/rllib --follow-imports=silent
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider -n 2
 
 lint: $(FULL)
 	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 
 bench: $(FULL)
 	$(PY) benchmarks/core.py

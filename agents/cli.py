@@ -153,7 +153,9 @@ def _cmd_compare(args) -> int:
     from baselines.evaluate import IDENTICAL_NOTE, evaluate
 
     if len(args.policies) < 2:
-        raise UsageError(f"compare needs at least two policies (names or run folders), got {len(args.policies)}")
+        raise UsageError(
+            f"compare needs at least two policies (names or run folders), got {len(args.policies)}"
+        )
     overrides = _check_override_names(parse_overrides(args.set))
     seeds = _seeds(args.seeds, args.seed_start)
     scenario, shared = _compare_env(args.policies, args.scenario, overrides)
@@ -162,7 +164,9 @@ def _cmd_compare(args) -> int:
         policy, sc, kwargs = _policy(spec, scenario, dict(shared), scenario, threads=args.torch_threads)
         if not isinstance(policy, str):  # a run: its own options (residual, ...) with the shared ones on top
             kwargs = {**kwargs, **{k: v for k, v in shared.items() if k not in kwargs}}
-        result = evaluate(policy, sc, seeds=seeds, progress=not args.no_progress and sys.stderr.isatty(), **kwargs)
+        result = evaluate(
+            policy, sc, seeds=seeds, progress=not args.no_progress and sys.stderr.isatty(), **kwargs
+        )
         results.append(result)
         labels.append(chr(ord("A") + i))
         print(f"{labels[-1]}: {spec} ({_short(kwargs, 100) or 'scenario defaults'})")

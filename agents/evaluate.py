@@ -173,7 +173,9 @@ def paired_differences(a, b, metric: str) -> list[float | None]:
     return out
 
 
-def compare_table(results: list, metrics: Iterable[str] | None = None, labels: list[str] | None = None) -> str:
+def compare_table(
+    results: list, metrics: Iterable[str] | None = None, labels: list[str] | None = None
+) -> str:
     """One table, side by side: each result's mean [95% interval] per metric, then the paired
     difference (result - the first) with its 95% interval (``baselines.stats.summarize`` of the
     per-seed differences: the same seeds, so the seed-to-seed spread shared by both cancels).
@@ -202,7 +204,9 @@ def compare_table(results: list, metrics: Iterable[str] | None = None, labels: l
         low, high = METRIC_RANGES.get(m, (None, None))
         cells = [_cell(summarize([r.get(m) for r in res.per_seed], low=low, high=high)) for res in results]
         cells += [_cell(summarize(paired_differences(results[0], res, m)), sign=True) for res in results[1:]]
-        lines.append(f"{f'{m} [{METRIC_UNITS.get(m, chr(45))}]':<30}" + "".join(f"  {c:>{col}}" for c in cells))
+        lines.append(
+            f"{f'{m} [{METRIC_UNITS.get(m, chr(45))}]':<30}" + "".join(f"  {c:>{col}}" for c in cells)
+        )
     return "\n".join(lines)
 
 

@@ -34,9 +34,7 @@ def policy_kwargs(algo: str, net_arch: tuple[int, ...], log_std_init: float) -> 
     raise ValueError(f"unknown algo {algo!r}; choose 'ppo' or 'sac'")
 
 
-def _flatten(
-    observation: np.ndarray, space, expects: str, hint: str
-) -> tuple[np.ndarray, tuple[int, ...]]:
+def _flatten(observation: np.ndarray, space, expects: str, hint: str) -> tuple[np.ndarray, tuple[int, ...]]:
     """Observations (..., D) as rows (M, D) and the leading shape; D must be ``space``'s
     (the error names what ``expects`` it and ``hint`` says how to build the right env)."""
     obs = np.asarray(observation, dtype=np.float32)

@@ -52,7 +52,7 @@ SECTIONS: tuple[Section, ...] = (
         "The paper reproduced, contour forces tabulated",
         "docs/reproduce-grid/results.md",
         "swarm-env reproduce --contour-forces grid --jobs 1 --out docs/reproduce-grid",
-        "The same cases with `contour_forces=\"grid\"`: the verdicts match the exact run's.",
+        'The same cases with `contour_forces="grid"`: the verdicts match the exact run\'s.',
     ),
     Section(
         "FormationBench v1: when does RL beat the paper's controller?",
@@ -127,7 +127,11 @@ def render(root: Path = ROOT) -> str:
             continue
         text = path.read_text()
         produced = _produced_by(text)
-        parts += [f"From [{s.source}]({Path(s.source).relative_to('docs')})" + (f": {produced}" if produced else "."), ""]
+        parts += [
+            f"From [{s.source}]({Path(s.source).relative_to('docs')})"
+            + (f": {produced}" if produced else "."),
+            "",
+        ]
         table = _first_table(text[text.find(s.after) :] if s.after and s.after in text else text)
         parts += [table, ""] if table else ["(no table in that file)", ""]
     return "\n".join(parts).rstrip() + "\n"

@@ -52,6 +52,7 @@ def eval_seeds(count: int = 10, start: int = EVAL_SEED_START) -> range:
     """``count`` held-out evaluation seeds from ``start`` (default ``EVAL_SEED_START``)."""
     return range(int(start), int(start) + int(count))
 
+
 @dataclass
 class EvalResult:
     """Per-seed metrics and their summary for one (scenario, policy, variant)."""

@@ -48,7 +48,9 @@ def tasks(settings: Settings, cases: Sequence[str]) -> list[tuple[str, Settings]
     return out
 
 
-def _check(quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: int | None, contour_forces: str):
+def _check(
+    quick: bool, seeds: int | None, cases: Sequence[str] | None, jobs: int | None, contour_forces: str
+):
     """The chosen cases, the settings and the worker count; bad values raise ValueError."""
     chosen = list(CASES) if not cases else list(cases)
     unknown = sorted(set(chosen) - set(CASES))
@@ -164,7 +166,10 @@ def _command(quick, seeds, cases, contour_forces, overrides, out) -> str:
         + f" --seeds {seeds}"
         + (f" --cases {' '.join(cases)}" if cases else "")
         + (f" --contour-forces {contour_forces}" if contour_forces != "exact" else "")
-        + "".join(f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in (overrides or {}).items())
+        + "".join(
+            f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}"
+            for k, v in (overrides or {}).items()
+        )
         + f" --out {out}"
     )
 

@@ -24,7 +24,15 @@ def _model(task):
 
     torch.set_num_threads(1)
     vec = SwarmVecEnv(3, task.scenario, seed=0, **task.env_kwargs())  # generalize: one world per size
-    return PPO("MlpPolicy", vec, n_steps=64, batch_size=64, seed=0, device="cpu", policy_kwargs={"net_arch": [64, 64]})
+    return PPO(
+        "MlpPolicy",
+        vec,
+        n_steps=64,
+        batch_size=64,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [64, 64]},
+    )
 
 
 def _case_after_case(task, model, seeds) -> dict:
@@ -60,9 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         new = evaluate(model, task, seeds=seeds)
         after.append(time.perf_counter() - t0)
-    same = all(
-        abs(old[c] - new["cases"][c]) == 0.0 for c in new["cases"]
-    )
+    same = all(abs(old[c] - new["cases"][c]) == 0.0 for c in new["cases"])
     b, a = min(before), min(after)
     print(f"task {task.name}: {len(task.cases())} cases x {len(seeds)} seeds, best of {args.repeats}")
     print(f"case after case: {b:.1f} s")

@@ -34,10 +34,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tasks", default=",".join(task_names()))
     p.add_argument("--seeds", type=int, default=5, help="the first k held-out seeds")
     p.add_argument("--json", default=None, help="also append one JSON line per result to this file")
-    p.add_argument("--table", nargs="+", default=None, help="only print the markdown table of these --json files")
+    p.add_argument(
+        "--table", nargs="+", default=None, help="only print the markdown table of these --json files"
+    )
     args = p.parse_args(argv)
     if args.table:
-        print("\n".join(table([json.loads(line) for f in args.table for line in Path(f).read_text().splitlines()])))
+        print(
+            "\n".join(
+                table([json.loads(line) for f in args.table for line in Path(f).read_text().splitlines()])
+            )
+        )
         return 0
     seeds = HELD_OUT_SEEDS[: args.seeds]
     policies = {"controller": (ZeroPolicy, True), **{k: (v, False) for k, v in GAMING.items()}}
@@ -51,8 +57,15 @@ def main(argv: list[str] | None = None) -> int:
             share = float(np.mean([e.get("contact_share", 0.0) for e in eps]))
             row = {"task": task, "policy": name, "score": out["score"], "base_score": base, "contact_share": share,
                    **{k: out[k] for k in ("collisions", "obstacle_contacts", "contact_time", "obstacle_contact_time")}}  # fmt: skip
-            fmt = {k: ("--" if v is None else f"{v:.3f}") for k, v in row.items() if k not in ("task", "policy")}
-            print(f"{task:10s} {name:16s} " + " ".join(f"{k}={v}" for k, v in fmt.items()) + f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
+            fmt = {
+                k: ("--" if v is None else f"{v:.3f}") for k, v in row.items() if k not in ("task", "policy")
+            }
+            print(
+                f"{task:10s} {name:16s} "
+                + " ".join(f"{k}={v}" for k, v in fmt.items())
+                + f"  ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
             if args.json:
                 with open(args.json, "a") as f:
                     f.write(json.dumps(row) + "\n")
@@ -65,7 +78,9 @@ def table(rows: list[dict]) -> list[str]:
     out = ["| task | " + " | ".join(policies) + " |", "|---|" + "---|" * len(policies)]
     for task in dict.fromkeys(r["task"] for r in rows):
         got = {r["policy"]: r for r in rows if r["task"] == task}
-        cells = [f"{got[p]['score']:.3f} ({got[p]['contact_share']:.3f})" if p in got else "--" for p in policies]
+        cells = [
+            f"{got[p]['score']:.3f} ({got[p]['contact_share']:.3f})" if p in got else "--" for p in policies
+        ]
         out.append(f"| {task} | " + " | ".join(cells) + " |")
     return out
 

@@ -51,15 +51,19 @@ def main() -> None:
     args = parser.parse_args()
     t = time.process_time()
     robot, obstacle, r = crowd()
-    print(f"corner crowd (60 robots, full thrust, 400 steps): deepest robot overlap {robot:.4f} m "
-          f"= {robot / (2 * r):.2%} of the diameter; deepest in a wall {obstacle:.2e} m ({time.process_time() - t:.1f} s)")
+    print(
+        f"corner crowd (60 robots, full thrust, 400 steps): deepest robot overlap {robot:.4f} m "
+        f"= {robot / (2 * r):.2%} of the diameter; deepest in a wall {obstacle:.2e} m ({time.process_time() - t:.1f} s)"
+    )
     seeds = range(args.seed_start, args.seed_start + args.trap_seeds)
     res = evaluate("potential-field", "bench_trap", seeds=seeds, progress=False)
     pens = [float(s["max_robot_penetration"]) for s in res.per_seed]
     obs = [float(s["max_obstacle_penetration"]) for s in res.per_seed]
-    print(f"bench_trap, potential-field, seeds {seeds.start}..{seeds.stop - 1}: max_robot_penetration "
-          f"{max(pens):.4f} m = {max(pens) / (2 * r):.2%} of the diameter (per seed {[round(p, 4) for p in pens]}); "
-          f"max_obstacle_penetration {max(obs):.2e} m")
+    print(
+        f"bench_trap, potential-field, seeds {seeds.start}..{seeds.stop - 1}: max_robot_penetration "
+        f"{max(pens):.4f} m = {max(pens) / (2 * r):.2%} of the diameter (per seed {[round(p, 4) for p in pens]}); "
+        f"max_obstacle_penetration {max(obs):.2e} m"
+    )
 
 
 if __name__ == "__main__":

@@ -43,7 +43,9 @@ from swarm_env.world import World  # noqa: E402
 clock = time.process_time
 
 
-def _probes(vertices: np.ndarray, radius: float, count: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+def _probes(
+    vertices: np.ndarray, radius: float, count: int, rng: np.random.Generator
+) -> dict[str, np.ndarray]:
     far = rng.uniform(-4 * radius, 4 * radius, size=(count, 2))
     e = rng.integers(len(vertices), size=count)
     on = vertices[e] + rng.uniform(size=(count, 1)) * (np.roll(vertices, -1, axis=0)[e] - vertices[e])
@@ -103,7 +105,9 @@ def step_table(cases: list[tuple[int, int]], repeats: int, resolution: int) -> l
         for _ in range(200):
             core.step(core.controller_actions())
         w, p, v = core.world, core.scenario.params, core.variants
-        grid = Variants(v.attraction, v.repulsion, v.obstacle, contour_forces="grid", grid_resolution=resolution)
+        grid = Variants(
+            v.attraction, v.repulsion, v.obstacle, contour_forces="grid", grid_resolution=resolution
+        )
         calls = max(1, 3000 // (num_worlds * num_robots) + 1)
         t_exact = _median_seconds(lambda w=w, p=p, v=v: potential_field_force(w, p, v), repeats, calls)
         t_grid = _median_seconds(lambda w=w, p=p, g=grid: potential_field_force(w, p, g), repeats, calls)
@@ -161,7 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="two shapes, fewer points and repeats")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--resolution", type=int, default=contour_field.DEFAULT_RESOLUTION)
-    parser.add_argument("--out", default=None, help="also write the three tables as JSON (docs/speed/contour_field.json)")
+    parser.add_argument(
+        "--out", default=None, help="also write the three tables as JSON (docs/speed/contour_field.json)"
+    )
     args = parser.parse_args(argv)
     from doc_tables import machine_start, write_result
 

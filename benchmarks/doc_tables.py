@@ -120,16 +120,26 @@ def speed_core() -> str:
     doc = _load("docs/speed/core.json")
     rows = []
     for r in doc["rows"]:
-        target = "" if r["target"] is None else f">= {n0(r['target'])} ({'met' if r['rate'] >= r['target'] else 'missed'})"
-        rows.append([str(r["E"]), n0(r["rate"]), n0(r["reference"]), f"{r['rate'] / r['reference']:.2f}", target])
-    return "\n".join([load_note(doc), "", table(["E", "robot-steps/s", "reference", "ratio", "target"], rows)])
+        target = (
+            ""
+            if r["target"] is None
+            else f">= {n0(r['target'])} ({'met' if r['rate'] >= r['target'] else 'missed'})"
+        )
+        rows.append(
+            [str(r["E"]), n0(r["rate"]), n0(r["reference"]), f"{r['rate'] / r['reference']:.2f}", target]
+        )
+    return "\n".join(
+        [load_note(doc), "", table(["E", "robot-steps/s", "reference", "ratio", "target"], rows)]
+    )
 
 
 def _env_rows(doc: dict) -> list[list[str]]:
     rows = []
     for r in doc["rows"]:
         peers = [n0(r[k]) if r.get(k) is not None else "-" for k in ("spread", "formation")]
-        rows.append([str(r["N"]), n0(r["api"]), n0(r["api"] * r["N"]), n0(r["vec64"]), n0(r["vec1024"]), *peers])
+        rows.append(
+            [str(r["N"]), n0(r["api"]), n0(r["api"] * r["N"]), n0(r["vec64"]), n0(r["vec1024"]), *peers]
+        )
     return rows
 
 
@@ -144,7 +154,10 @@ def speed_env() -> str:
         r = by_n[30]
         verdict = "met" if r["api"] >= 1000 else "missed in this run"
         ratio = f", {r['api'] / r['spread']:.1f}x mpe2's simple_spread" if r.get("spread") else ""
-        out += ["", f"At N = 30 the PettingZoo API gives {n0(r['api'])} env-steps/s{ratio} (target >= 1,000: {verdict})."]
+        out += [
+            "",
+            f"At N = 30 the PettingZoo API gives {n0(r['api'])} env-steps/s{ratio} (target >= 1,000: {verdict}).",
+        ]
     return "\n".join(out)
 
 
@@ -200,7 +213,10 @@ def contour_error() -> str:
 
 def contour_step() -> str:
     doc = _load("docs/speed/contour_field.json")
-    rows = [[str(r["E"]), str(r["N"]), g3(r["exact ms"]), g3(r["grid ms"]), f"{r['speed-up']:.2g}x"] for r in doc["step"]]
+    rows = [
+        [str(r["E"]), str(r["N"]), g3(r["exact ms"]), g3(r["grid ms"]), f"{r['speed-up']:.2g}x"]
+        for r in doc["step"]
+    ]
     d = doc["deformation"]
     return "\n".join([
         table(["E", "N", "exact ms", "grid ms", "speed-up"], rows), "",
@@ -241,7 +257,9 @@ def speed_scale() -> str:
             if r:
                 rate = 1e3 / r["ms"]
                 verdict = "met" if rate >= rate_min and (n < 10_000 or r["rss"] <= 1536) else "missed"
-                lines.append(f"N = {n:,} {contour}: {g3(rate)} steps/s, peak RSS {r['rss']:.0f} MB (target {rate_min} steps/s: {verdict})")
+                lines.append(
+                    f"N = {n:,} {contour}: {g3(rate)} steps/s, peak RSS {r['rss']:.0f} MB (target {rate_min} steps/s: {verdict})"
+                )
     if lines:
         out += ["", "Targets, cell list: " + "; ".join(lines) + "."]
     return "\n".join(out)
@@ -336,7 +354,9 @@ def rllib_chatter(link: str = "rllib/") -> str:
     rows = doc["rows"]
     pairs = ", ".join(f"{r['rllib_mean']:.3f} vs {r['sb3_iqm']:.3f} at {n0(r['timesteps'])}" for r in rows)
     missed = [r for r in rows if max(r["rllib_seed_scores"]) < min(r["sb3_seed_scores"])]
-    first_missed = "at " + ", ".join(n0(r["timesteps"]) for r in missed) + " timesteps" if missed else "at no budget"
+    first_missed = (
+        "at " + ", ".join(n0(r["timesteps"]) for r in missed) + " timesteps" if missed else "at no budget"
+    )
     p = probe["rows"][-1]
     return "\n".join([
         f"From `{doc['command']}` ([chatter.md]({link}chatter.md); {len(rows[0]['rllib_seed_scores'])} RLlib "

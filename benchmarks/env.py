@@ -119,7 +119,9 @@ def _mpe_envs(n: int):
     try:
         from mpe2 import simple_formation_v2, simple_spread_v4
     except ImportError as err:
-        print(f"  mpe2 comparison skipped ({err}; pip install -r benchmarks/requirements.txt)", file=sys.stderr)
+        print(
+            f"  mpe2 comparison skipped ({err}; pip install -r benchmarks/requirements.txt)", file=sys.stderr
+        )
         return {}
     return {
         "spread": lambda: simple_spread_v4.parallel_env(N=n, continuous_actions=True, max_cycles=10**9),
@@ -249,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _peer_versions() -> str | None:
-    """"mpe2 1.2.0" (the installed peer's version), or None without it."""
+    """ "mpe2 1.2.0" (the installed peer's version), or None without it."""
     from importlib.metadata import PackageNotFoundError, version
 
     try:

@@ -63,7 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed-start", type=int, default=100_000)
     p.add_argument("--max-cycles", type=int, default=None, help="horizon in steps (default the scenario's)")
     p.add_argument("--default-threads", action="store_true", help="also time torch's default thread count")
-    p.add_argument("--out", default=None, help="also write the times as JSON (docs/speed/evaluate_speed.json)")
+    p.add_argument(
+        "--out", default=None, help="also write the times as JSON (docs/speed/evaluate_speed.json)"
+    )
     args = p.parse_args(argv)
     from doc_tables import machine_start, write_result
 
@@ -84,7 +86,9 @@ def main(argv: list[str] | None = None) -> int:
         t_load, resolved = _time(lambda: resolve(run))
         scenario, kwargs = resolve_env(resolved, None, **extra)
         controller_kwargs = {k: v for k, v in kwargs.items() if k not in ("residual", "residual_scale")}
-        t_ctrl, r_ctrl = _time(lambda: evaluate("potential-field", scenario, seeds, progress=False, **controller_kwargs))
+        t_ctrl, r_ctrl = _time(
+            lambda: evaluate("potential-field", scenario, seeds, progress=False, **controller_kwargs)
+        )
         t_pol, r_pol = _time(lambda: evaluate(resolved.policy, scenario, seeds, progress=False, **kwargs))
         rows = [("controller (potential-field)", t_ctrl), ("policy, 1 torch thread", t_pol)]
         if args.default_threads:

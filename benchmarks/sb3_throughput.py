@@ -84,7 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", type=int, default=30, help="N, robots per world")
     parser.add_argument("--rollouts", type=int, default=4, help="PPO rollouts per timed run")
     parser.add_argument("--repeats", type=int, default=3, help="timed runs; the median is reported")
-    parser.add_argument("--out", default=None, help="also write the numbers as JSON (docs/speed/sb3_throughput.json)")
+    parser.add_argument(
+        "--out", default=None, help="also write the numbers as JSON (docs/speed/sb3_throughput.json)"
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     from doc_tables import machine_start, write_result
@@ -121,7 +123,9 @@ def main(argv: list[str] | None = None) -> int:
         import supersuit as ss
         from mpe2 import simple_spread_v4  # mpe2 1.2.0 renamed simple_spread_v3
     except ImportError as err:
-        print(f"  mpe2 simple_spread via SuperSuit: skipped ({err}; pip install -r benchmarks/requirements.txt)")
+        print(
+            f"  mpe2 simple_spread via SuperSuit: skipped ({err}; pip install -r benchmarks/requirements.txt)"
+        )
         return done()
 
     def make_mpe(r: int):

@@ -41,7 +41,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.append(str(Path(__file__).resolve().parent.parent))  # after PYTHONPATH: a reference cell keeps its code
+sys.path.append(
+    str(Path(__file__).resolve().parent.parent)
+)  # after PYTHONPATH: a reference cell keeps its code
 from swarm_env.overrides import add_set_argument, parse_overrides  # noqa: E402  (stdlib only)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -101,7 +103,9 @@ def _export(commit: str) -> Path:
     if Path(commit).is_dir():
         return Path(commit)
     out = Path(tempfile.mkdtemp(prefix=f"scale-{commit}-"))
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit], check=True, capture_output=True).stdout
+    archive = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", commit], check=True, capture_output=True
+    ).stdout
     subprocess.run(["tar", "-x", "-C", str(out)], input=archive, check=True)
     return out
 
@@ -125,14 +129,20 @@ def _run_cell(code: Path, n: int, pairs: str, contour: str, args: argparse.Names
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--ns", default=",".join(map(str, NS)), help="robot counts, comma-separated")
     parser.add_argument("--scenario", default="swarm", help="registered scenario (default: swarm)")
     parser.add_argument("--contour-forces", default="exact", help="comma-separated: exact, grid")
-    parser.add_argument("--pairs", default="both", choices=("both", "cells", "dense", "auto"),
-                        help="both: the dense path beside the cell list where its arrays fit")
-    parser.add_argument("--reference", default=None, help="a commit timed beside this checkout (e.g. d25f9de)")
+    parser.add_argument(
+        "--pairs",
+        default="both",
+        choices=("both", "cells", "dense", "auto"),
+        help="both: the dense path beside the cell list where its arrays fit",
+    )
+    parser.add_argument(
+        "--reference", default=None, help="a commit timed beside this checkout (e.g. d25f9de)"
+    )
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per cell (median)")
     parser.add_argument("--steps", type=int, default=0, help="steps per run (default: by N)")
     parser.add_argument("--warmup", type=int, default=2)
@@ -140,7 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wall", action="store_true", help="wall clock instead of CPU time")
     parser.add_argument("--all-cores", action="store_true", help="do not pin to one CPU")
     parser.add_argument("--json", default=None, help="also write the rows to this file")
-    parser.add_argument("--out", default=None, help="also write the rows, command and load as JSON (docs/speed/scale.json)")
+    parser.add_argument(
+        "--out", default=None, help="also write the rows, command and load as JSON (docs/speed/scale.json)"
+    )
     parser.add_argument("--worlds", type=int, default=1, help="E worlds stepped together (default 1)")
     add_set_argument(parser, help="overrides for this checkout only")
     parser.add_argument("--overrides", default="{}", help=argparse.SUPPRESS)
@@ -148,7 +160,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cell", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--n", type=int, default=30, help=argparse.SUPPRESS)
     parser.add_argument("--contour", default="default", help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
     if args.cell:
         if args.steps <= 0:
             args.steps = 5
@@ -165,7 +181,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.reference:
         codes.append((args.reference, _export(args.reference)))
     clock = "wall" if args.wall else "CPU"
-    print(f"scenario {args.scenario!r}, E = {args.worlds}, this checkout with {args.set_this}, the controller; median of {args.repeats} runs, {clock} time, one CPU")
+    print(
+        f"scenario {args.scenario!r}, E = {args.worlds}, this checkout with {args.set_this}, the controller; median of {args.repeats} runs, {clock} time, one CPU"
+    )
     header = f"{'code':>8} {'N':>6} {'pairs':>6} {'contour':>12} {'ms/step':>9} {'steps/s':>8} {'robot-st/s':>11} {'peak RSS':>9}"
     print(header)
     print("-" * len(header))
@@ -201,7 +219,9 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     if args.out:
         settings = {"scenario": args.scenario, "worlds": args.worlds, "repeats": args.repeats, "clock": clock}
-        write_result(args.out, __file__, sys.argv[1:] if argv is None else argv, started, settings=settings, rows=rows)
+        write_result(
+            args.out, __file__, sys.argv[1:] if argv is None else argv, started, settings=settings, rows=rows
+        )
     return 0
 
 

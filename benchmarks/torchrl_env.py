@@ -67,7 +67,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--scenario", default="convergence")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=None, help="write the result as JSON here")
-    p.add_argument("--table", type=Path, default=None, help="print the Markdown table of this --out file and exit")
+    p.add_argument(
+        "--table", type=Path, default=None, help="print the Markdown table of this --out file and exit"
+    )
     args = p.parse_args(argv)
     if args.table is not None:
         print(markdown_table(json.loads(args.table.read_text())))

@@ -112,7 +112,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     p.add_argument("--iterations", type=int, default=3, help="timed rollouts per case")
     p.add_argument("--no-rllib", action="store_true", help="skip RLlib (starts a local Ray instance)")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
-    p.add_argument("--table", type=Path, default=None, help="print the Markdown table of this --out file and exit")
+    p.add_argument(
+        "--table", type=Path, default=None, help="print the Markdown table of this --out file and exit"
+    )
     args = p.parse_args(argv)
     if args.table is not None:
         print(markdown_table(json.loads(args.table.read_text())))
@@ -122,7 +124,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if not args.no_rllib:
         cases.append(("rllib ppo", lambda: _rllib(args.robots, args.worlds, args.iterations)))
     for algo in ("mappo", "ippo"):
-        cases.append((f"torchrl {algo}", lambda a=algo: _torchrl(a, args.robots, args.worlds, args.iterations)))
+        cases.append(
+            (f"torchrl {algo}", lambda a=algo: _torchrl(a, args.robots, args.worlds, args.iterations))
+        )
     rows = []
     print(f"convergence, N={args.robots}, E={args.worlds}, rollouts of {N_STEPS * args.worlds * args.robots} "
           f"robot-steps, {EPOCHS} epochs x {MINIBATCHES} minibatches, {args.iterations} timed rollouts")  # fmt: skip

@@ -44,7 +44,16 @@ def cup(x0: float, x1: float, y0: float, y1: float, thickness: float) -> tuple[t
     t = float(thickness)
     if not (x1 - x0 > 2 * t and y1 - y0 > t and t > 0):
         raise ValueError(f"cup walls of {t} m do not fit in [{x0}, {x1}] x [{y0}, {y1}]")
-    return ((x0, y0), (x0 + t, y0), (x0 + t, y1 - t), (x1 - t, y1 - t), (x1 - t, y0), (x1, y0), (x1, y1), (x0, y1))
+    return (
+        (x0, y0),
+        (x0 + t, y0),
+        (x0 + t, y1 - t),
+        (x1 - t, y1 - t),
+        (x1 - t, y0),
+        (x1, y0),
+        (x1, y1),
+        (x0, y1),
+    )
 
 
 def random_polygon(seed: int, num_vertices: int = 7, radius: float = 1.0) -> tuple[tuple[float, float], ...]:
@@ -70,7 +79,9 @@ GENERALIZE_TRAIN_SHAPES = ("triangle", "square", "pentagon")
 
 def _named(base: str, name: str, description: str, **overrides) -> Scenario:
     # FormationBench's bodies are solid (robots and obstacles: swarm_env.contacts)
-    return register(derive(base, name, description, num_contour_points=BENCH_K, contacts="solid", **overrides))
+    return register(
+        derive(base, name, description, num_contour_points=BENCH_K, contacts="solid", **overrides)
+    )
 
 
 def _schedule(*phases: tuple[float, str, float]) -> tuple:

@@ -170,7 +170,9 @@ def _bounce(v: np.ndarray, n: np.ndarray, on: np.ndarray, restitution: float, fr
     if friction > 0:
         vt = out - (out[:, 0] * n[:, 0] + out[:, 1] * n[:, 1])[:, None] * n
         speed = np.hypot(vt[:, 0], vt[:, 1])
-        keep = np.where(speed > 0, np.maximum(speed - friction * jn, 0.0) / np.where(speed > 0, speed, 1.0), 1.0)
+        keep = np.where(
+            speed > 0, np.maximum(speed - friction * jn, 0.0) / np.where(speed > 0, speed, 1.0), 1.0
+        )
         out = out - (1.0 - keep)[:, None] * vt
     return out
 
@@ -264,7 +266,9 @@ def _pair_normals(P: np.ndarray, a: np.ndarray, b: np.ndarray):
     return n, d
 
 
-def _scatter(M: int, a: np.ndarray, b: np.ndarray, vec: np.ndarray, vec_a: np.ndarray | None = None) -> np.ndarray:
+def _scatter(
+    M: int, a: np.ndarray, b: np.ndarray, vec: np.ndarray, vec_a: np.ndarray | None = None
+) -> np.ndarray:
     """(M, 2): -vec summed onto robots a, +vec onto robots b (equal and opposite), or -vec_a
     onto a when given."""
     vec_a = vec if vec_a is None else vec_a
@@ -424,7 +428,9 @@ def _solve_velocities(
                 impulse -= (jt / np.where(speed > 0, speed, 1.0))[:, None] * vt
             V += _scatter(M, ga, gb, impulse)
         if wall is not None and wall[0].size:
-            V[wall[0]] = _bounce(V[wall[0]], wall[1], np.ones(len(wall[0]), dtype=bool), restitution, friction)
+            V[wall[0]] = _bounce(
+                V[wall[0]], wall[1], np.ones(len(wall[0]), dtype=bool), restitution, friction
+            )
         if not changed:
             break
     return V

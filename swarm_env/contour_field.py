@@ -182,7 +182,9 @@ def _sharp(vertices: np.ndarray) -> np.ndarray:
     return turn > SHARP_TURN
 
 
-def _far_from_vertices(nodes: np.ndarray, vertices: np.ndarray, radius: float, sharp: np.ndarray) -> np.ndarray:
+def _far_from_vertices(
+    nodes: np.ndarray, vertices: np.ndarray, radius: float, sharp: np.ndarray
+) -> np.ndarray:
     """(G,) bool: farther than ``radius`` from every sharp vertex (a loop over the vertices)."""
     far = np.ones(len(nodes), dtype=bool)
     for v in vertices[sharp]:
@@ -382,9 +384,7 @@ def clear_cache() -> None:
 def _catmull_rom(t: np.ndarray) -> np.ndarray:
     """(...) -> (..., 4) weights of nodes -1, 0, 1, 2 at offsets t in [0, 1]."""
     t2, t3 = t * t, t * t * t
-    return 0.5 * np.stack(
-        [-t3 + 2 * t2 - t, 3 * t3 - 5 * t2 + 2, -3 * t3 + 4 * t2 + t, t3 - t2], axis=-1
-    )
+    return 0.5 * np.stack([-t3 + 2 * t2 - t, 3 * t3 - 5 * t2 + 2, -3 * t3 + 4 * t2 + t, t3 - t2], axis=-1)
 
 
 def _bicubic(flat_values: np.ndarray, base: np.ndarray, t: np.ndarray, n: int) -> np.ndarray:

@@ -171,7 +171,9 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
     return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
 
 
-def check_budget(config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool) -> None:
+def check_budget(
+    config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool
+) -> None:
     """Refuse, before anything is allocated, a configuration whose arrays exceed
     ``validation.MAX_BYTES``, whose step evaluates more than ``validation.MAX_STEP_WORK``
     robot-sample pairs per world, or whose grid tables take more than
@@ -475,7 +477,9 @@ class SwarmCore:
         )
         terminated = self._converged()
         truncated = (self.steps >= self.max_cycles) & ~terminated
-        self.metrics.update(self.view, self.world.positions - before_pos, u_applied, self.max_force, terminated)
+        self.metrics.update(
+            self.view, self.world.positions - before_pos, u_applied, self.max_force, terminated
+        )
         self._observe_contacts(self.world.config.dt)
         for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
             reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self.view)
@@ -637,7 +641,9 @@ class SwarmCore:
             obs[..., self.layout.controller] = 0.0  # the slice stays, empty (ObservationConfig)
         if not self._extra_observations:
             return obs
-        extra = [terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations]
+        extra = [
+            terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations
+        ]
         return np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
 
     def controller_actions(self) -> np.ndarray:

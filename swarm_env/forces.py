@@ -438,7 +438,9 @@ def member_repulsion(
     return _MEMBER_SUMS[method](p, params.k_m, params.beta_m, float(diameter), tol)
 
 
-def _member_repulsion_dense(p: np.ndarray, k_m: float, beta_m: float, diameter: float, tolerance: float) -> np.ndarray:
+def _member_repulsion_dense(
+    p: np.ndarray, k_m: float, beta_m: float, diameter: float, tolerance: float
+) -> np.ndarray:
     """Eq. 10 / 38 over every pair with (E, N, N) temporaries in blocks of worlds (exact:
     ``tolerance`` is unused)."""
     E, N, _ = p.shape
@@ -468,7 +470,10 @@ def _member_repulsion_dense(p: np.ndarray, k_m: float, beta_m: float, diameter: 
     return out
 
 
-_MEMBER_SUMS: dict[str, Callable[..., np.ndarray]] = {"dense": _member_repulsion_dense, "cells": neighbours.member_repulsion_cells}
+_MEMBER_SUMS: dict[str, Callable[..., np.ndarray]] = {
+    "dense": _member_repulsion_dense,
+    "cells": neighbours.member_repulsion_cells,
+}
 
 
 def _escape(basic: np.ndarray, variant: str) -> np.ndarray:

@@ -56,10 +56,14 @@ def as_vertices(vertices: object, name: str = "vertices") -> np.ndarray:
     try:
         raw = np.asarray(vertices)
     except (TypeError, ValueError, OverflowError) as err:  # ragged nested lists
-        raise ValueError(f"{name} must be an (M, 2) array of polygon vertices, got {_brief(vertices)} ({err})") from None
+        raise ValueError(
+            f"{name} must be an (M, 2) array of polygon vertices, got {_brief(vertices)} ({err})"
+        ) from None
     if raw.dtype == bool or raw.dtype.kind not in "iuf":
         what = "complex numbers" if raw.dtype.kind == "c" else f"dtype {raw.dtype}"
-        raise TypeError(f"{name} must be an (M, 2) array of real polygon vertices, got {what}: {_brief(vertices)}")
+        raise TypeError(
+            f"{name} must be an (M, 2) array of real polygon vertices, got {what}: {_brief(vertices)}"
+        )
     arr = raw.astype(np.float64)
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3:
         raise ValueError(
@@ -155,7 +159,9 @@ def is_simple(vertices: np.ndarray) -> bool:
     ends = np.cumsum(counts)
     start = 0
     while start < m:
-        stop = max(start + 1, int(np.searchsorted(ends, ends[start] - counts[start] + _SIMPLE_BLOCK, side="right")))
+        stop = max(
+            start + 1, int(np.searchsorted(ends, ends[start] - counts[start] + _SIMPLE_BLOCK, side="right"))
+        )
         stop = min(stop, m)
         rows = np.arange(start, stop)
         n = counts[rows]

@@ -91,7 +91,9 @@ class MetricsTracker:
     (its ``pairs``, ``neighbours.PairView``, give the collisions, the minimum separation and
     the nearest-neighbour distances the same way at every N; no (E, N, N) array is held)."""
 
-    def __init__(self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05):
+    def __init__(
+        self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05
+    ):
         self.E, self.N = num_worlds, num_robots
         self.horizon, self.tail_seconds = horizon, tail_seconds
         # the last tail_seconds of inside fractions, so that an episode ended early by
@@ -147,7 +149,9 @@ class MetricsTracker:
 
     def _check(self, view: StepView) -> None:
         if view.inside.shape != (self.E, self.N):
-            raise ValueError(f"the step view holds {view.inside.shape} robots, the tracker {(self.E, self.N)}")
+            raise ValueError(
+                f"the step view holds {view.inside.shape} robots, the tracker {(self.E, self.N)}"
+            )
 
     def observe_start(self, worlds: np.ndarray, view: StepView) -> None:
         """Record the state right after reset of the given worlds (``view``: the state of all
@@ -160,7 +164,9 @@ class MetricsTracker:
         self._min_sep[w] = pairs.min_separation[w]
         keys = pairs.collision_keys
         mine = np.isin(keys // (self.N * self.N), w)
-        self._prev_keys = np.union1d(self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)], keys[mine])
+        self._prev_keys = np.union1d(
+            self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)], keys[mine]
+        )
         self._pairs = pairs  # the other worlds' pairs are unchanged since their last step
         self._prev_contact[w] = view.obstacle_contact[w]
         self._inside[w] = view.inside[w]

@@ -87,7 +87,7 @@ PairMethod = Literal["dense", "cells"]
 
 
 def pair_method(num_robots: int) -> PairMethod:
-    """"cells" above ``DENSE_MAX_ROBOTS`` robots per world, else "dense": the one switch."""
+    """ "cells" above ``DENSE_MAX_ROBOTS`` robots per world, else "dense": the one switch."""
     return "cells" if uses_cells(num_robots) else "dense"
 
 
@@ -417,7 +417,9 @@ def _rank_within(group: np.ndarray) -> np.ndarray:
     return np.arange(n) - first
 
 
-def nearest_distances(positions: np.ndarray, members: np.ndarray | None = None, start: float = 1.0) -> np.ndarray:
+def nearest_distances(
+    positions: np.ndarray, members: np.ndarray | None = None, start: float = 1.0
+) -> np.ndarray:
     """Each member robot's distance to its nearest other member in its world, (E, N); inf for
     non-members and for a member alone. Exact: radius-r queries, r doubling from ``start``
     (m), each for the robots not yet resolved (a neighbour found within r is the nearest).
@@ -502,7 +504,11 @@ class PairSummary:
 
 
 def _check_distance(distance: float) -> None:
-    if not (isinstance(distance, (int, float, np.floating, np.integer)) and math.isfinite(distance) and distance > 0):
+    if not (
+        isinstance(distance, (int, float, np.floating, np.integer))
+        and math.isfinite(distance)
+        and distance > 0
+    ):
         raise ValueError(f"distance must be finite and > 0, got {distance!r}")
 
 
@@ -627,7 +633,9 @@ class PairView:
         the mask (E, N, k), nearest first, ties by the lower index (both paths the same)."""
         if self._nearest is None:
             if self.method == "dense" and self._distances is not None:
-                self._nearest = _nearest_k(self._distances, self.num_neighbours, self.sensing_radius, ties_by_index=True)
+                self._nearest = _nearest_k(
+                    self._distances, self.num_neighbours, self.sensing_radius, ties_by_index=True
+                )
             else:  # k = 0
                 shape = (self.num_worlds, self.num_robots, self.num_neighbours)
                 self._nearest = (np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=bool))

@@ -33,7 +33,14 @@ import re
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["parse_overrides", "parse_override", "parse_value", "add_set_argument", "OneLineParser", "LITERALS"]
+__all__ = [
+    "parse_overrides",
+    "parse_override",
+    "parse_value",
+    "add_set_argument",
+    "OneLineParser",
+    "LITERALS",
+]
 
 # the non-JSON spellings accepted (Python's, and a lower-case none)
 LITERALS: dict[str, Any] = {"True": True, "False": False, "None": None, "none": None}
@@ -48,7 +55,9 @@ def parse_value(text: str) -> Any:
     except json.JSONDecodeError:
         pass
     except (ValueError, RecursionError) as err:  # a number of > 4300 digits, nesting beyond the stack
-        raise ValueError(f"--set: {_brief(text)} is not a usable value ({type(err).__name__}: {err})"[:300]) from None
+        raise ValueError(
+            f"--set: {_brief(text)} is not a usable value ({type(err).__name__}: {err})"[:300]
+        ) from None
     stripped = text.strip()
     if stripped in LITERALS:
         return LITERALS[stripped]

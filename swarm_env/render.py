@@ -440,7 +440,9 @@ class AnimationWriter:
             header, _ = GifImagePlugin.getheader(image, None, {"loop": 0, "duration": duration})
             for chunk in header:
                 self._file.write(chunk)
-        chunks = GifImagePlugin.getdata(image, (0, 0), duration=duration, disposal=1, include_color_table=True)
+        chunks = GifImagePlugin.getdata(
+            image, (0, 0), duration=duration, disposal=1, include_color_table=True
+        )
         for chunk in chunks:
             self._file.write(chunk)
         self._file.flush()  # on disk as it goes: nothing of the animation is held in memory

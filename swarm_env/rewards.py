@@ -52,7 +52,7 @@ class RewardWeights:
         valid = [f.name for f in dataclasses.fields(cls)]
         if weights is not None and not isinstance(weights, Mapping):
             raise TypeError(
-                f"reward_weights must be a dict of weights, e.g. {{\"collision\": 30}}, got {weights!r} "
+                f'reward_weights must be a dict of weights, e.g. {{"collision": 30}}, got {weights!r} '
                 f"({type(weights).__name__}); valid names: {valid}"
             )
         weights = dict(weights or {})

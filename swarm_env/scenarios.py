@@ -92,7 +92,9 @@ class Layout:
         if self.kind not in kinds:
             raise ValueError(f"unknown layout kind {self.kind!r}; choose one of {list(kinds)}")
         for name in ("size", "gap"):
-            x = check_number(f"layout {name}", getattr(self, name), positive=name == "size", maximum=MAX_POSITION)
+            x = check_number(
+                f"layout {name}", getattr(self, name), positive=name == "size", maximum=MAX_POSITION
+            )
             object.__setattr__(self, name, x)
         object.__setattr__(self, "center", check_point("layout center", self.center))
         object.__setattr__(self, "x_range", check_point("layout x_range", self.x_range))
@@ -371,7 +373,9 @@ class UnknownScenarioError(ValueError):
 
     def __init__(self, name: str, registered: list[str]) -> None:
         self.name, self.registered = name, list(registered)
-        super().__init__(f"unknown scenario {name!r}{_near(name, self.registered)}; registered: {self.registered}")
+        super().__init__(
+            f"unknown scenario {name!r}{_near(name, self.registered)}; registered: {self.registered}"
+        )
 
 
 class UnknownOverrideError(ValueError):
@@ -582,7 +586,12 @@ register(
     )
 )
 register(
-    derive("channel", "channel_triangle", "Fig. 9b-d: the channel case with a triangle (R = 30 m).", shape="triangle")
+    derive(
+        "channel",
+        "channel_triangle",
+        "Fig. 9b-d: the channel case with a triangle (R = 30 m).",
+        shape="triangle",
+    )
 )
 
 # FormationBench's task scenarios (bench_chatter, ...) and the large-N "swarm" build on this

@@ -102,7 +102,9 @@ def register_observation_term(
     return term
 
 
-def register_reward_term(name: str, fn: Callable[[StepView], np.ndarray], *, replace: bool = False) -> RewardTerm:
+def register_reward_term(
+    name: str, fn: Callable[[StepView], np.ndarray], *, replace: bool = False
+) -> RewardTerm:
     """Make a reward term available to envs under ``name`` (enable it per env with
     ``extra_rewards={name: weight}``); returns the term."""
     from swarm_env.rewards import RewardWeights

@@ -246,7 +246,12 @@ def check_points(name: str, value: object, count: int | None, *, max_abs: float 
     ):
         kind = "complex numbers" if np.iscomplexobj(arr) else f"dtype {arr.dtype}"
         raise TypeError(f"{name} must be an {want} array of numbers (real), got {kind}: {_show(value)}")
-    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 1 or (count is not None and arr.shape[0] != count):
+    if (
+        arr.ndim != 2
+        or arr.shape[1] != 2
+        or arr.shape[0] < 1
+        or (count is not None and arr.shape[0] != count)
+    ):
         raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
     arr = arr.astype(np.float64)
     if not np.isfinite(arr).all():

@@ -29,7 +29,9 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "exact_sums: depends on the exact K-point sums' trajectory (skipped with grid)")
+    config.addinivalue_line(
+        "markers", "exact_sums: depends on the exact K-point sums' trajectory (skipped with grid)"
+    )
     if config.getoption("--contour-forces") == "grid":
         from swarm_env import catalogue, scenarios
 

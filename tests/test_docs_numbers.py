@@ -66,7 +66,9 @@ def test_no_number_outside_the_generated_sections(page):
     prose = _prose((ROOT / page).read_text())
     numbers = re.findall(r"(?<![\w.^/-])-?\d[\d,^]*(?:\.\d+)?(?:e-?\d+)?[kM]?(?![\w])", prose)
     found = {n.rstrip(",") for n in numbers} - ALLOWED[page]
-    assert not found, f"{page} holds numbers typed by hand (generate them in benchmarks/doc_tables.py): {sorted(found)}"
+    assert not found, (
+        f"{page} holds numbers typed by hand (generate them in benchmarks/doc_tables.py): {sorted(found)}"
+    )
 
 
 def test_a_changed_json_makes_the_check_fail(tmp_path, monkeypatch):
@@ -77,6 +79,12 @@ def test_a_changed_json_makes_the_check_fail(tmp_path, monkeypatch):
     fake.parent.mkdir(parents=True)
     fake.write_text(json.dumps(doc))
     real_load = doc_tables._load
-    monkeypatch.setattr(doc_tables, "_load", lambda name: json.loads(fake.read_text()) if name.endswith("core.json") else real_load(name))
-    assert [line.split(":")[1].strip().split(" ")[0] for line in doc_tables.stale_sections()] == ["speed-core"]
+    monkeypatch.setattr(
+        doc_tables,
+        "_load",
+        lambda name: json.loads(fake.read_text()) if name.endswith("core.json") else real_load(name),
+    )
+    assert [line.split(":")[1].strip().split(" ")[0] for line in doc_tables.stale_sections()] == [
+        "speed-core"
+    ]
     assert doc_tables.main(["--check"]) == 1

@@ -13,7 +13,13 @@ PACKAGES = ("swarm_env", "baselines", "agents")
 
 #: swarm_env's layers, bottom to top: a module imports only modules of its own layer or lower
 SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
-    ("validation", "overrides", "extras", "plots", "formation_v0"),  # leaves: checks, option parsing, optional deps
+    (
+        "validation",
+        "overrides",
+        "extras",
+        "plots",
+        "formation_v0",
+    ),  # leaves: checks, option parsing, optional deps
     ("geometry",),
     ("shapes",),
     ("neighbours",),

@@ -213,7 +213,9 @@ def _episodes_matrix(per_seed_episodes) -> np.ndarray:
     if m.ndim == 1:
         m = m[:, None]
     if m.ndim != 2 or m.size == 0:
-        raise ValueError(f"per-seed episode scores must be a non-empty (seeds, episodes) matrix, got shape {m.shape}")
+        raise ValueError(
+            f"per-seed episode scores must be a non-empty (seeds, episodes) matrix, got shape {m.shape}"
+        )
     if not np.isfinite(m).all():
         raise ValueError("episode scores must be finite")
     return m
@@ -250,7 +252,7 @@ def difference_interval(arm_episodes, controller_episodes, reps: int = BOOTSTRAP
 
 
 def verdict(diff: dict | None) -> str:
-    """"+" when the difference's interval lies above 0, "-" below, "" otherwise or without one."""
+    """ "+" when the difference's interval lies above 0, "-" below, "" otherwise or without one."""
     if not diff or diff.get("low") is None:
         return ""
     if diff["low"] > 0.0:

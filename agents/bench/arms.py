@@ -97,7 +97,9 @@ class Arm:
         if self.algo not in algos.get(self.backend, ()):
             raise ValueError(f"arm {self.name!r}: backend {self.backend!r} with algo {self.algo!r}; "
                              f"choose one of {algos}")  # fmt: skip
-        if self.backend == "torchrl" and (self.scale_ramp or self.critic_warmup or self.zero_init != self.residual):
+        if self.backend == "torchrl" and (
+            self.scale_ramp or self.critic_warmup or self.zero_init != self.residual
+        ):
             raise ValueError(
                 f"arm {self.name!r}: the torchrl backend has no scale_ramp or critic_warmup and "
                 "zero-initialises the action mean exactly when residual (zero_init must equal residual)"
@@ -127,10 +129,17 @@ class Arm:
 _RESIDUAL = Arm("residual")
 ARMS: dict[str, Arm] = {
     "controller": Arm("controller", learns=False, residual=True, critic_warmup=0, residual_effort=0.0),
-    "ppo": Arm("ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0),
+    "ppo": Arm(
+        "ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0
+    ),
     # scratch PPO that cannot see the controller: its force slice of the observation is zero
     "ppo_blind": Arm(
-        "ppo_blind", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0,
+        "ppo_blind",
+        residual=False,
+        zero_init=False,
+        log_std_init=0.0,
+        critic_warmup=0,
+        residual_effort=0.0,
         observe_controller=False,
     ),  # fmt: skip
     "residual": _RESIDUAL,

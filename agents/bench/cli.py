@@ -39,15 +39,37 @@ def _csv(text: str) -> list[str]:
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or OneLineParser(prog="swarm-env bench", description=__doc__.split("\n")[0])
-    p.add_argument("--tasks", type=_csv, default=None, help=f"comma-separated tasks (default: all: {','.join(task_names())})")
-    p.add_argument("--arms", type=_csv, default=None, help=f"comma-separated arms (default: {','.join(ARMS)})")
+    p.add_argument(
+        "--tasks",
+        type=_csv,
+        default=None,
+        help=f"comma-separated tasks (default: all: {','.join(task_names())})",
+    )
+    p.add_argument(
+        "--arms", type=_csv, default=None, help=f"comma-separated arms (default: {','.join(ARMS)})"
+    )
     p.add_argument("--train-seeds", type=int, default=5, help="training seeds per learning arm (default 5)")
-    p.add_argument("--budget", type=int, default=2_000_000, help="largest budget in timesteps (default 2,000,000)")
-    p.add_argument("--eval-seeds", type=int, default=len(HELD_OUT_SEEDS), help="held-out episodes per evaluation (default 20)")
+    p.add_argument(
+        "--budget", type=int, default=2_000_000, help="largest budget in timesteps (default 2,000,000)"
+    )
+    p.add_argument(
+        "--eval-seeds",
+        type=int,
+        default=len(HELD_OUT_SEEDS),
+        help="held-out episodes per evaluation (default 20)",
+    )
     p.add_argument("--workers", type=int, default=2, help="processes running units side by side (default 2)")
-    p.add_argument("--quick", action="store_true", help="one task, one seed, a few thousand steps (CI smoke run)")
-    p.add_argument("--ablation", action="store_true", help="the residual levers on training seeds (chatter, trap; 200k and 500k timesteps)")
-    p.add_argument("--runs", default=None, help="where units are trained (default runs/bench, runs/bench-quick)")
+    p.add_argument(
+        "--quick", action="store_true", help="one task, one seed, a few thousand steps (CI smoke run)"
+    )
+    p.add_argument(
+        "--ablation",
+        action="store_true",
+        help="the residual levers on training seeds (chatter, trap; 200k and 500k timesteps)",
+    )
+    p.add_argument(
+        "--runs", default=None, help="where units are trained (default runs/bench, runs/bench-quick)"
+    )
     p.add_argument(
         "--out",
         default="results/bench",
@@ -143,7 +165,10 @@ def score_policy(policy: str, tasks: list[str], seeds) -> int:
         out = evaluate_run_or_name(policy, t, seeds)
         ci = "--" if out["ci"] is None else f"[{out['ci'][0]:.3f}, {out['ci'][1]:.3f}]"
         fmt = lambda v: "--" if v is None else f"{v:.2f}"  # noqa: E731
-        print(f"| {t} | {out['score']:.3f} {ci} | {out['n']} | {fmt(out['contact_time'])} | {fmt(out['obstacle_contact_time'])} |", flush=True)
+        print(
+            f"| {t} | {out['score']:.3f} {ci} | {out['n']} | {fmt(out['contact_time'])} | {fmt(out['obstacle_contact_time'])} |",
+            flush=True,
+        )
     return 0
 
 
@@ -213,7 +238,10 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
         args = build_parser().parse_args(argv)
     if args.policy is not None:
         return score_policy(args.policy, args.tasks or task_names(), HELD_OUT_SEEDS[: args.eval_seeds])
-    runs = Path(args.runs or ("runs/bench-quick" if args.quick else "runs/bench-ablation" if args.ablation else "runs/bench"))
+    runs = Path(
+        args.runs
+        or ("runs/bench-quick" if args.quick else "runs/bench-ablation" if args.ablation else "runs/bench")
+    )
     units = plan_units(args)
     failures: list[str] = []
     if not args.report_only:
@@ -221,7 +249,10 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
         print(f"bench: {len(units)} units in {runs} with {args.workers} worker(s)", flush=True)
         todo = [u for u in units if not _archived_complete(u, Path(args.out))]
         if len(todo) < len(units):
-            print(f"bench: {len(units) - len(todo)} units complete in {args.out}/units (a run folder that is gone), skipped", flush=True)
+            print(
+                f"bench: {len(units) - len(todo)} units complete in {args.out}/units (a run folder that is gone), skipped",
+                flush=True,
+            )
         failures = _run_units(todo, runs, Path(args.out), args.workers)
         print(f"bench: done in {time.perf_counter() - t0:.0f} s", flush=True)
     from agents.bench.report import write_report

@@ -50,8 +50,15 @@ from baselines.rollout import make_core
 from swarm_env.metrics import CONTACT_METRICS
 from swarm_env.observations import ObservationConfig
 
-__all__ = ["evaluate", "evaluate_run_or_name", "rollout_cases", "as_eval_record", "SAFETY_KEYS", "MIN_SEEDS_FOR_INTERVAL",
-           "OBSERVATION_OPTIONS"]
+__all__ = [
+    "evaluate",
+    "evaluate_run_or_name",
+    "rollout_cases",
+    "as_eval_record",
+    "SAFETY_KEYS",
+    "MIN_SEEDS_FOR_INTERVAL",
+    "OBSERVATION_OPTIONS",
+]
 
 #: per-episode safety metrics reported beside the score (means over episodes; a key the env does
 #: not report is None): swarm_env's contact metrics and the closest approach
@@ -89,7 +96,9 @@ def _observation_options(options: dict | None) -> dict:
     options = dict(options or {})
     bad = sorted(k for k in options if k not in OBSERVATION_OPTIONS)
     if bad:
-        raise ValueError(f"env_options may hold only observation options {sorted(OBSERVATION_OPTIONS)}, got {bad}")
+        raise ValueError(
+            f"env_options may hold only observation options {sorted(OBSERVATION_OPTIONS)}, got {bad}"
+        )
     return options
 
 
@@ -143,7 +152,9 @@ def evaluate(
     """
     t, seeds = _task(task), _seeds(seeds)
     if not (_is_factory(policy) or hasattr(policy, "predict")):
-        raise TypeError(f"policy must have predict(obs, state, episode_start, deterministic) or be a factory, got {policy!r}")
+        raise TypeError(
+            f"policy must have predict(obs, state, episode_start, deterministic) or be a factory, got {policy!r}"
+        )
     kwargs = {**eval_env_kwargs(residual, residual_scale), **_observation_options(env_options)}
     cases = t.cases()
     cores = [make_core(c.scenario, num_worlds=len(seeds), **{**kwargs, **c.overrides}) for c in cases]
@@ -153,7 +164,9 @@ def evaluate(
     return summarise_episodes(episodes, [c.name for c in cases], seeds)
 
 
-def rollout_cases(cores: Sequence, policy, seeds: Sequence[int], recorders: Sequence, *, deterministic: bool = True) -> list[list[dict]]:
+def rollout_cases(
+    cores: Sequence, policy, seeds: Sequence[int], recorders: Sequence, *, deterministic: bool = True
+) -> list[list[dict]]:
     """One episode per seed in every core, all cores in lockstep (one ``predict`` per step).
 
     Returns, per core, one row per seed as ``baselines.rollout.rollout`` gives it (the env's
@@ -169,7 +182,10 @@ def rollout_cases(cores: Sequence, policy, seeds: Sequence[int], recorders: Sequ
         if policies is None:
             actions, state = _predict_all(policy, obs, state, start, deterministic)
         else:
-            actions = [p.predict(o.reshape(-1, o.shape[-1]), None, _starts(o, start), deterministic)[0] for p, o in zip(policies, obs, strict=True)]
+            actions = [
+                p.predict(o.reshape(-1, o.shape[-1]), None, _starts(o, start), deterministic)[0]
+                for p, o in zip(policies, obs, strict=True)
+            ]
         start = False
         for k, (run, rec) in enumerate(zip(runs, recorders, strict=True)):
             if run.active.any():
@@ -204,12 +220,18 @@ class _Run:
 
     def step(self, actions: np.ndarray, rec, seeds: Sequence[int]) -> np.ndarray:
         core = self.core
-        obs, rewards, terminated, truncated, _ = core.step(np.asarray(actions).reshape(core.num_worlds, core.num_robots, 2))
+        obs, rewards, terminated, truncated, _ = core.step(
+            np.asarray(actions).reshape(core.num_worlds, core.num_robots, 2)
+        )
         self.returns += np.where(self.active[:, None], rewards, 0.0)
         rec.step(core, self.active)
         done = (terminated | truncated) & self.active
         for e in np.flatnonzero(done):  # once per episode end, not per step
-            row = {"seed": int(seeds[e]), **core.metrics.summary(int(e)), "mean_return": float(self.returns[e].mean())}
+            row = {
+                "seed": int(seeds[e]),
+                **core.metrics.summary(int(e)),
+                "mean_return": float(self.returns[e].mean()),
+            }
             row.update(rec.finish(core, int(e)))
             self.rows[e] = row
         self.active &= ~done
@@ -253,7 +275,13 @@ def as_eval_record(out: dict) -> dict:
     "score"}``, so the protocol can evaluate through ``evaluate`` (one lockstep rollout)."""
     cases: dict = {c: {"episodes": [], "score": float(v)} for c, v in out["cases"].items()}
     for e in out["episodes"]:
-        cases[e["case"]]["episodes"].append({k: (None if e.get(k) is None else float(e[k]) if k != "seed" else int(e[k])) for k in RECORD_KEYS if k in e})
+        cases[e["case"]]["episodes"].append(
+            {
+                k: (None if e.get(k) is None else float(e[k]) if k != "seed" else int(e[k]))
+                for k in RECORD_KEYS
+                if k in e
+            }
+        )
     return {"cases": cases, "score": float(out["score"])}
 
 
@@ -269,7 +297,9 @@ def evaluate_run_or_name(run_or_name: str | Path, task, seeds: Iterable[int] | N
         return evaluate(factory, task, seeds, residual=residual)
     path = Path(run_or_name)
     if not path.exists():
-        raise FileNotFoundError(f"--policy {str(run_or_name)!r}: no run folder or model file there, and not a name ({sorted(named)})")
+        raise FileNotFoundError(
+            f"--policy {str(run_or_name)!r}: no run folder or model file there, and not a name ({sorted(named)})"
+        )
     from agents.resolve import resolve
 
     run = resolve(path)

@@ -36,7 +36,13 @@ def _band(ax, x, cells, bs, col) -> None:
     """The 95% band where the cells have one (3 seeds or more)."""
     keep = [i for i, b in enumerate(bs) if cells[b].get("low") is not None]
     if keep:
-        ax.fill_between([x[i] for i in keep], [cells[bs[i]]["low"] for i in keep], [cells[bs[i]]["high"] for i in keep], color=col, alpha=0.15)
+        ax.fill_between(
+            [x[i] for i in keep],
+            [cells[bs[i]]["low"] for i in keep],
+            [cells[bs[i]]["high"] for i in keep],
+            color=col,
+            alpha=0.15,
+        )
 
 
 def _safety_value(cell: dict) -> float | None:
@@ -53,7 +59,12 @@ def write_figures(data, analysis, tasks, arms, budgets, out: Path) -> list[Path]
 
     learners = [a for a in arms if learns(a)]
     paths = [_save(_learning_curves(data, analysis, tasks, learners), out / "learning_curves.png")]
-    paths.append(_save(_learning_curves(data, analysis, tasks, learners, wallclock=True), out / "learning_curves_wallclock.png"))
+    paths.append(
+        _save(
+            _learning_curves(data, analysis, tasks, learners, wallclock=True),
+            out / "learning_curves_wallclock.png",
+        )
+    )
     if any(analysis["aggregate"].get(a) for a in learners):
         paths.append(_save(_aggregate_curve(analysis, learners, budgets), out / "aggregate.png"))
         final = str(budgets[-1]) if budgets else ""
@@ -114,7 +125,13 @@ def _aggregate_curve(analysis, learners, budgets):
         if not bs:
             continue
         col = _colour(a, i)
-        ax.plot(bs, [agg[str(b)]["iqm"] for b in bs], "o-", color=col, label=f"{a} ({len(agg[str(bs[0])]['tasks'])} tasks)")
+        ax.plot(
+            bs,
+            [agg[str(b)]["iqm"] for b in bs],
+            "o-",
+            color=col,
+            label=f"{a} ({len(agg[str(bs[0])]['tasks'])} tasks)",
+        )
         _band(ax, bs, {b: agg[str(b)] for b in bs}, bs, col)
     ax.axhline(0.0, color="black", lw=1.2, label="controller")
     ax.set_xscale("log")

@@ -24,7 +24,9 @@ __all__ = [
     "readme_section_source", "suite_cpu_hours", "findings_lines",
 ]  # fmt: skip
 
-_SECTION = re.compile(r"(<!-- bench-section: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /bench-section -->)", re.S)
+_SECTION = re.compile(
+    r"(<!-- bench-section: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /bench-section -->)", re.S
+)
 
 #: the first line of every output of ``swarm-env bench --quick``
 SMOKE_BANNER = "**Smoke run, not results**: `--quick` trains one task for a few thousand steps to check the pipeline; no number here says anything about the methods."
@@ -106,13 +108,18 @@ def _task_table(analysis, tasks) -> list[str]:
         if task is None:
             lines.append(f"| {t} | -- | -- | -- | -- | {_controller_cell(c)} |")
             continue
-        lines.append(f"| {t} | `{task.scenario}` | {task.failure} | {task.layout} | {task.score_doc} | {_controller_cell(c)} |")
+        lines.append(
+            f"| {t} | `{task.scenario}` | {task.failure} | {task.layout} | {task.score_doc} | {_controller_cell(c)} |"
+        )
     return lines
 
 
 def _aggregate_table(analysis, arms, budgets) -> list[str]:
     learners = _learners(arms)
-    lines = ["| arm | " + " | ".join(budget_label(analysis, b) for b in budgets) + " |", "|---|" + "---|" * len(budgets)]
+    lines = [
+        "| arm | " + " | ".join(budget_label(analysis, b) for b in budgets) + " |",
+        "|---|" + "---|" * len(budgets),
+    ]
 
     def fmt(agg: dict) -> str:
         runs = sum(agg["runs"].values())
@@ -121,13 +128,19 @@ def _aggregate_table(analysis, arms, budgets) -> list[str]:
 
     for a in learners:
         agg = analysis["aggregate"].get(a, {})
-        lines.append(f"| {a} | " + " | ".join(fmt(agg[str(b)]) if str(b) in agg else "--" for b in budgets) + " |")
+        lines.append(
+            f"| {a} | " + " | ".join(fmt(agg[str(b)]) if str(b) in agg else "--" for b in budgets) + " |"
+        )
     return lines
 
 
 def _efficiency_table(analysis, arms) -> list[str]:
     learners = _learners(arms)
-    head = ["task"] + [f"{a}: beats controller from" for a in learners] + [f"{a}: 90% of best final at" for a in learners]
+    head = (
+        ["task"]
+        + [f"{a}: beats controller from" for a in learners]
+        + [f"{a}: 90% of best final at" for a in learners]
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def when(row, a, key):
@@ -144,14 +157,21 @@ def _efficiency_table(analysis, arms) -> list[str]:
 
 def _safety_table(analysis, tasks, arms, budgets) -> list[str]:
     learners = _learners(arms)
-    lines = ["| task | arm | " + " | ".join(budget_label(analysis, b) for b in budgets) + " |", "|---|---|" + "---|" * len(budgets)]
+    lines = [
+        "| task | arm | " + " | ".join(budget_label(analysis, b) for b in budgets) + " |",
+        "|---|---|" + "---|" * len(budgets),
+    ]
     for t in tasks:
         c = analysis["tasks"][t]["controller"]
         if c is not None:
             lines.append(f"| {t} | controller | " + " | ".join([_safety(c)] * len(budgets)) + " |")
         for a in learners:
             cells = analysis["tasks"][t]["arms"].get(a, {})
-            lines.append(f"| {t} | {a} | " + " | ".join(_safety(cells[str(b)]) if str(b) in cells else "--" for b in budgets) + " |")
+            lines.append(
+                f"| {t} | {a} | "
+                + " | ".join(_safety(cells[str(b)]) if str(b) in cells else "--" for b in budgets)
+                + " |"
+            )
     return lines
 
 
@@ -256,7 +276,12 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
         "",
     ]
     if "generalize" in tasks:
-        lines += ["## generalize: held-out cases", "", *_cases_table(analysis, "generalize", arms, budgets), ""]
+        lines += [
+            "## generalize: held-out cases",
+            "",
+            *_cases_table(analysis, "generalize", arms, budgets),
+            "",
+        ]
     lines += ["## Targets", "", *_targets_lines(analysis), ""]
     lines += ["## What the run says", "", *findings_lines(analysis), ""]
     lines += ["## Cost", "", *_cost_lines(analysis, arms), ""]
@@ -300,7 +325,9 @@ def readme_section_source(readme: str | Path) -> tuple[Path, str]:
     text = Path(readme).read_text()
     m = _SECTION.search(text)
     if m is None:
-        raise ValueError(f"{readme} has no '<!-- bench-section: PATH/results.json -->' ... '<!-- /bench-section -->' markers")
+        raise ValueError(
+            f"{readme} has no '<!-- bench-section: PATH/results.json -->' ... '<!-- /bench-section -->' markers"
+        )
     return Path(readme).parent / m.group("path"), m.group("body")
 
 
@@ -344,14 +371,24 @@ def _cost_lines(analysis, arms) -> list[str]:
         "|---|" + "---|" * len(arms),
     ]
     for t, row in cost.items():
-        cells = [f"{row[a]['train_cpu_seconds']:.0f} + {row[a]['eval_cpu_seconds']:.0f} ({row[a]['units']})" if a in row else "--" for a in arms]
+        cells = [
+            f"{row[a]['train_cpu_seconds']:.0f} + {row[a]['eval_cpu_seconds']:.0f} ({row[a]['units']})"
+            if a in row
+            else "--"
+            for a in arms
+        ]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
     default = [a for a in ("controller", "ppo", "ppo_blind", "residual") if a in arms]
-    for name, chosen in (("the default suite (" + ", ".join(default) + ")", default), ("this run's arms", list(arms))):
+    for name, chosen in (
+        ("the default suite (" + ", ".join(default) + ")", default),
+        ("this run's arms", list(arms)),
+    ):
         h = suite_cpu_hours(cost, chosen)
         if h is not None:
             lines.append("")
-            lines.append(f"Projected for {name} x {len(cost)} tasks x 5 seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: 3 h).")
+            lines.append(
+                f"Projected for {name} x {len(cost)} tasks x 5 seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: 3 h)."
+            )
     return lines
 
 
@@ -370,7 +407,10 @@ def findings_lines(analysis) -> list[str]:
     comp = analysis.get("completeness") or {}
     lines = []
     if comp and not comp.get("complete"):
-        lines += [f"**Partial run**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than 5 training seeds (fewest: {comp['fewest_seeds']}); every statement below is provisional.", ""]
+        lines += [
+            f"**Partial run**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than 5 training seeds (fewest: {comp['fewest_seeds']}); every statement below is provisional.",
+            "",
+        ]
     for t, row in rows.items():
         c = row["controller"]
         finals = {a: max(cells, key=int) for a, cells in row["arms"].items() if cells}
@@ -382,8 +422,14 @@ def findings_lines(analysis) -> list[str]:
         if (cell.get("diff") or {}).get("low") is None:
             verdict = "gives no verdict (fewer than 3 seeds) against"
         else:
-            verdict = {"+": "beats", "-": "is below"}.get(cell.get("mark") or "", "is not distinguishable from")
-        beats = [f"{a} at {budget_label(analysis, b)}" for a, e in eff.get(t, {}).items() if (b := e.get("exceeds_controller_at"))]
+            verdict = {"+": "beats", "-": "is below"}.get(
+                cell.get("mark") or "", "is not distinguishable from"
+            )
+        beats = [
+            f"{a} at {budget_label(analysis, b)}"
+            for a, e in eff.get(t, {}).items()
+            if (b := e.get("exceeds_controller_at"))
+        ]
         res = row["arms"].get("residual", {})
         below = [budget_label(analysis, b) for b, v in res.items() if v.get("mark") == "-"]
         lines.append(

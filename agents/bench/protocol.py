@@ -177,7 +177,15 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
             if todo:
                 t0, c0 = time.perf_counter(), time.process_time()
                 result = evaluate_policy_on_task(task, arm, ZeroPolicy, unit.eval_seeds)
-                _record(folder, unit, 0, 0, result, (time.perf_counter() - t0, time.process_time() - c0), (0.0, 0.0))
+                _record(
+                    folder,
+                    unit,
+                    0,
+                    0,
+                    result,
+                    (time.perf_counter() - t0, time.process_time() - c0),
+                    (0.0, 0.0),
+                )
                 log(f"{unit.task} {unit.arm}: score {result['score']:.3f}")
             return read_evals(folder)
         for budget in todo:
@@ -189,7 +197,9 @@ def train_world_seeds(unit: Unit, budget: int, num_worlds: int) -> range:
     """The world seeds the unit's training towards ``budget`` starts its E worlds from."""
     k = sorted(set(unit.budgets) | {budget}).index(budget)
     if (k + 1) * num_worlds > WORLD_SEED_STRIDE:
-        raise ValueError(f"{len(unit.budgets)} budgets x {num_worlds} worlds exceed WORLD_SEED_STRIDE {WORLD_SEED_STRIDE}")
+        raise ValueError(
+            f"{len(unit.budgets)} budgets x {num_worlds} worlds exceed WORLD_SEED_STRIDE {WORLD_SEED_STRIDE}"
+        )
     start = unit.world_seed_base + unit.seed * WORLD_SEED_STRIDE + k * num_worlds
     return range(start, start + num_worlds)
 
@@ -230,7 +240,9 @@ def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
 def _hooks(unit: Unit, task: Task, arm: Arm):
     """The backend's hooks: config.json's unit keys and the evaluation env; on SB3 also the
     residual levers (zero init, critic warm-up, scale ramp: ``agents.bench.residual``)."""
-    if arm.backend == "torchrl":  # zero init when residual is the backend's own; no warm-up or ramp (Arm checks)
+    if (
+        arm.backend == "torchrl"
+    ):  # zero init when residual is the backend's own; no warm-up or ramp (Arm checks)
         from agents.torchrl.train import TorchRLHooks
 
         return TorchRLHooks(config_extra=unit.describe(), policy_env_kwargs=eval_env_kwargs(task, arm))
@@ -267,7 +279,15 @@ def _train_and_evaluate(unit: Unit, task: Task, arm: Arm, folder: Path, budget: 
     t1, c1 = time.perf_counter(), time.process_time()
     policy = resolve(folder).policy  # the final model (model.zip, model.pt)
     result = evaluate_policy_on_task(task, arm, policy, unit.eval_seeds, arm.scale_at(reached))
-    _record(folder, unit, budget, reached, result, (time.perf_counter() - t1, time.process_time() - c1), (train_seconds, train_cpu))
+    _record(
+        folder,
+        unit,
+        budget,
+        reached,
+        result,
+        (time.perf_counter() - t1, time.process_time() - c1),
+        (train_seconds, train_cpu),
+    )
     log(
         f"{unit.task} {unit.arm} s{unit.seed}: {reached:>9,} timesteps, score "
         f"{result['score']:.3f} (train {train_seconds:.0f} s, eval {time.perf_counter() - t1:.0f} s)"
@@ -292,7 +312,9 @@ def _check_unit(folder: Path, unit: Unit) -> None:
     if {k: old.get(k) for k in ("task", "arm")} != {"task": unit.task, "arm": unit.arm} or old.get(
         "unit_seed", old.get("seed")
     ) != unit.seed:
-        raise ValueError(f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}")
+        raise ValueError(
+            f"{folder} holds a different unit: {old.get('task')}/{old.get('arm')}/{old.get('seed')}"
+        )
 
 
 def _record(folder, unit, budget, reached, result, eval_time: tuple, train_time: tuple) -> None:

@@ -34,7 +34,6 @@ from swarm_env.metrics import CONTACT_METRICS
 __all__ = ["load_results", "write_report", "analyse", "SMOKE_BANNER", "COMPLETE_SEEDS"]
 
 
-
 #: safety metrics kept per evaluation (means over its episodes; None when the env reports none):
 #: onsets, contact times and depths (``swarm_env.metrics.CONTACT_METRICS``)
 SAFETY_KEYS = CONTACT_METRICS
@@ -185,7 +184,11 @@ def _cost(data, tasks, arms) -> dict:
                     units.append((float(sum(train)), float(sum(evals))))
             if units:
                 tr, ev = np.median([u[0] for u in units]), np.median([u[1] for u in units])
-                out.setdefault(t, {})[a] = {"units": len(units), "train_cpu_seconds": float(tr), "eval_cpu_seconds": float(ev)}
+                out.setdefault(t, {})[a] = {
+                    "units": len(units),
+                    "train_cpu_seconds": float(tr),
+                    "eval_cpu_seconds": float(ev),
+                }
     return out
 
 
@@ -194,7 +197,12 @@ def _budget_timesteps(rows, learners, budgets) -> dict:
     first rollout boundary at or after a budget, so "200k" may be 215,040)."""
     out = {}
     for b in budgets:
-        ts = [t for row in rows.values() for a in learners for t in row["arms"][a].get(str(b), {}).get("seed_timesteps", [])]
+        ts = [
+            t
+            for row in rows.values()
+            for a in learners
+            for t in row["arms"][a].get(str(b), {}).get("seed_timesteps", [])
+        ]
         if ts:
             out[str(b)] = [int(min(ts)), int(max(ts))]
     return out
@@ -206,7 +214,16 @@ def _cells_list(data, rows, tasks, arms, budgets) -> list[dict]:
     for t in tasks:
         c = rows[t]["controller"]
         if "controller" in arms and c is not None:
-            cells.append({"task": t, "arm": "controller", "budget": 0, "timesteps": [0], "seeds": [0], "scores": [c["score"]]})
+            cells.append(
+                {
+                    "task": t,
+                    "arm": "controller",
+                    "budget": 0,
+                    "timesteps": [0],
+                    "seeds": [0],
+                    "scores": [c["score"]],
+                }
+            )
         for a in [a for a in arms if learns(a)]:
             for b in budgets:
                 cell = rows[t]["arms"][a].get(str(b))
@@ -244,7 +261,9 @@ def _efficiency(task_rows, learners, budgets, controller) -> dict:
     for t, row in task_rows.items():
         if t not in controller:
             continue
-        finals = [row["arms"][a][str(budgets[-1])]["iqm"] for a in learners if str(budgets[-1]) in row["arms"][a]]
+        finals = [
+            row["arms"][a][str(budgets[-1])]["iqm"] for a in learners if str(budgets[-1]) in row["arms"][a]
+        ]
         best = max(finals) if finals else None
         out[t] = {}
         for a in learners:
@@ -255,7 +274,9 @@ def _efficiency(task_rows, learners, budgets, controller) -> dict:
             means = [cells[str(b)]["iqm"] for b in bs]
             out[t][a] = {
                 "exceeds_controller_at": first_budget_beating(bs, [cells[str(b)]["diff"] for b in bs]),
-                "reaches_90pct_best_at": None if best is None else first_budget_at_least(bs, means, 0.9 * best),
+                "reaches_90pct_best_at": None
+                if best is None
+                else first_budget_at_least(bs, means, 0.9 * best),
             }
     return out
 
@@ -290,10 +311,16 @@ def _targets(out, tasks, learners, budgets) -> dict:
                 best_ok |= safe
         if measured:  # a verdict needs a cell with an interval (3 seeds) at the final budget
             res["best_beats_controller_safely"][t] = best_ok
-        res_arm = {b: v for b, v in rows[t]["arms"].get("residual", {}).items() if v["diff"] and v["diff"]["low"] is not None}
+        res_arm = {
+            b: v
+            for b, v in rows[t]["arms"].get("residual", {}).items()
+            if v["diff"] and v["diff"]["low"] is not None
+        }
         if res_arm:
             res["residual_never_below_controller"][t] = all(v["mark"] != "-" for v in res_arm.values())
-            res["residual_never_below_controller_strict"][t] = all(v["diff"]["low"] >= 0.0 for v in res_arm.values())
+            res["residual_never_below_controller_strict"][t] = all(
+                v["diff"]["low"] >= 0.0 for v in res_arm.values()
+            )
         reached = _residual_90pct_quarter(rows[t]["arms"], final)
         if reached is not None:
             res["residual_90pct_of_scratch_within_quarter"][t] = reached
@@ -313,7 +340,9 @@ def _residual_90pct_quarter(arms_rows: dict, final: str) -> bool | None:
 # --------------------------------------------------------------------------- writing
 def _git_commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -360,5 +389,7 @@ def write_report(units, runs: str | Path, out: Path, command: str, smoke: bool |
     from agents.bench.markdown import results_markdown
 
     written += write_figures(data, analysis, tasks, arms, budgets, out)
-    written.append(atomic_write_text(out / "results.md", results_markdown(meta, analysis, tasks, arms, budgets)))
+    written.append(
+        atomic_write_text(out / "results.md", results_markdown(meta, analysis, tasks, arms, budgets))
+    )
     return written

@@ -78,7 +78,14 @@ __all__ = ["Task", "EvalCase", "TASKS", "task_names", "get_task", "REWARD_WEIGHT
 #: being inside is the measure itself; progress lets the from-scratch arm find the shape;
 #: a collision costs ten steps of being inside; the team term only adds noise to
 #: independent credit.
-REWARD_WEIGHTS = {"inside": 1.0, "progress": 1.0, "collision": 10.0, "obstacle": 1.0, "effort": 0.01, "team": 0.0}
+REWARD_WEIGHTS = {
+    "inside": 1.0,
+    "progress": 1.0,
+    "collision": 10.0,
+    "obstacle": 1.0,
+    "effort": 0.01,
+    "team": 0.0,
+}
 
 #: Evaluation seeds: 20 episodes, never seen in training (training worlds are seeded from
 #: ``agents.bench.protocol.TRAIN_WORLD_SEED_BASE`` = 1,000,000 up, the ablation's from 3,000,000).

@@ -27,7 +27,9 @@ def find_model(path: Path, run_dir: Path) -> Path:
         )
     found = latest_checkpoint(run_dir)
     if found is None:
-        raise FileNotFoundError(f"{run_dir} holds no complete RLlib checkpoint (checkpoints/rllib_<t>_steps/)")
+        raise FileNotFoundError(
+            f"{run_dir} holds no complete RLlib checkpoint (checkpoints/rllib_<t>_steps/)"
+        )
     return found[0]
 
 
@@ -45,7 +47,9 @@ class RLlibBackend(LazyBackend):
     def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
         """RLlib's run takes no FormationBench hooks and locks its own folder."""
         if hooks is not None or locked:
-            raise TypeError(f"the rllib backend takes neither hooks nor locked=True, got {hooks!r}, {locked!r}")
+            raise TypeError(
+                f"the rllib backend takes neither hooks nor locked=True, got {hooks!r}, {locked!r}"
+            )
         from agents.rllib.train import train
 
         return train(args)

@@ -22,7 +22,9 @@ from swarm_env.extras import require
 if TYPE_CHECKING:  # the base class as a type; at run time through require (its one-line hint)
     from ray.rllib.callbacks.callbacks import RLlibCallback
 else:
-    RLlibCallback = require("ray.rllib.callbacks.callbacks", "ray", "agents.rllib (the RLlib backend)").RLlibCallback
+    RLlibCallback = require(
+        "ray.rllib.callbacks.callbacks", "ray", "agents.rllib (the RLlib backend)"
+    ).RLlibCallback
 
 __all__ = ["SwarmMetricsCallback", "METRICS_KEY", "WINDOW", "episode_metrics"]
 

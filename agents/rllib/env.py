@@ -39,7 +39,9 @@ from swarm_env.extras import require
 if TYPE_CHECKING:  # the base class as a type; at run time through require (its one-line hint)
     from ray.rllib.env.multi_agent_env import MultiAgentEnv
 else:
-    MultiAgentEnv = require("ray.rllib.env.multi_agent_env", "ray", "agents.rllib (the RLlib backend)").MultiAgentEnv
+    MultiAgentEnv = require(
+        "ray.rllib.env.multi_agent_env", "ray", "agents.rllib (the RLlib backend)"
+    ).MultiAgentEnv
 
 __all__ = ["ENV_NAME", "ADAPTERS", "make_env", "register", "SwarmMultiAgentEnv", "check_env"]
 

@@ -21,7 +21,9 @@ if TYPE_CHECKING:  # the base class as a type; at run time through require (its 
     from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import DefaultPPOTorchRLModule
 else:
     DefaultPPOTorchRLModule = require(
-        "ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module", "ray", "agents.rllib (the RLlib backend)"
+        "ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module",
+        "ray",
+        "agents.rllib (the RLlib backend)",
     ).DefaultPPOTorchRLModule
 
 __all__ = ["SwarmPPOTorchRLModule", "module_config", "OUTPUT_GAIN"]

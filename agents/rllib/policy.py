@@ -123,7 +123,9 @@ def _build_module(config):
     return spec.build()
 
 
-def load_weights(checkpoint: Path, config, env_kwargs: dict | None = None, scenario: str | None = None) -> RLlibPolicy:
+def load_weights(
+    checkpoint: Path, config, env_kwargs: dict | None = None, scenario: str | None = None
+) -> RLlibPolicy:
     """The policy of an Algorithm checkpoint from its ``policy_weights.npz`` (numpy arrays,
     ``allow_pickle=False``) in a module rebuilt from config.json: nothing is unpickled."""
     import zipfile
@@ -140,7 +142,9 @@ def load_weights(checkpoint: Path, config, env_kwargs: dict | None = None, scena
         with np.load(path, allow_pickle=False) as npz:
             state = {k: torch.from_numpy(np.array(npz[k])) for k in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise ModelFileError(f"{path} is damaged ({type(err).__name__}: {err}); use another checkpoint") from None
+        raise ModelFileError(
+            f"{path} is damaged ({type(err).__name__}: {err}); use another checkpoint"
+        ) from None
     try:
         module.load_state_dict(state, strict=True)
     except RuntimeError as err:

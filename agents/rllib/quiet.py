@@ -43,7 +43,10 @@ __all__ = [
 
 #: (logger name, a piece of the message): the notices ``silence_known_warnings`` drops
 KNOWN_WARNINGS: tuple[tuple[str, str], ...] = (
-    ("ray._private.authentication.authentication_token_setup", "Token authentication is enabled for this Ray cluster"),
+    (
+        "ray._private.authentication.authentication_token_setup",
+        "Token authentication is enabled for this Ray cluster",
+    ),
     ("ray.rllib.algorithms.algorithm_config", "on the new API stack!"),
     ("ray._common.deprecation", "RLModule(config=[RLModuleConfig object])"),
     ("ray.tune.utils.util", "Install gputil for GPU system monitoring"),

@@ -347,7 +347,9 @@ def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list) -
 
     from agents.runs.folder import write_run_config
 
-    write_run_config(args, run, "rllib", resume_from, history, {"torch": torch.__version__, "ray": ray.__version__})
+    write_run_config(
+        args, run, "rllib", resume_from, history, {"torch": torch.__version__, "ray": ray.__version__}
+    )
 
 
 def planned_timesteps(args: RLlibTrainArgs, start: int) -> int:

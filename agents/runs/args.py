@@ -100,7 +100,11 @@ class RunArgs:
     @property
     def env_kwargs(self) -> dict:
         """The env options of the run: residual, residual_scale and the overrides."""
-        return {"residual": bool(self.residual), "residual_scale": float(self.residual_scale), **self.overrides}
+        return {
+            "residual": bool(self.residual),
+            "residual_scale": float(self.residual_scale),
+            **self.overrides,
+        }
 
     @property
     def initial_log_std(self) -> float:

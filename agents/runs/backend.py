@@ -65,7 +65,9 @@ class Backend(Protocol):
 
     def model_path(self, path: Path, run_dir: Path) -> Path: ...
 
-    def load_policy(self, model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu") -> Policy: ...
+    def load_policy(
+        self, model_path: Path, run_dir: Path, config: RunConfig, device: str = "cpu"
+    ) -> Policy: ...
 
 
 def find_model_file(path: Path, run_dir: Path, naming: CheckpointNaming, final: str) -> Path:

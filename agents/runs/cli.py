@@ -71,7 +71,9 @@ def field_parser(parser: Any, cls: type, names: Any = None) -> Any:
             )  # fmt: skip
         else:
             choices = f.metadata.get("choices")
-            parser.add_argument(flag, dest=f.name, type=base, default=default, help=help_text, choices=choices)
+            parser.add_argument(
+                flag, dest=f.name, type=base, default=default, help=help_text, choices=choices
+            )
     return parser
 
 
@@ -92,10 +94,14 @@ def build_parser(backend_name: str) -> argparse.ArgumentParser:
         formatter_class=_Formatter,
         epilog=_other_backends(backend_name),
     )
-    parser.add_argument("--backend", choices=backend_names(), default=backend_name, help="the training backend")
+    parser.add_argument(
+        "--backend", choices=backend_names(), default=backend_name, help="the training backend"
+    )
     field_parser(parser.add_argument_group("every backend"), backend.args_type, shared_field_names())
     field_parser(
-        parser.add_argument_group(f"{backend_name} options"), backend.args_type, own_field_names(backend.args_type)
+        parser.add_argument_group(f"{backend_name} options"),
+        backend.args_type,
+        own_field_names(backend.args_type),
     )
     return parser
 
@@ -174,7 +180,12 @@ def main(argv: list[str] | None = None) -> int:
         return user_error(err)
     try:
         run = backend.train(args)
-    except (RunLockedError, RunExistsError, ResumeError, DiskFullError) as err:  # failures inside a library stay tracebacks
+    except (
+        RunLockedError,
+        RunExistsError,
+        ResumeError,
+        DiskFullError,
+    ) as err:  # failures inside a library stay tracebacks
         return user_error(err)
     except TrainingInterrupted as err:  # Ctrl-C: a checkpoint was saved; one line, exit 130
         print(f"swarm-env train: {err}", file=sys.stderr)

@@ -88,7 +88,12 @@ class RunConfig:
     @property
     def args(self) -> dict:
         """Every argument, flat (the shape of schema 1's ``args``): top-level, shared, options."""
-        return {**{k: getattr(self, k) for k in _TOP}, **self.arguments, **self.options, "backend": self.backend}
+        return {
+            **{k: getattr(self, k) for k in _TOP},
+            **self.arguments,
+            **self.options,
+            "backend": self.backend,
+        }
 
     def to_dict(self) -> dict:
         out = {k: v for k, v in dataclasses.asdict(self).items() if k != "extra"}
@@ -111,14 +116,18 @@ class RunConfig:
         if "schema_version" in data:
             return cls._from_v2(data, where)
         if not isinstance(data.get("args"), dict):
-            raise ConfigError(f"{where} has no 'args' object and no 'schema_version' (not a training run's config)")
+            raise ConfigError(
+                f"{where} has no 'args' object and no 'schema_version' (not a training run's config)"
+            )
         return cls._from_v1(data)
 
     @classmethod
     def _from_v2(cls, data: dict, where: str) -> RunConfig:
         version = data["schema_version"]
         if not isinstance(version, int) or version > SCHEMA_VERSION:
-            raise ConfigError(f"{where}: schema_version {version!r} is newer than this code reads ({SCHEMA_VERSION})")
+            raise ConfigError(
+                f"{where}: schema_version {version!r} is newer than this code reads ({SCHEMA_VERSION})"
+            )
         missing = [k for k in ("backend", "scenario") if k not in data]
         if missing:
             raise ConfigError(f"{where}: missing {missing}")
@@ -160,7 +169,9 @@ def _check_types(known: dict, where: str) -> None:
         value = known.get(key)
         if key in known and (not isinstance(value, kind) or (kind is int and isinstance(value, bool))):
             names = kind.__name__ if isinstance(kind, type) else "number"
-            raise ConfigError(f"{where}: {key!r} must be a {names}, got {type(value).__name__} {str(value)[:60]!r}")
+            raise ConfigError(
+                f"{where}: {key!r} must be a {names}, got {type(value).__name__} {str(value)[:60]!r}"
+            )
 
 
 def _v1_backend(data: dict) -> str:

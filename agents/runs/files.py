@@ -56,8 +56,9 @@ def _disk_full(err: OSError, path: Path) -> OSError:
     if isinstance(err, DiskFullError) or err.errno not in (errno.ENOSPC, errno.EDQUOT):
         return err
     return DiskFullError(
-        err.errno, f"the disk is full: cannot write {path} ({err.strerror or err}); free some space and rerun "
-        "(a training run continues with --resume; the previous file is intact)"
+        err.errno,
+        f"the disk is full: cannot write {path} ({err.strerror or err}); free some space and rerun "
+        "(a training run continues with --resume; the previous file is intact)",
     )
 
 

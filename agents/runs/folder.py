@@ -25,7 +25,15 @@ from agents.runs.args import RunArgs
 from agents.runs.config import ConfigError, RunConfig, read_config
 from agents.runs.resume import ResumeError, check_same_run, drop_discarded_branch
 
-__all__ = ["RunExistsError", "TrainingInterrupted", "close_progress_bars", "clear_for_new_run", "check_resumable", "write_run_config", "COMMON_ARTEFACTS"]
+__all__ = [
+    "RunExistsError",
+    "TrainingInterrupted",
+    "close_progress_bars",
+    "clear_for_new_run",
+    "check_resumable",
+    "write_run_config",
+    "COMMON_ARTEFACTS",
+]
 
 COMMON_ARTEFACTS = ("config.json", "checkpoints", "train_metrics.jsonl", "train_summary.json", "tb")
 
@@ -87,7 +95,9 @@ def check_resumable(args: RunArgs, run: Path, backend: str, keys: tuple[str, ...
     try:
         old = read_config(run)
     except ConfigError as err:
-        raise ResumeError(f"cannot resume {run}: {err}; restore it, or start a new run with --overwrite") from None
+        raise ResumeError(
+            f"cannot resume {run}: {err}; restore it, or start a new run with --overwrite"
+        ) from None
     if old.backend != backend:
         raise ResumeError(f"cannot resume {run} with --backend {backend}: it is a {old.backend!r} run")
     check_same_run(old.args, flat_args(args), keys)

@@ -111,7 +111,13 @@ def save_checkpoint(
 
 
 #: The episode-so-far metrics ``EpisodeMetrics`` logs at every rollout end (those the env has).
-RUNNING_METRICS = ("inside_fraction", "collisions", "contact_time", "obstacle_contacts", "obstacle_contact_time")
+RUNNING_METRICS = (
+    "inside_fraction",
+    "collisions",
+    "contact_time",
+    "obstacle_contacts",
+    "obstacle_contact_time",
+)
 
 
 def _cores(venv) -> list:
@@ -218,7 +224,9 @@ class SwarmEvalCallback(EvalCallback):
         log = self.log_path  # SB3 writes the evaluations to log_path (None: it keeps no log)
         if self._npz_path is not None and log is not None and Path(log).exists():
             atomic_save(self._npz_path, lambda tmp: os.replace(log, tmp))
-        if self._best_dir is not None and self.best_model_save_path is not None:  # None: the step-0 evaluation
+        if (
+            self._best_dir is not None and self.best_model_save_path is not None
+        ):  # None: the step-0 evaluation
             staged = Path(self.best_model_save_path) / "best_model.zip"
             if staged.exists():
                 atomic_save(self._best_dir / "best_model.zip", lambda tmp: os.replace(staged, tmp))

@@ -119,7 +119,9 @@ class TrainArgs(RunArgs):
         if int(self.eval_freq) < 0:
             raise ValueError(f"eval_freq must be >= 0 (0 disables), got {self.eval_freq!r}")
         if self.world_seed is not None and not 0 <= int(self.world_seed) <= 2**32 - 1 - int(self.num_worlds):
-            raise ValueError(f"world_seed must be an integer in [0, 2**32 - 1 - num_worlds], got {self.world_seed!r}")
+            raise ValueError(
+                f"world_seed must be an integer in [0, 2**32 - 1 - num_worlds], got {self.world_seed!r}"
+            )
         if self.resume_partial and not self.resume:
             raise ValueError("resume_partial only applies with resume")
 
@@ -268,7 +270,9 @@ def _prepare_run_folder(args: TrainArgs, run: Path):
         return None, []
     history: list = []
     if (run / "config.json").exists() or checkpoint_steps(run):
-        history = check_resumable(args, run, "sb3", _RESUME_KEYS)  # a missing or broken config.json is an error
+        history = check_resumable(
+            args, run, "sb3", _RESUME_KEYS
+        )  # a missing or broken config.json is an error
     resume_from = load_resume_point(
         run, _algo_class(args.algo), device=args.device, vecnormalize=_uses_vecnormalize(args),
         replay_buffer=args.algo == "sac", partial=args.resume_partial,
@@ -293,7 +297,14 @@ def _write_config(args: TrainArgs, run: Path, resume_from, history: list, hooks:
     point = None if resume_from is None else (resume_from.checkpoint, resume_from.steps)
     versions = {"torch": torch.__version__, "sb3": stable_baselines3.__version__}
     write_run_config(
-        args, run, "sb3", point, history, versions, extra=hooks.config_extra, env_kwargs=hooks.policy_env_kwargs
+        args,
+        run,
+        "sb3",
+        point,
+        history,
+        versions,
+        extra=hooks.config_extra,
+        env_kwargs=hooks.policy_env_kwargs,
     )
 
 

@@ -107,7 +107,9 @@ def _read_member(path: Path, name: str) -> bytes:
         with zipfile.ZipFile(path) as z:
             return z.read(name)
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, RuntimeError) as err:
-        raise ModelFileError(f"{path}: {name} is damaged ({type(err).__name__}: {err}); use another checkpoint") from None
+        raise ModelFileError(
+            f"{path}: {name} is damaged ({type(err).__name__}: {err}); use another checkpoint"
+        ) from None
 
 
 def _num_timesteps(path: Path) -> int | None:
@@ -184,11 +186,15 @@ def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3M
     if algo not in ("ppo", "sac"):
         raise ModelFileError(f"config.json: the sb3 backend knows algo 'ppo' and 'sac', got {algo!r}")
     try:
-        state = torch.load(io.BytesIO(_read_member(path, "policy.pth")), map_location=device, weights_only=True)
+        state = torch.load(
+            io.BytesIO(_read_member(path, "policy.pth")), map_location=device, weights_only=True
+        )
     except ModelFileError:
         raise
     except Exception as err:  # noqa: BLE001 -- weights_only refuses anything but tensors
-        raise ModelFileError(f"{path}: policy.pth is not a plain state dict ({type(err).__name__}); refused") from None
+        raise ModelFileError(
+            f"{path}: policy.pth is not a plain state dict ({type(err).__name__}); refused"
+        ) from None
     obs_space, act_space = _spaces(config)
     kwargs = policy_kwargs(algo, net_arch_of(config), float(config.arguments.get("log_std_init") or 0.0))
     policy = _build_policy(algo, obs_space, act_space, kwargs).to(device)
@@ -258,6 +264,12 @@ def load_obs_normalizer(path: str | Path) -> ObsNormalizer:
     except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError) as err:
         raise ModelFileError(f"{path}: not VecNormalize statistics ({type(err).__name__}: {err})") from None
     ok = mean.ndim == 1 and mean.shape == var.shape and np.isfinite(mean).all() and np.isfinite(var).all()
-    if not ok or (var < 0).any() or not (math.isfinite(clip) and clip > 0 and math.isfinite(eps) and eps >= 0):
-        raise ModelFileError(f"{path}: VecNormalize statistics are malformed (shapes, negative or non-finite values)")
+    if (
+        not ok
+        or (var < 0).any()
+        or not (math.isfinite(clip) and clip > 0 and math.isfinite(eps) and eps >= 0)
+    ):
+        raise ModelFileError(
+            f"{path}: VecNormalize statistics are malformed (shapes, negative or non-finite values)"
+        )
     return ObsNormalizer(mean, var, clip, eps, bool(raw.get("norm_obs", True)))

@@ -113,7 +113,9 @@ def build_modules(opts: TorchRLOptions, env: SwarmTorchRLEnv):
     """(actor, critic): a ``ProbabilisticActor`` over ("agents", "observation") writing
     ("agents", "action") and its log-probability, and the critic (see the module table)."""
     head = GaussianHead(env.observation_size, opts.net_arch, opts.initial_log_std, zero_mean=opts.residual)
-    module = _tdnn.TensorDictModule(head, in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "loc"), (GROUP, "scale")])
+    module = _tdnn.TensorDictModule(
+        head, in_keys=[(GROUP, "observation")], out_keys=[(GROUP, "loc"), (GROUP, "scale")]
+    )
     actor = _modules.ProbabilisticActor(
         module=module,
         in_keys=[(GROUP, "loc"), (GROUP, "scale")],
@@ -173,13 +175,17 @@ class RewardScaler:
         return {"returns": self.returns, "mean": self.mean, "var": self.var, "count": self.count}
 
     def load_state_dict(self, state: dict) -> None:
-        self.returns, self.mean, self.var, self.count = (state[k].clone() for k in ("returns", "mean", "var", "count"))
+        self.returns, self.mean, self.var, self.count = (
+            state[k].clone() for k in ("returns", "mean", "var", "count")
+        )
 
 
 def ppo_update(opts: TorchRLOptions, loss, optim, data) -> dict[str, float]:
     """GAE over the rollout, then n_epochs of minibatch PPO steps; the last minibatch's losses."""
     with torch.no_grad():
-        loss.value_estimator(data, params=loss.critic_network_params, target_params=loss.target_critic_network_params)
+        loss.value_estimator(
+            data, params=loss.critic_network_params, target_params=loss.target_critic_network_params
+        )
     flat = data.reshape(-1)
     out = None
     for _ in range(opts.n_epochs):

@@ -59,7 +59,9 @@ class TorchRLTrainArgs(RunArgs):
         if self.critic_input not in CRITIC_INPUTS:
             raise ValueError(f"critic_input must be one of {list(CRITIC_INPUTS)}, got {self.critic_input!r}")
         if self.algo == "ippo" and self.critic_input != "state":
-            raise ValueError(f"critic_input={self.critic_input!r} applies to mappo only (ippo's critic is local)")
+            raise ValueError(
+                f"critic_input={self.critic_input!r} applies to mappo only (ippo's critic is local)"
+            )
         for name in ("num_worlds", "n_steps", "minibatches", "n_epochs"):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or v < 1:
@@ -72,9 +74,13 @@ class TorchRLTrainArgs(RunArgs):
         if not 0 <= float(self.gae_lambda) <= 1:
             raise ValueError(f"gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
         if self.n_steps * self.num_worlds < self.minibatches:
-            raise ValueError(f"minibatches={self.minibatches} exceeds the n_steps * num_worlds world-steps per rollout")
+            raise ValueError(
+                f"minibatches={self.minibatches} exceeds the n_steps * num_worlds world-steps per rollout"
+            )
         if self.world_seed is not None and not 0 <= int(self.world_seed) <= SEED_MAX - int(self.num_worlds):
-            raise ValueError(f"world_seed must be an integer in [0, 2**32 - 1 - num_worlds], got {self.world_seed!r}")
+            raise ValueError(
+                f"world_seed must be an integer in [0, 2**32 - 1 - num_worlds], got {self.world_seed!r}"
+            )
 
     @property
     def run_tag(self) -> str:

@@ -52,7 +52,12 @@ else:
     _specs = require("torchrl.data", "torchrl", "agents.torchrl (SwarmTorchRLEnv)")
     TensorDict = _td.TensorDict
     EnvBase = _envs.EnvBase
-    Bounded, Categorical, Composite, Unbounded = _specs.Bounded, _specs.Categorical, _specs.Composite, _specs.Unbounded
+    Bounded, Categorical, Composite, Unbounded = (
+        _specs.Bounded,
+        _specs.Categorical,
+        _specs.Composite,
+        _specs.Unbounded,
+    )
 
 __all__ = ["SwarmTorchRLEnv", "GROUP", "DONE_KEYS"]
 
@@ -113,7 +118,11 @@ class SwarmTorchRLEnv(EnvBase):
             shape=(E,),
         )
         self.reward_spec = Composite(
-            {GROUP: Composite({"reward": Unbounded(shape=(E, N, 1), dtype=torch.float32, device=dev)}, shape=(E, N))},
+            {
+                GROUP: Composite(
+                    {"reward": Unbounded(shape=(E, N, 1), dtype=torch.float32, device=dev)}, shape=(E, N)
+                )
+            },
             shape=(E,),
         )
         self.done_spec = Composite({**root, GROUP: Composite(flags, shape=(E, N))}, shape=(E,))
@@ -127,7 +136,9 @@ class SwarmTorchRLEnv(EnvBase):
         mask = self._reset_mask(tensordict)
         if mask is None or mask.all():
             s = self._pending_seed
-            seeds: list[int | None] | None = None if s is None else [int(s) + i for i in range(self.num_worlds)]
+            seeds: list[int | None] | None = (
+                None if s is None else [int(s) + i for i in range(self.num_worlds)]
+            )
             self._pending_seed = None
             obs = self.core.reset(seeds=seeds)
             self._done[:] = False

@@ -109,7 +109,9 @@ def _train_locked(args: TorchRLTrainArgs, run: Path, hooks: TorchRLHooks) -> Pat
     seed = args.seed if start == 0 else int(np.random.SeedSequence([args.seed, start]).generate_state(1)[0])
     torch.manual_seed(seed)
     world_seed = seed if args.world_seed is None else int(args.world_seed)
-    env = SwarmTorchRLEnv(args.num_worlds, args.scenario, seed=world_seed, device=args.device, **args.env_kwargs)
+    env = SwarmTorchRLEnv(
+        args.num_worlds, args.scenario, seed=world_seed, device=args.device, **args.env_kwargs
+    )
     learner = _Learner(args, env, None if resume_from is None else resume_from[2])
     if resume_from is not None:
         _say(args, f"resuming {run} from {resume_from[0].name} at {start} timesteps")
@@ -132,7 +134,11 @@ def _load_checkpoint(path: Path) -> dict | None:
         state = torch.load(path, weights_only=True)
     except Exception:  # noqa: BLE001 -- a torn or foreign file: fall back to an older checkpoint
         return None
-    return state if isinstance(state, dict) and {"actor", "critic", "optimizer", "policy"} <= set(state) else None
+    return (
+        state
+        if isinstance(state, dict) and {"actor", "critic", "optimizer", "policy"} <= set(state)
+        else None
+    )
 
 
 def _resume_point(run: Path) -> tuple[Path, int, dict] | None:
@@ -175,9 +181,20 @@ def _write_config(args: TorchRLTrainArgs, run: Path, resume_from, history: list,
     from agents.runs.folder import write_run_config
 
     point = None if resume_from is None else (resume_from[0], resume_from[1])
-    versions = {"torch": torch.__version__, "torchrl": torchrl.__version__, "tensordict": tensordict.__version__}
+    versions = {
+        "torch": torch.__version__,
+        "torchrl": torchrl.__version__,
+        "tensordict": tensordict.__version__,
+    }
     write_run_config(
-        args, run, "torchrl", point, history, versions, extra=hooks.config_extra, env_kwargs=hooks.policy_env_kwargs
+        args,
+        run,
+        "torchrl",
+        point,
+        history,
+        versions,
+        extra=hooks.config_extra,
+        env_kwargs=hooks.policy_env_kwargs,
     )
 
 
@@ -232,7 +249,9 @@ class _Learner:
         return copy.deepcopy(state)
 
 
-def _log_rollout(writer, run: Path, t: int, reward: float, losses: dict, episodes: list[dict], speed: float) -> None:
+def _log_rollout(
+    writer, run: Path, t: int, reward: float, losses: dict, episodes: list[dict], speed: float
+) -> None:
     """TensorBoard scalars of one rollout, one train_metrics.jsonl line per finished world."""
     writer.add_scalar("rollout/reward_mean", reward, t)
     writer.add_scalar("time/robot_steps_per_s", speed, t)
@@ -293,7 +312,9 @@ def _loop(args: TorchRLTrainArgs, run: Path, env, learner: _Learner, start: int)
     return snapshot, stopped
 
 
-def _save_outputs(args: TorchRLTrainArgs, run: Path, snapshot: dict, *, start: int, seconds: float, stopped: str) -> None:
+def _save_outputs(
+    args: TorchRLTrainArgs, run: Path, snapshot: dict, *, start: int, seconds: float, stopped: str
+) -> None:
     """The final checkpoint, model.pt and train_summary.json, atomically."""
     t = int(snapshot["timesteps"])
     _save(snapshot, TORCHRL_CHECKPOINTS.path(run, t))
@@ -305,4 +326,7 @@ def _save_outputs(args: TorchRLTrainArgs, run: Path, snapshot: dict, *, start: i
         "stopped": stopped,
     }  # fmt: skip
     atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
-    _say(args, f"trained {args.algo} to {t:,} timesteps in {seconds / 60:.1f} min ({stopped}); model {run / 'model.pt'}")
+    _say(
+        args,
+        f"trained {args.algo} to {t:,} timesteps in {seconds / 60:.1f} min ({stopped}); model {run / 'model.pt'}",
+    )

@@ -144,7 +144,9 @@ def run(settings: Settings) -> dict:
     for shape in settings.channel_shapes:
         for label, enabled in (("controller", True), ("no controller", False)):
             r = simulate(
-                SCENARIOS[shape], settings.seeds, contour_controller=enabled,
+                SCENARIOS[shape],
+                settings.seeds,
+                contour_controller=enabled,
                 horizon=settings.channel_horizon,
                 contour_forces=settings.contour_forces,
             )

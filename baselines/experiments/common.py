@@ -82,7 +82,9 @@ class Settings:
     overrides: dict = field(default_factory=dict)
 
     @classmethod
-    def for_mode(cls, quick: bool = False, seeds: int | None = None, contour_forces: str = "exact") -> Settings:
+    def for_mode(
+        cls, quick: bool = False, seeds: int | None = None, contour_forces: str = "exact"
+    ) -> Settings:
         """The full settings, or the quick ones (2 seeds, horizons cut to about a third)."""
         Variants(contour_forces=contour_forces)  # validates it, with the env's own message
         if quick:

@@ -83,8 +83,13 @@ def run(settings: Settings) -> dict:
     rows, paths, curves = [], {}, {}
     for shape in settings.shapes:
         for variant, overrides in VARIANTS.items():
-            r = simulate(CASE, settings.seeds, shape=shape, horizon=settings.convergence_horizon,
-                contour_forces=settings.contour_forces, **overrides
+            r = simulate(
+                CASE,
+                settings.seeds,
+                shape=shape,
+                horizon=settings.convergence_horizon,
+                contour_forces=settings.contour_forces,
+                **overrides,
             )
             n = r.positions.shape[2]
             count = r.inside.sum(axis=-1)  # (T + 1, E)

@@ -75,8 +75,12 @@ def run(settings: Settings) -> dict:
     rows, paths, curves = [], {}, {}
     for label, layout in STARTS.items():
         overrides = {} if layout is None else {"layout": layout}
-        r = simulate(CASE, settings.seeds, horizon=settings.moving_horizon,
-            contour_forces=settings.contour_forces, **overrides
+        r = simulate(
+            CASE,
+            settings.seeds,
+            horizon=settings.moving_horizon,
+            contour_forces=settings.contour_forces,
+            **overrides,
         )
         half = r.times >= r.times[-1] / 2
         centre, lag, dist = _lag(r)

@@ -49,7 +49,12 @@ def run(settings: Settings) -> dict:
     for layout, scenario in LAYOUTS.items():
         mid = make_scenario(scenario).num_robots // 2
         for label, variant in VARIANTS.items():
-            r = simulate(scenario, 1, probe=(0, mid), obstacle=variant, horizon=settings.obstacles_horizon,
+            r = simulate(
+                scenario,
+                1,
+                probe=(0, mid),
+                obstacle=variant,
+                horizon=settings.obstacles_horizon,
                 contour_forces=settings.contour_forces,
             )
             extra = obstacle_numbers(r)

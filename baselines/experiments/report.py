@@ -55,7 +55,9 @@ def terminal_table(rows: list[dict], width: int = 100) -> str:
             f"{_fmt(st['collisions'], 1, True):>11} {_fmt(st['min_separation'], 2):>11}"
         )
         if r.get("extra_text"):
-            lines.extend(textwrap.wrap(str(r["extra_text"]), width, initial_indent="    ", subsequent_indent="    "))
+            lines.extend(
+                textwrap.wrap(str(r["extra_text"]), width, initial_indent="    ", subsequent_indent="    ")
+            )
     return "\n".join(lines) + "\n"
 
 

@@ -73,7 +73,10 @@ def run(settings: Settings) -> dict:
     rows, paths, curves = [], {}, {}
     for label, scenario in TARGETS.items():
         r = simulate(
-            scenario, settings.seeds, horizon=settings.transition_horizon, contour_forces=settings.contour_forces
+            scenario,
+            settings.seeds,
+            horizon=settings.transition_horizon,
+            contour_forces=settings.contour_forces,
         )
         frac = r.inside.mean(axis=-1)  # (T + 1, E)
         spacing = mean_nearest_distance(r.positions)  # (T + 1, E)

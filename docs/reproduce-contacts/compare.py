@@ -1,6 +1,6 @@
 """Write README.md's table: ``swarm-env reproduce --set contacts=solid`` against contacts=none.
 
-    python docs/reproduce-contacts/compare.py NONE/results.json SOLID/results.json OUT_DIR
+python docs/reproduce-contacts/compare.py NONE/results.json SOLID/results.json OUT_DIR
 """
 
 from __future__ import annotations
@@ -42,8 +42,15 @@ def main(before_path: str, solid_path: str, out_dir: str) -> None:
             if r is None:
                 continue
             cells = ["n/a" if (v := _mean(r, k, seeds)) is None else f"{v:.3g}" for k in KEYS]
-            lines.append(f"| {row['case']} | {row['variant']} | {label} | " + " | ".join(cells) + f" | {r.get('extra_text', '')} |")
-    lines += ["", "contact_time etc. for `none` are measured on the same bodies (radius 0.5 m) without the contact response."]
+            lines.append(
+                f"| {row['case']} | {row['variant']} | {label} | "
+                + " | ".join(cells)
+                + f" | {r.get('extra_text', '')} |"
+            )
+    lines += [
+        "",
+        "contact_time etc. for `none` are measured on the same bodies (radius 0.5 m) without the contact response.",
+    ]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "table.md").write_text("\n".join(lines) + "\n")

@@ -82,7 +82,8 @@ def short_chatter(monkeypatch):
 
     chatter = tasks.TASKS["chatter"]
     cases = tuple(
-        dataclasses.replace(c, overrides={**c.overrides, "max_cycles": SHORT_CHATTER_STEPS}) for c in chatter.cases()
+        dataclasses.replace(c, overrides={**c.overrides, "max_cycles": SHORT_CHATTER_STEPS})
+        for c in chatter.cases()
     )
     short = dataclasses.replace(chatter, eval_cases=cases, make_score=tasks._second_half)
     monkeypatch.setitem(tasks.TASKS, "chatter", short)
@@ -97,7 +98,9 @@ def _robot_pixels(frame) -> int:
     from swarm_env.render import ROBOT_INSIDE, ROBOT_OUTSIDE
 
     rgb = np.asarray(frame)[..., :3].astype(int)
-    return int(sum(np.all(np.abs(rgb - np.array(c)) <= 10, axis=-1).sum() for c in (ROBOT_INSIDE, ROBOT_OUTSIDE)))
+    return int(
+        sum(np.all(np.abs(rgb - np.array(c)) <= 10, axis=-1).sum() for c in (ROBOT_INSIDE, ROBOT_OUTSIDE))
+    )
 
 
 @pytest.fixture

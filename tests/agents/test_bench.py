@@ -73,7 +73,10 @@ def test_held_out_seeds_are_not_training_seeds(tmp_path, monkeypatch):
         for budget in unit.budgets:  # the second budget resumes from the first's checkpoint
             received = _world_seeds_received(monkeypatch)
             args = train_args(unit, task, arm, folder, budget)
-            train(args.__class__(**{**args.__dict__, "overrides": {**args.overrides, "max_cycles": 5}}), _hooks(unit, task, arm))
+            train(
+                args.__class__(**{**args.__dict__, "overrides": {**args.overrides, "max_cycles": 5}}),
+                _hooks(unit, task, arm),
+            )
             monkeypatch.undo()
             assert len(received) == 2, received  # the two worlds' first reset
             seen[(seed, base, budget)] = set(received)
@@ -181,7 +184,18 @@ sys.exit(main(["bench", *sys.argv[1:]]))
 def test_bench_quick_runs_end_to_end(tmp_path):
     pytest.importorskip("stable_baselines3")
     out, runs = tmp_path / "report", tmp_path / "runs"
-    cmd = [sys.executable, "-c", QUICK_SHORT_EPISODES, "--quick", "--workers", "1", "--runs", str(runs), "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-c",
+        QUICK_SHORT_EPISODES,
+        "--quick",
+        "--workers",
+        "1",
+        "--runs",
+        str(runs),
+        "--out",
+        str(out),
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     results = json.loads((out / "results.json").read_text())
@@ -207,7 +221,9 @@ def test_bench_quick_runs_end_to_end(tmp_path):
 
 def test_bench_bad_arguments_are_one_line_errors():
     proc = subprocess.run(
-        [sys.executable, "-m", "agents.cli", "bench", "--quick", "--tasks", "chater"], capture_output=True, text=True
+        [sys.executable, "-m", "agents.cli", "bench", "--quick", "--tasks", "chater"],
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "did you mean 'chatter'" in proc.stderr
@@ -219,5 +235,8 @@ def test_main_run_and_ablation_seed_their_models_apart():
     from agents.bench.protocol import ABLATION_WORLD_SEED_BASE, Unit, model_seed
 
     main = {model_seed(Unit("chatter", "residual_explore", s)) for s in range(5)}
-    ablation = {model_seed(Unit("chatter", "residual_explore", s, world_seed_base=ABLATION_WORLD_SEED_BASE)) for s in range(5)}
+    ablation = {
+        model_seed(Unit("chatter", "residual_explore", s, world_seed_base=ABLATION_WORLD_SEED_BASE))
+        for s in range(5)
+    }
     assert len(main) == 5 and not main & ablation

@@ -45,7 +45,9 @@ def test_result_has_score_interval_episodes_and_safety(short_chatter):
     assert lo <= out["score"] <= hi
     for key in ("collisions", "obstacle_contacts", "min_separation"):
         assert out[key] is not None
-    assert agents.bench.evaluate(Still(), "chatter", seeds=[100_000, 100_001], residual=True)["ci"] is None  # n < 3
+    assert (
+        agents.bench.evaluate(Still(), "chatter", seeds=[100_000, 100_001], residual=True)["ci"] is None
+    )  # n < 3
 
 
 def test_lockstep_cases_score_exactly_as_one_rollout_per_case():
@@ -141,7 +143,11 @@ def test_protocol_evaluations_record_contact_times_per_episode():
     from agents.bench.tasks import get_task
     from baselines.policies import ZeroPolicy
 
-    rec = evaluate_policy_on_task(get_task("trap"), agents.bench.arms.get_arm("controller"), ZeroPolicy, seeds=[100_000])
+    rec = evaluate_policy_on_task(
+        get_task("trap"), agents.bench.arms.get_arm("controller"), ZeroPolicy, seeds=[100_000]
+    )
     (episode,) = rec["cases"]["default"]["episodes"]
-    assert {"contact_time", "obstacle_contact_time", "contact_share", "base_score", "collisions"} <= set(episode)
+    assert {"contact_time", "obstacle_contact_time", "contact_share", "base_score", "collisions"} <= set(
+        episode
+    )
     assert episode["contact_time"] > 0.0  # the controller jams in the cup

@@ -87,7 +87,12 @@ class ParkedContour(_Scripted):
         return _pd(self.core, self.core.nearest_contour)
 
 
-GAMING = {"straight_through": StraightThrough, "go_and_stop": GoAndStop, "never_settle": NeverSettle, "parked_contour": ParkedContour}
+GAMING = {
+    "straight_through": StraightThrough,
+    "go_and_stop": GoAndStop,
+    "never_settle": NeverSettle,
+    "parked_contour": ParkedContour,
+}
 
 SEEDS = (100_000, 100_001)
 

@@ -20,7 +20,18 @@ def _units(runs, arms=("ppo", "residual"), seeds=3, budgets=(100_000, 200_000)):
     units = [write_unit(runs, "chatter", "controller", 0, [(0, 0, 0.0, _episodes(0.5))])]
     for arm in arms:
         for s in range(seeds):
-            units.append(write_unit(runs, "chatter", arm, s, [(b, b + 7_520, 5.0 * (k + 1), _episodes(0.6 + 0.1 * k, seed=s)) for k, b in enumerate(budgets)]))
+            units.append(
+                write_unit(
+                    runs,
+                    "chatter",
+                    arm,
+                    s,
+                    [
+                        (b, b + 7_520, 5.0 * (k + 1), _episodes(0.6 + 0.1 * k, seed=s))
+                        for k, b in enumerate(budgets)
+                    ],
+                )
+            )
     return units
 
 
@@ -29,7 +40,9 @@ def test_results_json_lists_every_cell_with_its_seeds_and_scores(tmp_path):
     write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
     res = json.loads((tmp_path / "out" / "results.json").read_text())
     cells = {(c["task"], c["arm"], c["budget"]): c for c in res["cells"]}
-    assert set(cells) == {("chatter", "controller", 0)} | {("chatter", a, b) for a in ("ppo", "residual") for b in (100_000, 200_000)}
+    assert set(cells) == {("chatter", "controller", 0)} | {
+        ("chatter", a, b) for a in ("ppo", "residual") for b in (100_000, 200_000)
+    }
     ppo = cells[("chatter", "ppo", 200_000)]
     assert ppo["seeds"] == [0, 1, 2] and len(ppo["scores"]) == 3 and ppo["timesteps"] == [207_520] * 3
     assert res["meta"]["smoke"] is False
@@ -39,7 +52,9 @@ def test_results_json_lists_every_cell_with_its_seeds_and_scores(tmp_path):
 def test_controller_only_run_reports_without_crashing(tmp_path):
     # swarm-env bench --arms controller used to raise IndexError (no learning arm, no budget)
     units = _units(tmp_path / "runs", arms=())
-    paths = write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench --arms controller")
+    paths = write_report(
+        units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench --arms controller"
+    )
     md = (tmp_path / "out" / "results.md").read_text()
     assert "| chatter |" in md and "no learning arm" in md
     assert {p.name for p in paths} >= {"results.json", "results.md"}
@@ -54,7 +69,9 @@ def test_quick_output_carries_the_smoke_banner(tmp_path):
     assert res["meta"]["smoke"] is True
     assert readme_section(tmp_path / "out" / "results.json").startswith("**Smoke run, not results**")
     rows = [line for line in md.splitlines() if line.startswith("| chatter |") and "(n=" in line]
-    assert rows and all("(+)" not in r and "(n=1)" in r and "[" not in r.split("|")[3] for r in rows)  # no verdict, n printed
+    assert rows and all(
+        "(+)" not in r and "(n=1)" in r and "[" not in r.split("|")[3] for r in rows
+    )  # no verdict, n printed
 
 
 def test_readme_section_is_generated_from_results_json(tmp_path):
@@ -95,8 +112,24 @@ def test_a_rerun_skips_units_whose_committed_copy_is_complete(tmp_path, capsys):
     out = tmp_path / "out"
     write_unit(tmp_path / "elsewhere", "chatter", "controller", 0, [(0, 0, 0.0, _episodes(0.5))])
     (out / "units" / "chatter" / "controller").mkdir(parents=True)
-    (tmp_path / "elsewhere" / "chatter" / "controller" / "s0" / "evals.jsonl").rename(out / "units" / "chatter" / "controller" / "s0.jsonl")
-    assert main(["--tasks", "chatter", "--arms", "controller", "--runs", str(tmp_path / "runs"), "--out", str(out)]) == 0
+    (tmp_path / "elsewhere" / "chatter" / "controller" / "s0" / "evals.jsonl").rename(
+        out / "units" / "chatter" / "controller" / "s0.jsonl"
+    )
+    assert (
+        main(
+            [
+                "--tasks",
+                "chatter",
+                "--arms",
+                "controller",
+                "--runs",
+                str(tmp_path / "runs"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "1 units complete" in capsys.readouterr().out
     assert not (tmp_path / "runs" / "chatter").exists()  # nothing was evaluated again
     assert (out / "results.md").exists()
@@ -108,11 +141,15 @@ def test_readme_section_is_rewritten_between_its_markers(tmp_path):
     units = _units(tmp_path / "runs")
     write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
     readme = tmp_path / "README.md"
-    readme.write_text("# x\n\n<!-- bench-section: out/results.json -->\nstale 0.123\n<!-- /bench-section -->\n\nafter\n")
+    readme.write_text(
+        "# x\n\n<!-- bench-section: out/results.json -->\nstale 0.123\n<!-- /bench-section -->\n\nafter\n"
+    )
     assert update_readme(readme) is True
     text = readme.read_text()
     assert "stale" not in text and text.endswith("<!-- /bench-section -->\n\nafter\n")
-    assert readme_section_source(readme)[1] == readme_section(tmp_path / "out" / "results.json", link="out/results.md")
+    assert readme_section_source(readme)[1] == readme_section(
+        tmp_path / "out" / "results.json", link="out/results.md"
+    )
     assert update_readme(readme) is False  # idempotent
     readme.write_text("no markers\n")
     with pytest.raises(ValueError, match="bench-section"):
@@ -122,7 +159,12 @@ def test_readme_section_is_rewritten_between_its_markers(tmp_path):
 def _add_cpu_times(runs, train=100.0, evaluation=50.0):
     for path in runs.rglob("evals.jsonl"):
         rows = [json.loads(line) for line in path.read_text().splitlines()]
-        path.write_text("".join(json.dumps({**r, "train_cpu_seconds": train, "eval_cpu_seconds": evaluation}) + "\n" for r in rows))
+        path.write_text(
+            "".join(
+                json.dumps({**r, "train_cpu_seconds": train, "eval_cpu_seconds": evaluation}) + "\n"
+                for r in rows
+            )
+        )
 
 
 def test_cost_projection_and_partial_run_are_reported(tmp_path):
@@ -133,7 +175,11 @@ def test_cost_projection_and_partial_run_are_reported(tmp_path):
     write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
     res = json.loads((tmp_path / "out" / "results.json").read_text())
     # two budgets, each 100 s training + 50 s evaluation: 300 CPU-s per ppo unit; the controller one record: 150
-    assert res["cost"]["chatter"]["ppo"] == {"units": 3, "train_cpu_seconds": 200.0, "eval_cpu_seconds": 100.0}
+    assert res["cost"]["chatter"]["ppo"] == {
+        "units": 3,
+        "train_cpu_seconds": 200.0,
+        "eval_cpu_seconds": 100.0,
+    }
     assert suite_cpu_hours(res["cost"], ["controller", "ppo"]) == pytest.approx((150 + 5 * 300) / 3600)
     assert suite_cpu_hours(res["cost"], ["controller", "residual"]) is None  # no residual unit: no projection
     assert res["completeness"] == {"cells": 2, "under_5_seeds": 2, "complete": False, "fewest_seeds": 3}
@@ -149,5 +195,7 @@ def test_findings_name_the_best_arm_with_its_difference_and_contact(tmp_path):
     findings = md.split("## What the run says")[1].split("##")[0]
     assert "Partial run" not in findings and res["completeness"]["complete"] is True
     cell = res["tasks"]["chatter"]["arms"]["ppo"]["200000"]
-    assert f"Best at the last budget: ppo {cell['iqm']:.3f}, difference {cell['diff']['diff']:+.3f}" in findings
+    assert (
+        f"Best at the last budget: ppo {cell['iqm']:.3f}, difference {cell['diff']['diff']:+.3f}" in findings
+    )
     assert ("beats" if cell["mark"] == "+" else "not distinguishable") in findings

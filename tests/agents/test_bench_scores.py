@@ -16,7 +16,9 @@ class FakeCore:
 
     def __init__(self, E: int, N: int) -> None:
         self.num_worlds, self.num_robots = E, N
-        self.world = SimpleNamespace(time=np.zeros(E), inside=np.zeros((E, N), bool), positions=np.zeros((E, N, 2)))
+        self.world = SimpleNamespace(
+            time=np.zeros(E), inside=np.zeros((E, N), bool), positions=np.zeros((E, N, 2))
+        )
         self.collision_counts = np.zeros((E, N), np.int64)
         self.obstacle_contact = np.zeros((E, N), bool)
 

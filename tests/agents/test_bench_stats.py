@@ -23,7 +23,10 @@ def _result(scores, contact_time=None) -> dict:
     eps = [{"seed": 100_000 + i, "score": float(s), "collisions": 1.0, "obstacle_contacts": 0.0, "min_separation": 1.0,
             **({} if contact_time is None else {"contact_time": contact_time, "obstacle_contact_time": 0.0})}
            for i, s in enumerate(scores)]  # fmt: skip
-    return {"score": float(np.mean(scores)), "cases": {"default": {"episodes": eps, "score": float(np.mean(scores))}}}
+    return {
+        "score": float(np.mean(scores)),
+        "cases": {"default": {"episodes": eps, "score": float(np.mean(scores))}},
+    }
 
 
 def write_unit(runs, task, arm, seed, evals) -> SimpleNamespace:
@@ -36,7 +39,9 @@ def write_unit(runs, task, arm, seed, evals) -> SimpleNamespace:
                    "train_seconds": seconds, "eval_seconds": 1.0, **_result(scores)}  # fmt: skip
             f.write(json.dumps(row) + "\n")
     budgets = tuple(b for b, *_ in evals)
-    return SimpleNamespace(task=task, arm=arm, seed=seed, budgets=budgets, eval_seeds=tuple(range(100_000, 100_000 + EPISODES)))
+    return SimpleNamespace(
+        task=task, arm=arm, seed=seed, budgets=budgets, eval_seeds=tuple(range(100_000, 100_000 + EPISODES))
+    )
 
 
 def _episodes(mean, sd=0.05, seed=0):
@@ -50,7 +55,10 @@ def _suite(tmp_path, arm_means: dict, controller=0.5, budgets=(100_000,), sd=0.0
         units.append(write_unit(tmp_path, t, "controller", 0, [(0, 0, 0.0, _episodes(controller, sd, 99))]))
         for arm, means in arm_means.items():
             for s, m in enumerate(means):
-                evals = [(b, b + 15_040, 10.0 * (k + 1), _episodes(m, sd, 10 * s + k)) for k, b in enumerate(budgets)]
+                evals = [
+                    (b, b + 15_040, 10.0 * (k + 1), _episodes(m, sd, 10 * s + k))
+                    for k, b in enumerate(budgets)
+                ]
                 units.append(write_unit(tmp_path, t, arm, s, evals))
     data = load_results(units, tmp_path)
     return analyse(data, list(tasks), ["controller", *arm_means], list(budgets)), data
@@ -97,13 +105,35 @@ def test_episode_noise_alone_widens_it_too():
 
 
 def test_aggregate_takes_every_run_of_a_fixed_task_set(tmp_path):
-    units = [write_unit(tmp_path, t, "controller", 0, [(0, 0, 0.0, _episodes(0.5))]) for t in ("chatter", "crowd", "generalize")]
+    units = [
+        write_unit(tmp_path, t, "controller", 0, [(0, 0, 0.0, _episodes(0.5))])
+        for t in ("chatter", "crowd", "generalize")
+    ]
     for s in range(5):  # chatter: 5 runs, crowd: 3 runs; generalize only at the last budget
-        units.append(write_unit(tmp_path, "chatter", "ppo", s, [(b, b, 1.0, _episodes(0.7, seed=s)) for b in (100_000, 200_000)]))
+        units.append(
+            write_unit(
+                tmp_path,
+                "chatter",
+                "ppo",
+                s,
+                [(b, b, 1.0, _episodes(0.7, seed=s)) for b in (100_000, 200_000)],
+            )
+        )
     for s in range(3):
-        units.append(write_unit(tmp_path, "crowd", "ppo", s, [(b, b, 1.0, _episodes(0.6, seed=s)) for b in (100_000, 200_000)]))
-        units.append(write_unit(tmp_path, "generalize", "ppo", s, [(200_000, 200_000, 1.0, _episodes(0.6, seed=s))]))
-    analysis = analyse(load_results(units, tmp_path), ["chatter", "crowd", "generalize"], ["controller", "ppo"], [100_000, 200_000])
+        units.append(
+            write_unit(
+                tmp_path, "crowd", "ppo", s, [(b, b, 1.0, _episodes(0.6, seed=s)) for b in (100_000, 200_000)]
+            )
+        )
+        units.append(
+            write_unit(tmp_path, "generalize", "ppo", s, [(200_000, 200_000, 1.0, _episodes(0.6, seed=s))])
+        )
+    analysis = analyse(
+        load_results(units, tmp_path),
+        ["chatter", "crowd", "generalize"],
+        ["controller", "ppo"],
+        [100_000, 200_000],
+    )
     agg = analysis["aggregate"]["ppo"]
     assert "100000" not in agg  # generalize has no run there: no point with a different task set
     assert agg["200000"]["tasks"] == ["chatter", "crowd", "generalize"]

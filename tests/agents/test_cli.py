@@ -210,13 +210,17 @@ def test_evaluate_defaults_to_held_out_seeds_and_a_deterministic_scenario_report
     # above training (seed + e), periodic eval (10,000 + e), bench's held-out (100,000 +) and clear
     # of FormationBench's training and ablation worlds (base + seed * 10,000 + ...)
     assert EVAL_SEED_START >= ABLATION_WORLD_SEED_BASE + 1_000_000 > TRAIN_WORLD_SEED_BASE + 1_000_000
-    code = main(["evaluate", "--scenario", "obstacles", "--seeds", "3", "--set", "max_cycles=20", "--no-progress"])
+    code = main(
+        ["evaluate", "--scenario", "obstacles", "--seeds", "3", "--set", "max_cycles=20", "--no-progress"]
+    )
     assert code == 0
     out = capsys.readouterr().out
     assert "3 seeds gave identical episodes" in out and "n = 1" in out
     row = next(line for line in out.splitlines() if line.startswith("min_separation"))
     assert row.split()[-1] == "1"  # n
-    code = main(["evaluate", "--scenario", "convergence", "--seeds", "2", "--set", "max_cycles=20", "--no-progress"])
+    code = main(
+        ["evaluate", "--scenario", "convergence", "--seeds", "2", "--set", "max_cycles=20", "--no-progress"]
+    )
     out = capsys.readouterr().out
     assert "identical" not in out
     row = next(line for line in out.splitlines() if line.startswith("min_separation"))
@@ -231,7 +235,11 @@ def test_compare_prints_policies_side_by_side_with_paired_differences(capsys):
     assert "A: zero" in out and "B: potential-field" in out and "B - A (paired)" in out
     assert "seeds 9,000,000..9,000,002" in out
     effort = next(line for line in out.splitlines() if line.startswith("control_effort"))
-    a, b, diff = (float(cell.split()[0]) for cell in effort[30:].split("  ") if cell.strip() and cell.strip()[0] in "+-0123456789")
+    a, b, diff = (
+        float(cell.split()[0])
+        for cell in effort[30:].split("  ")
+        if cell.strip() and cell.strip()[0] in "+-0123456789"
+    )
     assert a == 0 and b > 0 and diff == pytest.approx(b - a, rel=1e-2)
 
 

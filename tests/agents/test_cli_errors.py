@@ -151,7 +151,11 @@ def test_user_errors_are_one_line_with_exit_status_2(argv, expected, user_error_
     [
         (("render", "--max-cycles", "2", "--out", "x.gif"), ("PIL",), "viz"),
         (("train", "--timesteps", "10"), ("torch",), "rl"),
-        (("train", "--backend", "rllib", "--timesteps", "10"), ("torch", "ray"), "ray"),  # the backend's extra first
+        (
+            ("train", "--backend", "rllib", "--timesteps", "10"),
+            ("torch", "ray"),
+            "ray",
+        ),  # the backend's extra first
     ],
 )
 def test_a_missing_extra_names_the_extra_in_both_spellings(argv, block, extra, tmp_path):

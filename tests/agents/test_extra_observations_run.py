@@ -24,7 +24,9 @@ def clock_term():
     terms.OBSERVATION_TERMS.pop("clock", None)
 
 
-def test_a_run_with_an_extra_observation_evaluates_and_renders(tmp_path, tiny, clock_term, capsys, robot_pixels):
+def test_a_run_with_an_extra_observation_evaluates_and_renders(
+    tmp_path, tiny, clock_term, capsys, robot_pixels
+):
     from agents.cli import main
 
     run = tmp_path / "clock-run"
@@ -35,9 +37,9 @@ def test_a_run_with_an_extra_observation_evaluates_and_renders(tmp_path, tiny, c
     assert config["env_kwargs"]["extra_observations"] == ["clock"]
 
     out = tmp_path / "eval"
-    assert main(["evaluate", "--policy", str(run), "--seeds", "1", "--out", str(out), "--no-progress"]) == 0, (
-        capsys.readouterr().err
-    )
+    assert (
+        main(["evaluate", "--policy", str(run), "--seeds", "1", "--out", str(out), "--no-progress"]) == 0
+    ), capsys.readouterr().err
     assert "features" not in capsys.readouterr().err
     gif = tmp_path / "clock.gif"
     assert main(["render", "--policy", str(run), "--max-cycles", "10", "--every", "5", "--out", str(gif),

@@ -37,7 +37,10 @@ def test_the_readme_points_to_the_model_it_cites():
         linked = {path.parent / p for p in re.findall(r"\]\((?!https?:|#)([^)#\s]+)", text)}
         named = {
             ROOT / p
-            for p in re.findall(r"(?<![\w/.])((?:docs|benchmarks|agents|swarm_env|baselines)/[\w./-]+\.(?:md|py|json|png|gif))", text)
+            for p in re.findall(
+                r"(?<![\w/.])((?:docs|benchmarks|agents|swarm_env|baselines)/[\w./-]+\.(?:md|py|json|png|gif))",
+                text,
+            )
         }
         missing += sorted(f"{page}: {p.relative_to(ROOT)}" for p in linked | named if not p.exists())
     assert not missing, f"pages name files that do not exist: {missing}"

@@ -38,7 +38,11 @@ def kill_and_resume(run: Path, tiny, delay: float, damage: str, after_steps: int
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 120
-        while after_steps and (latest_checkpoint(run) or (0, 0))[1] < after_steps and time.monotonic() < deadline:
+        while (
+            after_steps
+            and (latest_checkpoint(run) or (0, 0))[1] < after_steps
+            and time.monotonic() < deadline
+        ):
             assert proc.poll() is None, "training ended before its first checkpoint"
             time.sleep(0.02)
         time.sleep(delay)

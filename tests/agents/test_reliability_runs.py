@@ -176,7 +176,9 @@ def test_resume_refuses_a_run_whose_config_contradicts_the_options(tiny, tmp_pat
     from agents.train import train
 
     out = train(tiny(tmp_path / "r", timesteps=150, eval_freq=0))
-    rc, err = _cli(["train", "--out", out, "--resume", "--no-residual", "--timesteps", "300", *tiny.argv], capsys)
+    rc, err = _cli(
+        ["train", "--out", out, "--resume", "--no-residual", "--timesteps", "300", *tiny.argv], capsys
+    )
     assert rc == 2
     assert "residual" in _one_error_line(err)
 
@@ -195,7 +197,9 @@ def test_resume_needs_a_run_this_code_wrote(tiny, tmp_path, capsys, monkeypatch)
     assert "SWARM_ENV_TRUST_PICKLE=1" in _one_error_line(err)
 
 
-def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(tmp_path, monkeypatch, short_chatter):
+def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(
+    tmp_path, monkeypatch, short_chatter
+):
     """Item 8: a FormationBench unit killed after its first evaluation and rerun records what
     an uninterrupted unit records, bit for bit; a killed writer's temporary file is removed.
     (Chatter is evaluated on short episodes, ``short_chatter``: both runs alike.)"""
@@ -225,7 +229,12 @@ def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(
     stale.write_bytes(b"half a zip")
     rerun = run_unit(unit, tmp_path / "killed", log=lambda _: None)
     assert not stale.exists()
-    drop = ("train_seconds", "eval_seconds", "train_cpu_seconds", "eval_cpu_seconds")  # timings differ per run
+    drop = (
+        "train_seconds",
+        "eval_seconds",
+        "train_cpu_seconds",
+        "eval_cpu_seconds",
+    )  # timings differ per run
     assert [{k: v for k, v in e.items() if k not in drop} for e in rerun] == [
         {k: v for k, v in e.items() if k not in drop} for e in whole
     ]
@@ -245,5 +254,7 @@ def test_pickle_free_policy_acts_as_sb3s_own_load(tiny, tmp_path, algo):
     ours = resolve(out).policy
     theirs = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo].load(out / "model.zip")
     obs = np.random.default_rng(3).uniform(-1, 1, (7, ours.observation_space.shape[0])).astype(np.float32)
-    np.testing.assert_array_equal(ours.predict(obs)[0], np.clip(theirs.predict(obs, deterministic=True)[0], -1, 1))
+    np.testing.assert_array_equal(
+        ours.predict(obs)[0], np.clip(theirs.predict(obs, deterministic=True)[0], -1, 1)
+    )
     assert ours.model.num_timesteps == theirs.num_timesteps

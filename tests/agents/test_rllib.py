@@ -124,7 +124,10 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
     assert [(r["timesteps"], r["iteration"]) for r in lines] == [(400, 1), (800, 2), (1200, 3)]
     assert json.loads((run / "config.json").read_text())["resumes"][0]["steps"] == 800
     # resuming with other env options is refused before anything changes
-    assert cli_main([*TRAIN, "--timesteps", "1600", "--out", str(run), "--resume", "--residual-scale", "0.5"]) == 2
+    assert (
+        cli_main([*TRAIN, "--timesteps", "1600", "--out", str(run), "--resume", "--residual-scale", "0.5"])
+        == 2
+    )
     assert "['residual_scale'] differ" in capsys.readouterr().err
 
     # the restored-and-continued policy: newest checkpoint, deterministic, SB3's predict
@@ -141,23 +144,31 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
 
     out = tmp_path / "eval"
     capsys.readouterr()
-    assert cli_main(["evaluate", "--policy", str(run), "--seeds", "2", "--no-progress", "--out", str(out)]) == 0
+    assert (
+        cli_main(["evaluate", "--policy", str(run), "--seeds", "2", "--no-progress", "--out", str(out)]) == 0
+    )
     printed = capsys.readouterr()
     assert "inside_fraction" in printed.out and "rllib_1200_steps" in printed.err
     (result,) = out.glob("*.json")
     assert json.loads(result.read_text())  # the harness's table, as for SB3 and scripted policies
     pytest.importorskip("imageio")
     gif = tmp_path / "run.gif"
-    assert cli_main(["render", "--policy", str(run), "--out", str(gif), "--every", "20", "--no-progress"]) == 0
+    assert (
+        cli_main(["render", "--policy", str(run), "--out", str(gif), "--every", "20", "--no-progress"]) == 0
+    )
     assert gif.stat().st_size > 0
 
 
 def test_train_backend_errors(tmp_path, capsys):
     assert cli_main(["train", "--backend", "jax"]) == 2
     assert "unknown backend 'jax'" in capsys.readouterr().err
-    assert cli_main(["train", "--backend", "rllib", "--set", "num_robot=5", "--out", str(tmp_path / "r")]) == 2
+    assert (
+        cli_main(["train", "--backend", "rllib", "--set", "num_robot=5", "--out", str(tmp_path / "r")]) == 2
+    )
     assert "num_robot" in capsys.readouterr().err
-    assert cli_main(["train", "--backend", "rllib", "--minibatch-size", "500", "--train-batch-size", "400"]) == 2
+    assert (
+        cli_main(["train", "--backend", "rllib", "--minibatch-size", "500", "--train-batch-size", "400"]) == 2
+    )
     assert "minibatch_size (500) must be <= train_batch_size (400)" in capsys.readouterr().err
     assert cli_main(["train", "--backend", "rllib", "--max-grad-norm", "-0.5"]) == 2
     assert "max_grad_norm must be >= 0, got -0.5" in capsys.readouterr().err

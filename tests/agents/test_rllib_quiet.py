@@ -65,7 +65,9 @@ def test_the_filters_drop_only_the_known_notices(caplog):
     with caplog.at_level(logging.WARNING, logger=name):
         log.warning("You are running PPO on the new API stack! This is the new default ...")
         log.warning("train_batch_size is not a multiple of the rollout fragment length")
-    assert [r.getMessage() for r in caplog.records] == ["train_batch_size is not a multiple of the rollout fragment length"]
+    assert [r.getMessage() for r in caplog.records] == [
+        "train_batch_size is not a multiple of the rollout fragment length"
+    ]
 
 
 def test_a_tiny_rllib_run_and_its_evaluation_print_no_known_notice_and_log_no_robot_tag(tmp_path):
@@ -76,7 +78,9 @@ def test_a_tiny_rllib_run_and_its_evaluation_print_no_known_notice_and_log_no_ro
     run = tmp_path / "rllib-tiny"
     trained = _swarm_env("train", "--backend", "rllib", *TINY, "--out", str(run))
     assert trained.returncode == 0, trained.stderr[-2000:]
-    evaluated = _swarm_env("evaluate", "--policy", str(run), "--seeds", "1", "--set", "max_cycles=20", "--no-progress")
+    evaluated = _swarm_env(
+        "evaluate", "--policy", str(run), "--seeds", "1", "--set", "max_cycles=20", "--no-progress"
+    )
     assert evaluated.returncode == 0, evaluated.stderr[-2000:]
     for proc in (trained, evaluated):
         printed = [piece for _, piece in KNOWN_WARNINGS if piece in proc.stderr]

@@ -17,7 +17,9 @@ from agents.runs.config import SCHEMA_VERSION, ConfigError, RunConfig, read_conf
 DATA = Path(__file__).parent / "data"
 
 
-@pytest.mark.parametrize(("name", "backend"), [("config_v1_sb3.json", "sb3"), ("config_v1_rllib.json", "rllib")])
+@pytest.mark.parametrize(
+    ("name", "backend"), [("config_v1_sb3.json", "sb3"), ("config_v1_rllib.json", "rllib")]
+)
 def test_a_schema_1_config_written_by_076e20e_reads(name, backend):
     """config.json files written before the run layer (076e20e, a flat ``args``) still load."""
     old = json.loads((DATA / name).read_text())
@@ -35,11 +37,17 @@ def test_a_schema_1_config_written_by_076e20e_reads(name, backend):
 def test_schema_2_round_trips_and_refuses_what_it_cannot_read(tmp_path):
     from agents.sb3.train import TrainArgs
 
-    args = TrainArgs(scenario="obstacles", seed=7, timesteps=500, overrides={"num_robots": 4}, net_arch=(8, 8))
+    args = TrainArgs(
+        scenario="obstacles", seed=7, timesteps=500, overrides={"num_robots": 4}, net_arch=(8, 8)
+    )
     config = RunConfig.from_args(args, "sb3", task="chatter")
     config.write(tmp_path)
     data = json.loads((tmp_path / "config.json").read_text())
-    assert data["schema_version"] == SCHEMA_VERSION == 2 and data["backend"] == "sb3" and data["task"] == "chatter"
+    assert (
+        data["schema_version"] == SCHEMA_VERSION == 2
+        and data["backend"] == "sb3"
+        and data["task"] == "chatter"
+    )
     assert data["env_kwargs"] == {"residual": True, "residual_scale": 0.3, "num_robots": 4}
     assert data["options"]["algo"] == "ppo" and "learning_rate" in data["arguments"]
     back = read_config(tmp_path)
@@ -136,5 +144,9 @@ def test_train_help_lists_every_backend_and_its_options(capsys):
     with pytest.raises(SystemExit):
         main(["--backend", "rllib", "--help"])
     out = capsys.readouterr().out
-    assert "rllib options:" in out and "--num-env-runners NUM_ENV_RUNNERS" in out and "--n-steps N_STEPS" not in out
+    assert (
+        "rllib options:" in out
+        and "--num-env-runners NUM_ENV_RUNNERS" in out
+        and "--n-steps N_STEPS" not in out
+    )
     assert "--backend sb3 options" in out  # the other backend named, with its options

@@ -37,11 +37,15 @@ def test_the_mappo_loop_in_the_doc_runs_and_learns_finite_losses(capsys):
 
 def test_the_throughput_table_is_the_committed_json():
     pytest.importorskip("torch")
-    spec = importlib.util.spec_from_file_location("train_throughput", ROOT / "benchmarks" / "train_throughput.py")
+    spec = importlib.util.spec_from_file_location(
+        "train_throughput", ROOT / "benchmarks" / "train_throughput.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     doc = json.loads((ROOT / "docs" / "torchrl_throughput.json").read_text())
-    (table,) = re.findall(r"<!-- throughput-table -->\n(.*?)\n<!-- /throughput-table -->", DOC.read_text(), flags=re.S)
+    (table,) = re.findall(
+        r"<!-- throughput-table -->\n(.*?)\n<!-- /throughput-table -->", DOC.read_text(), flags=re.S
+    )
     assert table == module.markdown_table(doc)
     assert {c["case"] for c in doc["cases"]} == {"sb3 ppo", "rllib ppo", "torchrl mappo", "torchrl ippo"}
 
@@ -52,6 +56,8 @@ def test_the_env_overhead_table_is_the_committed_json():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     doc = json.loads((ROOT / "docs" / "torchrl_env_overhead.json").read_text())
-    (table,) = re.findall(r"<!-- overhead-table -->\n(.*?)\n<!-- /overhead-table -->", DOC.read_text(), flags=re.S)
+    (table,) = re.findall(
+        r"<!-- overhead-table -->\n(.*?)\n<!-- /overhead-table -->", DOC.read_text(), flags=re.S
+    )
     assert table == module.markdown_table(doc)
     assert (doc["worlds"], doc["robots"]) == (64, 30)

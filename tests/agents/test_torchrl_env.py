@@ -55,7 +55,9 @@ def test_steps_match_swarm_vector_env_through_resets():
         td.set(("agents", "action"), torch.from_numpy(a))
         td, nxt = env.step_and_maybe_reset(td)
         obs, rewards, terminated, truncated, _ = venv.step(a)
-        np.testing.assert_array_equal(td["next", "agents", "reward"].numpy()[..., 0], rewards.astype(np.float32))
+        np.testing.assert_array_equal(
+            td["next", "agents", "reward"].numpy()[..., 0], rewards.astype(np.float32)
+        )
         np.testing.assert_array_equal(td["next", "truncated"].numpy()[:, 0], truncated)
         np.testing.assert_array_equal(nxt["agents", "observation"].numpy(), obs)
         np.testing.assert_array_equal(nxt["state"].numpy(), venv.state())

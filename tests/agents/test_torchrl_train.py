@@ -48,7 +48,9 @@ def _steps(run) -> list[int]:
     return sorted(t for t, _ in find_checkpoints(run, TORCHRL_CHECKPOINTS))
 
 
-@pytest.mark.parametrize("algo,critic_input", [("mappo", "state"), ("mappo", "observations"), ("ippo", "state")])
+@pytest.mark.parametrize(
+    "algo,critic_input", [("mappo", "state"), ("mappo", "observations"), ("ippo", "state")]
+)
 def test_cli_trains_a_run_that_resolves_with_swarm_metrics(tmp_path, capsys, algo, critic_input):
     run = tmp_path / algo
     argv = [*ARGV, "--algo", algo, "--critic-input", critic_input, "--timesteps", "300", "--out", str(run)]
@@ -85,7 +87,14 @@ def test_help_lists_the_torchrl_options(capsys):
         main(["train", "--backend", "torchrl", "--help"])
     assert exit_.value.code == 0
     out = capsys.readouterr().out
-    for flag in ("--algo", "--critic-input", "--minibatches", "--clip-epsilon", "--world-seed", "--max-minutes"):
+    for flag in (
+        "--algo",
+        "--critic-input",
+        "--minibatches",
+        "--clip-epsilon",
+        "--world-seed",
+        "--max-minutes",
+    ):
         assert flag in out
     assert "{mappo,ippo}" in out
 
@@ -96,9 +105,9 @@ def test_a_run_evaluates_and_renders_from_the_cli(tmp_path, capsys, robot_pixels
     run = tmp_path / "run"
     assert main([*ARGV, "--timesteps", "150", "--out", str(run)]) == 0, capsys.readouterr().err
     out = tmp_path / "eval"
-    assert main(["evaluate", "--policy", str(run), "--seeds", "2", "--out", str(out), "--no-progress"]) == 0, (
-        capsys.readouterr().err
-    )
+    assert (
+        main(["evaluate", "--policy", str(run), "--seeds", "2", "--out", str(out), "--no-progress"]) == 0
+    ), capsys.readouterr().err
     assert str(run) in capsys.readouterr().out
     gif = tmp_path / "run.gif"
     assert main(["render", "--policy", str(run), "--max-cycles", "10", "--every", "5", "--out", str(gif),
@@ -134,7 +143,9 @@ def test_resume_continues_the_count_and_checks_the_options(tmp_path, capsys):
     scaler = torch.load(TORCHRL_CHECKPOINTS.path(run, 450), weights_only=True)["reward_scaler"]
     first = torch.load(TORCHRL_CHECKPOINTS.path(run, 150), weights_only=True)["reward_scaler"]
     assert float(scaler["count"]) > float(first["count"]) + 280  # the statistics went on
-    assert main([*ARGV, "--timesteps", "450", "--out", str(run), "--resume"]) == 0  # reached: nothing to train
+    assert (
+        main([*ARGV, "--timesteps", "450", "--out", str(run), "--resume"]) == 0
+    )  # reached: nothing to train
     assert json.loads((run / "train_summary.json").read_text())["stopped"] == "already_reached"
 
 
@@ -216,7 +227,9 @@ def test_reward_scaler_matches_vecnormalize():
     for t in range(T):  # VecNormalize.normalize_reward after _update_reward, step by step
         ret = ret * 0.99 + reward[:, t]
         rms.update(ret.reshape(-1))
-        np.testing.assert_allclose(scaled[:, t], np.clip(reward[:, t] / np.sqrt(rms.var + 1e-8), -10, 10), rtol=1e-5)
+        np.testing.assert_allclose(
+            scaled[:, t], np.clip(reward[:, t] / np.sqrt(rms.var + 1e-8), -10, 10), rtol=1e-5
+        )
         ret[done[:, t]] = 0
 
 

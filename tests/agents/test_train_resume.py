@@ -251,4 +251,6 @@ def test_ctrl_c_saves_a_checkpoint_says_one_line_exits_130_and_resume_continues(
 
     train(tiny(run, timesteps=found[1] + 150, eval_freq=0, checkpoint_freq=0, resume=True))
     summary = json.loads((run / "train_summary.json").read_text())
-    assert summary["num_timesteps"] >= found[1] + 150 and summary["trained_timesteps"] < summary["num_timesteps"]
+    assert (
+        summary["num_timesteps"] >= found[1] + 150 and summary["trained_timesteps"] < summary["num_timesteps"]
+    )

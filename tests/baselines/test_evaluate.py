@@ -70,9 +70,14 @@ def test_variant_and_bad_inputs():
 
 
 def test_save_writes_json_and_csv_that_read_back(tmp_path):
-    result = evaluate("potential-field", "transition", seeds=[0, 1], variant="field", progress=False, max_cycles=40)
+    result = evaluate(
+        "potential-field", "transition", seeds=[0, 1], variant="field", progress=False, max_cycles=40
+    )
     jpath, cpath = result.save(tmp_path)
-    assert (jpath.name, cpath.name) == ("transition_potential-field_field.json", "transition_potential-field_field.csv")
+    assert (jpath.name, cpath.name) == (
+        "transition_potential-field_field.json",
+        "transition_potential-field_field.csv",
+    )
     data = json.loads(jpath.read_text())
     assert data["seeds"] == [0, 1] and data["variant"] == "field"
     assert data["per_seed"] == json.loads(json.dumps(result.per_seed))

@@ -132,12 +132,25 @@ def test_reproduce_by_default_leaves_the_checkout_clean(tmp_path):
     subprocess.run(["git", "clone", "-q", "--no-hardlinks", str(root), str(clone)], check=True)
     env = {**os.environ, "PYTHONPATH": str(clone)}
     subprocess.run(
-        [sys.executable, "-m", "baselines.reproduce", "--quick", "--seeds", "1", "--cases", "profile", "--jobs", "1"],
+        [
+            sys.executable,
+            "-m",
+            "baselines.reproduce",
+            "--quick",
+            "--seeds",
+            "1",
+            "--cases",
+            "profile",
+            "--jobs",
+            "1",
+        ],
         cwd=clone,
         env=env,
         check=True,
         capture_output=True,
     )
     assert (clone / "results" / "reproduce" / "results.json").exists()
-    status = subprocess.run(["git", "status", "--porcelain"], cwd=clone, capture_output=True, text=True, check=True)
+    status = subprocess.run(
+        ["git", "status", "--porcelain"], cwd=clone, capture_output=True, text=True, check=True
+    )
     assert status.stdout == ""

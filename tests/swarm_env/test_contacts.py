@@ -81,7 +81,9 @@ def test_no_tunnelling_through_a_wall_thinner_than_one_step(thickness, angle, dt
 
 def test_no_tunnelling_at_an_extreme_speed_and_step():
     # no friction: dt up to 60 s is accepted; v_max 1e6 m/s crosses 6e7 m per step
-    w = _world(1, obstacles=(_rect(-1e9, 1e9, 5.0, 5.01),), robot=RobotParams(friction=0.0, v_max=1e6), dt=60.0)
+    w = _world(
+        1, obstacles=(_rect(-1e9, 1e9, 5.0, 5.01),), robot=RobotParams(friction=0.0, v_max=1e6), dt=60.0
+    )
     w.reset(np.array([[[0.0, 0.0]]]), velocities=np.array([[[1.0, 1e6]]]))
     for _ in range(5):
         w.step(_thrust(w, [0.0, 1.0]))
@@ -89,7 +91,9 @@ def test_no_tunnelling_at_an_extreme_speed_and_step():
 
 
 def _head_on(restitution=0.0, friction=0.0, robot=None):
-    w = _world(2, contacts="solid", restitution=restitution, contact_friction=friction, robot=robot or RobotParams())
+    w = _world(
+        2, contacts="solid", restitution=restitution, contact_friction=friction, robot=robot or RobotParams()
+    )
     w.reset(np.array([[[-3.0, 0.0], [3.0, 0.1]]]), velocities=np.array([[[4.0, 0.0], [-4.0, 0.0]]]))
     return w
 

@@ -107,7 +107,9 @@ def test_a_moving_rotated_target_is_tabulated_in_its_own_frame():
     grid = potential_field_components(w, sc.params, grid_variants(sc))
     for name in ("attraction", "repulsion"):
         assert within_bound(grid[name], exact[name]).all(), name
-    served = ~np.all(grid["attraction"] + grid["repulsion"] == exact["attraction"] + exact["repulsion"], axis=-1)
+    served = ~np.all(
+        grid["attraction"] + grid["repulsion"] == exact["attraction"] + exact["repulsion"], axis=-1
+    )
     assert served.mean() > 0.5  # most robots read the tables
     # the controller's force after the actuator limit (eq. 43): within 1e-3 m a_max
     f_max = sc.robot.max_force
@@ -139,7 +141,9 @@ def test_each_contour_is_tabulated_once_and_shared():
     potential_field_force(w, sc.params, variants)
     first = dict(contour_field._CACHE)
     assert 1 <= len(first) <= 2  # this shape's tables (one per side the robots are on)
-    sc2, w2 = started_world("transition", num_worlds=5, num_robots=10, radius=30.0)  # another world, same shape
+    sc2, w2 = started_world(
+        "transition", num_worlds=5, num_robots=10, radius=30.0
+    )  # another world, same shape
     potential_field_force(w2, sc2.params, variants)
     assert all(contour_field._CACHE[k] is v for k, v in first.items())
     w.time[:] = 21.0  # past the first switch of the schedule: a new shape

@@ -55,7 +55,8 @@ def test_aec_api(scenario):
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_seed(scenario):
     parallel_seed_test(
-        functools.partial(formation_v1.parallel_env, scenario, **FAST, **SIZE.get(scenario, {})), num_cycles=30
+        functools.partial(formation_v1.parallel_env, scenario, **FAST, **SIZE.get(scenario, {})),
+        num_cycles=30,
     )
 
 
@@ -74,7 +75,9 @@ def test_state(scenario):
         # the state holds positions / D, unbounded by design: the Box is (-inf, inf)
         warnings.filterwarnings("ignore", message=".*state space value is .*infinity")
         size = SIZE.get(scenario, {})
-        state_test(formation_v1.env(scenario, **FAST, **size), formation_v1.parallel_env(scenario, **FAST, **size))
+        state_test(
+            formation_v1.env(scenario, **FAST, **size), formation_v1.parallel_env(scenario, **FAST, **size)
+        )
     env = formation_v1.parallel_env(scenario, **FAST, **SIZE.get(scenario, {}))
     env.reset(seed=0)
     s = env.state()

@@ -30,7 +30,9 @@ def _view(positions, inside, contact=None, t=0.0) -> StepView:
         inside=np.asarray(inside, dtype=bool).reshape(E, N),
         nearest_contour=zeros,
         signed_distance=np.zeros((E, N)),
-        obstacle_contact=np.zeros((E, N), bool) if contact is None else np.asarray(contact, bool).reshape(E, N),
+        obstacle_contact=np.zeros((E, N), bool)
+        if contact is None
+        else np.asarray(contact, bool).reshape(E, N),
         controller_force=zeros,
         controller_action=zeros,
         pairs=PairView(p, collision_distance=1.0, sensing_radius=10.0, num_neighbours=0),

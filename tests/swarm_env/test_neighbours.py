@@ -48,9 +48,17 @@ def test_cell_list_finds_exactly_the_pairs_within_the_radius(name, p, cell):
     cells = neighbours.CellList(p, cell_size=cell)
     r = 6.0
     want = _brute_pairs(p, r)
-    full = [(int(cells.sorted[a]), int(cells.sorted[b])) for pr in cells.pairs(r, half=False) for a, b in zip(pr.i, pr.j, strict=True)]
+    full = [
+        (int(cells.sorted[a]), int(cells.sorted[b]))
+        for pr in cells.pairs(r, half=False)
+        for a, b in zip(pr.i, pr.j, strict=True)
+    ]
     assert len(full) == len(set(full)) and set(full) == want
-    half = [tuple(sorted((int(cells.sorted[a]), int(cells.sorted[b])))) for pr in cells.pairs(r) for a, b in zip(pr.i, pr.j, strict=True)]
+    half = [
+        tuple(sorted((int(cells.sorted[a]), int(cells.sorted[b]))))
+        for pr in cells.pairs(r)
+        for a, b in zip(pr.i, pr.j, strict=True)
+    ]
     assert len(half) == len(set(half)) and set(half) == {(a, b) for a, b in want if a < b}
     d_dense = geometry.pairwise_distances(p).reshape(-1, p.shape[1])
     for pr in cells.pairs(r, half=False):  # distances bit for bit the dense ones
@@ -64,7 +72,9 @@ def test_cell_list_blocks_bound_the_pairs_and_lose_none(monkeypatch):
     cells = neighbours.CellList(p, cell_size=3.0)
     blocks = list(cells.pairs(6.0, half=False))
     assert len(blocks) > 3
-    got = {(int(cells.sorted[a]), int(cells.sorted[b])) for pr in blocks for a, b in zip(pr.i, pr.j, strict=True)}
+    got = {
+        (int(cells.sorted[a]), int(cells.sorted[b])) for pr in blocks for a, b in zip(pr.i, pr.j, strict=True)
+    }
     assert got == _brute_pairs(p, 6.0)
 
 
@@ -84,7 +94,9 @@ def test_truncated_member_repulsion_is_within_the_dropped_terms_of_the_dense_sum
     assert np.all(np.isfinite(cells))
     if name == "coincident":  # coincident robots push each other with zero, like the dense sum
         two = np.array([[[1.0, 2.0], [1.0, 2.0]]])
-        assert np.array_equal(forces.member_repulsion(two, params, diameter, method="cells"), np.zeros((1, 2, 2)))
+        assert np.array_equal(
+            forces.member_repulsion(two, params, diameter, method="cells"), np.zeros((1, 2, 2))
+        )
 
 
 def test_truncation_error_against_a_dense_sum_on_a_swarm():
@@ -165,7 +177,10 @@ def test_dense_ties_go_to_the_lower_index_and_untied_rows_are_unchanged():
     rng = np.random.default_rng(1)
     for shape in [(2, 30, 30), (1, 100, 100)]:  # both the sort and the partition paths
         r = rng.uniform(0, 10, shape)
-        assert all(np.array_equal(a, b) for a, b in zip(_nearest_k(r, 6, 5.0, True), _nearest_k(r, 6, 5.0), strict=True))
+        assert all(
+            np.array_equal(a, b)
+            for a, b in zip(_nearest_k(r, 6, 5.0, True), _nearest_k(r, 6, 5.0), strict=True)
+        )
 
 
 def test_pair_summary_collisions_and_min_separation_match_the_dense_arrays():

@@ -155,7 +155,10 @@ def test_the_memory_estimate_counts_what_a_configuration_allocates():
 
     base = make_config("convergence", num_robots=300)
     check_budget(base, base.scenario.world_config(), 1000, metric_window=10, dense_pairs=False)  # fits
-    for kw, part in (({"num_neighbours": 99}, "num_neighbours"), ({"num_obstacle_points": 99}, "num_obstacle_points")):
+    for kw, part in (
+        ({"num_neighbours": 99}, "num_neighbours"),
+        ({"num_obstacle_points": 99}, "num_obstacle_points"),
+    ):
         cfg = make_config("convergence", num_robots=300, **kw)
         with pytest.raises(ValueError, match=f"most of it from {part}"):
             check_budget(cfg, cfg.scenario.world_config(), 1000, metric_window=10, dense_pairs=False)
@@ -199,7 +202,11 @@ def test_a_400_digit_integer_through_set_names_the_option():
         (parse_overrides(["obstacles=1"]), TypeError, ["obstacles", "list of polygons", "1"]),
         (parse_overrides(["obstacles=[1, 2]"]), ValueError, ["obstacles[0]"]),
         (parse_overrides(["obstacles=[[[0,0],[1,0]]]"]), ValueError, ["obstacles[0]", "M >= 3"]),
-        (parse_overrides(["obstacles=[[[0,0],[1,1],[1,0],[0,1]]]"]), ValueError, ["obstacles[0]", "not simple"]),
+        (
+            parse_overrides(["obstacles=[[[0,0],[1,1],[1,0],[0,1]]]"]),
+            ValueError,
+            ["obstacles[0]", "not simple"],
+        ),
         (parse_overrides(["shape={}"]), TypeError, ["shape", "{}"]),
         (parse_overrides(['shape={"a": 1}']), TypeError, ["shape"]),
         ({"extra_rewards": "abc"}, TypeError, ["extra_rewards", "'abc'"]),

@@ -66,9 +66,13 @@ def overrides(draw) -> dict:
             hostile = st.sampled_from([0, -1, 10**400, 1.5, True, "3", 10**6])
             out[name] = draw(st.one_of(CHEAP[name], CHEAP[name], hostile))
         elif kind == 2:
-            out["origin"] = draw(st.tuples(_edges("radius"), _edges("radius")) | st.sampled_from([1, "ab", (1,)]))
+            out["origin"] = draw(
+                st.tuples(_edges("radius"), _edges("radius")) | st.sampled_from([1, "ab", (1,)])
+            )
         elif kind == 3:
-            out["radius_range"] = draw(st.tuples(_edges("radius"), _edges("radius")) | st.sampled_from([1, (1,)]))
+            out["radius_range"] = draw(
+                st.tuples(_edges("radius"), _edges("radius")) | st.sampled_from([1, (1,)])
+            )
         else:
             out[draw(st.sampled_from(["obstacles", "shape", "extra_rewards", "shape_choices"]))] = draw(
                 st.sampled_from([1, {}, "abc", [1, 2], [[[0, 0], [1, 1], [1, 0], [0, 1]]], [[0, 0], [1j, 0], [0, 1]],

@@ -209,7 +209,9 @@ def test_animation_writer_checks_format_and_writer_before_anything(tmp_path, mon
     with pytest.raises(ValueError, match="fps must be a positive"):
         AnimationWriter(tmp_path / "a.gif", fps=0)
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
-    with pytest.raises(MissingExtraError, match=r'imageio-ffmpeg .*pip install "swarm-formation-env\[video\]"'):
+    with pytest.raises(
+        MissingExtraError, match=r'imageio-ffmpeg .*pip install "swarm-formation-env\[video\]"'
+    ):
         AnimationWriter(tmp_path / "a.mp4")
     assert not list(tmp_path.iterdir())
 

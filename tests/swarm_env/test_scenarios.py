@@ -297,7 +297,9 @@ def test_the_world_fields_are_declared_once_and_reach_the_world_from_every_front
                 assert len(cfg.obstacles) == 1 and np.array_equal(cfg.obstacles[0], wall), front
             else:
                 assert getattr(cfg, name) == value, (front, name)
-        assert world.num_robots == 4 and world.obstacle_points.shape == (88 // 2, 2), front  # perimeter 88 m, 2 m apart
+        assert world.num_robots == 4 and world.obstacle_points.shape == (88 // 2, 2), (
+            front
+        )  # perimeter 88 m, 2 m apart
     # the default spacing (0.5 m) samples the same wall four times as densely
     dense = formation_v1.parallel_env("obstacles", obstacles=[wall]).unwrapped.core.world
     assert dense.obstacle_points.shape == (176, 2)

@@ -26,7 +26,9 @@ def test_the_target_and_the_start_box_grow_with_sqrt_n():
         assert sc.layout.gap == pytest.approx(0.5 * sc.radius + 0.5 * sc.layout.size)
     assert make_scenario("swarm").num_robots == 1000
     assert make_scenario("swarm", num_robots=4000).radius == pytest.approx(2 * make_scenario("swarm").radius)
-    assert swarm_radius(1000, shape="pentagon") == pytest.approx(make_scenario("swarm", shape="pentagon").radius)
+    assert swarm_radius(1000, shape="pentagon") == pytest.approx(
+        make_scenario("swarm", shape="pentagon").radius
+    )
 
 
 def test_overridden_radius_and_layout_are_kept_as_given():

@@ -175,7 +175,9 @@ def test_a_non_finite_state_is_detected_and_names_the_overrides():
     env = formation_v1.parallel_env("convergence", beta_m=0.5, diameter=2.0, **SMALL)
     env.reset(seed=0)
     env.unwrapped.core.world.velocities[:] = np.inf  # what an overflow would leave
-    with pytest.raises(NonFiniteStateError, match=r"non-finite .*'convergence': .*diameter=2.0.*beta_m=0.5") as err:
+    with pytest.raises(
+        NonFiniteStateError, match=r"non-finite .*'convergence': .*diameter=2.0.*beta_m=0.5"
+    ) as err:
         env.step({a: np.zeros(2, np.float32) for a in env.agents})
     assert isinstance(err.value, ValueError)
 
