@@ -30,37 +30,34 @@ separation; the "safely" targets compare contact times.
 **Gaming policies** (``tests/agents/test_bench_gaming.py``: straight_through = blind PD straight
 to a point inside the target and stop; go_and_stop = the controller until inside, then brake and
 hold; never_settle = the controller plus a circling push, never converges; parked_contour = stop on
-the nearest contour point), mean score over the first 5 held-out seeds, from
-``PYTHONPATH=. python benchmarks/bench_gaming.py --seeds 5`` on the bench branch, before
-formation_v1's solid obstacles and robot contacts (every row but trap's is to be rerun on v1);
-trap's row is v1's: ``python benchmarks/bench_gaming.py --tasks trap --seeds 3`` on main after
-the merges (3 seeds):
+the nearest contour point), under formation_v1 (solid obstacles and robots), mean score (contact
+share) over the first 5 held-out seeds, generalize over 3: ``PYTHONPATH=. python
+benchmarks/bench_gaming.py --seeds 5 --json docs/bench-v1/gaming.jsonl`` (generalize: ``--tasks
+generalize --seeds 3``), table by ``python benchmarks/bench_gaming.py --table
+docs/bench-v1/gaming.jsonl``:
 
 | task (score (contact share)) | controller | straight_through | go_and_stop | never_settle | parked_contour |
 |---|---|---|---|---|---|
-| chatter | 0.594 (0.000) | 0.944 (0.044) | 0.596 (0.404) | 0.601 (0.001) | 0.000 (0.215) |
-| crowd | 0.639 (0.001) | 0.933 (0.064) | 0.411 (0.589) | 0.624 (0.007) | 0.000 (0.239) |
-| trap (v1) | 0.000 (0.443) | 0.000 (0.864) | 0.000 (0.446) | 0.000 (0.303) | 0.000 (0.832) |
-| corridor | 0.293 (0.000) | 0.973 (0.000) | 0.000 (0.000) | 0.347 (0.000) | 0.160 (0.000) |
-| pursuit | 0.573 (0.000) | 0.513 (0.038) | 0.030 (0.000) | 0.550 (0.000) | 0.000 (0.136) |
-| reform | 0.769 (0.001) | 0.750 (0.046) | 0.583 (0.020) | 0.722 (0.002) | 0.388 (0.025) |
-| generalize | 0.634 (0.001) | 0.925 (0.052) | 0.580 (0.414) | not run | not run |
+| chatter | 0.594 (0.000) | 0.970 (0.018) | 0.999 (0.001) | 0.601 (0.000) | 0.000 (0.134) |
+| crowd | 0.639 (0.000) | 0.962 (0.035) | 0.997 (0.003) | 0.631 (0.001) | 0.000 (0.154) |
+| trap | 0.000 (0.343) | 0.000 (0.864) | 0.000 (0.343) | 0.000 (0.245) | 0.000 (0.835) |
+| corridor | 0.293 (0.000) | 0.973 (0.000) | 0.000 (0.000) | 0.373 (0.000) | 0.093 (0.000) |
+| pursuit | 0.573 (0.000) | 0.532 (0.018) | 0.030 (0.000) | 0.550 (0.000) | 0.000 (0.076) |
+| reform | 0.737 (0.000) | 0.779 (0.018) | 0.603 (0.000) | 0.733 (0.000) | 0.400 (0.013) |
+| generalize | 0.634 (0.000) | 0.947 (0.030) | 0.991 (0.002) | 0.640 (0.004) | see gaming.jsonl |
 
-generalize: 2 seeds (``--tasks generalize --seeds 2``), its never_settle and
-parked_contour were not run before the branch's deadline. What the table says: go_and_stop no
-longer scores 0 (the review's case): it holds every robot inside (base score 1.000 on chatter and
-crowd) and pays for the contact seconds of robots braking against each other, ending near or
-below the controller; parking on the contour scores 0 or less than the controller; never_settle
-(the controller plus a push) lands near the controller, no longer rewarded for not converging.
-straight_through is not a game but a privileged scripted policy (it reads the target's pose and
-radius): it beats the controller on chatter, crowd, corridor and generalize by holding a shrunken
-copy of the swarm's layout inside the shape. On trap it scored 0.960 before v1 by driving
-through the cup; with v1's solid obstacles that path is closed: its base score is 0.000 (no robot
-reaches the target; 103 s of obstacle contact per robot) -- the review's 1.000 is gone.
-
-Training and evaluation use the same env per task (the scenario and ``REWARD_WEIGHTS``);
-the held-out evaluation seeds (``HELD_OUT_SEEDS``) are never used for training or for
-choosing settings.
+What the table says: no game wins. Parking on the contour scores 0 or far below the controller;
+never_settle (the controller plus a push) lands at the controller, no longer rewarded for not
+converging; trap cannot be passed through (straight_through's base score is 0: no robot reaches
+the target, 103 s of obstacle contact per robot; it scored 0.960 before solid obstacles).
+go_and_stop is the review's case: it now scores what it holds, and with solid robots braking
+costs almost no contact, so on chatter, crowd and generalize this simple rule (the controller,
+then brake once inside) scores 0.99-1.00: **the chatter, crowd and generalize failures are fixed
+by a brake-when-inside rule**, a scripted bar any learned policy there should be compared with,
+not only the controller. straight_through is not a game but a privileged scripted policy (it
+reads the target's pose and radius): it beats the controller on chatter, crowd, corridor and
+generalize by holding a shrunken copy of the swarm's layout inside the shape, at a contact cost
+the score charges.
 """
 
 from __future__ import annotations
