@@ -27,6 +27,7 @@ from agents.bench.aggregate import (
 from agents.bench.arms import get_arm, learns
 from agents.bench.markdown import SMOKE_BANNER
 from agents.bench.protocol import archive_unit, read_unit_evals
+from agents.bench.tasks import TASKS
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
 from swarm_env.metrics import CONTACT_METRICS
@@ -151,7 +152,7 @@ def _analyse(data, tasks, arms, budgets) -> dict:
     out["efficiency"] = _efficiency(out["tasks"], learners, budgets, controller) if budgets else {}
     out["targets"] = _targets(out, tasks, learners, budgets) if budgets else {}
     out["cells"] = _cells_list(data, out["tasks"], tasks, arms, budgets)
-    out["cost"] = _cost(data, tasks, arms)
+    out["cost"] = _cost(data, tasks, arms, budgets)
     out["completeness"] = _completeness(out["cells"])
     return out
 
@@ -168,15 +169,27 @@ def _completeness(cells: list[dict]) -> dict:
             "fewest_seeds": min((len(c["seeds"]) for c in learning), default=0)}  # fmt: skip
 
 
-def _cost(data, tasks, arms) -> dict:
+def _final_budget(task: str, budgets: list[int]) -> int | None:
+    """The last budget a learning unit of ``task`` trains to (the task's own points, if any)."""
+    own = TASKS[task].budgets if task in TASKS else None
+    kept = [b for b in budgets if own is None or b in own]
+    return max(kept or budgets, default=None)
+
+
+def _cost(data, tasks, arms, budgets) -> dict:
     """CPU seconds per unit (training + every evaluation of it), per task and arm, over the units
-    that ran every budget of the arm with CPU times recorded: the suite's cost on any machine
-    load (wall time depends on what else runs)."""
+    that reached their final budget (``_final_budget``; the controller's is 0) with CPU times
+    recorded: the suite's cost on any machine load (wall time depends on
+    what else runs)."""
     out: dict = {}
     for t in tasks:
         for a in arms:
             units = []
-            for runs in data[t].get(a, {}).values():
+            cell = data[t].get(a, {})
+            final = _final_budget(t, budgets) if learns(a) else 0
+            for runs in cell.values():
+                if not runs or max(runs) != final:
+                    continue  # a unit still training
                 evs = list(runs.values())
                 train = [e.get("train_cpu_seconds") for e in evs]
                 evals = [e.get("eval_cpu_seconds") for e in evs]
