@@ -19,6 +19,10 @@ import ray  # noqa: E402
 
 from agents.cli import main as cli_main  # noqa: E402
 
+# every test that starts a local Ray cluster runs in one xdist worker (`-n 2 --dist loadgroup`):
+# two clusters started side by side on 2 cores starve each other
+pytestmark = pytest.mark.xdist_group("ray")
+
 TRAIN = [
     "train", "--backend", "rllib", "--scenario", "convergence", "--residual",
     "--set", "num_robots=5", "--set", "max_cycles=40",

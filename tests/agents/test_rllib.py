@@ -20,6 +20,10 @@ from agents.cli import main as cli_main  # noqa: E402
 from agents.resolve import resolve, resolve_env  # noqa: E402
 from agents.rllib.env import SwarmMultiAgentEnv, check_env, make_env  # noqa: E402
 
+# every test that starts a local Ray cluster runs in one xdist worker (`-n 2 --dist loadgroup`):
+# two clusters started side by side on 2 cores starve each other
+pytestmark = pytest.mark.xdist_group("ray")
+
 SMALL = {"num_robots": 5, "max_cycles": 40}
 # two PPO iterations of 400 robot-steps (80 env steps of 5 robots: two 40-step episodes)
 TRAIN = [

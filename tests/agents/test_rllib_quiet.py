@@ -18,6 +18,10 @@ import pytest
 
 from agents.rllib.quiet import KNOWN_WARNINGS, ROBOT_MEAN, silence_known_warnings, tensorboard_scalars
 
+# every test that starts a local Ray cluster runs in one xdist worker (`-n 2 --dist loadgroup`):
+# two clusters started side by side on 2 cores starve each other
+pytestmark = pytest.mark.xdist_group("ray")
+
 ROOT = Path(__file__).resolve().parents[2]
 TINY = [
     "--scenario", "convergence", "--residual", "--set", "num_robots=6", "--set", "max_cycles=40",
