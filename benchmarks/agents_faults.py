@@ -67,16 +67,23 @@ def config_cases(base: Path, tmp: Path) -> Counter:
     config = json.loads((base / "config.json").read_text())
     for key in sorted(config):
         for value in VALUES:
-            run = Path(shutil.copytree(base, tmp / "c"))
-            (run / "config.json").write_text(json.dumps({**config, key: value}))
-            counts[_evaluate_once(run)] += 1
-            shutil.rmtree(run)
+            counts[_evaluate_damaged(base, tmp, "config.json", json.dumps({**config, key: value}))] += 1
     for text in ("[1]", "", "{", "[" * 100_000, '"x"', "null"):
-        run = Path(shutil.copytree(base, tmp / "c"))
-        (run / "config.json").write_text(text)
-        counts[_evaluate_once(run)] += 1
-        shutil.rmtree(run)
+        counts[_evaluate_damaged(base, tmp, "config.json", text)] += 1
     return counts
+
+
+def _evaluate_damaged(base: Path, tmp: Path, name: str, content: str | bytes) -> str:
+    """Copy the run ``base``, replace its file ``name`` with ``content``, evaluate it once."""
+    run = Path(shutil.copytree(base, tmp / "damaged"))
+    try:
+        if isinstance(content, bytes):
+            (run / name).write_bytes(content)
+        else:
+            (run / name).write_text(content)
+        return _evaluate_once(run)
+    finally:
+        shutil.rmtree(run)
 
 
 def zip_cases(base: Path, tmp: Path, rng: np.random.Generator) -> Counter:
@@ -90,15 +97,9 @@ def zip_cases(base: Path, tmp: Path, rng: np.random.Generator) -> Counter:
         b[i] ^= 1 << int(rng.integers(8))
         damaged.append(bytes(b))
     for data in damaged:
-        run = Path(shutil.copytree(base, tmp / "z"))
-        (run / "model.zip").write_bytes(data)
-        counts[_evaluate_once(run)] += 1
-        shutil.rmtree(run)
+        counts[_evaluate_damaged(base, tmp, "model.zip", data)] += 1
     for text in ("", "{", '{"mean": [1], "var": [-1]}', '{"mean": [NaN], "var": [1]}', "[]"):
-        run = Path(shutil.copytree(base, tmp / "v"))
-        (run / "vecnormalize.json").write_text(text)
-        counts[_evaluate_once(run)] += 1
-        shutil.rmtree(run)
+        counts[_evaluate_damaged(base, tmp, "vecnormalize.json", text)] += 1
     return counts
 
 

@@ -50,11 +50,14 @@ __all__ = [
     "first_budget_beating",
     "BOOTSTRAP_REPS",
     "MIN_SEEDS",
+    "COMPLETE_SEEDS",
 ]
 
 BOOTSTRAP_REPS = 2000
 #: fewer training seeds than this: no interval and no (+)/(-)
 MIN_SEEDS = 3
+#: a committed run is complete when every learning cell has this many training seeds (issue 18)
+COMPLETE_SEEDS = 5
 _SEED = 0
 
 

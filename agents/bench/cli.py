@@ -136,24 +136,16 @@ def plan_units(args: argparse.Namespace) -> list:
     learners = [a for a in arms if get_arm(a).learns]
     base = ABLATION_WORLD_SEED_BASE if args.ablation else TRAIN_WORLD_SEED_BASE  # disjoint training worlds
     units += [
-        Unit(t, a, s, _task_budgets(t, budgets), eval_seeds, ppo, world_seed_base=base)
+        Unit(t, a, s, get_task(t).budgets_within(budgets), eval_seeds, ppo, world_seed_base=base)
         for s in seeds for t in tasks for a in learners
     ]  # fmt: skip
     return units
 
 
-def _task_budgets(task: str, budgets: tuple[int, ...]) -> tuple[int, ...]:
-    """The run's budgets, restricted to the task's own evaluation points when it has them."""
-    own = get_task(task).budgets
-    if own is None:
-        return budgets
-    kept = tuple(b for b in budgets if b in own)
-    return kept or (budgets[-1],)
-
-
 def score_policy(policy: str, tasks: list[str], seeds) -> int:
     """``swarm-env bench --policy``: the policy's score and safety on each task, one row each."""
     from agents.bench.evaluate import evaluate_run_or_name
+    from agents.bench.markdown import number
 
     for t in tasks:
         get_task(t)
@@ -164,11 +156,8 @@ def score_policy(policy: str, tasks: list[str], seeds) -> int:
     for t in tasks:
         out = evaluate_run_or_name(policy, t, seeds)
         ci = "--" if out["ci"] is None else f"[{out['ci'][0]:.3f}, {out['ci'][1]:.3f}]"
-        fmt = lambda v: "--" if v is None else f"{v:.2f}"  # noqa: E731
-        print(
-            f"| {t} | {out['score']:.3f} {ci} | {out['n']} | {fmt(out['contact_time'])} | {fmt(out['obstacle_contact_time'])} |",
-            flush=True,
-        )
+        contact, obstacle = number(out["contact_time"], 2), number(out["obstacle_contact_time"], 2)
+        print(f"| {t} | {out['score']:.3f} {ci} | {out['n']} | {contact} | {obstacle} |", flush=True)
     return 0
 
 
@@ -190,7 +179,8 @@ def _archived_complete(unit, out: Path) -> bool:
     """The report folder's copy of the unit holds every budget (another machine or session ran
     it and committed OUT/units): nothing to train. A partial copy is run again (its run folder,
     with the checkpoints to resume from, is not committed)."""
-    from agents.bench.protocol import archive_path, read_jsonl
+    from agents.bench.protocol import archive_path
+    from agents.runs.files import read_jsonl
 
     path = archive_path(out, unit)
     return path.exists() and set(unit.budgets) <= {int(e["budget"]) for e in read_jsonl(path)}

@@ -17,11 +17,12 @@ import json
 import re
 from pathlib import Path
 
+from agents.bench.aggregate import COMPLETE_SEEDS
 from agents.bench.tasks import TASKS
 
 __all__ = [
     "results_markdown", "summary_table", "readme_section", "budget_label", "SMOKE_BANNER", "update_readme",
-    "readme_section_source", "suite_cpu_hours", "findings_lines",
+    "readme_section_source", "suite_cpu_hours", "findings_lines", "number",
 ]  # fmt: skip
 
 _SECTION = re.compile(
@@ -38,7 +39,8 @@ def _learners(arms) -> list[str]:
     return [a for a in arms if learns(a)]
 
 
-def _f(x, digits: int = 3) -> str:
+def number(x, digits: int = 3) -> str:
+    """``x`` with ``digits`` decimals, or "--" for a missing value."""
     return "--" if x is None else f"{x:.{digits}f}"
 
 
@@ -67,8 +69,10 @@ def _interval(cell) -> str:
 def _safety(cell) -> str:
     """Contact times (s per robot) when measured, else contact onsets per episode."""
     if cell.get("contact_time") is not None:
-        return f"{cell['contact_time']:.2f} s / {_f(cell.get('obstacle_contact_time'), 2)} s contact"
-    return f"{_f(cell.get('collisions'), 2)} coll. / {_f(cell.get('obstacle_contacts'), 2)} obst. onsets"
+        return f"{cell['contact_time']:.2f} s / {number(cell.get('obstacle_contact_time'), 2)} s contact"
+    return (
+        f"{number(cell.get('collisions'), 2)} coll. / {number(cell.get('obstacle_contacts'), 2)} obst. onsets"
+    )
 
 
 def _cell(cell) -> str:
@@ -302,7 +306,7 @@ def readme_section(results: str | Path | dict, link: str = "docs/bench/results.m
     lines = [SMOKE_LINE] if meta.get("smoke") else []
     comp = res.get("completeness") or {}
     if comp and not comp.get("complete") and not meta.get("smoke"):
-        lines += [f"**Partial run, provisional**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than 5 "
+        lines += [f"**Partial run, provisional**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than {COMPLETE_SEEDS} "
                   f"training seeds (fewest {comp['fewest_seeds']}); `--`: not run yet. Rerunning the command resumes it.", ""]  # fmt: skip
     lines += [
         f"Generated from {Path(link).parent.as_posix()}/results.json by `swarm-env bench --report-only --out "
@@ -346,7 +350,7 @@ def update_readme(readme: str | Path, results: str | Path | None = None) -> bool
     return new != text
 
 
-def suite_cpu_hours(cost: dict, arms: list[str], seeds: int = 5) -> float | None:
+def suite_cpu_hours(cost: dict, arms: list[str], seeds: int = COMPLETE_SEEDS) -> float | None:
     """Projected CPU hours of ``arms`` x every task in ``cost`` x ``seeds`` training seeds (the
     controller once) from results.json's median unit costs; None when a (task, arm) has none."""
     total = 0.0
@@ -387,7 +391,7 @@ def _cost_lines(analysis, arms) -> list[str]:
         if h is not None:
             lines.append("")
             lines.append(
-                f"Projected for {name} x {len(cost)} tasks x 5 seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: 3 h)."
+                f"Projected for {name} x {len(cost)} tasks x {COMPLETE_SEEDS} seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: 3 h)."
             )
     return lines
 
@@ -408,7 +412,7 @@ def findings_lines(analysis) -> list[str]:
     lines = []
     if comp and not comp.get("complete"):
         lines += [
-            f"**Partial run**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than 5 training seeds (fewest: {comp['fewest_seeds']}); every statement below is provisional.",
+            f"**Partial run**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than {COMPLETE_SEEDS} training seeds (fewest: {comp['fewest_seeds']}); every statement below is provisional.",
             "",
         ]
     for t, row in rows.items():
@@ -418,7 +422,6 @@ def findings_lines(analysis) -> list[str]:
             continue
         best = max(finals, key=lambda a: row["arms"][a][finals[a]]["iqm"])
         cell = row["arms"][best][finals[best]]
-        ct = lambda x, k: "--" if x.get(k) is None else f"{x[k]:.2f}"  # noqa: E731
         if (cell.get("diff") or {}).get("low") is None:
             verdict = "gives no verdict (fewer than 3 seeds) against"
         else:
@@ -434,9 +437,9 @@ def findings_lines(analysis) -> list[str]:
         below = [budget_label(analysis, b) for b, v in res.items() if v.get("mark") == "-"]
         lines.append(
             f"- **{t}**: the controller scores {c['score']:.3f}. Best at the last budget: {best} "
-            f"{_fmt_diff(cell)}, which {verdict} the controller, at {ct(cell, 'contact_time')} s robot contact and "
-            f"{ct(cell, 'obstacle_contact_time')} s obstacle contact per robot (controller: {ct(c, 'contact_time')} s, "
-            f"{ct(c, 'obstacle_contact_time')} s). First budget beating the controller: {', '.join(beats) or 'none'}. "
+            f"{_fmt_diff(cell)}, which {verdict} the controller, at {number(cell.get('contact_time'), 2)} s robot contact and "
+            f"{number(cell.get('obstacle_contact_time'), 2)} s obstacle contact per robot (controller: {number(c.get('contact_time'), 2)} s, "
+            f"{number(c.get('obstacle_contact_time'), 2)} s). First budget beating the controller: {', '.join(beats) or 'none'}. "
             f"Residual below the controller at: {', '.join(below) or 'no point'}."
         )
     return lines or ["No learning cell yet."]

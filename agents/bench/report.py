@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.bench.aggregate import (
+    COMPLETE_SEEDS,
     MIN_SEEDS,
     difference_interval,
     first_budget_at_least,
@@ -157,10 +158,6 @@ def _analyse(data, tasks, arms, budgets) -> dict:
     return out
 
 
-#: a committed run is complete when every learning cell has this many training seeds (issue 18)
-COMPLETE_SEEDS = 5
-
-
 def _completeness(cells: list[dict]) -> dict:
     """How many learning cells hold fewer than ``COMPLETE_SEEDS`` seeds (a partial run)."""
     learning = [c for c in cells if c["arm"] != "controller"]
@@ -170,10 +167,10 @@ def _completeness(cells: list[dict]) -> dict:
 
 
 def _final_budget(task: str, budgets: list[int]) -> int | None:
-    """The last budget a learning unit of ``task`` trains to (the task's own points, if any)."""
-    own = TASKS[task].budgets if task in TASKS else None
-    kept = [b for b in budgets if own is None or b in own]
-    return max(kept or budgets, default=None)
+    """The last budget a learning unit of ``task`` trains to (``Task.budgets_within``; a task
+    this checkout does not define, read from results, trains to the run's last)."""
+    kept = TASKS[task].budgets_within(tuple(budgets)) if task in TASKS else tuple(budgets)
+    return max(kept, default=None)
 
 
 def _cost(data, tasks, arms, budgets) -> dict:

@@ -130,6 +130,14 @@ class Task:
     def cases(self) -> tuple[EvalCase, ...]:
         return self.eval_cases or (EvalCase("default", self.scenario, {}),)
 
+    def budgets_within(self, budgets: tuple[int, ...]) -> tuple[int, ...]:
+        """A run's budgets, restricted to the task's own evaluation points when it has them
+        (the run's last budget when none of them is among the task's)."""
+        budgets = tuple(budgets)
+        if self.budgets is None or not budgets:
+            return budgets
+        return tuple(b for b in budgets if b in self.budgets) or (budgets[-1],)
+
     def env_kwargs(self, **extra) -> dict:
         """Training env options: the reward, the task's training overrides and ``extra``."""
         return {"reward_weights": dict(REWARD_WEIGHTS), **self.train_overrides, **extra}

@@ -16,6 +16,7 @@ torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
 import ray  # noqa: E402
+from rllib_tiny import TRAIN, start_local_ray  # noqa: E402
 
 from agents.cli import main as cli_main  # noqa: E402
 
@@ -23,21 +24,10 @@ from agents.cli import main as cli_main  # noqa: E402
 # two clusters started side by side on 2 cores starve each other
 pytestmark = pytest.mark.xdist_group("ray")
 
-TRAIN = [
-    "train", "--backend", "rllib", "--scenario", "convergence", "--residual",
-    "--set", "num_robots=5", "--set", "max_cycles=40",
-    "--num-env-runners", "1", "--train-batch-size", "400", "--minibatch-size", "200",
-    "--num-epochs", "2", "--net-arch", "16,16", "--checkpoint-freq", "400", "--verbose", "0",
-]  # fmt: skip
-
 
 @pytest.fixture(scope="module")
 def rllib_run(tmp_path_factory):
-    root = str(Path(__file__).resolve().parents[2])
-    ray.init(
-        address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
-        runtime_env={"env_vars": {"PYTHONPATH": root, "OMP_NUM_THREADS": "1"}},
-    )  # fmt: skip
+    start_local_ray()
     run = tmp_path_factory.mktemp("rllib") / "run"
     assert cli_main([*TRAIN, "--timesteps", "800", "--out", str(run)]) == 0
     yield run

@@ -5,7 +5,6 @@ one env runner, checkpoint -> restore -> continue, and the restored policy evalu
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ torch = pytest.importorskip("torch")
 torch.set_num_threads(1)
 
 import ray  # noqa: E402
+from rllib_tiny import TRAIN, start_local_ray  # noqa: E402
 
 from agents.cli import main as cli_main  # noqa: E402
 from agents.resolve import resolve, resolve_env  # noqa: E402
@@ -25,22 +25,11 @@ from agents.rllib.env import SwarmMultiAgentEnv, check_env, make_env  # noqa: E4
 pytestmark = pytest.mark.xdist_group("ray")
 
 SMALL = {"num_robots": 5, "max_cycles": 40}
-# two PPO iterations of 400 robot-steps (80 env steps of 5 robots: two 40-step episodes)
-TRAIN = [
-    "train", "--backend", "rllib", "--scenario", "convergence", "--residual",
-    "--set", "num_robots=5", "--set", "max_cycles=40",
-    "--num-env-runners", "1", "--train-batch-size", "400", "--minibatch-size", "200",
-    "--num-epochs", "2", "--net-arch", "16,16", "--checkpoint-freq", "400", "--verbose", "0",
-]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def local_ray():
-    root = str(Path(__file__).resolve().parents[2])
-    ray.init(
-        address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
-        runtime_env={"env_vars": {"PYTHONPATH": root, "OMP_NUM_THREADS": "1"}},
-    )  # fmt: skip
+    start_local_ray()
     yield
     ray.shutdown()
 
