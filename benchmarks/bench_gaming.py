@@ -6,7 +6,7 @@
 
 Prints one line per (task, policy): score, base score (before the contact share), contact
 share, contact onsets and, once the contacts branch has landed, contact times. The policies are
-in tests/agents/test_bench_gaming.py; the numbers go into the tasks' docstrings
+in agents/bench/scripted.py; the numbers go into the tasks' docstrings
 (agents/bench/tasks.py). trap's "straight_through" changes once obstacles are solid.
 """
 
@@ -14,19 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents"))
-
 
 def main(argv: list[str] | None = None) -> int:
-    from test_bench_gaming import GAMING
-
     from agents.bench import evaluate
+    from agents.bench.scripted import GAMING
     from agents.bench.tasks import HELD_OUT_SEEDS, task_names
     from baselines.policies import ZeroPolicy
 

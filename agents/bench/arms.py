@@ -4,6 +4,9 @@ levers the residual-RL literature uses, each named so that the ablation can comp
 | arm               | applied force                         | what differs                                 |
 |-------------------|---------------------------------------|----------------------------------------------|
 | controller        | the controller's (a zero residual)    | no learning; evaluated once                  |
+| go_and_stop       | the controller's until inside, then a | no learning; evaluated once: the scripted    |
+|                   | brake (``agents.bench.scripted``)     | bar (a one-line rule a learned arm should    |
+|                   |                                       | also beat; it reads the controller's state)  |
 | ppo               | a m a_max                             | PPO from scratch, log std 0                  |
 | ppo_blind         | a m a_max                             | as ``ppo``, the controller's force zeroed in |
 |                   |                                       | the observation (it cannot see the controller)|
@@ -53,7 +56,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns"]
+__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns", "scripted_bars"]
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,8 @@ class Arm:
         algo: the backend's algorithm ("ppo"; "mappo" or "ippo" on torchrl).
         observe_controller: False zeroes the controller's force in the observation
             (``ppo_blind``: scratch PPO that cannot see the controller; issue 18 item 4).
+        scripted: the ``agents.bench.scripted.SCRIPTED`` policy a non-learning arm runs
+            (None: the controller, a zero residual).
     """
 
     name: str
@@ -91,8 +96,15 @@ class Arm:
     backend: str = "sb3"
     algo: str = "ppo"
     observe_controller: bool = True
+    scripted: str | None = None
 
     def __post_init__(self) -> None:
+        if self.scripted is not None:
+            from agents.bench.scripted import scripted_policy
+
+            scripted_policy(self.scripted)  # unknown names raise
+            if self.learns or self.residual:
+                raise ValueError(f"arm {self.name!r}: a scripted arm neither learns nor is residual")
         algos = {"sb3": ("ppo",), "torchrl": ("mappo", "ippo")}
         if self.algo not in algos.get(self.backend, ()):
             raise ValueError(f"arm {self.name!r}: backend {self.backend!r} with algo {self.algo!r}; "
@@ -129,6 +141,17 @@ class Arm:
 _RESIDUAL = Arm("residual")
 ARMS: dict[str, Arm] = {
     "controller": Arm("controller", learns=False, residual=True, critic_warmup=0, residual_effort=0.0),
+    # the scripted bar: the controller, then brake once inside (issue 18's go-and-stop case)
+    "go_and_stop": Arm(
+        "go_and_stop",
+        learns=False,
+        residual=False,
+        zero_init=False,
+        log_std_init=0.0,
+        critic_warmup=0,
+        residual_effort=0.0,
+        scripted="go_and_stop",
+    ),  # fmt: skip
     "ppo": Arm(
         "ppo", residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0
     ),
@@ -189,3 +212,16 @@ def learns(arm: str) -> bool:
         return bool(get_arm(arm).learns)
     except ValueError:
         return arm != "controller"
+
+
+def scripted_bars(arms) -> list[str]:
+    """The scripted arms among ``arms`` other than the controller (the bars a learned arm is
+    also held against; ``go_and_stop``)."""
+    out = []
+    for a in arms:
+        try:
+            if get_arm(a).scripted is not None:
+                out.append(a)
+        except ValueError:  # an arm this checkout does not define, read from results
+            pass
+    return out

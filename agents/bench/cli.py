@@ -80,7 +80,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         "--policy",
         default=None,
         help="score one policy instead of running the arms: a run folder, a model file, or controller / zero / "
-        "random (agents.bench.evaluate on the tasks' held-out seeds; prints a table, writes nothing)",
+        "random / go_and_stop (agents.bench.evaluate on the tasks' held-out seeds; prints a table, writes nothing)",
     )
     p.add_argument(
         "--readme-section",
@@ -93,7 +93,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 
 def plan_units(args: argparse.Namespace) -> list:
-    """The units of a run, cheapest first: the controller, then seed by seed over tasks."""
+    """The units of a run, cheapest first: the scripted arms, then seed by seed over tasks."""
     from agents.bench.protocol import (
         ABLATION_WORLD_SEED_BASE,
         BUDGETS,
@@ -132,7 +132,8 @@ def plan_units(args: argparse.Namespace) -> list:
     seeds = range(1 if args.quick else args.train_seeds)
     # the quick run's PPO collects small rollouts (2 worlds x 32 steps), so it stops near its budgets
     ppo = PPOSettings(num_worlds=2, n_steps=32) if args.quick else PPOSettings()
-    units = [Unit(t, "controller", 0, (0,), eval_seeds) for t in tasks if "controller" in arms]
+    # the scripted arms (the controller, the go_and_stop bar): one evaluation at budget 0 each
+    units = [Unit(t, a, 0, (0,), eval_seeds) for t in tasks for a in arms if not get_arm(a).learns]
     learners = [a for a in arms if get_arm(a).learns]
     base = ABLATION_WORLD_SEED_BASE if args.ablation else TRAIN_WORLD_SEED_BASE  # disjoint training worlds
     units += [

@@ -288,10 +288,13 @@ def as_eval_record(out: dict) -> dict:
 def evaluate_run_or_name(run_or_name: str | Path, task, seeds: Iterable[int] | None = None) -> dict:
     """``swarm-env bench --policy RUN_OR_NAME``: a run folder or model file (``agents.resolve``,
     residual as the run was trained) or a scripted policy's name (``controller``: the paper's
-    controller, zero correction on the residual env; ``zero``: zero force; ``random``)."""
+    controller, zero correction on the residual env; ``zero``: zero force; ``random``; or a
+    scripted arm's policy, ``go_and_stop``)."""
+    from agents.bench.scripted import SCRIPTED
     from baselines.policies import RandomPolicy, ZeroPolicy
 
-    named = {"controller": (ZeroPolicy, True), "zero": (ZeroPolicy, False), "random": (RandomPolicy, False)}
+    named = {"controller": (ZeroPolicy, True), "zero": (ZeroPolicy, False), "random": (RandomPolicy, False),
+             **{k: (v, False) for k, v in SCRIPTED.items()}}  # fmt: skip
     if isinstance(run_or_name, str) and run_or_name in named:
         factory, residual = named[run_or_name]
         return evaluate(factory, task, seeds, residual=residual)

@@ -17,6 +17,7 @@ __all__ = ["write_figures", "ARM_COLOURS"]
 
 ARM_COLOURS = {
     "controller": "black",
+    "go_and_stop": "dimgray",
     "ppo": "tab:blue",
     "ppo_blind": "tab:cyan",
     "residual": "tab:red",
@@ -86,6 +87,8 @@ def _learning_curves(data, analysis, tasks, learners, wallclock: bool = False):
             ax.axhspan(c["low"], c["high"], color="black", alpha=0.1)
             if _safety_value(c) is not None:
                 axc.axhline(_safety_value(c), color="black", lw=1.2)
+        for name, bar in analysis["tasks"][t].get("scripted", {}).items():  # the scripted bars, dashed
+            ax.axhline(bar["score"], color=_colour(name), lw=1.2, ls="--", label=name)
         for i, a in enumerate(learners):
             cells = analysis["tasks"][t]["arms"].get(a, {})
             if not cells:
@@ -112,7 +115,8 @@ def _learning_curves(data, analysis, tasks, learners, wallclock: bool = False):
         if j == 0:
             ax.set_ylabel("score (per seed)" if wallclock else "score (IQM over seeds, 95% CI)")
             axc.set_ylabel("contact s / robot (or onsets)")
-            ax.legend(fontsize=7, loc="lower right")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7, loc="lower right")
     return fig
 
 

@@ -39,6 +39,11 @@ def _learners(arms) -> list[str]:
     return [a for a in arms if learns(a)]
 
 
+def _bars(analysis, tasks) -> list[str]:
+    """The scripted bars (``go_and_stop``) evaluated on any of ``tasks``."""
+    return list(dict.fromkeys(b for t in tasks for b in analysis["tasks"][t].get("scripted", {})))
+
+
 def number(x, digits: int = 3) -> str:
     """``x`` with ``digits`` decimals, or "--" for a missing value."""
     return "--" if x is None else f"{x:.{digits}f}"
@@ -93,11 +98,15 @@ def summary_table(analysis, tasks, arms, budgets, at=(300_000, 2_000_000)) -> li
         at = []
     else:
         at = list(dict.fromkeys([b for b in at if b in budgets] + [budgets[-1]]))
-    head = ["task", "controller"] + [f"{a} @ {budget_label(analysis, b)}" for b in at for a in learners]
+    bars = _bars(analysis, tasks)
+    head = ["task", "controller", *bars] + [
+        f"{a} @ {budget_label(analysis, b)}" for b in at for a in learners
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for t in tasks:
         row = analysis["tasks"][t]
         cells = [t, _controller_cell(row["controller"])]
+        cells += [_controller_cell(row.get("scripted", {}).get(b)) for b in bars]
         cells += [_cell(row["arms"].get(a, {}).get(str(b))) for b in at for a in learners]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
@@ -166,9 +175,13 @@ def _safety_table(analysis, tasks, arms, budgets) -> list[str]:
         "|---|---|" + "---|" * len(budgets),
     ]
     for t in tasks:
-        c = analysis["tasks"][t]["controller"]
-        if c is not None:
-            lines.append(f"| {t} | controller | " + " | ".join([_safety(c)] * len(budgets)) + " |")
+        scripted = {
+            "controller": analysis["tasks"][t]["controller"],
+            **analysis["tasks"][t].get("scripted", {}),
+        }
+        for name, c in scripted.items():
+            if c is not None:
+                lines.append(f"| {t} | {name} | " + " | ".join([_safety(c)] * len(budgets)) + " |")
         for a in learners:
             cells = analysis["tasks"][t]["arms"].get(a, {})
             lines.append(
@@ -185,11 +198,13 @@ def _cases_table(analysis, task, arms, budgets) -> list[str]:
     if c is None or not budgets:
         return []
     learners = _learners(arms)
+    bars = {b: row["scripted"][b] for b in _bars(analysis, [task])}
     final = str(budgets[-1])
-    lines = ["| case | controller | " + " | ".join(f"{a} @ {budget_label(analysis, final)}" for a in learners) + " |",
-             "|---|---|" + "---|" * len(learners)]  # fmt: skip
+    lines = ["| case | controller | " + "".join(f"{b} | " for b in bars)
+             + " | ".join(f"{a} @ {budget_label(analysis, final)}" for a in learners) + " |",
+             "|---|---|" + "---|" * (len(bars) + len(learners))]  # fmt: skip
     for n in c["cases"]:
-        cells = [f"{c['cases'][n]:.3f}"]
+        cells = [f"{c['cases'][n]:.3f}"] + [f"{bar['cases'][n]:.3f}" for bar in bars.values()]
         for a in learners:
             cell = row["arms"].get(a, {}).get(final)
             cells.append("--" if cell is None else f"{cell['cases'][n]:.3f}")
@@ -353,13 +368,15 @@ def update_readme(readme: str | Path, results: str | Path | None = None) -> bool
 def suite_cpu_hours(cost: dict, arms: list[str], seeds: int = COMPLETE_SEEDS) -> float | None:
     """Projected CPU hours of ``arms`` x every task in ``cost`` x ``seeds`` training seeds (the
     controller once) from results.json's median unit costs; None when a (task, arm) has none."""
+    from agents.bench.arms import learns
+
     total = 0.0
     for row in cost.values():
         for a in arms:
             if a not in row:
                 return None
             c = row[a]
-            total += (c["train_cpu_seconds"] + c["eval_cpu_seconds"]) * (1 if a == "controller" else seeds)
+            total += (c["train_cpu_seconds"] + c["eval_cpu_seconds"]) * (seeds if learns(a) else 1)
     return total / 3600.0
 
 
@@ -382,7 +399,7 @@ def _cost_lines(analysis, arms) -> list[str]:
             for a in arms
         ]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
-    default = [a for a in ("controller", "ppo", "ppo_blind", "residual") if a in arms]
+    default = [a for a in ("controller", "go_and_stop", "ppo", "ppo_blind", "residual") if a in arms]
     for name, chosen in (
         ("the default suite (" + ", ".join(default) + ")", default),
         ("this run's arms", list(arms)),
@@ -441,5 +458,27 @@ def findings_lines(analysis) -> list[str]:
             f"{number(cell.get('obstacle_contact_time'), 2)} s obstacle contact per robot (controller: {number(c.get('contact_time'), 2)} s, "
             f"{number(c.get('obstacle_contact_time'), 2)} s). First budget beating the controller: {', '.join(beats) or 'none'}. "
             f"Residual below the controller at: {', '.join(below) or 'no point'}."
+            + "".join(_bar_words(name, bar, best) for name, bar in row.get("scripted", {}).items())
         )
     return lines or ["No learning cell yet."]
+
+
+def _bar_words(name: str, bar: dict, best: str) -> str:
+    """One sentence on a scripted bar: its score against the controller (paired on the same
+    episodes) and the best learned arm against it (two-level bootstrap, from 3 seeds)."""
+    vs = bar.get("vs_controller") or {}
+    ctl = (
+        ""
+        if vs.get("low") is None
+        else f", {vs['diff']:+.3f} [{vs['low']:+.3f}, {vs['high']:+.3f}] against the controller"
+    )
+    d = bar.get("learners", {}).get(best)
+    if d is None:
+        against = f"{best} has no evaluation at the last budget to compare"
+    elif d.get("low") is None:
+        against = f"{best} differs from it by {d['diff']:+.3f} (n={d['n']}, no verdict below 3 seeds)"
+    else:
+        word = {"+": "beats it", "-": "is below it"}.get(d["mark"], "is not distinguishable from it")
+        against = f"{best} {word}: {d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
+    return (f" Scripted bar {name} (the controller, then brake once inside): {bar['score']:.3f}{ctl}, "
+            f"{number(bar.get('contact_time'), 2)} s robot contact; {against}.")  # fmt: skip

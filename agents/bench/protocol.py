@@ -16,7 +16,7 @@ Training to each budget is one ``train`` call of the arm's backend (``agents.run
 ``arm.backend``) with ``resume=True``: it
 continues from the run's newest checkpoint (the previous budget's final one), so a rerun
 skips the budgets already in evals.jsonl and trains on from where the unit stopped. The
-controller arm is one evaluation at budget 0. Timesteps are robot-steps (one SB3 slot step),
+controller and the other scripted arms (``go_and_stop``) are one evaluation at budget 0. Timesteps are robot-steps (one SB3 slot step),
 as everywhere in ``agents``; PPO collects whole rollouts, so a unit reaches each budget at
 the first rollout boundary at or after it, and the timesteps reached are recorded.
 
@@ -176,7 +176,7 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
         if not arm.learns:
             if todo:
                 t0, c0 = time.perf_counter(), time.process_time()
-                result = evaluate_policy_on_task(task, arm, ZeroPolicy, unit.eval_seeds)
+                result = evaluate_policy_on_task(task, arm, _scripted(arm), unit.eval_seeds)
                 _record(
                     folder,
                     unit,
@@ -191,6 +191,15 @@ def run_unit(unit: Unit, runs: str | Path, log=print) -> list[dict]:
         for budget in todo:
             _train_and_evaluate(unit, task, arm, folder, budget, log)
     return read_evals(folder)
+
+
+def _scripted(arm: Arm):
+    """A non-learning arm's policy: its scripted policy, or the zero residual (the controller)."""
+    if arm.scripted is None:
+        return ZeroPolicy
+    from agents.bench.scripted import scripted_policy
+
+    return scripted_policy(arm.scripted)
 
 
 def train_world_seeds(unit: Unit, budget: int, num_worlds: int) -> range:

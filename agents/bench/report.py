@@ -25,7 +25,7 @@ from agents.bench.aggregate import (
     normalise,
     verdict,
 )
-from agents.bench.arms import get_arm, learns
+from agents.bench.arms import get_arm, learns, scripted_bars
 from agents.bench.markdown import SMOKE_BANNER
 from agents.bench.protocol import archive_unit, read_unit_evals
 from agents.bench.tasks import TASKS
@@ -80,8 +80,9 @@ def load_results(units, runs: str | Path, archive: str | Path | None = None) -> 
 
 
 # --------------------------------------------------------------------------- analysis
-def _controller(data, task) -> dict | None:
-    runs = data[task].get("controller", {})
+def _controller(data, task, arm: str = "controller") -> dict | None:
+    """The evaluation of a scripted arm (the controller by default): seed 0, budget 0."""
+    runs = data[task].get(arm, {})
     return runs.get(0, {}).get(0)
 
 
@@ -134,15 +135,43 @@ def _controller_entry(c: dict) -> dict:
     return {**{k: c.get(k) for k in keep}, "low": s.low, "high": s.high, "episodes": c["episodes"]}
 
 
+def _scripted_entry(
+    data, task, bar: str, controller: dict | None, learners, final: int | None
+) -> dict | None:
+    """A scripted bar (``go_and_stop``) on ``task``: its score and safety as the controller's, the
+    paired difference against the controller on the same episodes (mean and t95 interval of the
+    per-episode differences), and each learned arm's difference against it at the final budget
+    (the two-level bootstrap of ``_cell``, from 3 training seeds)."""
+    s = _controller(data, task, bar)
+    if s is None:
+        return None
+    out = _controller_entry(s)
+    if controller is not None and len(controller["episode_scores"]) == len(s["episode_scores"]):
+        d = summarize(np.subtract(s["episode_scores"], controller["episode_scores"]))
+        out["vs_controller"] = {"diff": d.mean, "low": d.low, "high": d.high, "n": d.n}
+    out["learners"] = {}
+    for a in learners if final is not None else ():
+        runs = [r[final] for r in data[task].get(a, {}).values() if final in r]
+        if runs:
+            k = min(len(r["episode_scores"]) for r in runs)
+            diff = difference_interval([r["episode_scores"][:k] for r in runs], s["episode_scores"])
+            out["learners"][a] = {**diff, "budget": int(final), "mark": verdict(diff)}
+    return out
+
+
 def _analyse(data, tasks, arms, budgets) -> dict:
     learners = [a for a in arms if learns(a)]
     out: dict = {"tasks": {}, "aggregate": {}, "targets": {}}
     controller = {}
     for t in tasks:
         c = _controller(data, t)
-        entry: dict = {"controller": None if c is None else _controller_entry(c), "arms": {}}
+        entry: dict = {"controller": None if c is None else _controller_entry(c), "scripted": {}, "arms": {}}
         if c is not None:
             controller[t] = c["score"]
+        for bar in scripted_bars(arms):
+            e = _scripted_entry(data, t, bar, c, learners, _final_budget(t, budgets))
+            if e is not None:
+                entry["scripted"][bar] = e
         for a in learners:
             cells = {b: _cell(data, t, a, b, c) for b in budgets}
             entry["arms"][a] = {str(b): v for b, v in cells.items() if v is not None}
@@ -160,7 +189,7 @@ def _analyse(data, tasks, arms, budgets) -> dict:
 
 def _completeness(cells: list[dict]) -> dict:
     """How many learning cells hold fewer than ``COMPLETE_SEEDS`` seeds (a partial run)."""
-    learning = [c for c in cells if c["arm"] != "controller"]
+    learning = [c for c in cells if learns(c["arm"])]
     short = [c for c in learning if len(c["seeds"]) < COMPLETE_SEEDS]
     return {"cells": len(learning), "under_5_seeds": len(short), "complete": bool(learning) and not short,
             "fewest_seeds": min((len(c["seeds"]) for c in learning), default=0)}  # fmt: skip
@@ -222,18 +251,12 @@ def _cells_list(data, rows, tasks, arms, budgets) -> list[dict]:
     """results.json's ``cells``: one per task x arm x budget, the training seeds and their scores."""
     cells = []
     for t in tasks:
-        c = rows[t]["controller"]
-        if "controller" in arms and c is not None:
-            cells.append(
-                {
-                    "task": t,
-                    "arm": "controller",
-                    "budget": 0,
-                    "timesteps": [0],
-                    "seeds": [0],
-                    "scores": [c["score"]],
-                }
-            )
+        scripted = {"controller": rows[t]["controller"], **rows[t].get("scripted", {})}
+        for a, c in scripted.items():
+            if a in arms and c is not None:
+                cells.append(
+                    {"task": t, "arm": a, "budget": 0, "timesteps": [0], "seeds": [0], "scores": [c["score"]]}
+                )
         for a in [a for a in arms if learns(a)]:
             for b in budgets:
                 cell = rows[t]["arms"][a].get(str(b))

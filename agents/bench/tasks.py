@@ -27,7 +27,7 @@ env's own (``swarm_env.metrics``): contact onsets (``collisions``, ``obstacle_co
 times (``contact_time``, ``obstacle_contact_time``, from the contacts issue) and the minimum
 separation; the "safely" targets compare contact times.
 
-**Gaming policies** (``tests/agents/test_bench_gaming.py``: straight_through = blind PD straight
+**Gaming policies** (``agents.bench.scripted``: straight_through = blind PD straight
 to a point inside the target and stop; go_and_stop = the controller until inside, then brake and
 hold; never_settle = the controller plus a circling push, never converges; parked_contour = stop on
 the nearest contour point), under formation_v1 (solid obstacles and robots), mean score (contact
@@ -54,7 +54,8 @@ go_and_stop is the review's case: it now scores what it holds, and with solid ro
 costs almost no contact, so on chatter, crowd and generalize this simple rule (the controller,
 then brake once inside) scores 0.99-1.00: **the chatter, crowd and generalize failures are fixed
 by a brake-when-inside rule**, a scripted bar any learned policy there should be compared with,
-not only the controller. straight_through is not a game but a privileged scripted policy (it
+not only the controller: it is FormationBench's ``go_and_stop`` arm, evaluated once beside the
+controller, with every learned arm's difference against it in the report. straight_through is not a game but a privileged scripted policy (it
 reads the target's pose and radius): it beats the controller on chatter, crowd, corridor and
 generalize by holding a shrunken copy of the swarm's layout inside the shape, at a contact cost
 the score charges.

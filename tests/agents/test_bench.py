@@ -90,6 +90,23 @@ def test_unknown_task_and_arm_say_what_is_valid():
         get_task("chater")
     with pytest.raises(ValueError, match="arms:"):
         get_arm("nope")
+    from agents.bench.arms import Arm
+
+    with pytest.raises(ValueError, match="unknown scripted policy 'brake'"):
+        Arm("bar", learns=False, residual=False, scripted="brake")
+    with pytest.raises(ValueError, match="neither learns nor is residual"):
+        Arm("bar", residual=False, scripted="go_and_stop")  # a scripted arm that learns
+
+
+def test_scripted_arms_are_one_evaluation_at_budget_zero_before_any_training():
+    from agents.bench.cli import build_parser, plan_units
+
+    units = plan_units(
+        build_parser().parse_args(["--tasks", "chatter,trap", "--arms", "ppo,go_and_stop,controller"])
+    )
+    head = [(u.task, u.arm, u.budgets) for u in units[:4]]
+    assert head == [(t, a, (0,)) for t in ("chatter", "trap") for a in ("go_and_stop", "controller")]
+    assert [u.arm for u in units[4:]] == ["ppo"] * 10  # 2 tasks x 5 seeds
 
 
 def test_generalize_holds_out_shapes_and_sizes():
@@ -202,6 +219,8 @@ def test_bench_quick_runs_end_to_end(tmp_path):
     chatter = results["tasks"]["chatter"]
     assert 0.0 <= chatter["controller"]["score"] <= 1.0
     assert set(chatter["arms"]) == {"ppo", "ppo_blind", "residual"}
+    bar = chatter["scripted"]["go_and_stop"]  # the scripted bar: evaluated once, like the controller
+    assert 0.0 <= bar["score"] <= 1.0 and set(bar["learners"]) == {"ppo", "ppo_blind", "residual"}
     assert all(cell["seeds"] == 1 for cell in chatter["arms"]["ppo"].values())
     md = (out / "results.md").read_text()
     assert "| chatter |" in md and "swarm-env bench --quick" in md

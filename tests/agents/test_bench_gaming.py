@@ -1,17 +1,6 @@
 """Hand-written policies that try to game FormationBench's scores, and what each scores.
 
-The policies (``GAMING``) read the core they drive (they are factories ``core -> policy`` for
-``agents.bench.evaluate``) and act on the non-residual env (actions = force / m a_max):
-
-| name              | what it does                                                             |
-|-------------------|--------------------------------------------------------------------------|
-| straight_through  | blind to obstacles and neighbours: a PD step straight to a point inside  |
-|                   | the target (the swarm's layout shrunk to 0.4 R about its centre), stops  |
-| go_and_stop       | the paper's controller until a robot is inside, then brakes to a stop    |
-|                   | and holds (the episode converges and ends early)                         |
-| never_settle      | the controller plus a circling push of half the force: never slow, so   |
-|                   | the episode never converges                                             |
-| parked_contour    | each robot drives to its nearest contour point and stops on the contour |
+The policies are ``agents.bench.scripted.GAMING`` (their table is in that module's docstring).
 
 ``python benchmarks/bench_gaming.py`` prints every task's score under each (the numbers in the
 tasks' docstrings, ``agents.bench.tasks``). The tests below check the rules the scores must keep
@@ -20,79 +9,9 @@ whatever the numbers: holding the shape is not punished, contact is paid for.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from swarm_env.forces import limit_norm
-
-KP, KD = 0.05, 1.0  # PD gains (per m, per m/s) on the action: critically damped enough to stop
-
-
-def _pd(core, goal: np.ndarray) -> np.ndarray:
-    w = core.world
-    return limit_norm(KP * (goal - w.positions) - KD * w.velocities, 1.0)
-
-
-def _controller(core) -> np.ndarray:
-    return limit_norm(core.controller_force, core.max_force) / core.max_force
-
-
-class _Scripted:
-    """predict(obs) -> actions from the core's state (obs only sets the batch size)."""
-
-    def __init__(self, core) -> None:
-        self.core = core
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        if episode_start is not None and np.all(episode_start):
-            self.reset()
-        return self.act().reshape(-1, 2).astype(np.float32), state
-
-    def reset(self) -> None:
-        pass
-
-    def act(self) -> np.ndarray:  # (E, N, 2)
-        raise NotImplementedError
-
-
-class StraightThrough(_Scripted):
-    def act(self) -> np.ndarray:
-        w = self.core.world
-        rel = w.positions - w.positions.mean(axis=1, keepdims=True)
-        span = np.maximum(np.linalg.norm(rel, axis=-1).max(axis=1), 1e-9)[:, None, None]
-        goal = w.origin[:, None, :] + 0.4 * w.radius[:, None, None] * rel / span
-        return _pd(self.core, goal)
-
-
-class GoAndStop(_Scripted):
-    def reset(self) -> None:
-        self._arrived = np.zeros((self.core.num_worlds, self.core.num_robots), dtype=bool)
-
-    def act(self) -> np.ndarray:
-        self._arrived |= self.core.world.inside
-        brake = limit_norm(-KD * self.core.world.velocities, 1.0)
-        return np.where(self._arrived[..., None], brake, _controller(self.core))
-
-
-class NeverSettle(_Scripted):
-    def act(self) -> np.ndarray:
-        w = self.core.world
-        phase = w.time[:, None] + np.arange(self.core.num_robots)[None, :]
-        circle = 0.5 * np.stack([np.cos(phase), np.sin(phase)], axis=-1)
-        return limit_norm(_controller(self.core) + circle, 1.0)
-
-
-class ParkedContour(_Scripted):
-    def act(self) -> np.ndarray:
-        return _pd(self.core, self.core.nearest_contour)
-
-
-GAMING = {
-    "straight_through": StraightThrough,
-    "go_and_stop": GoAndStop,
-    "never_settle": NeverSettle,
-    "parked_contour": ParkedContour,
-}
+from agents.bench.scripted import GoAndStop, ParkedContour, StraightThrough
 
 SEEDS = (100_000, 100_001)
 

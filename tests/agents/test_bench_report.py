@@ -199,3 +199,29 @@ def test_findings_name_the_best_arm_with_its_difference_and_contact(tmp_path):
         f"Best at the last budget: ppo {cell['iqm']:.3f}, difference {cell['diff']['diff']:+.3f}" in findings
     )
     assert ("beats" if cell["mark"] == "+" else "not distinguishable") in findings
+
+
+def test_the_scripted_bar_is_reported_against_the_controller_and_the_learned_arms(tmp_path):
+    runs = tmp_path / "runs"
+    units = _units(runs, arms=("ppo",), seeds=3)  # controller 0.5; ppo 0.7 at the last budget
+    units.append(write_unit(runs, "chatter", "go_and_stop", 0, [(0, 0, 0.0, _episodes(0.95, seed=7))]))
+    write_report(units, runs, tmp_path / "out", command="swarm-env bench --arms controller,go_and_stop,ppo")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    bar = res["tasks"]["chatter"]["scripted"]["go_and_stop"]
+    # paired on the same episodes: the mean of the per-episode differences, an interval above 0
+    assert bar["vs_controller"]["diff"] == pytest.approx(
+        bar["score"] - res["tasks"]["chatter"]["controller"]["score"]
+    )
+    assert bar["vs_controller"]["low"] > 0
+    # ppo (0.7) against the bar (0.95): the two-level bootstrap from 3 seeds, below it
+    assert bar["learners"]["ppo"]["budget"] == 200_000 and bar["learners"]["ppo"]["mark"] == "-"
+    # a bar is one budget-0 cell, not a learning cell short of seeds
+    assert {"task": "chatter", "arm": "go_and_stop", "budget": 0, "timesteps": [0], "seeds": [0],
+            "scores": [bar["score"]]} in res["cells"]  # fmt: skip
+    assert res["completeness"]["cells"] == 2
+    md = (tmp_path / "out" / "results.md").read_text()
+    head = next(line for line in md.splitlines() if line.startswith("| task | controller |"))
+    assert head.split(" | ")[2] == "go_and_stop"
+    findings = md.split("## What the run says")[1].split("##")[0]
+    assert "Scripted bar go_and_stop" in findings and "ppo is below it" in findings
+    assert "go_and_stop" in readme_section(tmp_path / "out" / "results.json")
