@@ -355,23 +355,31 @@ def _project_positions(
         near = np.flatnonzero(_near_boxes(P - 3.0 * r, P + 3.0 * r, edges))
     pin = pin.copy()
     done = np.zeros(M // N, dtype=bool)  # worlds whose sweeps have converged stay as they are
+    # per group, fixed over the sweeps: its pairs' robots and worlds, and whether it is a matching
+    # (the last group is not when there are more than MAX_COLOURS: ``_colours``)
+    rest = len(groups) > MAX_COLOURS
+    split = [(a[g], b[g], a[g] // N, not (rest and k == len(groups) - 1)) for k, g in enumerate(groups)]
+    parts = [_parts(pin, ga, gb) for ga, gb, _, _ in split]  # change only when pin does
+    world_of_pair = a // N
     for _ in range(ROBOT_ITERATIONS):
-        for g in groups:
-            ga, gb = a[g], b[g]
+        for (ga, gb, wa, matching), part_a in zip(split, parts, strict=True):
             n, d = _pair_normals(P, ga, gb)
-            active = (d < contact) & ~done[ga // N]
+            active = (d < contact) & ~done[wa]
             corr = np.where(active, contact - d, 0.0)
-            if g is groups[-1] and len(groups) > MAX_COLOURS:  # the rest: not a matching
+            if not matching:
                 corr = corr * _share(M, ga, gb, active)
-            part_a = _parts(pin, ga, gb)
-            P += _scatter(M, ga, gb, ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n)
+            vec, vec_a = ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n
+            P += _scatter(M, ga, gb, vec, vec_a)
         if near.size and edges is not None:  # near is empty without edges
             live = near[~done[near // N]]
             P[live], touching = _push_out(P[live], edges, r)
-            pin[live] |= touching
+            held = pin[live] | touching
+            if (held != pin[live]).any():
+                pin[live] = held
+                parts = [_parts(pin, ga, gb) for ga, gb, _, _ in split]
         _, d = _pair_normals(P, a, b)
         worst = np.zeros(M // N)
-        np.maximum.at(worst, a // N, contact - d)
+        np.maximum.at(worst, world_of_pair, contact - d)
         done |= worst <= ROBOT_TOLERANCE * contact
         if done.all():
             break
@@ -405,14 +413,15 @@ def _solve_velocities(
             n = np.where((d > 0)[:, None], (P[near] - q) / np.where(d > 0, d, 1.0)[:, None], normal)
             on = np.where(inside, r + d, r - d) > -TOUCH_SLOP * r
             wall = (near[on], np.where(inside[:, None], -n, n)[on])
+    touching_groups = []  # per group, fixed over the sweeps: its touching pairs, their normals and shares
+    for g in groups:
+        g = g[touching_all[g]]
+        if g.size:
+            ga, gb = a[g], b[g]
+            touching_groups.append((ga, gb, n_all[g], _share(M, ga, gb, np.ones(len(g), dtype=bool))))
     for _ in range(VELOCITY_ITERATIONS):
         changed = False
-        for g in groups:
-            g = g[touching_all[g]]
-            if g.size == 0:
-                continue
-            ga, gb, n = a[g], b[g], n_all[g]
-            share = _share(M, ga, gb, np.ones(len(g), dtype=bool))
+        for ga, gb, n, share in touching_groups:
             rel = V[gb] - V[ga]
             vn = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
             hit = vn < 0
