@@ -10,7 +10,9 @@
 
 Units (task, arm, seed) are independent and resumable: rerunning the same command skips what
 is done and continues an interrupted unit from its newest evaluated checkpoint. ``--workers``
-processes run units side by side (default 2, one per core, torch at one thread each).
+processes run units side by side (default 2, one per core, torch at one thread each);
+``--time-limit MINUTES`` starts no unit after that (for a session or a cluster job of fixed
+length: what is running finishes, the rest waits for the rerun).
 """
 
 from __future__ import annotations
@@ -60,6 +62,14 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     )
     p.add_argument("--workers", type=int, default=2, help="processes running units side by side (default 2)")
     p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="MINUTES",
+        help="start no unit after this many minutes (running units finish; rerunning the command resumes): "
+        "for sessions or cluster jobs of fixed length",
+    )
+    p.add_argument(
         "--quick", action="store_true", help="one task, one seed, a few thousand steps (CI smoke run)"
     )
     p.add_argument(
@@ -108,6 +118,8 @@ def plan_units(args: argparse.Namespace) -> list:
         raise ValueError(f"--eval-seeds must be >= 1, got {args.eval_seeds}")
     if args.budget < 1:
         raise ValueError(f"--budget must be >= 1 timestep, got {args.budget}")
+    if getattr(args, "time_limit", None) is not None and not args.time_limit > 0:
+        raise ValueError(f"--time-limit must be > 0 minutes, got {args.time_limit}")
     if args.ablation:
         tasks = args.tasks or list(ABLATION_TASKS)
         arms = args.arms or ["controller", "residual", *ABLATION_ARMS]
@@ -188,9 +200,11 @@ def _archived_complete(unit, out: Path) -> bool:
 
 
 def _run(job: tuple) -> tuple:
-    unit, runs = job
+    unit, runs, deadline = job
     from agents.bench.protocol import run_unit
 
+    if deadline is not None and time.time() > deadline:
+        return unit, None  # past --time-limit: not started
     try:
         run_unit(unit, runs, log=lambda msg: print(msg, flush=True))
     except Exception as err:  # one failed unit must not stop the others; the report says which
@@ -199,17 +213,22 @@ def _run(job: tuple) -> tuple:
     return unit, ""
 
 
-def _run_units(units: list, runs: Path, out: Path, workers: int) -> list[str]:
+def _run_units(units: list, runs: Path, out: Path, workers: int, deadline: float | None = None) -> list[str]:
     """Run the units (``workers`` processes side by side); each finished unit's evaluations are
     copied into ``out/units`` at once (``protocol.archive_unit``), so a long run can be committed
-    unit by unit and a report rebuilt from the copies."""
+    unit by unit and a report rebuilt from the copies. No unit starts after ``deadline`` (a
+    ``time.time()``; None: no limit)."""
     from agents.bench.protocol import archive_unit
 
-    jobs = [(u, str(runs)) for u in units]
+    jobs = [(u, str(runs), deadline) for u in units]
     failures: list[str] = []
+    skipped: list = []
 
     def done(result: tuple) -> None:
         unit, failure = result
+        if failure is None:
+            skipped.append(unit)
+            return
         archive_unit(runs, unit, out)
         if failure:
             failures.append(failure)
@@ -221,6 +240,11 @@ def _run_units(units: list, runs: Path, out: Path, workers: int) -> list[str]:
         with mp.get_context("spawn").Pool(workers, maxtasksperchild=1) as pool:
             for result in pool.imap_unordered(_run, jobs):
                 done(result)
+    if skipped:
+        print(
+            f"bench: --time-limit reached, {len(skipped)} units not started; rerun the command to continue",
+            flush=True,
+        )
     return failures
 
 
@@ -244,7 +268,8 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
                 f"bench: {len(units) - len(todo)} units complete in {args.out}/units (a run folder that is gone), skipped",
                 flush=True,
             )
-        failures = _run_units(todo, runs, Path(args.out), args.workers)
+        deadline = None if args.time_limit is None else time.time() + 60.0 * args.time_limit
+        failures = _run_units(todo, runs, Path(args.out), args.workers, deadline)
         print(f"bench: done in {time.perf_counter() - t0:.0f} s", flush=True)
     from agents.bench.report import write_report
 

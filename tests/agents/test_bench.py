@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -259,3 +260,16 @@ def test_main_run_and_ablation_seed_their_models_apart():
         for s in range(5)
     }
     assert len(main) == 5 and not main & ablation
+
+
+def test_no_unit_starts_after_the_time_limit(tmp_path, capsys):
+    from agents.bench.cli import _run_units, build_parser, plan_units
+    from agents.bench.protocol import Unit, archive_path
+
+    unit = Unit("chatter", "controller", 0, (0,), (100_000,))
+    past = time.time() - 1.0  # --time-limit already reached: nothing starts, nothing is archived
+    assert _run_units([unit], tmp_path / "runs", tmp_path / "out", workers=1, deadline=past) == []
+    assert not archive_path(tmp_path / "out", unit).exists()
+    assert "--time-limit reached, 1 units not started" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="--time-limit must be > 0 minutes, got -1.0"):
+        plan_units(build_parser().parse_args(["--time-limit", "-1"]))
