@@ -89,6 +89,8 @@ def _learning_curves(data, analysis, tasks, learners, wallclock: bool = False):
                 axc.axhline(_safety_value(c), color="black", lw=1.2)
         for name, bar in analysis["tasks"][t].get("scripted", {}).items():  # the scripted bars, dashed
             ax.axhline(bar["score"], color=_colour(name), lw=1.2, ls="--", label=name)
+            if _safety_value(bar) is not None:
+                axc.axhline(_safety_value(bar), color=_colour(name), lw=1.2, ls="--")
         for i, a in enumerate(learners):
             cells = analysis["tasks"][t]["arms"].get(a, {})
             if not cells:
