@@ -272,6 +272,7 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
         "",
         *summary_table(analysis, tasks, arms, budgets),
         "",
+        *_not_trainable_lines(analysis),
         "![learning curves](learning_curves.png)",
         "",
         "![learning curves against training wall-clock](learning_curves_wallclock.png)",
@@ -310,6 +311,13 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _not_trainable_lines(analysis) -> list[str]:
+    """One line per (task, arm) the plan leaves out, with why (``protocol.why_untrainable``)."""
+    return [
+        f"Not run: {d['arm']} on {d['task']} ({d['reason']})." for d in analysis.get("not_trainable", [])
+    ] + ([""] if analysis.get("not_trainable") else [])
+
+
 def readme_section(results: str | Path | dict, link: str = "docs/bench/results.md") -> str:
     """The README's FormationBench section from results.json (a path or the loaded dict): the
     summary table at the final budget, the targets and the command that produced it."""
@@ -330,6 +338,7 @@ def readme_section(results: str | Path | dict, link: str = "docs/bench/results.m
         "",
         *summary_table(res, tasks, arms, budgets, at=()),
         "",
+        *_not_trainable_lines(res),
         *_targets_lines(res),
     ]
     return "\n".join(lines) + "\n"

@@ -47,6 +47,7 @@ from baselines.policies import ZeroPolicy
 __all__ = [
     "PPOSettings", "Unit", "run_unit", "evaluate_policy_on_task", "unit_dir", "read_evals", "archive_unit", "archive_path", "read_unit_evals", "BUDGETS",
     "train_args", "train_world_seeds", "model_seed", "TRAIN_WORLD_SEED_BASE", "ABLATION_WORLD_SEED_BASE", "WORLD_SEED_STRIDE",
+    "why_untrainable", "training_slots",
 ]  # fmt: skip
 
 #: world seeds of the main run's training: base + seed * stride + segment * E + e (see the docstring)
@@ -133,6 +134,31 @@ def read_unit_evals(runs: str | Path, unit: Unit, out: str | Path | None = None)
     if not evals and out is not None and archive_path(out, unit).exists():
         evals = read_jsonl(archive_path(out, unit))
     return evals
+
+
+def why_untrainable(task: Task, arm: Arm) -> str | None:
+    """Why the learning ``arm`` cannot train on ``task`` (None when it can): the TorchRL backend
+    steps one swarm size per run, and generalize trains on sizes drawn per world
+    (``num_robots_choices``, which only the SB3 backend's ``SwarmVecEnv`` has). The plan leaves
+    such pairs out and the report names them."""
+    if arm.learns and arm.backend == "torchrl" and "num_robots_choices" in task.train_overrides:
+        return "the TorchRL backend trains one swarm size per run; the task draws swarm sizes per world"
+    return None
+
+
+def training_slots(task: Task, arm: Arm, num_worlds: int) -> int:
+    """SB3 slots (robots over every world) of the unit's training env: ``num_worlds`` worlds of
+    the scenario's swarm, or split over the task's ``num_robots_choices`` as ``SwarmVecEnv`` splits
+    them."""
+    from swarm_env.core import make_config
+
+    kwargs = env_kwargs_for(task, arm)
+    choices = kwargs.pop("num_robots_choices", None)
+    if choices is None:
+        return num_worlds * make_config(task.scenario, **kwargs).scenario.num_robots
+    from agents.sb3.vecenv import worlds_per_size
+
+    return sum(int(n) * c for n, c in zip(choices, worlds_per_size(num_worlds, len(choices)), strict=True))
 
 
 def env_kwargs_for(task: Task, arm: Arm) -> dict:
@@ -223,8 +249,6 @@ def model_seed(unit: Unit) -> int:
 def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
     """The train arguments of the unit's training up to ``budget`` (resuming): the arm's
     backend's dataclass (``agents.sb3.TrainArgs``, ``agents.torchrl.args.TorchRLTrainArgs``)."""
-    from swarm_env.core import make_config
-
     s = unit.ppo
     kwargs = env_kwargs_for(task, arm)
     overrides = {k: v for k, v in kwargs.items() if k not in ("residual", "residual_scale")}
@@ -241,9 +265,12 @@ def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
         return TorchRLTrainArgs(**common, algo=arm.algo, minibatches=s.n_minibatches)
     from agents.sb3.train import TrainArgs
 
-    slots = s.num_worlds * make_config(task.scenario, **kwargs).scenario.num_robots
+    slots = training_slots(task, arm, s.num_worlds)
+    # no evaluation during training (eval_freq 0), but the unused evaluation env is still built:
+    # with num_robots_choices it needs a world per size
+    eval_worlds = max(2, len(kwargs.get("num_robots_choices", ())))
     return TrainArgs(**common, batch_size=s.n_steps * slots // s.n_minibatches, norm_obs=False, eval_freq=0,
-                     progress_bar=False)  # fmt: skip
+                     eval_worlds=eval_worlds, progress_bar=False)  # fmt: skip
 
 
 def _hooks(unit: Unit, task: Task, arm: Arm):

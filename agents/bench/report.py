@@ -27,7 +27,7 @@ from agents.bench.aggregate import (
 )
 from agents.bench.arms import get_arm, learns, scripted_bars
 from agents.bench.markdown import SMOKE_BANNER
-from agents.bench.protocol import archive_unit, read_unit_evals
+from agents.bench.protocol import archive_unit, read_unit_evals, why_untrainable
 from agents.bench.tasks import TASKS
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
@@ -183,16 +183,39 @@ def _analyse(data, tasks, arms, budgets) -> dict:
     out["targets"] = _targets(out, tasks, learners, budgets) if budgets else {}
     out["cells"] = _cells_list(data, out["tasks"], tasks, arms, budgets)
     out["cost"] = _cost(data, tasks, arms, budgets)
-    out["completeness"] = _completeness(out["cells"])
+    out["not_trainable"] = _not_trainable(tasks, learners)
+    out["completeness"] = _completeness(out["tasks"], tasks, learners, budgets, out["not_trainable"])
     return out
 
 
-def _completeness(cells: list[dict]) -> dict:
-    """How many learning cells hold fewer than ``COMPLETE_SEEDS`` seeds (a partial run)."""
-    learning = [c for c in cells if learns(c["arm"])]
-    short = [c for c in learning if len(c["seeds"]) < COMPLETE_SEEDS]
-    return {"cells": len(learning), "under_5_seeds": len(short), "complete": bool(learning) and not short,
-            "fewest_seeds": min((len(c["seeds"]) for c in learning), default=0)}  # fmt: skip
+def _not_trainable(tasks, learners) -> list[dict]:
+    """The (task, arm) pairs the plan leaves out (``protocol.why_untrainable``), with the reason."""
+    out = []
+    for t in tasks:
+        for a in learners:
+            try:
+                why = why_untrainable(TASKS[t], get_arm(a))
+            except (KeyError, ValueError):  # a task or arm this checkout does not define
+                continue
+            if why is not None:
+                out.append({"task": t, "arm": a, "reason": why})
+    return out
+
+
+def _completeness(rows, tasks, learners, budgets, not_trainable) -> dict:
+    """How many of the run's learning cells (every task x learning arm x the task's budgets, but
+    the pairs no arm can train) hold fewer than ``COMPLETE_SEEDS`` seeds; a cell not run yet
+    counts with 0 (a partial run)."""
+    skip = {(d["task"], d["arm"]) for d in not_trainable}
+    counts = []
+    for t in tasks:
+        kept = TASKS[t].budgets_within(tuple(budgets)) if t in TASKS else tuple(budgets)
+        for a in learners:
+            if (t, a) not in skip:
+                counts += [rows[t]["arms"].get(a, {}).get(str(b), {}).get("seeds", 0) for b in kept]
+    short = [n for n in counts if n < COMPLETE_SEEDS]
+    return {"cells": len(counts), "under_5_seeds": len(short), "complete": bool(counts) and not short,
+            "fewest_seeds": min(counts, default=0)}  # fmt: skip
 
 
 def _final_budget(task: str, budgets: list[int]) -> int | None:

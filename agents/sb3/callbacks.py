@@ -132,13 +132,18 @@ class EpisodeMetrics(BaseCallback):
     """Logs the episode metrics of the training worlds as they finish.
 
     Args:
-        num_robots: N, slots per world.
+        num_robots: N, slots per world; or each world's first slot (``SwarmVecEnv.world_first_slot``,
+            an array) when the worlds' swarm sizes differ (``num_robots_choices``).
         path: JSON-lines file; one line per finished world: {"timesteps", metrics...}.
     """
 
-    def __init__(self, num_robots: int, path: str | Path | None = None, verbose: int = 0) -> None:
+    def __init__(self, num_robots, path: str | Path | None = None, verbose: int = 0) -> None:
         super().__init__(verbose)
-        self.num_robots = int(num_robots)
+        self.first_slots: np.ndarray | None = None
+        if isinstance(num_robots, (int, np.integer)):
+            self.num_robots = int(num_robots)
+        else:
+            self.first_slots = np.asarray(num_robots, dtype=np.int64)
         self.path = None if path is None else Path(path)
 
     def _on_rollout_end(self) -> None:
@@ -153,10 +158,10 @@ class EpisodeMetrics(BaseCallback):
 
     def _on_step(self) -> bool:
         dones = self.locals["dones"]
-        worlds = np.flatnonzero(dones[:: self.num_robots])
+        first = np.arange(0, len(dones), self.num_robots) if self.first_slots is None else self.first_slots
         infos = self.locals["infos"]
-        for e in worlds:
-            metrics = infos[int(e) * self.num_robots].get("metrics")
+        for e in np.flatnonzero(dones[first]):
+            metrics = infos[int(first[e])].get("metrics")
             if metrics is None:
                 continue
             for name, value in summarise([metrics]).items():

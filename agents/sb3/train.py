@@ -175,11 +175,24 @@ def planned_timesteps(args: TrainArgs, num_envs: int, start: int) -> tuple[int, 
 
 def validate(args: TrainArgs):
     """Check that the run can be built (env options, batch sizes) before anything is written;
-    returns the EnvConfig. Raises ValueError/TypeError naming the problem."""
+    returns the EnvConfig (of the first swarm size with ``num_robots_choices``, which only
+    ``SwarmVecEnv`` knows: it is checked as SwarmVecEnv checks it). Raises ValueError/TypeError
+    naming the problem."""
+    from agents.sb3.vecenv import check_sizes
     from swarm_env.core import make_config
 
-    config = make_config(args.scenario, **env_kwargs(args))
-    return config
+    kwargs = env_kwargs(args)
+    choices = kwargs.pop("num_robots_choices", None)
+    if choices is not None:
+        sizes = check_sizes(choices, args.num_worlds, kwargs)
+        if args.eval_worlds < len(sizes):  # the evaluation env is split over the sizes too
+            raise ValueError(f"eval_worlds={args.eval_worlds} is fewer than the {len(sizes)} swarm sizes {sizes} "
+                             "of num_robots_choices: every size needs a world")  # fmt: skip
+        if args.eval_freq:
+            raise ValueError(f"num_robots_choices={list(sizes)} trains on several swarm sizes; evaluation during "
+                             "training needs one: set eval_freq 0 and evaluate the run afterwards")  # fmt: skip
+        kwargs["num_robots"] = sizes[0]
+    return make_config(args.scenario, **kwargs)
 
 
 @dataclass
@@ -396,8 +409,12 @@ def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
 
     from agents.sb3.callbacks import Checkpoints, EpisodeMetrics, SwarmEvalCallback, WallClockLimit
 
-    per_call, N = vec.num_envs, vec.num_robots
-    callbacks: list[BaseCallback] = [EpisodeMetrics(N, run / "train_metrics.jsonl")]
+    per_call = vec.num_envs
+    mixed = len(vec.sizes) > 1  # num_robots_choices: worlds of several swarm sizes
+    N = None if mixed else vec.num_robots
+    callbacks: list[BaseCallback] = [
+        EpisodeMetrics(vec.world_first_slot if mixed else N, run / "train_metrics.jsonl")
+    ]
     if args.checkpoint_freq:
         callbacks.append(
             Checkpoints(
@@ -407,7 +424,7 @@ def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
                 save_replay_buffer=args.algo == "sac",
             )
         )
-    if args.eval_freq:
+    if args.eval_freq and N is not None:
         callbacks.append(
             SwarmEvalCallback(
                 eval_env,

@@ -59,10 +59,16 @@ else:
     _base = require("stable_baselines3.common.vec_env.base_vec_env", "rl", "agents.sb3 (SwarmVecEnv)")
     VecEnv, VecEnvIndices = _base.VecEnv, _base.VecEnvIndices
 
-__all__ = ["SwarmVecEnv"]
+__all__ = ["SwarmVecEnv", "worlds_per_size", "check_sizes"]
 
 
-def _check_sizes(choices, num_worlds: int, overrides: dict) -> list[int]:
+def worlds_per_size(num_worlds: int, num_sizes: int) -> list[int]:
+    """How ``SwarmVecEnv(num_worlds, num_robots_choices=...)`` splits its worlds over the sizes:
+    as evenly as possible, the first sizes one world more."""
+    return [num_worlds // num_sizes + (k < num_worlds % num_sizes) for k in range(num_sizes)]
+
+
+def check_sizes(choices, num_worlds: int, overrides: dict) -> list[int]:
     """``num_robots_choices`` as a list of positive ints, with at least one world per size."""
     if "num_robots" in overrides:
         raise ValueError(
@@ -184,8 +190,8 @@ class SwarmVecEnv(VecEnv):
         if num_robots_choices is None:
             self.venvs = [SwarmVectorEnv(num_worlds=num_worlds, scenario=scenario, seed=seed, **overrides)]
         else:
-            sizes = _check_sizes(num_robots_choices, num_worlds, overrides)
-            counts = [num_worlds // len(sizes) + (k < num_worlds % len(sizes)) for k in range(len(sizes))]
+            sizes = check_sizes(num_robots_choices, num_worlds, overrides)
+            counts = worlds_per_size(num_worlds, len(sizes))
             offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
             self.venvs = [
                 SwarmVectorEnv(

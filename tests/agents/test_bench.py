@@ -273,3 +273,21 @@ def test_no_unit_starts_after_the_time_limit(tmp_path, capsys):
     assert "--time-limit reached, 1 units not started" in capsys.readouterr().out
     with pytest.raises(ValueError, match="--time-limit must be > 0 minutes, got -1.0"):
         plan_units(build_parser().parse_args(["--time-limit", "-1"]))
+
+
+def test_generalize_trains_on_swarm_sizes_drawn_per_world(tmp_path):
+    # the SB3 arms train generalize on 20, 30 and 40 robots in one SwarmVecEnv (num_robots_choices)
+    pytest.importorskip("stable_baselines3")
+    from agents.bench.protocol import PPOSettings, Unit, run_unit, train_args
+    from agents.sb3.vecenv import SwarmVecEnv
+
+    task, arm = get_task("generalize"), get_arm("ppo")
+    args = train_args(Unit("generalize", "ppo", 0), task, arm, tmp_path, 300_000)
+    vec = SwarmVecEnv(8, task.scenario, seed=0, num_robots_choices=(20, 30, 40))
+    assert (
+        vec.sizes == [20, 30, 40] and args.batch_size * 8 == 128 * vec.num_envs
+    )  # 8 minibatches of the rollout
+    unit = Unit("generalize", "residual", 0, (2_048,), (100_000,), PPOSettings(num_worlds=3, n_steps=32))
+    (record,) = run_unit(unit, tmp_path / "runs")
+    assert record["timesteps"] >= 2_048 and len(record["cases"]) == len(task.cases())
+    assert 0.0 <= record["score"] <= 1.0

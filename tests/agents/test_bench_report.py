@@ -225,3 +225,18 @@ def test_the_scripted_bar_is_reported_against_the_controller_and_the_learned_arm
     findings = md.split("## What the run says")[1].split("##")[0]
     assert "Scripted bar go_and_stop" in findings and "ppo is below it" in findings
     assert "go_and_stop" in readme_section(tmp_path / "out" / "results.json")
+
+
+def test_completeness_counts_planned_cells_not_run_and_skips_untrainable_pairs(tmp_path):
+    from agents.bench.report import analyse, load_results
+
+    units = _units(tmp_path / "runs", arms=("ppo",), seeds=5)  # chatter only
+    data = load_results(units, tmp_path / "runs")
+    res = analyse(data, ["chatter", "generalize"], ["controller", "ppo", "mappo"], [100_000, 200_000])
+    # generalize trains to its last budget only; mappo cannot train on it (one swarm size per run)
+    assert res["not_trainable"] == [
+        {"task": "generalize", "arm": "mappo", "reason": res["not_trainable"][0]["reason"]}
+    ]
+    assert "one swarm size" in res["not_trainable"][0]["reason"]
+    # chatter: ppo 2 cells of 5 seeds, mappo 2 cells not run; generalize: ppo 1 cell not run
+    assert res["completeness"] == {"cells": 5, "under_5_seeds": 3, "complete": False, "fewest_seeds": 0}
