@@ -469,15 +469,19 @@ def _learn(
 
         bar = args.progress_bar and on_terminal()  # tqdm only on a terminal, a line per tenth otherwise
         lines = [ProgressLines(planned - model.num_timesteps)] if args.progress_bar and not bar else []
+        stop = _stop_on_ctrl_c()
         try:
-            model.learn(
-                total_timesteps=planned - model.num_timesteps,
-                callback=CallbackList([*callbacks, *lines]),
-                tb_log_name=args.algo,
-                reset_num_timesteps=not resumed,
-                progress_bar=bar,
-            )
-        except KeyboardInterrupt:
+            with stop.catching():
+                model.learn(
+                    total_timesteps=planned - model.num_timesteps,
+                    callback=CallbackList([*callbacks, *lines, stop]),
+                    tb_log_name=args.algo,
+                    reset_num_timesteps=not resumed,
+                    progress_bar=bar,
+                )
+        except KeyboardInterrupt:  # a second Ctrl-C, or one outside the env steps
+            _interrupted(args, run, model)
+        if stop.requested:
             _interrupted(args, run, model)
     else:
         print(f"{run}: already at {model.num_timesteps} >= {args.timesteps} timesteps; nothing to train")
@@ -485,6 +489,44 @@ def _learn(
     if getattr(model, "_logger", None) is not None:
         model.logger.close()  # flush TensorBoard's buffered events (SB3 leaves the writer open)
     return planned, seconds
+
+
+def _stop_on_ctrl_c():
+    """A callback that takes Ctrl-C (SIGINT) as a request: within its ``catching()`` the signal
+    handler only sets ``requested``, and the callback ends ``learn`` at the next env step, so the
+    interruption never lands inside SB3's, torch's or TensorBoard's code (a KeyboardInterrupt
+    raised there can leave a lock held and hang the checkpoint that follows). A second Ctrl-C
+    interrupts at once. Outside the main thread (no signal handler can be set) it does nothing."""
+    import contextlib
+    import signal
+    import threading
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StopOnCtrlC(BaseCallback):
+        requested = False
+
+        def _on_step(self) -> bool:
+            return not self.requested
+
+        @contextlib.contextmanager
+        def catching(self):
+            if threading.current_thread() is not threading.main_thread():
+                yield
+                return
+            previous = signal.getsignal(signal.SIGINT)
+
+            def request(signum, frame) -> None:
+                self.requested = True
+                signal.signal(signal.SIGINT, previous)  # the next Ctrl-C is a KeyboardInterrupt
+
+            signal.signal(signal.SIGINT, request)
+            try:
+                yield
+            finally:
+                signal.signal(signal.SIGINT, previous)
+
+    return StopOnCtrlC()
 
 
 def _interrupted(args: TrainArgs, run: Path, model) -> None:
