@@ -27,7 +27,7 @@ from agents.bench.arms import ABLATION_ARMS, ARMS, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, get_task, task_names
 from swarm_env.overrides import OneLineParser
 
-__all__ = ["build_parser", "main", "plan_units", "untrainable_pairs"]
+__all__ = ["build_parser", "main", "plan_units"]
 
 QUICK_BUDGETS = (2_048, 4_096)
 #: the ablation chooses settings on these seeds, never on the held-out ones
@@ -110,6 +110,7 @@ def plan_units(args: argparse.Namespace) -> list:
         TRAIN_WORLD_SEED_BASE,
         PPOSettings,
         Unit,
+        untrainable,
         why_untrainable,
     )
 
@@ -154,17 +155,9 @@ def plan_units(args: argparse.Namespace) -> list:
         for s in seeds for t in tasks for a in learners if why_untrainable(get_task(t), get_arm(a)) is None
     ]  # fmt: skip
     if not units:
-        why = "; ".join(f"{a} on {t}: {w}" for t, a, w in untrainable_pairs(tasks, arms))
+        why = "; ".join(f"{d['arm']} on {d['task']}: {d['reason']}" for d in untrainable(tasks, arms))
         raise ValueError(f"nothing to run: {why or 'no task or arm'}")
     return units
-
-
-def untrainable_pairs(tasks, arms) -> list[tuple[str, str, str]]:
-    """(task, arm, why) for every learning arm that cannot train on a task (left out of the plan)."""
-    from agents.bench.protocol import why_untrainable
-
-    pairs = [(t, a, why_untrainable(get_task(t), get_arm(a))) for t in tasks for a in arms]
-    return [(t, a, why) for t, a, why in pairs if why is not None]
 
 
 def score_policy(policy: str, tasks: list[str], seeds) -> int:
@@ -270,10 +263,10 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
         or ("runs/bench-quick" if args.quick else "runs/bench-ablation" if args.ablation else "runs/bench")
     )
     units = plan_units(args)
-    for t, a, why in untrainable_pairs(
-        sorted({u.task for u in units}, key=task_names().index), args.arms or []
-    ):
-        print(f"bench: {a} is not run on {t}: {why}", flush=True)
+    from agents.bench.protocol import untrainable
+
+    for d in untrainable(sorted({u.task for u in units}, key=task_names().index), args.arms or []):
+        print(f"bench: {d['arm']} is not run on {d['task']}: {d['reason']}", flush=True)
     failures: list[str] = []
     if not args.report_only:
         t0 = time.perf_counter()

@@ -47,7 +47,7 @@ from baselines.policies import ZeroPolicy
 __all__ = [
     "PPOSettings", "Unit", "run_unit", "evaluate_policy_on_task", "unit_dir", "read_evals", "archive_unit", "archive_path", "read_unit_evals", "BUDGETS",
     "train_args", "train_world_seeds", "model_seed", "TRAIN_WORLD_SEED_BASE", "ABLATION_WORLD_SEED_BASE", "WORLD_SEED_STRIDE",
-    "why_untrainable", "training_slots",
+    "why_untrainable", "untrainable", "training_slots",
 ]  # fmt: skip
 
 #: world seeds of the main run's training: base + seed * stride + segment * E + e (see the docstring)
@@ -144,6 +144,22 @@ def why_untrainable(task: Task, arm: Arm) -> str | None:
     if arm.learns and arm.backend == "torchrl" and "num_robots_choices" in task.train_overrides:
         return "the TorchRL backend trains one swarm size per run; the task draws swarm sizes per world"
     return None
+
+
+def untrainable(tasks, arms) -> list[dict]:
+    """{"task", "arm", "reason"} for every learning arm of ``arms`` that cannot train on a task of
+    ``tasks`` (``why_untrainable``; the plan leaves them out, the report names them). Task or arm
+    names this checkout does not define (read from results) are skipped."""
+    out = []
+    for t in tasks:
+        for a in arms:
+            try:
+                why = why_untrainable(get_task(t), get_arm(a))
+            except ValueError:
+                continue
+            if why is not None:
+                out.append({"task": t, "arm": a, "reason": why})
+    return out
 
 
 def training_slots(task: Task, arm: Arm, num_worlds: int) -> int:

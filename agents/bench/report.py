@@ -27,7 +27,7 @@ from agents.bench.aggregate import (
 )
 from agents.bench.arms import get_arm, learns, scripted_bars
 from agents.bench.markdown import SMOKE_BANNER
-from agents.bench.protocol import archive_unit, read_unit_evals, why_untrainable
+from agents.bench.protocol import archive_unit, read_unit_evals, untrainable
 from agents.bench.tasks import TASKS
 from agents.runs.files import atomic_write_text
 from baselines.stats import summarize
@@ -99,8 +99,7 @@ def _cell(data, task, arm, budget, controller: dict | None) -> dict | None:
         lo = hi = None
     diff = None
     if controller is not None:
-        k = min(len(r["episode_scores"]) for r in per_seed)
-        diff = difference_interval([r["episode_scores"][:k] for r in per_seed], controller["episode_scores"])
+        diff = _difference(per_seed, controller["episode_scores"])
     return {
         "iqm": point,
         "low": lo,
@@ -117,6 +116,13 @@ def _cell(data, task, arm, budget, controller: dict | None) -> dict | None:
         "seed_train_seconds": [float(r.get("train_seconds", 0.0)) for r in per_seed],
         "cases": {k: float(np.mean([r["cases"][k] for r in per_seed])) for k in per_seed[0]["cases"]},
     }
+
+
+def _difference(per_seed: list[dict], reference_episodes) -> dict:
+    """The seeds' episodes (cut to the fewest any seed has) minus a reference's (the controller's
+    or a scripted bar's): ``aggregate.difference_interval``."""
+    k = min(len(r["episode_scores"]) for r in per_seed)
+    return difference_interval([r["episode_scores"][:k] for r in per_seed], reference_episodes)
 
 
 def _mean_or_none(values):
@@ -153,8 +159,7 @@ def _scripted_entry(
     for a in learners if final is not None else ():
         runs = [r[final] for r in data[task].get(a, {}).values() if final in r]
         if runs:
-            k = min(len(r["episode_scores"]) for r in runs)
-            diff = difference_interval([r["episode_scores"][:k] for r in runs], s["episode_scores"])
+            diff = _difference(runs, s["episode_scores"])
             out["learners"][a] = {**diff, "budget": int(final), "mark": verdict(diff)}
     return out
 
@@ -183,22 +188,8 @@ def _analyse(data, tasks, arms, budgets) -> dict:
     out["targets"] = _targets(out, tasks, learners, budgets) if budgets else {}
     out["cells"] = _cells_list(data, out["tasks"], tasks, arms, budgets)
     out["cost"] = _cost(data, tasks, arms, budgets)
-    out["not_trainable"] = _not_trainable(tasks, learners)
+    out["not_trainable"] = untrainable(tasks, learners)
     out["completeness"] = _completeness(out["tasks"], tasks, learners, budgets, out["not_trainable"])
-    return out
-
-
-def _not_trainable(tasks, learners) -> list[dict]:
-    """The (task, arm) pairs the plan leaves out (``protocol.why_untrainable``), with the reason."""
-    out = []
-    for t in tasks:
-        for a in learners:
-            try:
-                why = why_untrainable(TASKS[t], get_arm(a))
-            except (KeyError, ValueError):  # a task or arm this checkout does not define
-                continue
-            if why is not None:
-                out.append({"task": t, "arm": a, "reason": why})
     return out
 
 
