@@ -274,7 +274,8 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
         todo = [u for u in units if not _archived_complete(u, Path(args.out))]
         if len(todo) < len(units):
             print(
-                f"bench: {len(units) - len(todo)} units complete in {args.out}/units (a run folder that is gone), skipped",
+                f"bench: {len(units) - len(todo)} units already recorded in {args.out}/units, skipped "
+                "(their result files stand, with or without their run folders)",
                 flush=True,
             )
         deadline = None if args.time_limit is None else time.time() + 60.0 * args.time_limit

@@ -130,7 +130,7 @@ def test_a_rerun_skips_units_whose_committed_copy_is_complete(tmp_path, capsys):
         )
         == 0
     )
-    assert "1 units complete" in capsys.readouterr().out
+    assert "1 units already recorded" in capsys.readouterr().out
     assert not (tmp_path / "runs" / "chatter").exists()  # nothing was evaluated again
     assert (out / "results.md").exists()
 
