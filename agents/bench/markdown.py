@@ -159,7 +159,9 @@ def _efficiency_table(analysis, arms) -> list[str]:
     def when(row, a, key):
         if a not in row:
             return "--"
-        return "never" if row[a][key] is None else budget_label(analysis, row[a][key])
+        if row[a][key] is not None:
+            return budget_label(analysis, row[a][key])
+        return "never" if row[a].get("decided", True) or key != "exceeds_controller_at" else "n<3"
 
     for t, row in analysis["efficiency"].items():
         cells = [t] + [when(row, a, "exceeds_controller_at") for a in learners]
@@ -289,6 +291,10 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
         "## Sample efficiency (beats the controller: the first budget whose difference's lower bound is above 0)",
         "",
         *_efficiency_table(analysis, arms),
+        "",
+        "never: no budget's lower bound is above 0; n<3: no budget of the arm has 3 training seeds "
+        "yet, so no verdict; 90% of best final: the first budget whose IQM reaches 90% of the best "
+        "arm's IQM at the last budget (point estimates).",
         "",
         "## Safety at every evaluation point",
         "",
@@ -459,8 +465,12 @@ def findings_lines(analysis) -> list[str]:
             for a, e in eff.get(t, {}).items()
             if (b := e.get("exceeds_controller_at"))
         ]
+        if not beats and not any(e.get("decided", True) for e in eff.get(t, {}).values()):
+            beats = ["undecided (no budget of any arm has 3 seeds)"]
         res = row["arms"].get("residual", {})
         below = [budget_label(analysis, b) for b, v in res.items() if v.get("mark") == "-"]
+        if res and not below and all((v.get("diff") or {}).get("low") is None for v in res.values()):
+            below = ["undecided (no budget has 3 seeds)"]
         lines.append(
             f"- **{t}**: the controller scores {c['score']:.3f}. Best at the last budget: {best} "
             f"{_fmt_diff(cell)}, which {verdict} the controller, at {number(cell.get('contact_time'), 2)} s robot contact and "

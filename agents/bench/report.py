@@ -319,8 +319,11 @@ def _efficiency(task_rows, learners, budgets, controller) -> dict:
             if not bs:
                 continue
             means = [cells[str(b)]["iqm"] for b in bs]
+            diffs = [cells[str(b)]["diff"] for b in bs]
             out[t][a] = {
-                "exceeds_controller_at": first_budget_beating(bs, [cells[str(b)]["diff"] for b in bs]),
+                "exceeds_controller_at": first_budget_beating(bs, diffs),
+                # False while no budget has an interval (3 seeds): "never" would be a verdict
+                "decided": any(d and d.get("low") is not None for d in diffs),
                 "reaches_90pct_best_at": None
                 if best is None
                 else first_budget_at_least(bs, means, 0.9 * best),

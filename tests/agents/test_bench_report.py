@@ -201,6 +201,27 @@ def test_findings_name_the_best_arm_with_its_difference_and_contact(tmp_path):
     assert ("beats" if cell["mark"] == "+" else "not distinguishable") in findings
 
 
+@pytest.mark.parametrize("seeds", [2, 3])
+def test_beats_the_controller_from_is_undecided_below_three_seeds_not_never(tmp_path, seeds):
+    """Two seeds give no interval: the efficiency table and the findings must not read "never"
+    (a verdict) where the run has not decided; with 3 seeds the verdict is given."""
+    units = _units(tmp_path / "runs", seeds=seeds)
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    md = (tmp_path / "out" / "results.md").read_text()
+    row = next(
+        line for line in md.split("## Sample efficiency")[1].splitlines() if line.startswith("| chatter |")
+    )
+    findings = md.split("## What the run says")[1].split("##")[0]
+    cols = row.split(" | ")[1:3]  # ppo and residual: beats the controller from
+    if seeds == 2:
+        assert cols == ["n<3", "n<3"] and "never" not in row.split(" | ")[1:3]
+        assert "First budget beating the controller: undecided" in findings
+        assert "Residual below the controller at: undecided" in findings
+    else:
+        assert "n<3" not in row and "undecided" not in findings
+        assert "First budget beating the controller: ppo at" in findings
+
+
 def test_the_scripted_bar_is_reported_against_the_controller_and_the_learned_arms(tmp_path):
     runs = tmp_path / "runs"
     units = _units(runs, arms=("ppo",), seeds=3)  # controller 0.5; ppo 0.7 at the last budget
