@@ -43,6 +43,7 @@ __all__ = [
     "iqm_interval",
     "iqm_interval_ragged",
     "normalise",
+    "has_interval",
     "performance_profile",
     "first_budget_at_least",
     "difference_interval",
@@ -254,9 +255,14 @@ def difference_interval(arm_episodes, controller_episodes, reps: int = BOOTSTRAP
     return out
 
 
+def has_interval(diff: dict | None) -> bool:
+    """The difference has a bootstrap interval (its cell has ``MIN_SEEDS`` seeds): a verdict can be read."""
+    return bool(diff) and diff.get("low") is not None
+
+
 def verdict(diff: dict | None) -> str:
     """ "+" when the difference's interval lies above 0, "-" below, "" otherwise or without one."""
-    if not diff or diff.get("low") is None:
+    if not has_interval(diff):
         return ""
     if diff["low"] > 0.0:
         return "+"

@@ -17,7 +17,7 @@ import json
 import re
 from pathlib import Path
 
-from agents.bench.aggregate import COMPLETE_SEEDS
+from agents.bench.aggregate import COMPLETE_SEEDS, has_interval
 from agents.bench.tasks import TASKS
 
 __all__ = [
@@ -156,15 +156,16 @@ def _efficiency_table(analysis, arms) -> list[str]:
     )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
-    def when(row, a, key):
+    def when(row, a, key, unreached="never"):
         if a not in row:
             return "--"
-        if row[a][key] is not None:
-            return budget_label(analysis, row[a][key])
-        return "never" if row[a].get("decided", True) or key != "exceeds_controller_at" else "n<3"
+        return unreached if row[a][key] is None else budget_label(analysis, row[a][key])
 
     for t, row in analysis["efficiency"].items():
-        cells = [t] + [when(row, a, "exceeds_controller_at") for a in learners]
+        cells = [t] + [
+            when(row, a, "exceeds_controller_at", "never" if row.get(a, {}).get("decided", True) else "n<3")
+            for a in learners
+        ]
         cells += [when(row, a, "reaches_90pct_best_at") for a in learners]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
@@ -430,7 +431,7 @@ def _cost_lines(analysis, arms) -> list[str]:
 
 def _fmt_diff(cell) -> str:
     d = cell.get("diff")
-    if not d or d.get("low") is None:
+    if not has_interval(d):
         return f"{cell['iqm']:.3f} (n={cell['seeds']}, no interval)"
     return f"{cell['iqm']:.3f}, difference {d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] (n={cell['seeds']})"
 
@@ -454,7 +455,7 @@ def findings_lines(analysis) -> list[str]:
             continue
         best = max(finals, key=lambda a: row["arms"][a][finals[a]]["iqm"])
         cell = row["arms"][best][finals[best]]
-        if (cell.get("diff") or {}).get("low") is None:
+        if not has_interval(cell.get("diff")):
             verdict = "gives no verdict (fewer than 3 seeds) against"
         else:
             verdict = {"+": "beats", "-": "is below"}.get(
@@ -469,7 +470,7 @@ def findings_lines(analysis) -> list[str]:
             beats = ["undecided (no budget of any arm has 3 seeds)"]
         res = row["arms"].get("residual", {})
         below = [budget_label(analysis, b) for b, v in res.items() if v.get("mark") == "-"]
-        if res and not below and all((v.get("diff") or {}).get("low") is None for v in res.values()):
+        if res and not below and not any(has_interval(v.get("diff")) for v in res.values()):
             below = ["undecided (no budget has 3 seeds)"]
         lines.append(
             f"- **{t}**: the controller scores {c['score']:.3f}. Best at the last budget: {best} "

@@ -20,6 +20,7 @@ from agents.bench.aggregate import (
     difference_interval,
     first_budget_at_least,
     first_budget_beating,
+    has_interval,
     iqm_interval,
     iqm_interval_ragged,
     normalise,
@@ -323,7 +324,7 @@ def _efficiency(task_rows, learners, budgets, controller) -> dict:
             out[t][a] = {
                 "exceeds_controller_at": first_budget_beating(bs, diffs),
                 # False while no budget has an interval (3 seeds): "never" would be a verdict
-                "decided": any(d and d.get("low") is not None for d in diffs),
+                "decided": any(has_interval(d) for d in diffs),
                 "reaches_90pct_best_at": None
                 if best is None
                 else first_budget_at_least(bs, means, 0.9 * best),
@@ -354,18 +355,14 @@ def _targets(out, tasks, learners, budgets) -> dict:
         best_ok, measured = False, False
         for a in learners:
             cell = rows[t]["arms"][a].get(final)
-            measured |= bool(cell and cell["diff"] and cell["diff"]["low"] is not None)
+            measured |= bool(cell) and has_interval(cell["diff"])
             if cell and cell["mark"] == "+":
                 safe, used = _no_less_safe(cell, c)
                 res["safety_keys"] = sorted(set(res["safety_keys"]) | set(used))
                 best_ok |= safe
         if measured:  # a verdict needs a cell with an interval (3 seeds) at the final budget
             res["best_beats_controller_safely"][t] = best_ok
-        res_arm = {
-            b: v
-            for b, v in rows[t]["arms"].get("residual", {}).items()
-            if v["diff"] and v["diff"]["low"] is not None
-        }
+        res_arm = {b: v for b, v in rows[t]["arms"].get("residual", {}).items() if has_interval(v["diff"])}
         if res_arm:
             res["residual_never_below_controller"][t] = all(v["mark"] != "-" for v in res_arm.values())
             res["residual_never_below_controller_strict"][t] = all(
