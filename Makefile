@@ -41,7 +41,7 @@ test: $(FULL)
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
 	$(PY) -m mypy swarm_env
-	$(PY) -m mypy agents/runs agents/sb3 agents/torchrl agents/rllib --follow-imports=silent
+	$(PY) -m mypy agents/runs agents/sb3 agents/torchrl agents/rllib agents/bench --follow-imports=silent
 	$(PY) -m pytest -m "not expensive" -p no:cacheprovider -n 2 --dist loadgroup
 
 lint: $(FULL)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import warnings
+from typing import TypeGuard
 
 import numpy as np
 
@@ -255,9 +256,9 @@ def difference_interval(arm_episodes, controller_episodes, reps: int = BOOTSTRAP
     return out
 
 
-def has_interval(diff: dict | None) -> bool:
+def has_interval(diff: dict | None) -> TypeGuard[dict]:
     """The difference has a bootstrap interval (its cell has ``MIN_SEEDS`` seeds): a verdict can be read."""
-    return bool(diff) and diff.get("low") is not None
+    return diff is not None and diff.get("low") is not None
 
 
 def verdict(diff: dict | None) -> str:

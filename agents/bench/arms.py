@@ -54,7 +54,7 @@ evaluation seeds.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 __all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns", "scripted_bars"]
 
@@ -167,12 +167,12 @@ ARMS: dict[str, Arm] = {
     ),  # fmt: skip
     "residual": _RESIDUAL,
 }
-_SCRATCH = dict(residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0, residual_effort=0.0)
 #: the TorchRL arms (issue 20): ``--arms ...,mappo,ippo,mappo_residual`` (not in the default arms:
 #: they need the torchrl extra)
 TORCHRL_ARMS: dict[str, Arm] = {
-    "mappo": Arm("mappo", backend="torchrl", algo="mappo", **_SCRATCH),
-    "ippo": Arm("ippo", backend="torchrl", algo="ippo", **_SCRATCH),
+    # scratch PPO's settings (``ARMS["ppo"]``) on the TorchRL backend
+    "mappo": replace(ARMS["ppo"], name="mappo", backend="torchrl", algo="mappo"),
+    "ippo": replace(ARMS["ppo"], name="ippo", backend="torchrl", algo="ippo"),
     "mappo_residual": Arm("mappo_residual", backend="torchrl", algo="mappo", critic_warmup=0),
 }
 ABLATION_ARMS: dict[str, Arm] = {

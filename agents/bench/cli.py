@@ -126,7 +126,7 @@ def plan_units(args: argparse.Namespace) -> list:
         tasks = args.tasks or list(ABLATION_TASKS)
         arms = args.arms or ["controller", "residual", *ABLATION_ARMS]
         eval_seeds = ABLATION_EVAL_SEEDS
-        budgets = (200_000, min(args.budget, 500_000))
+        budgets: tuple[int, ...] = (200_000, min(args.budget, 500_000))
     elif args.quick:
         tasks = args.tasks or ["chatter"]
         arms = args.arms or list(ARMS)

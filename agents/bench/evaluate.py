@@ -190,7 +190,7 @@ def rollout_cases(
         for k, (run, rec) in enumerate(zip(runs, recorders, strict=True)):
             if run.active.any():
                 obs[k] = run.step(actions[k], rec, seeds)
-    return [r.rows for r in runs]
+    return [r.finished_rows() for r in runs]
 
 
 def _starts(o: np.ndarray, start: bool) -> np.ndarray:
@@ -226,23 +226,30 @@ class _Run:
         self.returns += np.where(self.active[:, None], rewards, 0.0)
         rec.step(core, self.active)
         done = (terminated | truncated) & self.active
-        for e in np.flatnonzero(done):  # once per episode end, not per step
+        for e in map(int, np.flatnonzero(done)):  # once per episode end, not per step
             row = {
                 "seed": int(seeds[e]),
-                **core.metrics.summary(int(e)),
+                **core.metrics.summary(e),
                 "mean_return": float(self.returns[e].mean()),
             }
-            row.update(rec.finish(core, int(e)))
+            row.update(rec.finish(core, e))
             self.rows[e] = row
         self.active &= ~done
         return obs
+
+    def finished_rows(self) -> list[dict]:
+        """Every world's episode row, once all have ended."""
+        rows = [row for row in self.rows if row is not None]
+        if len(rows) != len(self.rows):
+            raise RuntimeError(f"{len(self.rows) - len(rows)} episode(s) never ended")
+        return rows
 
 
 def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int]) -> dict:
     """Score (mean over seeds of the mean over cases), its interval over seeds, the safety means."""
     from baselines.stats import summarize
 
-    by_seed = {s: [] for s in seeds}
+    by_seed: dict[int, list[float]] = {s: [] for s in seeds}
     for e in episodes:
         by_seed[e["seed"]].append(float(e["score"]))
     per_seed = np.array([np.mean(v) for v in by_seed.values()])
@@ -260,7 +267,7 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
         "episodes": episodes,
     }
     for key in SAFETY_KEYS:
-        vals = [e.get(key) for e in episodes if e.get(key) is not None]
+        vals = [float(v) for e in episodes if (v := e.get(key)) is not None]
         out[key] = float(np.mean(vals)) if vals else None
     return out
 

@@ -38,6 +38,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from agents.bench.arms import Arm, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, Task, get_task
@@ -268,7 +269,7 @@ def train_args(unit: Unit, task: Task, arm: Arm, folder: Path, budget: int):
     s = unit.ppo
     kwargs = env_kwargs_for(task, arm)
     overrides = {k: v for k, v in kwargs.items() if k not in ("residual", "residual_scale")}
-    common = dict(
+    common: dict[str, Any] = dict(
         scenario=task.scenario, residual=arm.residual, residual_scale=float(kwargs.get("residual_scale", 0.3)),
         timesteps=max(int(budget), 1), seed=model_seed(unit), overrides=overrides, out=str(folder), resume=True,
         learning_rate=s.learning_rate, gamma=s.gamma, net_arch=s.net_arch, log_std_init=arm.log_std_init,

@@ -95,9 +95,9 @@ def _cell(data, task, arm, budget, controller: dict | None) -> dict | None:
         return None
     per_seed = list(runs.values())
     scores = np.array([r["score"] for r in per_seed])
-    point, (lo, hi) = iqm_interval(scores)
-    if len(per_seed) < MIN_SEEDS:
-        lo = hi = None
+    point, (low, high) = iqm_interval(scores)
+    lo: float | None = low if len(per_seed) >= MIN_SEEDS else None
+    hi: float | None = high if len(per_seed) >= MIN_SEEDS else None
     diff = None
     if controller is not None:
         diff = _difference(per_seed, controller["episode_scores"])
@@ -157,7 +157,9 @@ def _scripted_entry(
         d = summarize(np.subtract(s["episode_scores"], controller["episode_scores"]))
         out["vs_controller"] = {"diff": d.mean, "low": d.low, "high": d.high, "n": d.n}
     out["learners"] = {}
-    for a in learners if final is not None else ():
+    if final is None:
+        return out
+    for a in learners:
         runs = [r[final] for r in data[task].get(a, {}).values() if final in r]
         if runs:
             diff = _difference(runs, s["episode_scores"])
@@ -305,7 +307,7 @@ def _aggregate(data, tasks, learners, budgets, controller) -> dict:
 
 
 def _efficiency(task_rows, learners, budgets, controller) -> dict:
-    out = {}
+    out: dict[str, dict] = {}
     for t, row in task_rows.items():
         if t not in controller:
             continue

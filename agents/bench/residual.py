@@ -4,8 +4,11 @@ the critic warm-up, and the zero-initialised action mean."""
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.policies import ActorCriticPolicy
 
 from agents.bench.arms import Arm
 
@@ -43,8 +46,9 @@ class ResidualLevers(BaseCallback):
         super().__init__(verbose=0)
         self.arm, self.vec = arm, vec
 
-    def _actor_parameters(self):
+    def _actor_parameters(self) -> Iterator[torch.nn.Parameter]:
         p = self.model.policy
+        assert isinstance(p, ActorCriticPolicy), type(p)
         yield from p.mlp_extractor.policy_net.parameters()
         yield from p.action_net.parameters()
         yield p.log_std

@@ -158,6 +158,8 @@ def _stay(seconds: float) -> Callable[[Scenario], ReachAndStay]:
 
 def _through_channel(sc: Scenario) -> ThroughClean:
     ch = sc.channel
+    if ch is None:
+        raise ValueError(f"scenario {sc.name!r} has no channel: ThroughClean scores a channel crossing")
     return ThroughClean(float(ch.center[1]) + ch.length / 2)
 
 
