@@ -42,7 +42,7 @@ import hashlib
 import weakref
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -452,7 +452,14 @@ class ContourTables:
 _WORLD_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _tables(world: World, shape: int, params: ForceParams, attraction: str, repulsion: str, resolution: int):
+def _tables(
+    world: World,
+    shape: int,
+    params: ForceParams,
+    attraction: Literal["basic", "modified"],
+    repulsion: Literal["paper", "field"],
+    resolution: int,
+) -> ContourTables:
     """The two tables of one of ``world``'s shapes, memoised per world (no hashing per step)."""
     memo = _WORLD_TABLES.setdefault(world, {})
     key = (shape, params, attraction, repulsion, resolution)
@@ -467,7 +474,11 @@ def _tables(world: World, shape: int, params: ForceParams, attraction: str, repu
 
 
 def grid_contour_forces(
-    world: World, params: ForceParams, attraction: str, repulsion: str, resolution: int
+    world: World,
+    params: ForceParams,
+    attraction: Literal["basic", "modified"],
+    repulsion: Literal["paper", "field"],
+    resolution: int,
 ) -> tuple[np.ndarray, np.ndarray]:
     """F_a (eqs. 8/45) and F_r (eq. 9 / "field") of every robot, (E, N, 2) each, from the
     tabulated fields where they meet the error bound and from the exact sums elsewhere.

@@ -11,12 +11,17 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from swarm_env.core import EnvConfig, SwarmCore, make_config
 from swarm_env.validation import check_points, check_seed
+
+if TYPE_CHECKING:  # pygame is imported only when rendering
+    from swarm_env.render import Renderer
 
 __all__ = ["FormationEnv"]
 
@@ -107,7 +112,7 @@ class FormationEnv(ParallelEnv):
     - v0: initial release: the paper's point masses, obstacles felt only through eqs. 40-41.
     """
 
-    metadata = {
+    metadata: dict[str, Any] = {
         "render_modes": ["human", "rgb_array"],
         "name": "formation_v1",
         "is_parallelizable": True,
@@ -129,7 +134,7 @@ class FormationEnv(ParallelEnv):
         self._obs_space = spaces.Box(-1.0, 1.0, (self.core.observation_size,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (self.core.state_size,), np.float32)
-        self._renderer = None
+        self._renderer: Renderer | None = None
         self._needs_reset = True
         self._ever_reset = False
 
@@ -184,7 +189,7 @@ class FormationEnv(ParallelEnv):
             self._renderer.reset()
             self._renderer.record()
         observations = dict(zip(self.agents, obs, strict=True))
-        infos = {a: {} for a in self.agents}
+        infos: dict[str, dict] = {a: {} for a in self.agents}
         return observations, infos
 
     def step(self, actions: dict):

@@ -115,11 +115,17 @@ class Renderer:
         if sensing_radius is not None and not (np.isfinite(sensing_radius) and sensing_radius > 0):
             raise ValueError(f"sensing_radius must be > 0 or None, got {sensing_radius!r}")
         if view is not None:
-            view = tuple(float(x) for x in view)
-            if len(view) != 4 or not np.all(np.isfinite(view)) or view[1] <= view[0] or view[3] <= view[2]:
+            bounds = tuple(float(x) for x in view)
+            if (
+                len(bounds) != 4
+                or not np.all(np.isfinite(bounds))
+                or bounds[1] <= bounds[0]
+                or bounds[3] <= bounds[2]
+            ):
                 raise ValueError(
-                    f"view must be finite (x_min, x_max, y_min, y_max) with min < max, got {view!r}"
+                    f"view must be finite (x_min, x_max, y_min, y_max) with min < max, got {bounds!r}"
                 )
+            view = (bounds[0], bounds[1], bounds[2], bounds[3])
         self.world = world
         self.world_index = int(world_index)
         self.width, self.height = int(width), int(height)
@@ -190,16 +196,22 @@ class Renderer:
         self._centre = np.asarray(centre, dtype=np.float64)
         self._scale = float(min(self.width / (2 * half_x), self.height / (2 * half_y)))
 
+    def _pixels_per_metre(self) -> float:
+        """The view's scale, choosing the view first if none is chosen yet."""
+        if self._scale is None:
+            self._choose_view()
+        assert self._scale is not None, "_choose_view sets the scale"
+        return self._scale
+
     def _follow_centre(self) -> np.ndarray:
         w, i = self.world, self.world_index
         return 0.5 * (w.positions[i].mean(axis=0) + w.contour_points[i].mean(axis=0))
 
     def to_pixels(self, points: np.ndarray) -> np.ndarray:
         """World-frame points (..., 2) in metres -> pixel coordinates (..., 2), y downwards."""
-        if self._scale is None:
-            self._choose_view()
+        scale = self._pixels_per_metre()
         centre = self._follow_centre() if self.follows_target else self._centre
-        p = (np.asarray(points, dtype=np.float64) - centre) * self._scale
+        p = (np.asarray(points, dtype=np.float64) - centre) * scale
         return np.stack([self.width / 2 + p[..., 0], self.height / 2 - p[..., 1]], axis=-1)
 
     # ----------------------------------------------------------------- drawing
@@ -221,10 +233,8 @@ class Renderer:
         from pygame import gfxdraw
 
         w, i = self.world, self.world_index
-        if self._scale is None:
-            self._choose_view()
+        scale = self._pixels_per_metre()
         centre = self._follow_centre() if self.follows_target else self._centre
-        scale = self._scale
 
         def px(points: np.ndarray) -> np.ndarray:
             p = (points - centre) * scale

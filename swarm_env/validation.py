@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import TypeGuard
 
 import numpy as np
 
@@ -153,7 +154,7 @@ def _limit(name: str) -> tuple[float, float] | None:
     return LIMITS.get(name.rsplit(".", 1)[-1])
 
 
-def _is_real(value: object) -> bool:
+def _is_real(value: object) -> TypeGuard[numbers.Real]:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
@@ -344,7 +345,7 @@ def check_work(parts: dict[str, int], *, limit: int = MAX_STEP_WORK, context: st
     (``parts``: option name -> pairs), naming the largest part: such a step would take seconds."""
     total = sum(parts.values())
     if total > limit:
-        worst = max(parts, key=parts.get)
+        worst = max(parts, key=parts.__getitem__)
         raise ValueError(
             f"this configuration evaluates about {total:.3g} robot-sample pairs per step and world ({context}), "
             f"more than the {limit:.3g} limit (MAX_STEP_WORK, about a second a step); most of them from {worst}: "
@@ -356,7 +357,7 @@ def check_memory(parts: dict[str, int], *, limit: int = MAX_BYTES, context: str 
     """Raise ValueError if the estimated bytes exceed ``limit``, naming the largest part."""
     total = sum(parts.values())
     if total > limit:
-        worst = max(parts, key=parts.get)
+        worst = max(parts, key=parts.__getitem__)
         raise ValueError(
             f"this configuration needs about {total / 2**30:.1f} GiB per step ({context}), more than the "
             f"{limit / 2**30:.0f} GiB limit; most of it from {worst}: reduce it (or the number of worlds)"

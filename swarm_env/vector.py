@@ -66,7 +66,9 @@ class SwarmVectorEnv:
             obs (E, N, D) float32.
         """
         s = self._seed if seed is None else check_seed(seed)
-        seeds = [None] * self.num_worlds if s is None else [int(s) + i for i in range(self.num_worlds)]
+        seeds: list[int | None] = (
+            [None] * self.num_worlds if s is None else [int(s) + i for i in range(self.num_worlds)]
+        )
         self._seed = None  # later resets continue the generators
         self._started = True
         return self.core.reset(seeds=seeds)

@@ -133,7 +133,7 @@ class TargetMotion:
     def constant_velocity(cls, origin, velocity, turn_rate: float = 0.0) -> TargetMotion:
         """Move at ``velocity`` (m/s), heading along it, optionally turning at ``turn_rate``."""
         vx, vy = float(velocity[0]), float(velocity[1])
-        return cls(tuple(map(float, origin)), math.hypot(vx, vy), math.atan2(-vx, vy), turn_rate)
+        return cls((float(origin[0]), float(origin[1])), math.hypot(vx, vy), math.atan2(-vx, vy), turn_rate)
 
     @property
     def is_static(self) -> bool:
@@ -246,7 +246,7 @@ class ContourController:
     def poles(self) -> tuple[float, float]:
         return ((-self.b_c + 1.0) / 2.0, (-self.b_c - 1.0) / 2.0)
 
-    def pressure(self, d: np.ndarray, w_c: np.ndarray) -> np.ndarray:
+    def pressure(self, d: np.ndarray, w_c: float | np.ndarray) -> np.ndarray:
         """F_C (eq. 58): lambda_c (d - w_c) / d if w_c < d, else 0."""
         d, w_c = np.asarray(d, float), np.asarray(w_c, float)
         return np.where(w_c < d, self.lambda_c * (d - w_c) / d, 0.0)
@@ -444,6 +444,7 @@ class World:
         self.config = config
         self.num_worlds = E = int(num_worlds)
         N, K = config.num_robots, config.num_contour_points
+        assert K is not None, "WorldConfig.__post_init__ sets num_contour_points"
         self.per_world_shapes = bool(config.shape_choices)
         if self.per_world_shapes:
             shapes = [polygon(v) for v in config.shape_choices]
