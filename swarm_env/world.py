@@ -133,7 +133,7 @@ class TargetMotion:
     def constant_velocity(cls, origin, velocity, turn_rate: float = 0.0) -> TargetMotion:
         """Move at ``velocity`` (m/s), heading along it, optionally turning at ``turn_rate``."""
         vx, vy = float(velocity[0]), float(velocity[1])
-        return cls((float(origin[0]), float(origin[1])), math.hypot(vx, vy), math.atan2(-vx, vy), turn_rate)
+        return cls(check_point("origin", origin), math.hypot(vx, vy), math.atan2(-vx, vy), turn_rate)
 
     @property
     def is_static(self) -> bool:

@@ -96,8 +96,8 @@ def _cell(data, task, arm, budget, controller: dict | None) -> dict | None:
     per_seed = list(runs.values())
     scores = np.array([r["score"] for r in per_seed])
     point, (low, high) = iqm_interval(scores)
-    lo: float | None = low if len(per_seed) >= MIN_SEEDS else None
-    hi: float | None = high if len(per_seed) >= MIN_SEEDS else None
+    enough = len(per_seed) >= MIN_SEEDS
+    lo, hi = (low, high) if enough else (None, None)
     diff = None
     if controller is not None:
         diff = _difference(per_seed, controller["episode_scores"])
