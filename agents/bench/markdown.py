@@ -402,7 +402,9 @@ def _cost_lines(analysis, arms) -> list[str]:
         return ["No unit with CPU times recorded."]
     lines = [
         "Median CPU seconds per unit (training to the last budget + every evaluation; torch at one thread, so a "
-        "unit's CPU time is what it costs on one core whatever the machine's load):",
+        "unit's CPU time is what it costs on one core whatever the machine's load). \"(units)\" is how many "
+        "finished units the median is over: those that recorded their CPU seconds (units run before the field "
+        "existed did not).",
         "",
         "| task | " + " | ".join(f"{a}: train + eval (units)" for a in arms) + " |",
         "|---|" + "---|" * len(arms),

@@ -187,6 +187,22 @@ def test_cost_projection_and_partial_run_are_reported(tmp_path):
     assert "**Partial run**: 2 of 2 learning cells" in md and "CPU hours" in md
 
 
+def test_cost_median_counts_only_units_that_recorded_cpu_seconds(tmp_path):
+    units = _units(tmp_path / "runs", arms=("ppo",), seeds=3)
+    _add_cpu_times(tmp_path / "runs")
+    old = next(p for p in sorted((tmp_path / "runs").rglob("evals.jsonl")) if "ppo" in p.parts)
+    rows = [json.loads(line) for line in old.read_text().splitlines()]
+    for r in rows:  # a unit run before the CPU-time fields existed
+        r.pop("train_cpu_seconds"), r.pop("eval_cpu_seconds")
+    old.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
+    res = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert res["cost"]["chatter"]["ppo"]["units"] == 2
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert "| chatter | 100 + 50 (1) | 200 + 100 (2) |" in md  # the median of the 2 that recorded them
+    assert '"(units)" is how many finished units the median is over' in md
+
+
 def test_findings_name_the_best_arm_with_its_difference_and_contact(tmp_path):
     units = _units(tmp_path / "runs", arms=("ppo",), seeds=5)
     write_report(units, tmp_path / "runs", tmp_path / "out", command="swarm-env bench")
