@@ -25,6 +25,9 @@ __all__ = [
     "readme_section_source", "suite_cpu_hours", "findings_lines", "number",
 ]  # fmt: skip
 
+#: issue 18 item 6: the default suite's wall time on the 2 cores of the reference machine
+COST_TARGET_HOURS = 3.0
+
 _SECTION = re.compile(
     r"(<!-- bench-section: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /bench-section -->)", re.S
 )
@@ -309,7 +312,8 @@ def results_markdown(meta, analysis, tasks, arms, budgets) -> str:
             *_cases_table(analysis, "generalize", arms, budgets),
             "",
         ]
-    lines += ["## Targets", "", *_targets_lines(analysis), ""]
+    cost_target = _cost_target_line(analysis, arms)
+    lines += ["## Targets", "", *_targets_lines(analysis), *([cost_target] if cost_target else []), ""]
     lines += ["## What the run says", "", *findings_lines(analysis), ""]
     lines += ["## Cost", "", *_cost_lines(analysis, arms), ""]
     lines += ["## Arms", "", "| arm | settings |", "|---|---|"]
@@ -381,19 +385,46 @@ def update_readme(readme: str | Path, results: str | Path | None = None) -> bool
     return new != text
 
 
-def suite_cpu_hours(cost: dict, arms: list[str], seeds: int = COMPLETE_SEEDS) -> float | None:
+def suite_cpu_hours(
+    cost: dict, arms: list[str], seeds: int = COMPLETE_SEEDS, parts: tuple[str, ...] = ("train", "eval")
+) -> float | None:
     """Projected CPU hours of ``arms`` x every task in ``cost`` x ``seeds`` training seeds (the
-    controller once) from results.json's median unit costs; None when a (task, arm) has none."""
+    controller once) from results.json's median unit costs; None when a (task, arm) has none.
+    ``parts=("eval",)`` counts the evaluations only."""
     from agents.bench.arms import learns
 
+    bad = set(parts) - {"train", "eval"}
+    if bad or not parts:
+        raise ValueError(f"parts must be a non-empty subset of ('train', 'eval'), got {parts!r}")
     total = 0.0
     for row in cost.values():
         for a in arms:
             if a not in row:
                 return None
             c = row[a]
-            total += (c["train_cpu_seconds"] + c["eval_cpu_seconds"]) * (seeds if learns(a) else 1)
+            total += sum(c[f"{p}_cpu_seconds"] for p in parts) * (seeds if learns(a) else 1)
     return total / 3600.0
+
+
+def _default_suite(arms) -> list[str]:
+    from agents.bench.arms import ARMS
+
+    return [a for a in ARMS if a in arms]
+
+
+def _cost_target_line(analysis, arms) -> str | None:
+    """The cost target (issue 18 item 6) against this run's measured unit costs."""
+    cost, default = analysis.get("cost") or {}, _default_suite(arms)
+    hours = suite_cpu_hours(cost, default) if cost else None
+    if hours is None:
+        return None
+    evals = suite_cpu_hours(cost, default, parts=("eval",)) or 0.0
+    verdict = "met" if hours / 2 <= COST_TARGET_HOURS else "missed"
+    return (
+        f"- The default suite ({', '.join(default)}) x {len(cost)} tasks x {COMPLETE_SEEDS} seeds in at most "
+        f"{COST_TARGET_HOURS:g} h of wall time on 2 cores: projected {hours / 2:.1f} h from the median unit costs "
+        f"(section Cost), {verdict}; evaluation is {100 * evals / hours:.0f}% of it."
+    )
 
 
 def _cost_lines(analysis, arms) -> list[str]:
@@ -417,7 +448,7 @@ def _cost_lines(analysis, arms) -> list[str]:
             for a in arms
         ]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
-    default = [a for a in ("controller", "go_and_stop", "ppo", "ppo_blind", "residual") if a in arms]
+    default = _default_suite(arms)
     for name, chosen in (
         ("the default suite (" + ", ".join(default) + ")", default),
         ("this run's arms", list(arms)),
@@ -426,7 +457,7 @@ def _cost_lines(analysis, arms) -> list[str]:
         if h is not None:
             lines.append("")
             lines.append(
-                f"Projected for {name} x {len(cost)} tasks x {COMPLETE_SEEDS} seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: 3 h)."
+                f"Projected for {name} x {len(cost)} tasks x {COMPLETE_SEEDS} seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: {COST_TARGET_HOURS:g} h)."
             )
     return lines
 

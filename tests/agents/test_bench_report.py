@@ -185,6 +185,12 @@ def test_cost_projection_and_partial_run_are_reported(tmp_path):
     assert res["completeness"] == {"cells": 2, "under_5_seeds": 2, "complete": False, "fewest_seeds": 3}
     md = (tmp_path / "out" / "results.md").read_text()
     assert "**Partial run**: 2 of 2 learning cells" in md and "CPU hours" in md
+    # the cost target in Targets: (150 + 5 * 300) CPU-s over 2 cores, evaluation 50 + 5 * 100 of them
+    targets = md.split("## Targets")[1].split("##")[0]
+    assert "x 1 tasks x 5 seeds in at most 3 h of wall time on 2 cores: projected 0.2 h" in targets
+    assert "met; evaluation is 33% of it." in targets
+    with pytest.raises(ValueError, match="parts"):
+        suite_cpu_hours(res["cost"], ["ppo"], parts=("training",))
 
 
 def test_cost_median_counts_only_units_that_recorded_cpu_seconds(tmp_path):
