@@ -225,13 +225,24 @@ def _verdict(d: dict) -> str:
     return f"{len(d) - len(missed)}/{len(d)} tasks" + (f"; missed on {', '.join(missed)}" if missed else "")
 
 
+def _beaters(t: dict) -> str:
+    """Which arms met the safe-beat target per task, and the strict reading's verdict."""
+    beaters = t.get("safe_beaters") or {}
+    named = "; ".join(f"{task}: {', '.join(arms)}" for task, arms in beaters.items() if arms)
+    strict = t.get("top_arm_beats_controller_safely") or {}
+    out = f"; met by {named}" if named else ""
+    if strict:
+        out += f"; by the arm with the highest score itself: {_verdict(strict)}"
+    return out
+
+
 def _targets_lines(analysis) -> list[str]:
     t = analysis["targets"]
     if not t:
         return ["- no learning arm: no target measured."]
     keys = ", ".join(t.get("safety_keys", [])) or "contact"
     return [
-        f"- The best learned arm beats the controller (lower bound of the difference > 0) at the final budget with no more {keys}: {_verdict(t['best_beats_controller_safely'])} (target: 6 of 7).",
+        f"- The best learned arm beats the controller (lower bound of the difference > 0) at the final budget with no more {keys}: {_verdict(t['best_beats_controller_safely'])} (target: 6 of 7){_beaters(t)}.",
         f"- Residual PPO never below the controller (no point whose difference interval lies below 0): {_verdict(t['residual_never_below_controller'])}; with the lower bound >= 0 at every point: {_verdict(t['residual_never_below_controller_strict'])}.",
         f"- Residual PPO reaches 90% of scratch PPO's final score in at most a quarter of scratch's timesteps: {_verdict(t['residual_90pct_of_scratch_within_quarter'])} (target: 3 of 7).",
     ]

@@ -347,23 +347,30 @@ def _no_less_safe(cell: dict, c: dict) -> tuple[bool, list[str]]:
 def _targets(out, tasks, learners, budgets) -> dict:
     final = str(budgets[-1])
     rows = out["tasks"]
-    res: dict = {"best_beats_controller_safely": {}, "residual_never_below_controller": {},
-                 "residual_never_below_controller_strict": {}, "residual_90pct_of_scratch_within_quarter": {},
-                 "safety_keys": []}  # fmt: skip
+    res: dict = {"best_beats_controller_safely": {}, "safe_beaters": {}, "top_arm_beats_controller_safely": {},
+                 "residual_never_below_controller": {}, "residual_never_below_controller_strict": {},
+                 "residual_90pct_of_scratch_within_quarter": {}, "safety_keys": []}  # fmt: skip
     for t in tasks:
         c = rows[t]["controller"]
         if c is None:
             continue
-        best_ok, measured = False, False
-        for a in learners:
-            cell = rows[t]["arms"][a].get(final)
-            measured |= bool(cell) and has_interval(cell["diff"])
-            if cell and cell["mark"] == "+":
+        cells = {a: rows[t]["arms"][a].get(final) for a in learners}
+        cells = {a: cell for a, cell in cells.items() if cell and has_interval(cell["diff"])}
+        if not cells:  # a verdict needs a cell with an interval (3 seeds) at the final budget
+            continue
+        beaters = []
+        for a, cell in cells.items():
+            if cell["mark"] == "+":
                 safe, used = _no_less_safe(cell, c)
                 res["safety_keys"] = sorted(set(res["safety_keys"]) | set(used))
-                best_ok |= safe
-        if measured:  # a verdict needs a cell with an interval (3 seeds) at the final budget
-            res["best_beats_controller_safely"][t] = best_ok
+                if safe:
+                    beaters.append(a)
+        # "the best learned arm": any arm that beats the controller with no more contact; the
+        # strict reading (the arm with the highest score itself) is reported beside it
+        top = max(cells, key=lambda a: cells[a]["iqm"])
+        res["best_beats_controller_safely"][t] = bool(beaters)
+        res["safe_beaters"][t] = beaters
+        res["top_arm_beats_controller_safely"][t] = top in beaters
         res_arm = {b: v for b, v in rows[t]["arms"].get("residual", {}).items() if has_interval(v["diff"])}
         if res_arm:
             res["residual_never_below_controller"][t] = all(v["mark"] != "-" for v in res_arm.values())

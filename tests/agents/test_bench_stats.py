@@ -29,14 +29,14 @@ def _result(scores, contact_time=None) -> dict:
     }
 
 
-def write_unit(runs, task, arm, seed, evals) -> SimpleNamespace:
+def write_unit(runs, task, arm, seed, evals, contact_time=None) -> SimpleNamespace:
     """A fake unit folder: ``evals`` = [(budget, timesteps, train_seconds, episode_scores)]."""
     folder = runs / task / arm / f"s{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "evals.jsonl", "w") as f:
         for budget, timesteps, seconds, scores in evals:
             row = {"task": task, "arm": arm, "seed": seed, "budget": budget, "timesteps": timesteps,
-                   "train_seconds": seconds, "eval_seconds": 1.0, **_result(scores)}  # fmt: skip
+                   "train_seconds": seconds, "eval_seconds": 1.0, **_result(scores, contact_time)}  # fmt: skip
             f.write(json.dumps(row) + "\n")
     budgets = tuple(b for b, *_ in evals)
     return SimpleNamespace(
@@ -176,3 +176,32 @@ def test_intervals_are_the_same_on_every_call():
     np.random.seed(123)  # noqa: NPY002 (rliable uses the global generator)
     assert iqm_interval(m) == iqm_interval(m)
     assert np.random.random() == before  # the caller's global state is left as it was  # noqa: NPY002 (rliable uses the global generator)
+
+
+def test_safe_beat_target_names_its_arms_and_the_top_arms_own_verdict(tmp_path):
+    """The top-scoring arm beats the controller with more contact, a lower one with none: the
+    target counts the task (some arm beats it safely), names that arm, and says that the
+    top-scoring arm itself does not."""
+    from agents.bench.report import write_report
+
+    units = [write_unit(tmp_path, "chatter", "controller", 0, [(0, 0, 0.0, _episodes(0.5, 0.05, 99))], 0.0)]
+    for arm, mean, contact in (("ppo", 0.95, 2.0), ("residual", 0.8, 0.0)):
+        for s in range(3):
+            units.append(
+                write_unit(
+                    tmp_path, "chatter", arm, s, [(100_000, 115_040, 10.0, _episodes(mean, 0.02, s))], contact
+                )
+            )
+    analysis = analyse(
+        load_results(units, tmp_path), ["chatter"], ["controller", "ppo", "residual"], [100_000]
+    )
+    t = analysis["targets"]
+    assert t["best_beats_controller_safely"] == {"chatter": True}
+    assert t["safe_beaters"] == {"chatter": ["residual"]}
+    assert t["top_arm_beats_controller_safely"] == {"chatter": False}
+    write_report(units, tmp_path, tmp_path / "out", command="swarm-env bench")
+    targets = (tmp_path / "out" / "results.md").read_text().split("## Targets")[1].split("##")[0]
+    assert (
+        "1/1 tasks (target: 6 of 7); met by chatter: residual; by the arm with the highest score itself: 0/1 tasks; missed on chatter."
+        in targets
+    )
