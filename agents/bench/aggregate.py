@@ -45,6 +45,7 @@ __all__ = [
     "iqm_interval_ragged",
     "normalise",
     "has_interval",
+    "best_arm",
     "performance_profile",
     "first_budget_at_least",
     "difference_interval",
@@ -259,6 +260,17 @@ def difference_interval(arm_episodes, controller_episodes, reps: int = BOOTSTRAP
 def has_interval(diff: dict | None) -> TypeGuard[dict]:
     """The difference has a bootstrap interval (its cell has ``MIN_SEEDS`` seeds): a verdict can be read."""
     return diff is not None and diff.get("low") is not None
+
+
+def best_arm(arms_rows: dict) -> tuple[str, str] | None:
+    """The learned arm with the highest IQM at its last evaluated budget, and that budget (the
+    report's "best at the last budget"); None when no arm has a cell. ``arms_rows``: arm ->
+    budget (str) -> cell, as results.json's ``tasks[t]["arms"]``."""
+    finals = {a: max(cells, key=int) for a, cells in arms_rows.items() if cells}
+    if not finals:
+        return None
+    best = max(finals, key=lambda a: arms_rows[a][finals[a]]["iqm"])
+    return best, finals[best]
 
 
 def verdict(diff: dict | None) -> str:

@@ -17,7 +17,7 @@ import json
 import re
 from pathlib import Path
 
-from agents.bench.aggregate import COMPLETE_SEEDS, has_interval
+from agents.bench.aggregate import COMPLETE_SEEDS, best_arm, has_interval
 from agents.bench.tasks import TASKS
 
 __all__ = [
@@ -25,8 +25,9 @@ __all__ = [
     "readme_section_source", "suite_cpu_hours", "findings_lines", "number",
 ]  # fmt: skip
 
-#: issue 18 item 6: the default suite's wall time on the 2 cores of the reference machine
+#: issue 18 item 6: the default suite's wall time on the cores of the reference machine
 COST_TARGET_HOURS = 3.0
+REFERENCE_CORES = 2
 
 _SECTION = re.compile(
     r"(<!-- bench-section: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /bench-section -->)", re.S
@@ -430,10 +431,11 @@ def _cost_target_line(analysis, arms) -> str | None:
     if hours is None:
         return None
     evals = suite_cpu_hours(cost, default, parts=("eval",)) or 0.0
-    verdict = "met" if hours / 2 <= COST_TARGET_HOURS else "missed"
+    wall = hours / REFERENCE_CORES
+    verdict = "met" if wall <= COST_TARGET_HOURS else "missed"
     return (
         f"- The default suite ({', '.join(default)}) x {len(cost)} tasks x {COMPLETE_SEEDS} seeds in at most "
-        f"{COST_TARGET_HOURS:g} h of wall time on 2 cores: projected {hours / 2:.1f} h from the median unit costs "
+        f"{COST_TARGET_HOURS:g} h of wall time on {REFERENCE_CORES} cores: projected {wall:.1f} h from the median unit costs "
         f"(section Cost), {verdict}; evaluation is {100 * evals / hours:.0f}% of it."
     )
 
@@ -468,7 +470,7 @@ def _cost_lines(analysis, arms) -> list[str]:
         if h is not None:
             lines.append("")
             lines.append(
-                f"Projected for {name} x {len(cost)} tasks x {COMPLETE_SEEDS} seeds: {h:.1f} CPU hours, {h / 2:.1f} h of wall time on 2 cores (target for the default suite: {COST_TARGET_HOURS:g} h)."
+                f"Projected for {name} x {len(cost)} tasks x {COMPLETE_SEEDS} seeds: {h:.1f} CPU hours, {h / REFERENCE_CORES:.1f} h of wall time on {REFERENCE_CORES} cores (target for the default suite: {COST_TARGET_HOURS:g} h)."
             )
     return lines
 
@@ -493,12 +495,11 @@ def findings_lines(analysis) -> list[str]:
             "",
         ]
     for t, row in rows.items():
-        c = row["controller"]
-        finals = {a: max(cells, key=int) for a, cells in row["arms"].items() if cells}
-        if c is None or not finals:
+        c, top = row["controller"], best_arm(row["arms"])
+        if c is None or top is None:
             continue
-        best = max(finals, key=lambda a: row["arms"][a][finals[a]]["iqm"])
-        cell = row["arms"][best][finals[best]]
+        best, final = top
+        cell = row["arms"][best][final]
         if not has_interval(cell.get("diff")):
             verdict = "gives no verdict (fewer than 3 seeds) against"
         else:

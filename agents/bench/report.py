@@ -17,6 +17,7 @@ import numpy as np
 from agents.bench.aggregate import (
     COMPLETE_SEEDS,
     MIN_SEEDS,
+    best_arm,
     difference_interval,
     first_budget_at_least,
     first_budget_beating,
@@ -354,8 +355,11 @@ def _targets(out, tasks, learners, budgets) -> dict:
         c = rows[t]["controller"]
         if c is None:
             continue
-        cells = {a: rows[t]["arms"][a].get(final) for a in learners}
-        cells = {a: cell for a, cell in cells.items() if cell and has_interval(cell["diff"])}
+        cells = {
+            a: cell
+            for a in learners
+            if (cell := rows[t]["arms"][a].get(final)) and has_interval(cell["diff"])
+        }
         if not cells:  # a verdict needs a cell with an interval (3 seeds) at the final budget
             continue
         beaters = []
@@ -366,11 +370,10 @@ def _targets(out, tasks, learners, budgets) -> dict:
                 if safe:
                     beaters.append(a)
         # "the best learned arm": any arm that beats the controller with no more contact; the
-        # strict reading (the arm with the highest score itself) is reported beside it
-        top = max(cells, key=lambda a: cells[a]["iqm"])
+        # strict reading (the findings' "best at the last budget" itself) is reported beside it
         res["best_beats_controller_safely"][t] = bool(beaters)
         res["safe_beaters"][t] = beaters
-        res["top_arm_beats_controller_safely"][t] = top in beaters
+        res["top_arm_beats_controller_safely"][t] = best_arm(rows[t]["arms"]) in {(a, final) for a in beaters}
         res_arm = {b: v for b, v in rows[t]["arms"].get("residual", {}).items() if has_interval(v["diff"])}
         if res_arm:
             res["residual_never_below_controller"][t] = all(v["mark"] != "-" for v in res_arm.values())
