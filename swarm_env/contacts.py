@@ -2,33 +2,32 @@
 
 The paper's robots are point masses (section 2, eqs. 1-4): bodies may overlap and obstacles are
 felt only through the repulsion of eqs. 40-41. Here a robot is a disc of ``body_radius`` r and
-``World.step`` resolves contacts inside every sub-step, after the semi-implicit Euler update
-(eq. 20) has predicted the new positions:
+``World.step`` resolves contacts inside every sub-step (``substep``), after the semi-implicit
+Euler update (eq. 20) has predicted the motion p -> p + h v (contacts v2, issue 32):
 
-1. obstacles and walls (always), step 3 below, first;
-2. robot-robot (``contacts="solid"`` only): the pairs closer than 2 r (1 + ``PAIR_MARGIN``)
-   are split into matchings (``_colours``: no robot twice in one), and Gauss-Seidel sweeps
-   visit the matchings in turn, pushing every overlapping pair apart along its centre line by
-   half the overlap each (equal masses: the pair's centre of mass does not move; a robot held
-   by an obstacle is of infinite mass, its partner takes the whole overlap); every sweep ends
-   with one projection of the robots near an obstacle out of it, and a robot touching one is
-   held from then on, so the wall pushes back through a stack within the sub-step. At most
-   ``ROBOT_ITERATIONS`` sweeps, fewer once the deepest overlap is below ``ROBOT_TOLERANCE``
-   2 r. Then ``VELOCITY_ITERATIONS`` Gauss-Seidel sweeps of equal and opposite normal
-   impulses remove each touching pair's approaching relative velocity (times 1 + e,
-   restitution e), so each contact conserves momentum; Coulomb friction (``contact_friction``
-   mu) takes at most mu times the normal impulse off the tangential relative velocity; each
-   sweep ends with the walls' impulses on the robots touching one, so a jam comes to rest.
-3. obstacles and walls (always, and again after step 2): a swept test along each robot's motion of the sub-step (its
-   centre's segment from the start of the sub-step to the predicted position) against every
-   obstacle edge; a robot whose centre would cross an edge stops just before the first
-   crossing. This is what prevents tunnelling: it holds for any speed, ``dt`` and
-   ``substeps`` validation accepts and for walls of any thickness, with no extra sub-steps.
-   Then ``OBSTACLE_ITERATIONS`` projections push the disc out of its deepest edge (alternating
-   projections: a concave corner is resolved in two), removing the normal velocity into the
-   edge (times 1 + e) and at most mu (1 + e) |v_n| of the tangential one. A robot still deeper
-   than ``FALLBACK_DEPTH`` r after them (a corner sharper than the iterations resolve) goes
-   back to where it started the sub-step, at rest.
+1. ``contacts="none"``: only the obstacles and walls, step 3.
+2. ``contacts="solid"``: (a) the pairs within 2 r plus twice the largest motion of the
+   sub-step (so no pair can be missed, at any dt and v_max) get their time of impact under
+   the predicted motion (``_pair_toi``: continuous collision) and the normal at that time;
+   sequential impulses (``_impulses``: Gauss-Seidel over matchings, accumulated, clamped >= 0)
+   give a pair that hits a separating normal velocity of e times its approach and let a pair
+   that does not hit close at most its gap in the sub-step (a speculative contact), and a
+   robot whose disc would meet a wall loses its approach to it; each robot moves with its old
+   velocity up to its earliest impact, with the new one after it. (b) Step 3 on that motion.
+   (c) The remaining overlaps are projected out (``resolve_robots``: Gauss-Seidel sweeps over
+   matchings, half the overlap each, a robot held by a wall of infinite mass), every sweep's
+   corrections swept against the walls, on pairs found afresh at the corrected positions, up
+   to ``REFRESHES`` times, until the deepest overlap is below ``ROBOT_TOLERANCE`` 2 r.
+   (d) ``_settle``: the velocities made consistent with the positions (no pair within 2 r (1
+   + ``PAIR_MARGIN``), nor a robot near a wall, approaches faster than its gap closes in one
+   sub-step): a pile at rest reports no velocity.
+3. Obstacles and walls (always): the swept disc, not only its centre (``_disc_toi``: every
+   edge's outer face and every vertex), along the motion; a disc stops where it first touches
+   one, its approaching velocity removed along the normal at that time (times 1 + e, Coulomb mu
+   on the tangential part) and slides on with the rest of its motion, for at most
+   ``SLIDE_ITERATIONS`` contacts (still meeting one after them: wedged, at rest). A disc that
+   meets nothing ends exactly at p + h v (the paper's cases are unchanged bit for bit). A disc
+   that starts deeper than ``FALLBACK_DEPTH`` r in an obstacle is first pushed out, swept too.
 
 Obstacles win over robots: they are resolved last, so a crowd can never push a robot into a
 wall. Restitution e in [0, 1] (0: plastic, the default) and mu >= 0 (0: frictionless sliding,
@@ -51,7 +50,7 @@ from swarm_env import neighbours
 __all__ = [
     "CONTACT_MODES",
     "ROBOT_ITERATIONS",
-    "OBSTACLE_ITERATIONS",
+    "SLIDE_ITERATIONS",
     "FALLBACK_DEPTH",
     "TOUCH_SLOP",
     "ObstacleEdges",
@@ -59,6 +58,7 @@ __all__ = [
     "find_pairs",
     "resolve_robots",
     "resolve_obstacles",
+    "substep",
     "obstacle_depth",
     "robot_overlap",
 ]
@@ -67,12 +67,16 @@ CONTACT_MODES = ("none", "solid")
 ROBOT_ITERATIONS = 64  # at most this many Gauss-Seidel sweeps of the robot-robot position correction
 ROBOT_TOLERANCE = 0.002  # x 2 r: the sweeps stop once the deepest overlap is below this
 MAX_COLOURS = 16  # matchings the Gauss-Seidel sweeps visit in turn (more pairs: one shared group)
-ROUNDS = 2  # robot passes per sub-step, each followed by an obstacle pass (the held set updated)
 VELOCITY_ITERATIONS = 8  # Gauss-Seidel sweeps of the robot-robot velocity impulses (at most)
-OBSTACLE_ITERATIONS = 4  # projections out of the deepest edge per sub-step
-FALLBACK_DEPTH = 0.005  # x r: deeper than this after the projections -> back to the sub-step start
+FALLBACK_DEPTH = 0.005  # x r: a disc starting deeper than this in an obstacle is pushed out first
 TOUCH_SLOP = 1e-6  # x r: a body within this of touching counts as touching (resting contact)
 PAIR_MARGIN = 0.1  # pairs are found within 2 r (1 + PAIR_MARGIN) (the corrections move robots)
+SLIDE_ITERATIONS = 4  # obstacle contacts a swept disc meets (and slides on from) per motion
+APPROACH = 1e-9  # a motion whose normal part is below this share of its length is not an approach
+SKIN = 1e-7  # x r: a swept disc stops this far (along its motion) before touching
+VELOCITY_TOLERANCE = 1e-6  # x 2 r / h: the impulse sweeps stop once no impulse changes more
+SWEEP_MIN = 1e-3  # x r: smaller projection corrections are not swept inside the sweeps
+REFRESHES = 3  # position passes per sub-step at most, each on pairs found afresh
 
 
 @dataclass(frozen=True)
@@ -143,19 +147,97 @@ def _nearest_edge(points: np.ndarray, edges: ObstacleEdges):
     return d, q, edges.normal[k], inside
 
 
-def _first_crossing(p0: np.ndarray, p1: np.ndarray, edges: ObstacleEdges) -> np.ndarray:
-    """(m,) the fraction t in [0, 1] of the segment p0 -> p1 (m, 2) where it first crosses an
-    edge, inf where it crosses none (parallel segments do not cross)."""
-    d = p1 - p0  # (m, 2)
-    e = edges.b - edges.a  # (G, 2)
-    w = edges.a[None] - p0[:, None, :]  # (m, G, 2)
-    den = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]
-    ok = den != 0
-    safe = np.where(ok, den, 1.0)
-    t = (w[..., 0] * e[None, :, 1] - w[..., 1] * e[None, :, 0]) / safe
-    s = (w[..., 0] * d[:, None, 1] - w[..., 1] * d[:, None, 0]) / safe
-    hit = ok & (t >= 0) & (t <= 1) & (s >= 0) & (s <= 1)
-    return np.min(np.where(hit, t, np.inf), axis=1)
+def _disc_toi(p0: np.ndarray, d: np.ndarray, edges: ObstacleEdges, r: float):
+    """The swept disc (not only its centre) against every edge and corner: (m,) the first
+    fraction t in [0, 1] of the motion p0 -> p0 + d (m, 2) at which a disc of radius r touches
+    an edge's outer face or a vertex while approaching it (inf if none; 0 if it already touches
+    one it moves into), and (m, 2) the contact normal at that time (out of the obstacle)."""
+    m = len(p0)
+    a, n = edges.a, edges.normal
+    ab = edges.b - a  # (G, 2)
+    rel = p0[:, None, :] - a[None]  # (m, G, 2)
+    s0 = rel[..., 0] * n[:, 0] + rel[..., 1] * n[:, 1]  # centre's signed distance from the edge line
+    dn = d[:, None, 0] * n[:, 0] + d[:, None, 1] * n[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # the face: s0 + t dn = r while approaching (dn < 0), the centre on the outer side
+        # (a motion along the surface, rounded to a hair into it, is not an approach)
+        A = d[:, 0] ** 2 + d[:, 1] ** 2  # (m,)
+        into = -APPROACH * np.sqrt(A)[:, None]
+        tf = np.where((dn < into) & (s0 >= 0), np.maximum((s0 - r) / np.where(dn < 0, -dn, 1.0), 0.0), np.inf)
+        tf = np.minimum(tf, 2.0)
+        cx = rel[..., 0] + tf * d[:, None, 0]
+        cy = rel[..., 1] + tf * d[:, None, 1]
+        den = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)
+        u = (cx * ab[:, 0] + cy * ab[:, 1]) / den
+        tf = np.where((u >= 0) & (u <= 1) & (tf <= 1), tf, np.inf)
+        # the vertex a of every edge (each vertex starts one edge): |rel + t d| = r, approaching
+        B = rel[..., 0] * d[:, None, 0] + rel[..., 1] * d[:, None, 1]
+        C = rel[..., 0] ** 2 + rel[..., 1] ** 2 - r * r
+        disc = B * B - A[:, None] * C
+        tv = (-B - np.sqrt(np.maximum(disc, 0.0))) / np.where(A > 0, A, 1.0)[:, None]
+        tv = np.where(C <= 0, 0.0, tv)
+        tv = np.where((B < into * r) & (disc >= 0) & (tv <= 1), np.maximum(tv, 0.0), np.inf)
+    face = tf <= tv
+    t_all = np.where(face, tf, tv)
+    k = np.argmin(t_all, axis=1)
+    rows = np.arange(m)
+    t = t_all[rows, k]
+    at = rel[rows, k] + np.where(np.isfinite(t), t, 0.0)[:, None] * d
+    dist = np.hypot(at[:, 0], at[:, 1])
+    radial = at / np.where(dist > 0, dist, 1.0)[:, None]
+    normal = np.where(face[rows, k][:, None] | (dist == 0)[:, None], n[k], radial)
+    return t, normal
+
+
+def _sweep(
+    p0: np.ndarray,
+    p1: np.ndarray,
+    v: np.ndarray | None,
+    edges: ObstacleEdges,
+    r: float,
+    restitution: float,
+    friction: float,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Discs (m, 2) moved p0 -> p1 against the obstacles: each stops where it first touches
+    an edge or corner (``_disc_toi``, the normal taken at that time), loses its approaching
+    velocity there (``_bounce``) and slides on with the rest of its motion (its normal part
+    removed, reflected times e) for at most ``SLIDE_ITERATIONS`` contacts; and (m,) bool: it
+    met an obstacle. A disc that meets none ends exactly at p1."""
+    q = p0.copy()
+    rest = p1 - p0
+    w = None if v is None else v.copy()
+    met = np.zeros(len(p0), dtype=bool)
+    act = np.arange(len(p0))
+    for _ in range(SLIDE_ITERATIONS):
+        d = rest[act]
+        t, n = _disc_toi(q[act], d, edges, r)
+        hit = np.isfinite(t)
+        free = act[~hit]
+        q[free] += rest[free]  # the rest of the motion is clear
+        rest[free] = 0.0
+        act, d, t, n = act[hit], d[hit], t[hit], n[hit]
+        if act.size == 0:
+            break
+        met[act] = True
+        length = np.hypot(d[:, 0], d[:, 1])
+        back = np.where(length > 0, SKIN * r / np.where(length > 0, length, 1.0), 0.0)
+        frac = np.maximum(t - back, 0.0)
+        q[act] += frac[:, None] * d
+        left = (1.0 - frac)[:, None] * d
+        ln = left[:, 0] * n[:, 0] + left[:, 1] * n[:, 1]
+        left -= ((1.0 + restitution) * np.minimum(ln, 0.0))[:, None] * n
+        rest[act] = left
+        if w is not None:
+            w[act] = _bounce(w[act], n, np.ones(len(act), dtype=bool), restitution, friction)
+    if act.size:
+        # the last slide is not swept again: it is dropped
+        rest[act] = 0.0
+    if act.size and w is not None:
+        # still meeting obstacles after every slide (wedged in a corner or a notch): at rest
+        w[act] = 0.0
+    # the discs that never met an obstacle keep p1 bit for bit (q = p0 + (p1 - p0) rounds)
+    q = np.where(met[:, None], q, p1)
+    return q, w, met
 
 
 def _bounce(v: np.ndarray, n: np.ndarray, on: np.ndarray, restitution: float, friction: float) -> np.ndarray:
@@ -177,6 +259,22 @@ def _bounce(v: np.ndarray, n: np.ndarray, on: np.ndarray, restitution: float, fr
     return out
 
 
+def _depenetrate(q: np.ndarray, edges: ObstacleEdges, r: float) -> np.ndarray:
+    """Discs (m, 2) that start overlapping an obstacle (a reset inside a wall) pushed out of
+    their nearest edge, swept (``_sweep``: the push never crosses another plate)."""
+    d, near, normal, inside = _nearest_edge(q, edges)
+    depth = np.where(inside, r + d, r - d)
+    deep = depth > FALLBACK_DEPTH * r
+    if not deep.any():
+        return q
+    n = np.where((d > 0)[:, None], (q - near) / np.where(d > 0, d, 1.0)[:, None], normal)
+    n = np.where(inside[:, None], -n, n)
+    out = q.copy()
+    target = q[deep] + (depth[deep] + SKIN * r)[:, None] * n[deep]
+    out[deep], _, _ = _sweep(q[deep], target, None, edges, r, 0.0, 0.0)
+    return out
+
+
 def resolve_obstacles(
     p0: np.ndarray,
     p1: np.ndarray,
@@ -187,8 +285,8 @@ def resolve_obstacles(
     friction: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Positions and velocities (E, N, 2) after the sub-step's move p0 -> p1 against solid
-    obstacles (module docstring, step 2), and (E, N) bool: the body touches one. Only robots
-    whose swept box reaches an obstacle's bounding box are tested."""
+    obstacles (module docstring, step 3: the swept disc), and (E, N) bool: the body touches
+    one. Only robots whose swept box reaches an obstacle's bounding box are tested."""
     touch = np.zeros(p1.shape[:-1], dtype=bool)
     if edges is None:
         return p1, v, touch
@@ -198,31 +296,10 @@ def resolve_obstacles(
     idx = np.flatnonzero(_near_boxes(np.minimum(P0, P1) - r, np.maximum(P0, P1) + r, edges))
     if idx.size == 0:
         return p1, v, touch
-    q0, q, w = P0[idx], P1[idx], V[idx]
-    step = q - q0
-    length = np.hypot(step[:, 0], step[:, 1])
-    t = _first_crossing(q0, q, edges)
-    hit = np.isfinite(t)
-    if hit.any():
-        back = np.where(length > 0, 1e-6 * r / np.where(length > 0, length, 1.0), 0.0)
-        frac = np.where(hit, np.maximum(t - back, 0.0), 1.0)
-        q = q0 + frac[:, None] * step
-    for _ in range(OBSTACLE_ITERATIONS):
-        d, near, normal, inside = _nearest_edge(q, edges)
-        depth = np.where(inside, r + d, r - d)
-        touching = depth > -TOUCH_SLOP * r
-        if not touching.any():
-            break
-        away = q - near
-        n = np.where((d > 0)[:, None], away / np.where(d > 0, d, 1.0)[:, None], normal)
-        n = np.where(inside[:, None], -n, n)
-        q = q + np.where(depth > 0, depth, 0.0)[:, None] * n
-        w = _bounce(w, n, touching, restitution, friction)
+    q0 = _depenetrate(P0[idx], edges, r)
+    q, w, _ = _sweep(q0, P1[idx] + (q0 - P0[idx]), V[idx], edges, r, restitution, friction)
+    assert w is not None
     d, _, _, inside = _nearest_edge(q, edges)
-    stuck = inside | (r - d > FALLBACK_DEPTH * r)
-    if stuck.any():
-        q = np.where(stuck[:, None], q0, q)
-        w = np.where(stuck[:, None], 0.0, w)
     P, Vo = P1.copy(), V.copy()
     P[idx], Vo[idx] = q, w
     touch.reshape(-1)[idx] = np.where(inside, r + d, r - d) > -TOUCH_SLOP * r
@@ -285,16 +362,6 @@ def _share(M: int, a: np.ndarray, b: np.ndarray, active: np.ndarray) -> np.ndarr
     return 1.0 / np.maximum(np.maximum(count[a], count[b]), 1)
 
 
-def _push_out(q: np.ndarray, edges: ObstacleEdges, r: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points (m, 2) moved out of their nearest obstacle edge to a distance r (one projection,
-    as in ``resolve_obstacles``), and (m,) bool: the body touches an obstacle there."""
-    d, near, normal, inside = _nearest_edge(q, edges)
-    depth = np.where(inside, r + d, r - d)
-    n = np.where((d > 0)[:, None], (q - near) / np.where(d > 0, d, 1.0)[:, None], normal)
-    n = np.where(inside[:, None], -n, n)
-    return q + np.where(depth > 0, depth, 0.0)[:, None] * n, depth > -TOUCH_SLOP * r
-
-
 def _parts(pin: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(K,) the share of a pair's overlap robot a moves: 1/2, 0 if only a is held by a wall
     (infinite mass), 1 if only b is."""
@@ -346,9 +413,10 @@ def _project_positions(
     pairs' matchings (``_colours``: within one, every robot is in at most one pair, so each
     pair's overlap is removed whole, half by each robot) until the deepest overlap is below
     ``ROBOT_TOLERANCE`` x 2 r or after ``ROBOT_ITERATIONS`` sweeps. A robot held by a wall is
-    of infinite mass (its partner takes the whole overlap). With ``edges``, every sweep ends
-    with one projection of the robots near an obstacle out of it, and a robot touching one is
-    held from then on: the wall pushes back through the stack within the sub-step."""
+    of infinite mass (its partner takes the whole overlap). With ``edges``, every sweep's
+    corrections of the robots near an obstacle are swept discs (``_sweep``: a correction stops
+    where the body meets a wall and never crosses a plate), and a robot that meets one is held
+    from then on: the wall pushes back through the stack within the sub-step."""
     M = len(P)
     near = np.zeros(0, dtype=np.int64)
     if edges is not None:
@@ -362,6 +430,7 @@ def _project_positions(
     parts = [_parts(pin, ga, gb) for ga, gb, _, _ in split]  # change only when pin does
     world_of_pair = a // N
     for _ in range(ROBOT_ITERATIONS):
+        before = P[near]
         for (ga, gb, wa, matching), part_a in zip(split, parts, strict=True):
             n, d = _pair_normals(P, ga, gb)
             active = (d < contact) & ~done[wa]
@@ -371,12 +440,16 @@ def _project_positions(
             vec, vec_a = ((1.0 - part_a) * corr)[:, None] * n, (part_a * corr)[:, None] * n
             P += _scatter(M, ga, gb, vec, vec_a)
         if near.size and edges is not None:  # near is empty without edges
-            live = near[~done[near // N]]
-            P[live], touching = _push_out(P[live], edges, r)
-            held = pin[live] | touching
-            if (held != pin[live]).any():
-                pin[live] = held
-                parts = [_parts(pin, ga, gb) for ga, gb, _, _ in split]
+            # corrections below SWEEP_MIN r are left to the sub-step's final obstacle sweep
+            step = P[near] - before
+            moved = step[:, 0] ** 2 + step[:, 1] ** 2 > (SWEEP_MIN * r) ** 2
+            live = near[moved]
+            if live.size:
+                P[live], _, met = _sweep(before[moved], P[live], None, edges, r, 0.0, 0.0)
+                held = pin[live] | met
+                if (held != pin[live]).any():
+                    pin[live] = held
+                    parts = [_parts(pin, ga, gb) for ga, gb, _, _ in split]
         _, d = _pair_normals(P, a, b)
         worst = np.zeros(M // N)
         np.maximum.at(worst, world_of_pair, contact - d)
@@ -445,6 +518,181 @@ def _solve_velocities(
     return V
 
 
+def _pair_toi(dp: np.ndarray, dd: np.ndarray, contact: float) -> np.ndarray:
+    """(K,) the first fraction t in [0, 1] of a sub-step at which two discs of relative
+    position dp (K, 2) and relative motion dd (K, 2) come within ``contact`` while approaching
+    (0 if they already touch and approach), inf if they do not (continuous collision)."""
+    A = dd[:, 0] ** 2 + dd[:, 1] ** 2
+    B = dp[:, 0] * dd[:, 0] + dp[:, 1] * dd[:, 1]
+    C = dp[:, 0] ** 2 + dp[:, 1] ** 2 - contact * contact
+    disc = B * B - A * C
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (-B - np.sqrt(np.maximum(disc, 0.0))) / np.where(A > 0, A, 1.0)
+    t = np.where(C <= 0, 0.0, t)
+    return np.where((B < 0) & (disc >= 0) & (t <= 1), np.maximum(t, 0.0), np.inf)
+
+
+def _impulses(
+    V: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    n: np.ndarray,
+    target: np.ndarray,
+    walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    N: int,
+    friction: float,
+    tolerance: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sequential impulses: velocities (M, 2) after Gauss-Seidel sweeps over the pairs'
+    matchings (``_colours``) of accumulated, clamped (>= 0) equal and opposite normal impulses
+    that bring each pair's relative normal velocity along n (K, 2) up to at least ``target``
+    (K,) (Coulomb friction mu bounds the tangential ones by mu times the normal), each sweep
+    ending with the walls' (robots, normals, targets): infinite mass. Stops once no impulse
+    changes by more than ``tolerance`` (m/s), after ``VELOCITY_ITERATIONS`` sweeps at most;
+    and (K,) the pairs' accumulated impulses (> 0: the contact pushed)."""
+    M = len(V)
+    groups = _colours(M, N, a, b)
+    rest = len(groups) > MAX_COLOURS
+    lam = np.zeros(len(a))
+    lam_t = np.zeros(len(a))
+    tangent = np.stack([-n[:, 1], n[:, 0]], axis=-1)
+    plan = []
+    for k, g in enumerate(groups):
+        share = _share(M, a[g], b[g], np.ones(len(g), dtype=bool)) if rest and k == len(groups) - 1 else 1.0
+        plan.append((g, a[g], b[g], n[g], tangent[g], target[g], share))
+    V = V.copy()
+    for _ in range(VELOCITY_ITERATIONS):
+        biggest = 0.0
+        for g, ga, gb, gn, gt, gtarget, share in plan:
+            rel = V[gb] - V[ga]
+            vn = rel[:, 0] * gn[:, 0] + rel[:, 1] * gn[:, 1]
+            new = np.maximum(lam[g] + 0.5 * (gtarget - vn) * share, 0.0)
+            dl = new - lam[g]
+            lam[g] = new
+            impulse = dl[:, None] * gn
+            if friction > 0:
+                vt = rel[:, 0] * gt[:, 0] + rel[:, 1] * gt[:, 1]
+                bound = friction * new
+                new_t = np.clip(lam_t[g] + 0.5 * vt * share, -bound, bound)
+                impulse += (new_t - lam_t[g])[:, None] * gt
+                lam_t[g] = new_t
+            if dl.size:
+                biggest = max(biggest, float(np.abs(dl).max()))
+            V += _scatter(M, ga, gb, impulse)
+        if walls is not None:
+            idx, nw, tw = walls
+            vn = V[idx, 0] * nw[:, 0] + V[idx, 1] * nw[:, 1]
+            push = np.maximum(tw - vn, 0.0)
+            V[idx] += push[:, None] * nw
+            biggest = max(biggest, float(push.max()))
+        if biggest <= tolerance:
+            break
+    return V, lam
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    """Rows of x (K, 2) scaled to unit length; zero rows give +x."""
+    d = np.hypot(x[:, 0], x[:, 1])
+    return np.where((d > 0)[:, None], x / np.where(d > 0, d, 1.0)[:, None], np.array([1.0, 0.0]))
+
+
+def _impact_solve(
+    P0: np.ndarray,
+    D: np.ndarray,
+    V: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    contact: float,
+    h: float,
+    N: int,
+    edges: ObstacleEdges | None,
+    r: float,
+    restitution: float,
+    friction: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sub-step's impacts (module docstring, step 2a): positions and velocities (M, 2).
+
+    Every listed pair's time of impact under the predicted motion D = h v (``_pair_toi``)
+    gives its contact normal at that time; sequential impulses (``_impulses``) bring a pair
+    that hits to a separating normal velocity of e times its approach, and let a pair that
+    does not hit close at most its gap in the sub-step (a speculative contact: no pair passes
+    another, no robot keeps driving into a layer it hovers over); a robot whose disc would meet
+    a wall in the sub-step loses its approach to it the same way. A robot then moves with its
+    old velocity up to its earliest impact and with the new one after it."""
+    M = len(P0)
+    dp, dd = P0[b] - P0[a], D[b] - D[a]
+    toi = _pair_toi(dp, dd, contact)
+    hit = np.isfinite(toi)
+    n = _unit(dp + np.where(hit, toi, 0.0)[:, None] * dd)
+    gap = dp[:, 0] * n[:, 0] + dp[:, 1] * n[:, 1] - contact
+    rel0 = V[b] - V[a]
+    vn0 = rel0[:, 0] * n[:, 0] + rel0[:, 1] * n[:, 1]
+    target = np.where(hit, -restitution * np.minimum(vn0, 0.0), -np.maximum(gap, 0.0) / h)
+    # pairs that can matter: those that hit, and those whose gap their own motion could close
+    reach = np.hypot(dd[:, 0], dd[:, 1])
+    keep = hit | (gap < reach + PAIR_MARGIN * contact)
+    a, b, n, toi, target = a[keep], b[keep], n[keep], toi[keep], target[keep]
+    walls = None
+    t_robot = np.ones(M)
+    if edges is not None:
+        near = np.flatnonzero(_near_boxes(np.minimum(P0, P0 + D) - r, np.maximum(P0, P0 + D) + r, edges))
+        if near.size:
+            tw, nw = _disc_toi(P0[near], D[near], edges, r)
+            on = np.isfinite(tw)
+            if on.any():
+                vw = V[near[on]]
+                vnw = vw[:, 0] * nw[on, 0] + vw[:, 1] * nw[on, 1]
+                walls = (near[on], nw[on], -restitution * np.minimum(vnw, 0.0))
+                np.minimum.at(t_robot, near[on], tw[on])
+    if a.size == 0 and walls is None:
+        return P0 + D, V
+    V, lam = _impulses(V, a, b, n, target, walls, N, friction, VELOCITY_TOLERANCE * contact / h)
+    # each robot moves with its old velocity until its earliest impact, then with the new one
+    active = lam > 0
+    t_pair = np.where(np.isfinite(toi), toi, 0.0)[active]
+    np.minimum.at(t_robot, a[active], t_pair)
+    np.minimum.at(t_robot, b[active], t_pair)
+    P = P0 + t_robot[:, None] * D + ((1.0 - t_robot) * h)[:, None] * V
+    return P, V
+
+
+def _settle(
+    P: np.ndarray,
+    V: np.ndarray,
+    contact: float,
+    h: float,
+    N: int,
+    edges: ObstacleEdges | None,
+    r: float,
+    friction: float,
+    shape: tuple[int, ...],
+) -> np.ndarray:
+    """Velocities (M, 2) consistent with the positions P after the corrections (module
+    docstring, step 4): no pair within 2 r (1 + ``PAIR_MARGIN``) approaches faster than it
+    closes its gap in one sub-step h (touching pairs: not at all), nor a robot near a wall;
+    the speculative contacts of ``_impact_solve`` at rest (no phantom velocity in a pile)."""
+    a, b = find_pairs(P.reshape(shape), contact * (1.0 + PAIR_MARGIN))
+    walls = None
+    if edges is not None:
+        near = np.flatnonzero(_near_boxes(P - 1.5 * r, P + 1.5 * r, edges))
+        if near.size:
+            d, q, normal, inside = _nearest_edge(P[near], edges)
+            nw = np.where((d > 0)[:, None], (P[near] - q) / np.where(d > 0, d, 1.0)[:, None], normal)
+            gap = np.where(inside, -r - d, d - r)
+            on = gap < PAIR_MARGIN * r
+            if on.any():
+                nw = np.where(inside[:, None], -nw, nw)[on]
+                walls = (near[on], nw, -np.maximum(gap[on], 0.0) / h)
+    if a.size == 0 and walls is None:
+        return V
+    n = _unit(P[b] - P[a])
+    gap = np.hypot(*(P[b] - P[a]).T) - contact
+    V, _ = _impulses(
+        V, a, b, n, -np.maximum(gap, 0.0) / h, walls, N, friction, VELOCITY_TOLERANCE * contact / h
+    )
+    return V
+
+
 def resolve_robots(
     p: np.ndarray,
     v: np.ndarray,
@@ -454,11 +702,12 @@ def resolve_robots(
     pinned: np.ndarray | None = None,
     edges: ObstacleEdges | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Positions and velocities (E, N, 2) with solid robot-robot contacts resolved (module
-    docstring, step 2). ``pinned`` (E, N) bool: robots resting on an obstacle, which the
-    position correction does not move (their partner takes the whole overlap: the wall holds
-    them). ``edges``: the obstacles, projected out inside every sweep (robots reaching one are
-    held from then on); None leaves them to the caller's ``resolve_obstacles`` pass."""
+    """Positions and velocities (E, N, 2) with solid robot-robot overlaps resolved (module
+    docstring, step 2b): the position projection over the pairs within 2 r (1 +
+    ``PAIR_MARGIN``), then the touching pairs' velocity impulses. ``pinned`` (E, N) bool:
+    robots resting on an obstacle, which the position correction does not move (their partner
+    takes the whole overlap: the wall holds them). ``edges``: the obstacles, which every
+    sweep's corrections are swept against (robots reaching one are held from then on)."""
     shape = p.shape
     M = shape[0] * shape[1]
     contact = 2.0 * float(radius)
@@ -469,8 +718,52 @@ def resolve_robots(
     pin = np.zeros(M, dtype=bool) if pinned is None else pinned.reshape(-1)
     groups = _colours(M, shape[1], a, b)
     P = _project_positions(P, a, b, contact, pin, edges, float(radius), groups, shape[1])
-    V = _solve_velocities(P, V, a, b, contact, groups, edges, float(radius), restitution, friction)
+    V = _solve_velocities(P, V, a, b, contact, groups, edges, float(radius), 0.0, friction)
     return P.reshape(shape), V.reshape(shape)
+
+
+def substep(
+    p0: np.ndarray,
+    v: np.ndarray,
+    h: float,
+    edges: ObstacleEdges | None,
+    radius: float,
+    mode: str,
+    restitution: float = 0.0,
+    friction: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One sub-step's motion p0 -> p0 + h v (E, N, 2) with the contacts of ``mode`` (module
+    docstring): positions and velocities (E, N, 2)."""
+    r = float(radius)
+    if mode != "solid" or p0.shape[1] < 2:
+        p, v, _ = resolve_obstacles(p0, p0 + h * v, v, edges, r, restitution, friction)
+        return p, v
+    shape = p0.shape
+    E, N, _ = shape
+    contact = 2.0 * r
+    P0, V0 = p0.reshape(-1, 2), v.reshape(-1, 2)
+    D = h * V0
+    step = np.hypot(D[:, 0], D[:, 1]).reshape(E, N).max(axis=1)
+    margin = float(2.0 * (1.0 + PAIR_MARGIN) * step.max() + PAIR_MARGIN * contact)
+    a, b = find_pairs(p0, contact + margin)
+    if a.size:
+        P1, V1 = _impact_solve(P0, D, V0, a, b, contact, h, N, edges, r, restitution, friction)
+    else:
+        P1, V1 = P0 + D, V0
+    p1, v1 = P1.reshape(shape), V1.reshape(shape)
+    p, v1, held = resolve_obstacles(p0, p1, v1, edges, r, restitution, friction)
+    for _ in range(REFRESHES):
+        start = p
+        p, v1 = resolve_robots(start, v1, r, restitution, friction, pinned=held, edges=edges)
+        if edges is not None:
+            p, v1, held = resolve_obstacles(start, p, v1, edges, r, 0.0, friction)
+        # the pairs were found at the sub-step's start: a pair they could have missed needs a
+        # robot that moved more than half the margin; then the solve runs again on fresh pairs
+        _, deepest = robot_overlap(p, r)
+        if deepest.max() <= ROBOT_TOLERANCE * contact:
+            break
+    V = _settle(p.reshape(-1, 2), v1.reshape(-1, 2), contact, h, N, edges, r, friction, shape)
+    return p, V.reshape(shape)
 
 
 def robot_overlap(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:

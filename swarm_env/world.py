@@ -604,19 +604,11 @@ class World:
         u = limit_norm(u, rp.max_force)
         h = cfg.dt / cfg.substeps
         v, p = self.velocities, self.positions
-        solid = cfg.contacts == "solid"
         e, mu = float(cfg.restitution), float(cfg.contact_friction)
         edges, r = self.obstacle_edges, rp.body_radius
         for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
-            moved, v, held = contact_model.resolve_obstacles(p, p + h * v, v, edges, r, e, mu)
-            # without obstacles one robot pass is all there is to do
-            for _ in range((contact_model.ROUNDS if edges is not None else 1) if solid else 0):
-                # robots, then the obstacles again (a crowd never pushes a body into a wall)
-                start = moved
-                moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held, edges=edges)
-                moved, v, held = contact_model.resolve_obstacles(start, moved, v, edges, r, e, mu)
-            p = moved
+            p, v = contact_model.substep(p, v, h, edges, r, cfg.contacts, e, mu)
         self.velocities, self.positions = v, p
         self.time = self.time + cfg.dt
         self._advance_contour()
