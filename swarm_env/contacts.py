@@ -53,6 +53,8 @@ __all__ = [
     "SLIDE_ITERATIONS",
     "FALLBACK_DEPTH",
     "TOUCH_SLOP",
+    "CONTACT_TOLERANCE",
+    "contact_pairs",
     "ObstacleEdges",
     "obstacle_edges",
     "find_pairs",
@@ -70,11 +72,15 @@ MAX_COLOURS = 16  # matchings the Gauss-Seidel sweeps visit in turn (more pairs:
 VELOCITY_ITERATIONS = 8  # Gauss-Seidel sweeps of the robot-robot velocity impulses (at most)
 FALLBACK_DEPTH = 0.005  # x r: a disc starting deeper than this in an obstacle is pushed out first
 TOUCH_SLOP = 1e-6  # x r: a body within this of touching counts as touching (resting contact)
+#: x 2 r: the metrics' contact band. A pair (or a body and a wall) is in contact for the contact
+#: time while d <= 2 r (1 + CONTACT_TOLERANCE) (resting contact as the solver holds it included);
+#: an onset is counted when d < 2 r (1 + TOUCH_SLOP) and the contact ends only above the band
+#: (hysteresis: no in-out-in flicker of a resting pair counts twice)
+CONTACT_TOLERANCE = 1e-3
 PAIR_MARGIN = 0.1  # pairs are found within 2 r (1 + PAIR_MARGIN) (the corrections move robots)
 SLIDE_ITERATIONS = 4  # obstacle contacts a swept disc meets (and slides on from) per motion
 APPROACH = 1e-9  # a motion whose normal part is below this share of its length is not an approach
 SKIN = 1e-7  # x r: a swept disc stops this far (along its motion) before touching
-VELOCITY_TOLERANCE = 1e-6  # x 2 r / h: the impulse sweeps stop once no impulse changes more
 SWEEP_MIN = 1e-3  # x r: smaller projection corrections are not swept inside the sweeps
 REFRESHES = 3  # position passes per sub-step at most, each on pairs found afresh
 
@@ -541,14 +547,13 @@ def _impulses(
     walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
     N: int,
     friction: float,
-    tolerance: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sequential impulses: velocities (M, 2) after Gauss-Seidel sweeps over the pairs'
     matchings (``_colours``) of accumulated, clamped (>= 0) equal and opposite normal impulses
     that bring each pair's relative normal velocity along n (K, 2) up to at least ``target``
     (K,) (Coulomb friction mu bounds the tangential ones by mu times the normal), each sweep
     ending with the walls' (robots, normals, targets): infinite mass. Stops once no impulse
-    changes by more than ``tolerance`` (m/s), after ``VELOCITY_ITERATIONS`` sweeps at most;
+    changes at all, after ``VELOCITY_ITERATIONS`` sweeps at most;
     and (K,) the pairs' accumulated impulses (> 0: the contact pushed)."""
     M = len(V)
     groups = _colours(M, N, a, b)
@@ -585,7 +590,7 @@ def _impulses(
             push = np.maximum(tw - vn, 0.0)
             V[idx] += push[:, None] * nw
             biggest = max(biggest, float(push.max()))
-        if biggest <= tolerance:
+        if biggest == 0.0:  # (a tolerance would make a world's sweeps depend on the others)
             break
     return V, lam
 
@@ -646,7 +651,7 @@ def _impact_solve(
                 np.minimum.at(t_robot, near[on], tw[on])
     if a.size == 0 and walls is None:
         return P0 + D, V
-    V, lam = _impulses(V, a, b, n, target, walls, N, friction, VELOCITY_TOLERANCE * contact / h)
+    V, lam = _impulses(V, a, b, n, target, walls, N, friction)
     # each robot moves with its old velocity until its earliest impact, then with the new one
     active = lam > 0
     t_pair = np.where(np.isfinite(toi), toi, 0.0)[active]
@@ -687,9 +692,7 @@ def _settle(
         return V
     n = _unit(P[b] - P[a])
     gap = np.hypot(*(P[b] - P[a]).T) - contact
-    V, _ = _impulses(
-        V, a, b, n, -np.maximum(gap, 0.0) / h, walls, N, friction, VELOCITY_TOLERANCE * contact / h
-    )
+    V, _ = _impulses(V, a, b, n, -np.maximum(gap, 0.0) / h, walls, N, friction)
     return V
 
 
@@ -743,24 +746,36 @@ def substep(
     contact = 2.0 * r
     P0, V0 = p0.reshape(-1, 2), v.reshape(-1, 2)
     D = h * V0
+    # each world's own margin (a world's result never depends on the worlds stepped beside it)
     step = np.hypot(D[:, 0], D[:, 1]).reshape(E, N).max(axis=1)
-    margin = float(2.0 * (1.0 + PAIR_MARGIN) * step.max() + PAIR_MARGIN * contact)
-    a, b = find_pairs(p0, contact + margin)
+    margin = 2.0 * (1.0 + PAIR_MARGIN) * step + PAIR_MARGIN * contact
+    a, b = find_pairs(p0, contact + float(margin.max()))
+    if a.size:
+        _, d0 = _pair_normals(P0, a, b)
+        mine = d0 < contact + margin[a // N]
+        a, b = a[mine], b[mine]
+        order = np.lexsort((b, a))
+        a, b = a[order], b[order]
     if a.size:
         P1, V1 = _impact_solve(P0, D, V0, a, b, contact, h, N, edges, r, restitution, friction)
     else:
         P1, V1 = P0 + D, V0
     p1, v1 = P1.reshape(shape), V1.reshape(shape)
     p, v1, held = resolve_obstacles(p0, p1, v1, edges, r, restitution, friction)
+    todo = np.arange(E)
     for _ in range(REFRESHES):
-        start = p
-        p, v1 = resolve_robots(start, v1, r, restitution, friction, pinned=held, edges=edges)
+        # on pairs found afresh each time, for the worlds still deeper than the tolerance
+        start = p[todo]
+        q, w = resolve_robots(start, v1[todo], r, restitution, friction, pinned=held[todo], edges=edges)
         if edges is not None:
-            p, v1, held = resolve_obstacles(start, p, v1, edges, r, 0.0, friction)
-        # the pairs were found at the sub-step's start: a pair they could have missed needs a
-        # robot that moved more than half the margin; then the solve runs again on fresh pairs
-        _, deepest = robot_overlap(p, r)
-        if deepest.max() <= ROBOT_TOLERANCE * contact:
+            q, w, held_now = resolve_obstacles(start, q, w, edges, r, 0.0, friction)
+            held = held.copy()
+            held[todo] = held_now
+        p, v1 = p.copy(), v1.copy()
+        p[todo], v1[todo] = q, w
+        _, deepest = robot_overlap(q, r)
+        todo = todo[deepest > ROBOT_TOLERANCE * contact]
+        if todo.size == 0:
             break
     V = _settle(p.reshape(-1, 2), v1.reshape(-1, 2), contact, h, N, edges, r, friction, shape)
     return p, V.reshape(shape)
@@ -780,3 +795,17 @@ def robot_overlap(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.
         _, d = _pair_normals(P, a, b)
         np.maximum.at(deepest, a // N, np.maximum(contact - d, 0.0))
     return touching.reshape(E, N), deepest
+
+
+def contact_pairs(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs within the metrics' contact band, d <= 2 r (1 + ``CONTACT_TOLERANCE``):
+    sorted int64 keys (e N + i) N + j, i < j, and their centre distances d (m)."""
+    E, N, _ = positions.shape
+    a, b = find_pairs(positions, 2.0 * float(radius) * (1.0 + CONTACT_TOLERANCE))
+    if a.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    P = positions.reshape(-1, 2)
+    _, d = _pair_normals(P, a, b)
+    keys = (a // N * N + a % N) * N + b % N
+    order = np.argsort(keys, kind="stable")
+    return keys[order], d[order]

@@ -33,7 +33,7 @@ from swarm_env import contour_field, geometry, neighbours, terms
 from swarm_env.catalogue import make_scenario
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
-from swarm_env.metrics import MetricsTracker
+from swarm_env.metrics import MetricsTracker, contact_onsets
 from swarm_env.neighbours import PairView
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
@@ -450,6 +450,7 @@ class SwarmCore:
             obstacle_penetration=w.obstacle_penetration[sel],
             dt=dt,
             worlds=worlds,
+            **contact_onsets(w, sel),
         )
 
     def step(self, actions: np.ndarray):

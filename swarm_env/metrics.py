@@ -11,13 +11,18 @@
 | collisions              | number of collision onsets: a pair closer than the collision distance that  |
 |                         | was not at the previous step                                                |
 | obstacle_contacts       | number of contact onsets of a robot with an obstacle or wall                |
-| contact_time            | robot-seconds in contact with another robot (centre distance < 2 body      |
-|                         | radii), summed over robots and divided by N (s per robot)                   |
+| contact_time            | robot-seconds in contact with another robot (centre distance <= 2 r (1 +   |
+|                         | ``contacts.CONTACT_TOLERANCE``): resting contact as the solver holds it     |
+|                         | counts), summed over robots and divided by N (s per robot)                  |
 | obstacle_contact_time   | the same for contact with an obstacle or wall (s per robot)                 |
 | max_robot_penetration   | largest robot-robot overlap 2 body_radius - d seen in the episode (m, 0 if  |
 |                         | none)                                                                       |
 | max_obstacle_penetration| largest depth of a body into an obstacle or wall seen in the episode (m)    |
 | collided_fraction       | fraction of robots that ever touched another robot                          |
+| contact_onsets          | robot-robot contact onsets with hysteresis: a pair's contact begins at      |
+|                         | d < 2 r and ends only above 2 r (1 + ``contacts.CONTACT_TOLERANCE``)       |
+| obstacle_contact_onsets | the same for a body and an obstacle or wall (depth > 0 begins, below        |
+|                         | -2 r ``CONTACT_TOLERANCE`` ends)                                             |
 | uniformity              | coefficient of variation (std / mean) of the nearest-neighbour distances of |
 |                         | the robots inside the shape now (None with fewer than two inside; lower is  |
 |                         | more even)                                                                  |
@@ -37,7 +42,7 @@ import numpy as np
 from swarm_env.neighbours import PairView
 from swarm_env.step import StepView
 
-__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS", "CONTACT_METRICS"]
+__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS", "CONTACT_METRICS", "contact_onsets"]
 
 #: the contact (safety) metrics: onsets, contact times, depths and the share of robots that
 #: touched; the one list of their names (FormationBench's ``SAFETY_KEYS`` derive from it)
@@ -58,6 +63,8 @@ METRIC_NAMES = (
     "converged",
     "min_separation",
     *CONTACT_METRICS,
+    "contact_onsets",
+    "obstacle_contact_onsets",
     "uniformity",
     "mean_path_length",
     "control_effort",
@@ -78,12 +85,29 @@ METRIC_UNITS = {
     "max_robot_penetration": "m",
     "max_obstacle_penetration": "m",
     "collided_fraction": "0-1",
+    "contact_onsets": "onsets",
+    "obstacle_contact_onsets": "onsets",
     "uniformity": "std/mean",
     "mean_path_length": "m",
     "control_effort": "m a_max",
     "time": "s",
     "mean_return": "reward",
 }
+
+
+def contact_onsets(world, sel=slice(None)) -> dict[str, np.ndarray]:
+    """The keyword arguments of ``MetricsTracker.observe_contacts`` for the onsets with
+    hysteresis, from a ``World``'s contact state (``contact_keys``, ``contact_distance``,
+    ``obstacle_depth``) of the worlds ``sel``; the thresholds are ``contacts.TOUCH_SLOP``
+    (begins) and ``contacts.CONTACT_TOLERANCE`` (ends)."""
+    from swarm_env.contacts import CONTACT_TOLERANCE, TOUCH_SLOP
+
+    r = world.config.robot.body_radius
+    return {
+        "contact_keys": world.contact_keys,
+        "contact_begins": world.contact_distance < 2.0 * r * (1.0 + TOUCH_SLOP),
+        "obstacle_band": world.obstacle_depth[sel] > -2.0 * r * CONTACT_TOLERANCE,
+    }
 
 
 class MetricsTracker:
@@ -225,12 +249,22 @@ class MetricsTracker:
         obstacle_penetration: np.ndarray,
         dt: float,
         worlds: np.ndarray | None = None,
+        contact_keys: np.ndarray | None = None,
+        contact_begins: np.ndarray | None = None,
+        obstacle_band: np.ndarray | None = None,
     ) -> None:
         """Accumulate the contact metrics of one step (``dt`` > 0) or of the start state
         (``dt`` = 0, after ``reset``: penetrations and who touches, no time): touching and
-        obstacle_touching (W, N) bool, the penetrations (W,) m, of ``worlds`` (default all)."""
+        obstacle_touching (W, N) bool (within the contact band), the penetrations (W,) m, of
+        ``worlds`` (default all). With ``contact_keys`` (the sorted pairs within the band, of all
+        worlds) and ``contact_begins`` (bool per key: closer than 2 r), ``obstacle_band``
+        (W, N, within the band of a wall): the onsets with hysteresis (``contact_onsets``, ``obstacle_contact_onsets``)."""
         w = np.arange(self.E) if worlds is None else np.asarray(worlds)
         self._contact_acc.observe(w, touching, obstacle_touching, robot_penetration, obstacle_penetration, dt)
+        if contact_keys is not None:
+            begins = np.ones(len(contact_keys), dtype=bool) if contact_begins is None else contact_begins
+            band = obstacle_touching if obstacle_band is None else obstacle_band
+            self._contact_acc.onsets_of(w, contact_keys, begins, obstacle_touching, band, count=dt > 0)
 
     def _contact_summary(self, e: int) -> dict[str, float]:
         return self._contact_acc.summary(e)
@@ -273,10 +307,44 @@ class _ContactAccumulator:
         self.robot_pen = np.zeros(E)
         self.obstacle_pen = np.zeros(E)
         self.ever = np.zeros((E, N), dtype=bool)
+        self.onsets = np.zeros(E, dtype=np.int64)
+        self.obstacle_onsets = np.zeros(E, dtype=np.int64)
+        self.in_contact = np.zeros(0, dtype=np.int64)  # pairs in contact (hysteresis), sorted keys
+        self.on_obstacle = np.zeros((E, N), dtype=bool)
 
     def reset(self, w: np.ndarray) -> None:
-        for arr in (self.robot_time, self.obstacle_time, self.robot_pen, self.obstacle_pen, self.ever):
+        for arr in (
+            self.robot_time,
+            self.obstacle_time,
+            self.robot_pen,
+            self.obstacle_pen,
+            self.ever,
+            self.onsets,
+            self.obstacle_onsets,
+            self.on_obstacle,
+        ):
             arr[w] = 0
+        self.in_contact = self.in_contact[~np.isin(self.in_contact // (self.N * self.N), w)]
+
+    def onsets_of(self, w, keys, begins, obstacle_begins, obstacle_band, count: bool) -> None:
+        """Contact onsets with hysteresis of the worlds w: ``keys`` (sorted) the pairs within the
+        contact band, ``begins`` (bool per key) those closer than 2 r; ``obstacle_begins`` and
+        ``obstacle_band`` (W, N) the same for the walls. ``count`` False (the start state): the
+        contacts present are recorded, not counted."""
+        NN = self.N * self.N
+        mine = np.isin(keys // NN, w)
+        keys, begins = keys[mine], np.asarray(begins, dtype=bool)[mine]
+        held = np.isin(keys, self.in_contact, assume_unique=True)
+        now = keys[begins | held]
+        if count:
+            new = now[~np.isin(now, self.in_contact, assume_unique=True)]
+            if len(new):
+                self.onsets += np.bincount(new // NN, minlength=len(self.onsets))
+        self.in_contact = np.union1d(self.in_contact[~np.isin(self.in_contact // NN, w)], now)
+        on = obstacle_begins | (self.on_obstacle[w] & obstacle_band)
+        if count:
+            self.obstacle_onsets[w] += np.count_nonzero(on & ~self.on_obstacle[w], axis=-1)
+        self.on_obstacle[w] = on
 
     def observe(self, w, touching, obstacle_touching, robot_pen, obstacle_pen, dt: float) -> None:
         if dt:
@@ -293,6 +361,8 @@ class _ContactAccumulator:
             "max_robot_penetration": float(self.robot_pen[e]),
             "max_obstacle_penetration": float(self.obstacle_pen[e]),
             "collided_fraction": float(self.ever[e].mean()),
+            "contact_onsets": int(self.onsets[e]),
+            "obstacle_contact_onsets": int(self.obstacle_onsets[e]),
         }
 
 

@@ -499,6 +499,7 @@ class World:
         # no contacts before the robots are placed (all at the origin until ``reset``)
         self.robot_touching = np.zeros((E, N), dtype=bool)
         self.robot_penetration = np.zeros(E)
+        self.contact_keys, self.contact_distance = np.zeros(0, dtype=np.int64), np.zeros(0)
         self.obstacle_depth = np.full((E, N), -np.inf)
         self.obstacle_penetration = np.zeros(E)
 
@@ -678,11 +679,19 @@ class World:
     # ----------------------------------------------------------------- queries
     def _observe_contacts(self) -> None:
         """The contact state of the current positions (docs/model.md, "Contacts"):
-        ``robot_touching`` (E, N) bool and ``robot_penetration`` (E,) m, the deepest robot-robot
-        overlap 2 r - d; ``obstacle_depth`` (E, N) m (r minus the signed distance to the nearest
+        ``robot_touching`` (E, N) bool (within the contact band, ``contacts.CONTACT_TOLERANCE``),
+        ``contact_keys`` / ``contact_distance`` the pairs in that band (``contacts.contact_pairs``)
+        and ``robot_penetration`` (E,) m, the deepest robot-robot overlap 2 r - d; ``obstacle_depth`` (E, N) m (r minus the signed distance to the nearest
         obstacle, <= 0 when clear) and ``obstacle_penetration`` (E,) m, its largest value (>= 0)."""
         r = self.config.robot.body_radius
-        self.robot_touching, self.robot_penetration = contact_model.robot_overlap(self.positions, r)
+        E, N, _ = self.positions.shape
+        keys, d = contact_model.contact_pairs(self.positions, r)
+        self.contact_keys, self.contact_distance = keys, d  # the metrics' onsets (hysteresis)
+        touching = np.zeros(E * N, dtype=bool)
+        touching[keys // N] = touching[(keys // (N * N)) * N + keys % N] = True
+        self.robot_touching = touching.reshape(E, N)
+        self.robot_penetration = np.zeros(E)
+        np.maximum.at(self.robot_penetration, keys // (N * N), np.maximum(2.0 * r - d, 0.0))
         self.obstacle_depth = contact_model.obstacle_depth(self.positions, self.obstacle_edges, r)
         self.obstacle_penetration = np.maximum(self.obstacle_depth.max(axis=-1), 0.0)
 

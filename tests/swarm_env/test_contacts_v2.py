@@ -127,3 +127,41 @@ def test_a_loaded_pile_at_rest_reports_no_phantom_velocity():
     assert rest.sum() >= 6  # the pile has settled
     assert speed[rest].max() < 0.05 * w.config.robot.v_max  # and says so (issue 17: up to v_max)
     assert w.robot_penetration[0] <= 0.02 * 2 * R and w.obstacle_penetration[0] <= 0.01 * R
+
+
+def test_contact_onsets_have_hysteresis_and_resting_contact_counts():
+    from swarm_env.contacts import CONTACT_TOLERANCE, TOUCH_SLOP
+    from swarm_env.metrics import MetricsTracker
+
+    tracker = MetricsTracker(1, 2, horizon=10.0)
+    band = 2 * R * (1 + CONTACT_TOLERANCE)
+    key = np.array([1], dtype=np.int64)  # the pair (0, 1) of world 0
+    none = np.zeros((1, 2), dtype=bool)
+    # in, resting a hair apart (a flicker), in, out beyond the band, in: two contacts
+    for d in (2 * R * 0.999, 2 * R * (1 + 10 * TOUCH_SLOP), 2 * R * 0.999, band * 1.01, 2 * R * 0.999):
+        keys = key if d <= band else key[:0]
+        tracker.observe_contacts(
+            touching=np.full((1, 2), d <= band),
+            obstacle_touching=none,
+            robot_penetration=np.array([max(2 * R - d, 0.0)]),
+            obstacle_penetration=np.zeros(1),
+            dt=0.05,
+            contact_keys=keys,
+            contact_begins=np.array([d < 2 * R] * len(keys), dtype=bool),
+            obstacle_band=none,
+        )
+    m = tracker.summary(0)
+    assert m["contact_onsets"] == 2
+    assert m["contact_time"] == pytest.approx(4 * 0.05)  # the step beyond the band is not contact
+
+
+def test_resting_contact_within_the_band_counts_as_contact_time():
+    from swarm_env import formation_v1
+
+    env = formation_v1.parallel_env("convergence", num_robots=2, max_cycles=20, contacts="none")
+    env.reset(seed=0, options={"positions": [[0.0, 0.0], [2 * R * (1 + 5e-4), 0.0]]})
+    for _ in range(20):
+        *_, infos = env.step({a: np.zeros(2) for a in env.agents})
+    m = infos["robot_0"]["metrics"]
+    assert m["contact_time"] == pytest.approx(20 * 0.05)
+    assert m["contact_onsets"] == 0 and m["max_robot_penetration"] == 0.0  # resting from the start
