@@ -39,6 +39,7 @@ from swarm_env.controller import Variants
 from swarm_env.forces import ForceParams
 from swarm_env.scenarios import Layout, Scenario, register
 from swarm_env.shapes import make_shape
+from swarm_env.validation import check_int, check_number
 
 __all__ = ["SwarmScenario", "swarm_radius", "swarm_layout", "SWARM_SPACING", "SWARM"]
 
@@ -70,13 +71,18 @@ class SwarmScenario(Scenario):
     derived: tuple = ()
 
     def __post_init__(self) -> None:
+        # validated before the radius and the layout derive from them (a 400-digit integer or a
+        # Fraction is refused here in one line, not an OverflowError inside math.sqrt)
+        object.__setattr__(self, "num_robots", check_int("num_robots", self.num_robots))
+        object.__setattr__(self, "spacing", check_number("spacing", self.spacing, positive=True))
         auto_radius = not self.derived or self.radius == self.derived[0]
         auto_layout = not self.derived or self.layout == self.derived[1]
         auto_radius &= isinstance(self.shape, str) and not self.schedule
         if auto_radius and isinstance(self.shape, str):
-            object.__setattr__(self, "radius", swarm_radius(int(self.num_robots), self.spacing, self.shape))
+            object.__setattr__(self, "radius", swarm_radius(self.num_robots, self.spacing, self.shape))
         if auto_layout:
-            object.__setattr__(self, "layout", swarm_layout(int(self.num_robots), self.radius, self.spacing))
+            check_number("radius", self.radius, positive=True)  # the layout derives from it
+            object.__setattr__(self, "layout", swarm_layout(self.num_robots, self.radius, self.spacing))
         # a value given by the user is never derived again (None matches nothing)
         object.__setattr__(
             self, "derived", (self.radius if auto_radius else None, self.layout if auto_layout else None)

@@ -5,10 +5,11 @@ value raises our ``TypeError`` / ``ValueError`` (never numpy's, never a NaN late
 
 | check                         | accepts                                                        |
 |-------------------------------|----------------------------------------------------------------|
-| ``check_number(name, v)``     | a real number (not bool, not str), finite, >= 0 (``positive``: |
-|                               | > 0), within ``LIMITS[name]`` when the name has limits         |
+| ``check_number(name, v)``     | an int or a float (Python's or numpy's; not bool, str,         |
+|                               | Fraction, Decimal), finite, >= 0 (``positive``: > 0), within   |
+|                               | ``LIMITS[name]`` when the name has limits                      |
 | ``check_int(name, v)``        | an integer (an integral float such as 3.0 too; not bool, str,  |
-|                               | 1.5), >= ``minimum``, within ``LIMITS[name]``                  |
+|                               | 1.5, Fraction), >= ``minimum``, within ``LIMITS[name]``        |
 | ``check_seed(v)``             | None or an integer >= 0 (numpy integers too)                   |
 | ``check_points(name, v, n)``  | an (n, 2) array (n None: any (M, 2)) of finite real numbers    |
 |                               | within ``max_abs`` (complex numbers raise, naming the value)   |
@@ -154,8 +155,24 @@ def _limit(name: str) -> tuple[float, float] | None:
     return LIMITS.get(name.rsplit(".", 1)[-1])
 
 
-def _is_real(value: object) -> TypeGuard[numbers.Real]:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+#: The number types every check accepts: Python's and numpy's integers and floats. Not any
+#: ``numbers.Real``: a ``fractions.Fraction`` or ``decimal.Decimal`` would pass a range check and
+#: then reach numpy as an object array (eqs. 8-10 would fail inside a ufunc), so it is refused.
+NUMBER_TYPES: tuple[type, ...] = (int, float, np.integer, np.floating)
+INTEGER_TYPES: tuple[type, ...] = (int, np.integer)
+
+
+def _is_real(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
+    return isinstance(value, NUMBER_TYPES) and not isinstance(value, (bool, np.bool_))
+
+
+def _kind(value: object, instead: str = "an int or a float") -> str:
+    """What a refused value is, for the message: its type, and for a number of another type
+    (Fraction, Decimal) what to pass instead."""
+    name = type(value).__name__
+    if isinstance(value, numbers.Number) and not isinstance(value, (bool, np.bool_, complex)):
+        return f"{name}; pass {instead}"
+    return name
 
 
 def check_number(name: str, value: object, *, positive: bool = False, maximum: float | None = None) -> float:
@@ -169,7 +186,7 @@ def check_number(name: str, value: object, *, positive: bool = False, maximum: f
         ValueError: NaN, infinite or out of range; the message names the value and the range.
     """
     if not _is_real(value):
-        raise TypeError(f"{name} must be a number, got {_show(value)} ({type(value).__name__})")
+        raise TypeError(f"{name} must be a number, got {_show(value)} ({_kind(value)})")
     lo, hi = _limit(name) or (0.0, math.inf)
     if maximum is not None:
         hi = min(hi, maximum)
@@ -198,8 +215,8 @@ def check_int(name: str, value: object, *, minimum: int = 1, maximum: int | None
         ValueError: not integral, not finite, or out of range.
     """
     if not _is_real(value):
-        raise TypeError(f"{name} must be an integer, got {_show(value)} ({type(value).__name__})")
-    if isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {_show(value)} ({_kind(value, 'an int')})")
+    if isinstance(value, INTEGER_TYPES):
         n = int(value)
     else:
         x = float(value)
@@ -219,8 +236,8 @@ def check_seed(value: object, name: str = "seed") -> int | None:
     """None, or an integer >= 0 (Python or numpy; not bool, float or str)."""
     if value is None:
         return None
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer or None, got {_show(value)} ({type(value).__name__})")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, INTEGER_TYPES):
+        raise TypeError(f"{name} must be an integer or None, got {_show(value)} ({_kind(value, 'an int')})")
     if value < 0:
         raise ValueError(f"{name} must be >= 0, got {_show(value)}")
     return int(value)
