@@ -86,8 +86,11 @@ class EnvConfig:
             check_number(name, getattr(self, name))
         # normalised to tuples (the frozen config compares and hashes); unknown names raise
         extra_obs = self.extra_observations
-        if isinstance(extra_obs, str):
-            raise TypeError(f"extra_observations must be a list of term names, got the string {extra_obs!r}")
+        if isinstance(extra_obs, (str, bytes)) or not isinstance(extra_obs, (tuple, list, np.ndarray)):
+            raise TypeError(
+                f"extra_observations must be a list of observation term names (registered with "
+                f"swarm_env.terms; [] for none), got {extra_obs!r}"[:300]
+            )
         object.__setattr__(
             self, "extra_observations", tuple(terms.observation_term(n).name for n in extra_obs)
         )

@@ -128,23 +128,19 @@ def load_weights(
 ) -> RLlibPolicy:
     """The policy of an Algorithm checkpoint from its ``policy_weights.npz`` (numpy arrays,
     ``allow_pickle=False``) in a module rebuilt from config.json: nothing is unpickled."""
-    import zipfile
-
     import torch
 
     from agents.rllib.checkpoints import WEIGHTS
+    from agents.runs.arrays import NpzFileError, read_npz
     from agents.sb3.weights import ModelFileError, check_model_zip
 
     path = Path(checkpoint) / WEIGHTS
     check_model_zip(path, members=())  # an npz is a zip: sizes checked before decompressing
     module = _build_module(config)
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            state = {k: torch.from_numpy(np.array(npz[k])) for k in npz.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise ModelFileError(
-            f"{path} is damaged ({type(err).__name__}: {err}); use another checkpoint"
-        ) from None
+        state = {k: torch.from_numpy(v) for k, v in read_npz(path).items()}
+    except NpzFileError as err:
+        raise ModelFileError(f"{err}; use another checkpoint") from None
     try:
         module.load_state_dict(state, strict=True)
     except RuntimeError as err:

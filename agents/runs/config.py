@@ -124,9 +124,15 @@ class RunConfig:
     @classmethod
     def _from_v2(cls, data: dict, where: str) -> RunConfig:
         version = data["schema_version"]
-        if not isinstance(version, int) or version > SCHEMA_VERSION:
+        if isinstance(version, bool) or not isinstance(version, int) or version < 1:
             raise ConfigError(
-                f"{where}: schema_version {version!r} is newer than this code reads ({SCHEMA_VERSION})"
+                f"{where}: schema_version must be an integer >= 1 (this code reads 1 to {SCHEMA_VERSION}), "
+                f"got {str(version)[:40]!r} ({type(version).__name__})"
+            )
+        if version > SCHEMA_VERSION:
+            raise ConfigError(
+                f"{where}: schema_version {version} is newer than this code reads (1 to {SCHEMA_VERSION}); "
+                "update swarm-env to read it"
             )
         missing = [k for k in ("backend", "scenario") if k not in data]
         if missing:

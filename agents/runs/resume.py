@@ -27,12 +27,13 @@ from __future__ import annotations
 
 import json
 import shutil
-import zipfile
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents.runs.arrays import NpzFileError, read_npz
 from agents.runs.files import atomic_save, atomic_write_text, read_jsonl
 
 __all__ = [
@@ -128,10 +129,12 @@ def drop_discarded_branch(run: str | Path, steps: int) -> None:
     npz = run / "eval" / "evaluations.npz"
     if npz.exists():
         try:
-            with np.load(npz) as old:
-                data: dict[str, Any] | None = {k: old[k] for k in old.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-            data = None  # a damaged log cannot be continued; the new one starts afresh
+            data: dict[str, Any] | None = read_npz(npz)
+            if data is not None and "timesteps" not in data:
+                raise NpzFileError(f"{npz} has no 'timesteps' array (not an evaluation log)")
+        except NpzFileError as err:  # a damaged log cannot be continued; the new one starts afresh
+            warnings.warn(f"{err}; the evaluation log starts afresh", stacklevel=2)
+            data = None
         if data is None:
             npz.unlink()
         else:

@@ -37,16 +37,17 @@ def _vecnormalize_for(model_path: Path, run_dir: Path) -> Path | None:
     return p if p.exists() or stats_path(p).exists() else None
 
 
-def _normalizer(model_path: Path, run_dir: Path) -> Any:
+def _normalizer(model_path: Path, run_dir: Path, size: int | None = None) -> Any:
     """The observation statistics of a run that normalised observations: the JSON beside the
-    pickle; an older run's pickle only when trusted (``SWARM_ENV_TRUST_PICKLE=1``)."""
+    pickle (for ``size`` observation features); an older run's pickle only when trusted
+    (``SWARM_ENV_TRUST_PICKLE=1``)."""
     from agents.sb3.weights import TRUST_ENV, ModelFileError, load_obs_normalizer, stats_path, trust_pickle
 
     pkl = _vecnormalize_for(model_path, run_dir)
     if pkl is None:
         raise FileNotFoundError(f"{run_dir} normalised observations but has no vecnormalize.json / .pkl")
     if stats_path(pkl).exists():
-        return load_obs_normalizer(stats_path(pkl))
+        return load_obs_normalizer(stats_path(pkl), size)
     if not trust_pickle():
         raise ModelFileError(
             f"{pkl} is a pickle (an older run), which can run code when read; if you trust {run_dir}, "
@@ -70,7 +71,8 @@ def load_policy(model_path: Path, run_dir: Path, config: RunConfig, device: str 
     from agents.sb3.weights import load_sb3_policy
 
     model = load_sb3_policy(model_path, config, device=device)
-    normalizer = _normalizer(model_path, run_dir) if config.options.get("norm_obs") else None
+    size = int(model.observation_space.shape[0])
+    normalizer = _normalizer(model_path, run_dir, size) if config.options.get("norm_obs") else None
     return SB3Policy(model, normalizer, env_kwargs=config.env_kwargs, scenario=config.scenario)
 
 

@@ -215,12 +215,17 @@ class SwarmEvalCallback(EvalCallback):
     def _init_callback(self) -> None:
         super()._init_callback()
         if self._npz_path is not None and self._npz_path.exists():
-            with np.load(self._npz_path) as old:
-                self.evaluations_timesteps = [int(t) for t in old["timesteps"]]
-                self.evaluations_results = [list(map(float, r)) for r in old["results"]]
-                self.evaluations_length = [list(map(int, r)) for r in old["ep_lengths"]]
-                if "successes" in old:
-                    self.evaluations_successes = [list(map(bool, r)) for r in old["successes"]]
+            from agents.runs.arrays import NpzFileError, read_npz
+
+            old = read_npz(self._npz_path)  # NpzFileError (one line, naming the file) if damaged
+            missing = [k for k in ("timesteps", "results", "ep_lengths") if k not in old]
+            if missing:
+                raise NpzFileError(f"{self._npz_path} has no {missing} (not an evaluation log)")
+            self.evaluations_timesteps = [int(t) for t in old["timesteps"]]
+            self.evaluations_results = [list(map(float, r)) for r in old["results"]]
+            self.evaluations_length = [list(map(int, r)) for r in old["ep_lengths"]]
+            if "successes" in old:
+                self.evaluations_successes = [list(map(bool, r)) for r in old["successes"]]
             if self.evaluations_results:
                 self.best_mean_reward = max(float(np.mean(r)) for r in self.evaluations_results)
 

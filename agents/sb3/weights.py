@@ -249,8 +249,11 @@ class ObsNormalizer:
         return np.clip(out, -self.clip_obs, self.clip_obs).astype(np.float32)
 
 
-def load_obs_normalizer(path: str | Path) -> ObsNormalizer:
-    """The statistics written by ``save_vecnormalize_stats``. Raises ModelFileError (one line)."""
+def load_obs_normalizer(path: str | Path, size: int | None = None) -> ObsNormalizer:
+    """The statistics written by ``save_vecnormalize_stats``; ``size``: the observation size of
+    the policy they normalise for (their mean and var must have it). Raises ModelFileError (one
+    line naming the file) for malformed statistics, a size that differs from ``size``, or a
+    zero variance with ``epsilon`` 0 (a division by zero: every observation would be inf/NaN)."""
     path = Path(path)
     try:
         if path.stat().st_size > 64 << 20:
@@ -271,5 +274,16 @@ def load_obs_normalizer(path: str | Path) -> ObsNormalizer:
     ):
         raise ModelFileError(
             f"{path}: VecNormalize statistics are malformed (shapes, negative or non-finite values)"
+        )
+    if size is not None and raw.get("norm_obs", True) and mean.shape != (int(size),):
+        raise ModelFileError(
+            f"{path}: VecNormalize statistics are for {mean.shape[0]} observation features, the policy "
+            f"reads {int(size)}: they belong to another run"
+        )
+    zero = np.flatnonzero(var + eps <= 0)
+    if raw.get("norm_obs", True) and zero.size:
+        raise ModelFileError(
+            f"{path}: var + epsilon is 0 at feature(s) {zero[:5].tolist()} (variance 0, epsilon {eps:g}): "
+            "normalising would divide by zero; the statistics are damaged"
         )
     return ObsNormalizer(mean, var, clip, eps, bool(raw.get("norm_obs", True)))
