@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_env import contour_field, geometry, neighbours, terms
+from swarm_env import budget, contour_field, geometry, neighbours, terms
 from swarm_env.catalogue import make_scenario
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
@@ -39,15 +39,8 @@ from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
 from swarm_env.scenarios import Scenario, UnknownOverrideError
 from swarm_env.step import StepView
-from swarm_env.validation import (
-    NonFiniteStateError,
-    check_int,
-    check_memory,
-    check_number,
-    check_work,
-    estimate_bytes,
-)
-from swarm_env.world import RobotParams, World, WorldConfig, obstacle_sample_count
+from swarm_env.validation import NonFiniteStateError, check_int, check_number
+from swarm_env.world import RobotParams, World, WorldConfig
 
 __all__ = ["EnvConfig", "SwarmCore", "make_config", "observation_size", "ENV_OPTION_NAMES"]
 
@@ -175,48 +168,17 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
 
 
 def check_budget(
-    config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool
+    config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool | None = None
 ) -> None:
     """Refuse, before anything is allocated, a configuration whose arrays exceed
-    ``validation.MAX_BYTES``, whose step evaluates more than ``validation.MAX_STEP_WORK``
-    robot-sample pairs per world, or whose grid tables take more than
-    ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build (each a ValueError naming the
-    option that drives it). Counts every array the configuration allocates: pairs, contour
-    samples, target and obstacle vertices, obstacle samples, neighbour and obstacle slots, grid
-    tables, the metrics' ring buffer."""
-    sc, obs = config.scenario, config.observation
-    shapes = [v for _, v in wc.shapes] or list(wc.shape_choices)
-    outlines = list(wc.obstacles) + (wc.channel.walls() if wc.channel is not None else [])
-    vertices = max(len(v) for v in shapes)
-    obstacle_vertices = sum(len(v) for v in outlines)
-    obstacle_points = sum(obstacle_sample_count(v, wc.obstacle_spacing) for v in outlines)
-    grid = sc.variants.contour_forces == "grid"
-    assert wc.num_contour_points is not None  # WorldConfig fills the default in
-    K, N = wc.num_contour_points, sc.num_robots
-    context = (
-        f"num_worlds={num_worlds}, num_robots={N}, num_contour_points={K}, vertices={vertices}, "
-        f"obstacle samples={obstacle_points}, num_neighbours={obs.num_neighbours}"
-        + (f", grid_resolution={sc.variants.grid_resolution}" if grid else "")
-    )
-    parts = estimate_bytes(
-        num_worlds, N, K,
-        metric_window=metric_window,
-        obstacle_points=obstacle_points,
-        dense_pairs=dense_pairs,
-        vertices=vertices,
-        obstacle_vertices=obstacle_vertices,
-        num_neighbours=obs.num_neighbours,
-        num_obstacle_points=obs.num_obstacle_points,
-        grid_resolution=sc.variants.grid_resolution if grid else 0,
-        num_shapes=len(shapes),
-    )  # fmt: skip
-    check_memory(parts, context=context)
-    work = {"vertices": N * (vertices + obstacle_vertices), "obstacles": N * obstacle_points}
-    if not grid:
-        work["num_contour_points"] = 2 * N * K  # F_a and F_r (eqs. 33-34)
-    check_work(work, context=context)
-    if grid:
-        contour_field.check_build(sc.variants.grid_resolution, K)
+    ``validation.MAX_BYTES`` or whose step is estimated at more than
+    ``budget.MAX_STEP_SECONDS`` of CPU per world (``swarm_env.budget``: the one work and memory
+    model, which names the option driving the largest part), or whose grid tables take more
+    than ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build. ``dense_pairs`` is
+    ignored (the model chooses the pair path as ``neighbours`` does)."""
+    budget.check(budget.estimate(config, wc, num_worlds, metric_window=metric_window))
+    if config.scenario.variants.contour_forces == "grid":
+        contour_field.check_build(config.scenario.variants.grid_resolution, wc.num_contour_points)
 
 
 def _same(a: object, b: object) -> bool:
@@ -275,8 +237,7 @@ class SwarmCore:
         wc = sc.world_config()
         assert wc.num_contour_points is not None  # WorldConfig fills the default in
         window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
-        dense = neighbours.pair_method(sc.num_robots) == "dense"  # for the memory estimate only
-        check_budget(config, wc, num_worlds, metric_window=window, dense_pairs=dense)
+        check_budget(config, wc, num_worlds, metric_window=window)
         self.world = World(wc, num_worlds)
         self.num_worlds = self.world.num_worlds
         self.num_robots = sc.num_robots
@@ -301,10 +262,8 @@ class SwarmCore:
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
             lo, hi = sc.radius_range
-            self.world.reset(
-                self.world.positions,
-                scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]),
-            )
+            # not World.reset: the N robots all at the origin would be N^2 / 2 contact pairs
+            self.world.set_scales(np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]))
 
     # ---------------------------------------------------------------- episode control
     def reset(self, worlds: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:

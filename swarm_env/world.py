@@ -590,6 +590,15 @@ class World:
         self._update_target(idx)
         self._observe_contacts()
 
+    def set_scales(self, scales: np.ndarray) -> None:
+        """Scale every world's target by ``scales`` (E,) without touching the robots (before the
+        first ``reset``: the robots all sit at the origin, and their contacts are not computed)."""
+        sc = np.asarray(scales, dtype=np.float64)
+        if sc.shape != (self.num_worlds,) or not np.all(np.isfinite(sc) & (sc > 0)):
+            raise ValueError(f"scales must be {self.num_worlds} finite factors > 0, got {scales!r}")
+        self.shape_scale[:] = sc
+        self._update_target(np.arange(self.num_worlds))
+
     def step(self, u: np.ndarray) -> None:
         """Advance every world by dt under control forces u (E, N, 2) in newtons."""
         u = np.asarray(u, dtype=np.float64)

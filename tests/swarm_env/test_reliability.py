@@ -121,7 +121,7 @@ def test_non_finite_observations_are_caught_with_the_state_and_name_the_override
         ({"contour_forces": "grid", "grid_resolution": 1024}, ["grid_resolution"]),  # 1.39 GiB, 94 s
         ({"contour_forces": "grid", "grid_resolution": 512, "num_contour_points": 8192}, ["MAX_BUILD_WORK"]),
         ({"num_robots": 10_000, "num_neighbours": 10_000}, ["GiB", "num_neighbours"]),  # 2.98 GiB
-        ({"num_robots": 10_000, "num_contour_points": 65_536}, ["MAX_STEP_WORK", "num_contour_points"]),  # 91 s
+        ({"num_robots": 10_000, "num_contour_points": 65_536}, ["MAX_STEP_SECONDS", "num_contour_points"]),  # 91 s
         ({"num_robots": 10_000, "num_obstacle_points": 10_000}, ["GiB", "num_obstacle_points"]),
         ({"shape": np.stack([np.cos(a := np.linspace(0, 6.28, 100_000, endpoint=False)), np.sin(a)], 1)},
          ["100000 vertices", "MAX_VERTICES"]),  # 9.3 GiB asked before
@@ -160,7 +160,7 @@ def test_the_memory_estimate_counts_what_a_configuration_allocates():
         ({"num_obstacle_points": 99}, "num_obstacle_points"),
     ):
         cfg = make_config("convergence", num_robots=300, **kw)
-        with pytest.raises(ValueError, match=f"most of it from {part}"):
+        with pytest.raises(ValueError, match=f"most of it .* from {part}="):
             check_budget(cfg, cfg.scenario.world_config(), 1000, metric_window=10, dense_pairs=False)
 
 
