@@ -7,7 +7,7 @@ beside the model's estimates (the estimate is for one world; a refused configura
 estimated, not run). The model's per-unit costs (``budget.COSTS``) are set from this output.
 
     PYTHONPATH=. python benchmarks/work_model.py                 # the default cases, ~1-2 min
-    PYTHONPATH=. python benchmarks/work_model.py --json out.jsonl
+    PYTHONPATH=. python benchmarks/work_model.py --out docs/work_model.txt   # the committed table
     PYTHONPATH=. python benchmarks/work_model.py --case 'swarm {"num_robots": 10000, "substeps": 20}'
 
 Timings are noisy on a shared machine: compare the ratio column, not the seconds.
@@ -35,6 +35,11 @@ CASES: tuple[tuple[str, dict], ...] = (
     ("bench_generalize", {"num_robots": 3000}),
     ("obstacles", {"num_robots": 1000, "body_radius": 1485}),
     ("obstacles", {"num_robots": 2000, "obstacle_spacing": 0.01}),
+    # issue 37's worst cases, refused (their scaled-down forms are above)
+    ("obstacles", {"num_robots": 10000, "body_radius": 1485}),
+    ("bench_generalize", {"num_robots": 10000}),
+    ("convergence", {"num_robots": 200, "substeps": 10000, "contacts": "solid"}),
+    ("convergence", {"num_robots": 10000, "substeps": 100, "contacts": "solid"}),
 )
 
 _CHILD = r"""
@@ -91,30 +96,45 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--case", action="append", default=[], help="'SCENARIO {json overrides}'")
     parser.add_argument("--json", default=None, help="append one JSON line per case to this file")
     parser.add_argument("--run-refused", action="store_true", help="measure the refused cases too")
+    parser.add_argument("--out", default=None, help="also write the table (with the command) to this file")
     args = parser.parse_args(argv)
     cases = [
         (c.split(" ", 1)[0], json.loads(c.split(" ", 1)[1]) if " " in c else {}) for c in args.case
     ] or CASES
-    print(f"{'case':62s} {'est s':>7s} {'CPU s':>7s} {'ratio':>6s} {'est GiB':>8s} {'RSS GiB':>8s}")
+    lines: list[str] = []
+
+    def emit(line: str) -> None:
+        print(line, flush=True)
+        lines.append(line)
+
+    emit(
+        f"$ PYTHONPATH=. python benchmarks/work_model.py {' '.join(argv if argv is not None else sys.argv[1:])}"
+    )
+    emit(f"{'case':62s} {'est s':>7s} {'CPU s':>7s} {'ratio':>6s} {'est GiB':>8s} {'RSS GiB':>8s}")
     for scenario, kw in cases:
         row = {"scenario": scenario, "overrides": kw, **model(scenario, kw)}
         name = f"{scenario} {json.dumps(kw)}"[:62]
         if row["refused"] is None or args.run_refused:
             row.update(measure(scenario, kw, args.steps))
             ratio = row["est_step_s"] / max(row["step_s"], 1e-9)
-            print(
+            emit(
                 f"{name:62s} {row['est_step_s']:7.3f} {row['step_s']:7.3f} {ratio:6.2f} "
                 f"{row['est_bytes'] / 2**30:8.3f} {row['peak_bytes'] / 2**30:8.3f}"
                 + (" refused" if row["refused"] else "")
             )
         else:
-            print(
+            emit(
                 f"{name:62s} {row['est_step_s']:7.3f} {'refused':>7s} {'':6s} {row['est_bytes'] / 2**30:8.3f}"
             )
-        sys.stdout.flush()
         if args.json:
             with open(args.json, "a") as f:
                 f.write(json.dumps(row) + "\n")
+    if args.out:
+        emit("est s: the model's CPU seconds of one world's step; CPU s: the median of the measured steps "
+             "(process time, one thread); est GiB / RSS GiB: the model's bytes and the measured peak RSS "
+             "(the interpreter's own included); refused: the model refuses it (not run without --run-refused)")  # fmt: skip
+        with open(args.out, "w") as f:
+            f.write("\n".join(lines) + "\n")
     return 0
 
 

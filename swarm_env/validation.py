@@ -15,9 +15,13 @@ value raises our ``TypeError`` / ``ValueError`` (never numpy's, never a NaN late
 |                               | within ``max_abs`` (complex numbers raise, naming the value)   |
 | ``check_point(name, v)``      | an (x, y) pair of finite real numbers within ``max_abs``       |
 | ``check_integrator(...)``     | friction * dt / (substeps * mass) <= 1 (see below)             |
-| ``check_memory(bytes, ...)``  | a configuration whose arrays fit in ``MAX_BYTES``              |
-| ``check_work(ops, ...)``      | a configuration whose step costs at most ``MAX_STEP_WORK``     |
-|                               | robot-sample pairs per world                                   |
+| ``check_memory(bytes, ...)``  | parts (name -> bytes) that fit in ``MAX_BYTES``                |
+| ``check_work(ops, ...)``      | parts (name -> robot-sample pairs) within ``MAX_STEP_WORK``    |
+
+The env checks a configuration's memory and work with ``swarm_env.budget`` (one model of
+everything a step and a reset allocate and compute, against ``MAX_BYTES`` and
+``budget.MAX_STEP_SECONDS``); ``estimate_bytes``, ``check_memory`` and ``check_work`` are the
+older, partial counts, kept for their callers.
 
 ``LIMITS`` bounds what one step may cost and what float64 can hold: a force gain of 1e308
 or a mass of 1e-300 overflows to NaN on the first step, a radius of 1e12 m needs terabytes of
@@ -39,7 +43,10 @@ distance the target travels in one episode); observations divide relative positi
 a few ``MAX_POSITION``) by the sensing radius and the distance scale, so both are at least
 ``1e-6`` m (1e7 / 1e-6 = 1e13, far inside float32's 3.4e38); a radius or a ``radius_range``
 bound is within ``LIMITS["radius"]``; eq. 38's e^(beta_m d_t) is bounded by
-``MAX_EXPONENT``. A 400-digit integer is out of range, not an ``OverflowError``. What the
+``MAX_EXPONENT``. Only ints and floats (Python's and numpy's) are numbers here: a
+``fractions.Fraction`` or ``decimal.Decimal`` is refused naming it, and every value is checked
+before anything is derived from it, so a 400-digit integer is out of range, not an
+``OverflowError`` (``swarm``'s radius and layout, which follow ``num_robots``, included). What the
 ranges do not foresee is caught every step: ``SwarmCore`` checks the state, the observations,
 ``state()`` and the rewards and raises ``NonFiniteStateError`` naming the options that differ
 from the scenario (``tests/swarm_env/test_reliability_fuzz.py`` fuzzes the ranges' edges).
@@ -135,8 +142,10 @@ every pair of edges (O(M^2) time, in blocks of bounded memory) and every step re
 (E, N, M) arrays; 4096 vertices take well under a second to check."""
 
 MAX_STEP_WORK = 2**28
-"""Robot-sample pairs one step may evaluate per world (N * (K + M + obstacle samples)): the
-exact contour sums (eqs. 33-34) cost about 1 ns each, so a step stays under a second or so."""
+"""Robot-sample pairs ``check_work`` allows per world (N * (K + M + obstacle samples)). The env
+no longer uses it: ``swarm_env.budget`` costs a robot-sample pair of eqs. 33-34 at
+``budget.COSTS["sample"]`` ns as ``benchmarks/work_model.py`` measured it (this limit assumed
+1 ns), and counts the pairs, contacts and sub-steps too, against ``budget.MAX_STEP_SECONDS``."""
 
 
 def _show(value: object) -> str:

@@ -170,3 +170,16 @@ def test_accepted_near_the_memory_cap_stays_under_it():
         worlds = int(budget.MAX_BYTES * 0.8 // est["est_bytes"])
         got = measure(scenario, overrides, steps=1, num_worlds=worlds)
         assert got["peak_bytes"] <= budget.MAX_BYTES, (worlds, got)
+
+
+def test_the_refusal_shown_in_docs_reliability_is_what_the_env_says():
+    from pathlib import Path
+
+    text = (Path(__file__).parents[2] / "docs" / "reliability.md").read_text()
+    call = next(line for line in text.splitlines() if line.strip().startswith(">>> formation_v1"))
+    shown = text[text.index(call) + len(call) :].split("\n\n")[0]
+    shown = " ".join(line.strip() for line in shown.splitlines()).strip().removeprefix("ValueError: ")
+    with pytest.raises(ValueError) as err:
+        eval(call.strip()[4:], {"formation_v1": formation_v1})  # noqa: S307 -- the doc's own example
+    for piece in shown.split("..."):
+        assert piece.strip(" ():") in str(err.value), (piece, str(err.value))
