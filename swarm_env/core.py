@@ -178,6 +178,7 @@ def check_budget(
     ignored (the model chooses the pair path as ``neighbours`` does)."""
     budget.check(budget.estimate(config, wc, num_worlds, metric_window=metric_window))
     if config.scenario.variants.contour_forces == "grid":
+        assert wc.num_contour_points is not None  # WorldConfig fills the default in
         contour_field.check_build(config.scenario.variants.grid_resolution, wc.num_contour_points)
 
 

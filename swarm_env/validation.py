@@ -245,7 +245,7 @@ def check_seed(value: object, name: str = "seed") -> int | None:
     """None, or an integer >= 0 (Python or numpy; not bool, float or str)."""
     if value is None:
         return None
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, INTEGER_TYPES):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):  # INTEGER_TYPES
         raise TypeError(f"{name} must be an integer or None, got {_show(value)} ({_kind(value, 'an int')})")
     if value < 0:
         raise ValueError(f"{name} must be >= 0, got {_show(value)}")
