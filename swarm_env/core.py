@@ -168,7 +168,12 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
 
 
 def check_budget(
-    config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool | None = None
+    config: EnvConfig,
+    wc: WorldConfig,
+    num_worlds: int,
+    *,
+    metric_window: int,
+    dense_pairs: bool | None = None,
 ) -> None:
     """Refuse, before anything is allocated, a configuration whose arrays exceed
     ``validation.MAX_BYTES`` or whose step is estimated at more than
@@ -264,7 +269,9 @@ class SwarmCore:
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
             lo, hi = sc.radius_range
             # not World.reset: the N robots all at the origin would be N^2 / 2 contact pairs
-            self.world.set_scales(np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]))
+            self.world.set_scales(
+                np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0])
+            )
 
     # ---------------------------------------------------------------- episode control
     def reset(self, worlds: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
