@@ -292,7 +292,9 @@ class SwarmCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
-        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
+        self.metrics = MetricsTracker(
+            self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt, sensing_radius=self.config.sensing_radius
+        )
         self._view: StepView | None = None  # built at reset / set_state, or when first read
         self._last_schedule_time = float(self.world.shape_times[-1])
         self.shape_labels = sc.shape_labels()  # names of the world's shape table

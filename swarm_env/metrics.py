@@ -21,6 +21,17 @@
 | uniformity              | coefficient of variation (std / mean) of the nearest-neighbour distances of |
 |                         | the robots inside the shape now (None with fewer than two inside; lower is  |
 |                         | more even)                                                                  |
+| coverage                | fraction of the shape's area within the sensing radius of some robot, now  |
+|                         | (``swarm_env.formation_quality``; docs/model.md "Formation quality")        |
+| shape_error             | mean of the two directed mean nearest-point distances between the robots   |
+|                         | and the filled shape, now (m)                                               |
+| connectivity            | fraction of the sampled times (every second of the episode, t = 0          |
+|                         | included) at which the disk graph at the sensing radius is connected       |
+|                         | (lambda_2 > 0); None above ``QUALITY_MAX_ROBOTS`` robots                    |
+| min_lambda2             | the smallest lambda_2 (algebraic connectivity) at those times; None above  |
+|                         | ``QUALITY_MAX_ROBOTS`` robots                                               |
+| convergence_time        | first time (s) after which inside_fraction stayed at or above              |
+|                         | ``CONVERGENCE_THRESHOLD`` (0.95) to the end of the episode, or None        |
 | mean_path_length        | mean over robots of the distance travelled (m)                              |
 | control_effort          | mean over robots and steps of ||u_i|| / (m a_max), in [0, 1]                |
 | time                    | episode time (s)                                                            |
@@ -34,10 +45,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm_env import formation_quality as quality
 from swarm_env.neighbours import PairView
 from swarm_env.step import StepView
 
-__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS", "CONTACT_METRICS"]
+__all__ = [
+    "MetricsTracker",
+    "METRIC_NAMES",
+    "METRIC_UNITS",
+    "CONTACT_METRICS",
+    "QUALITY_METRICS",
+    "CONVERGENCE_THRESHOLD",
+    "QUALITY_MAX_ROBOTS",
+    "formation_quality",
+]
+
+formation_quality = quality.formation_quality
+
+#: convergence_time: the inside fraction the swarm must keep to the end of the episode
+CONVERGENCE_THRESHOLD = 0.95
+
+#: most robots for which the tracker samples connectivity during the episode (a dense N x N
+#: eigenproblem once per simulated second); above it connectivity and min_lambda2 are None
+QUALITY_MAX_ROBOTS = 256
+
+#: the formation quality metrics (issue 34): how well the shape is filled, not only entered
+QUALITY_METRICS = ("coverage", "shape_error", "connectivity", "min_lambda2", "convergence_time")
 
 #: the contact (safety) metrics: onsets, contact times, depths and the share of robots that
 #: touched; the one list of their names (FormationBench's ``SAFETY_KEYS`` derive from it)
@@ -59,6 +92,7 @@ METRIC_NAMES = (
     "min_separation",
     *CONTACT_METRICS,
     "uniformity",
+    *QUALITY_METRICS,
     "mean_path_length",
     "control_effort",
     "time",
@@ -79,6 +113,11 @@ METRIC_UNITS = {
     "max_obstacle_penetration": "m",
     "collided_fraction": "0-1",
     "uniformity": "std/mean",
+    "coverage": "0-1",
+    "shape_error": "m",
+    "connectivity": "0-1",
+    "min_lambda2": "lambda_2",
+    "convergence_time": "s",
     "mean_path_length": "m",
     "control_effort": "m a_max",
     "time": "s",
@@ -92,9 +131,20 @@ class MetricsTracker:
     the nearest-neighbour distances the same way at every N; no (E, N, N) array is held)."""
 
     def __init__(
-        self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05
+        self,
+        num_worlds: int,
+        num_robots: int,
+        horizon: float,
+        tail_seconds: float = 50.0,
+        dt: float = 0.05,
+        sensing_radius: float | None = None,
     ):
+        """``sensing_radius`` (m): the disk graph's edge and coverage's reach of the formation
+        quality metrics; None leaves those metrics None."""
         self.E, self.N = num_worlds, num_robots
+        self.sensing_radius = sensing_radius
+        self._quality_stride = max(1, int(round(1.0 / dt)))  # connectivity: once a simulated second
+        self._track_connectivity = sensing_radius is not None and num_robots <= QUALITY_MAX_ROBOTS
         self.horizon, self.tail_seconds = horizon, tail_seconds
         # the last tail_seconds of inside fractions, so that an episode ended early by
         # convergence still reports its own last 50 s
@@ -117,6 +167,12 @@ class MetricsTracker:
         self._converged = np.zeros(E, dtype=bool)
         self._time = np.zeros(E)
         self._contact_acc = _ContactAccumulator(E, N)  # the harm metrics (issue 17)
+        self._positions: np.ndarray | None = None  # the last view's (E, N, 2), for the quality metrics
+        self._contour: np.ndarray | None = None  # the last view's (E, K, 2) target contour
+        self._conn_samples = np.zeros(E, dtype=np.int64)
+        self._conn_connected = np.zeros(E, dtype=np.int64)
+        self._min_lambda2 = np.full(E, np.inf)
+        self._converged_since = np.full(E, np.nan)  # start of the current run at >= the threshold
 
     def reset(self, worlds: np.ndarray) -> None:
         """Zero the accumulators of the given worlds."""
@@ -138,6 +194,10 @@ class MetricsTracker:
             (self._inside, False),
             (self._converged, False),
             (self._time, 0.0),
+            (self._conn_samples, 0),
+            (self._conn_connected, 0),
+            (self._min_lambda2, np.inf),
+            (self._converged_since, np.nan),
         ):
             arr[w] = value
         self._prev_keys = self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)]
@@ -170,6 +230,23 @@ class MetricsTracker:
         self._pairs = pairs  # the other worlds' pairs are unchanged since their last step
         self._prev_contact[w] = view.obstacle_contact[w]
         self._inside[w] = view.inside[w]
+        self._keep_shape(view)
+        self._sample_connectivity(view, w)
+        start = self._inside_now[w] >= CONVERGENCE_THRESHOLD
+        self._converged_since[w] = np.where(start, 0.0, np.nan)
+
+    def _keep_shape(self, view: StepView) -> None:
+        self._positions, self._contour = view.positions, view.contour_vertices
+
+    def _sample_connectivity(self, view: StepView, worlds: np.ndarray) -> None:
+        """lambda_2 of the disk graph of ``worlds`` now (connectivity, min_lambda2)."""
+        if not self._track_connectivity or len(worlds) == 0:
+            return
+        assert self.sensing_radius is not None
+        lam2 = quality.algebraic_connectivity(view.positions[worlds], self.sensing_radius)
+        self._conn_samples[worlds] += 1
+        self._conn_connected[worlds] += lam2 > quality.CONNECTIVITY_TOLERANCE
+        self._min_lambda2[worlds] = np.minimum(self._min_lambda2[worlds], lam2)
 
     def update(
         self,
@@ -215,6 +292,13 @@ class MetricsTracker:
         # uniformity depends on the current state only: keep it, compute it in ``summary``
         self._inside = inside
         self._converged |= converged
+        self._keep_shape(view)
+        if self._track_connectivity:
+            self._sample_connectivity(view, np.flatnonzero(self._steps % self._quality_stride == 0))
+        above = frac >= CONVERGENCE_THRESHOLD - 1e-12
+        self._converged_since = np.where(
+            above, np.where(np.isnan(self._converged_since), time, self._converged_since), np.nan
+        )
 
     def observe_contacts(
         self,
@@ -245,6 +329,7 @@ class MetricsTracker:
         inside = self._inside[e : e + 1]
         uni = np.nan if self._pairs is None else _variation(inside, self._pairs.nearest_among(inside, e))[0]
         sep = self._min_sep[e]
+        conv = self._converged_since[e]
         return {
             "inside_fraction": float(self._inside_now[e]),
             "inside_fraction_tail": float(tail),
@@ -255,9 +340,27 @@ class MetricsTracker:
             "obstacle_contacts": int(self._contacts[e]),
             **self._contact_summary(e),
             "uniformity": None if np.isnan(uni) else float(uni),
+            **self._shape_quality(e),
+            "connectivity": (
+                float(self._conn_connected[e] / self._conn_samples[e]) if self._conn_samples[e] else None
+            ),
+            "min_lambda2": float(self._min_lambda2[e]) if self._conn_samples[e] else None,
+            "convergence_time": None if np.isnan(conv) else float(conv),
             "mean_path_length": float(self._path[e].mean()),
             "control_effort": float(self._effort[e] / steps),
             "time": float(self._time[e]),
+        }
+
+    def _shape_quality(self, e: int) -> dict[str, float | None]:
+        """coverage and shape_error of world ``e`` now (None before the first view or without a
+        sensing radius)."""
+        if self.sensing_radius is None or self._positions is None or self._contour is None:
+            return {"coverage": None, "shape_error": None}
+        p = self._positions[e : e + 1]
+        samples, sample_inside = quality.area_samples(self._contour[e : e + 1])
+        return {
+            "coverage": float(quality.coverage(p, samples, sample_inside, self.sensing_radius)[0]),
+            "shape_error": float(quality.shape_error(p, samples, sample_inside)[0]),
         }
 
 
