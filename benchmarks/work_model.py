@@ -76,7 +76,12 @@ def model(scenario: str, kw: dict, num_worlds: int = 1) -> dict:
         refused = None
     except ValueError as err:
         refused = str(err)
-    return {"est_bytes": est.total_bytes, "est_step_s": est.total_seconds, "refused": refused}
+    return {
+        "est_bytes": est.total_bytes,
+        "est_step_s": est.total_seconds,
+        "est_reset_s": est.reset_seconds,
+        "refused": refused,
+    }
 
 
 def measure(scenario: str, kw: dict, steps: int, num_worlds: int = 1) -> dict:
@@ -110,7 +115,9 @@ def main(argv: list[str] | None = None) -> int:
     emit(
         f"$ PYTHONPATH=. python benchmarks/work_model.py {' '.join(argv if argv is not None else sys.argv[1:])}"
     )
-    emit(f"{'case':62s} {'est s':>7s} {'CPU s':>7s} {'ratio':>6s} {'est GiB':>8s} {'RSS GiB':>8s}")
+    emit(
+        f"{'case':62s} {'est s':>7s} {'CPU s':>7s} {'ratio':>6s} {'reset s':>7s} {'est rst':>7s} {'est GiB':>8s} {'RSS GiB':>8s}"
+    )
     for scenario, kw in cases:
         row = {"scenario": scenario, "overrides": kw, **model(scenario, kw)}
         name = f"{scenario} {json.dumps(kw)}"[:62]
@@ -118,20 +125,21 @@ def main(argv: list[str] | None = None) -> int:
             row.update(measure(scenario, kw, args.steps))
             ratio = row["est_step_s"] / max(row["step_s"], 1e-9)
             emit(
-                f"{name:62s} {row['est_step_s']:7.3f} {row['step_s']:7.3f} {ratio:6.2f} "
+                f"{name:62s} {row['est_step_s']:7.3f} {row['step_s']:7.3f} {ratio:6.2f} {row['reset_s']:7.3f} {row['est_reset_s']:7.3f} "
                 f"{row['est_bytes'] / 2**30:8.3f} {row['peak_bytes'] / 2**30:8.3f}"
                 + (" refused" if row["refused"] else "")
             )
         else:
             emit(
-                f"{name:62s} {row['est_step_s']:7.3f} {'refused':>7s} {'':6s} {row['est_bytes'] / 2**30:8.3f}"
+                f"{name:62s} {row['est_step_s']:7.3f} {'refused':>7s} {'':6s} {'':7s} {'':7s} "
+                f"{row['est_bytes'] / 2**30:8.3f}"
             )
         if args.json:
             with open(args.json, "a") as f:
                 f.write(json.dumps(row) + "\n")
     if args.out:
         emit("est s: the model's CPU seconds of one world's step; CPU s: the median of the measured steps "
-             "(process time, one thread); est GiB / RSS GiB: the model's bytes and the measured peak RSS "
+             "(process time, one thread); reset s / est rst: the measured reset and the model's (budget.RESET_FACTOR x the step without its sub-steps); est GiB / RSS GiB: the model's bytes and the measured peak RSS "
              "(the interpreter's own included); refused: the model refuses it (not run without --run-refused)")  # fmt: skip
         with open(args.out, "w") as f:
             f.write("\n".join(lines) + "\n")

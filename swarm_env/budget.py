@@ -3,9 +3,9 @@
 ``SwarmCore`` calls ``check(estimate(...))`` before it allocates a world: a configuration whose
 arrays would need more than ``validation.MAX_BYTES`` (2 GiB), or whose step of one world is
 estimated at more than ``MAX_STEP_SECONDS`` of CPU on the reference machine, is refused in one
-line naming the option that drives the largest part and the estimate. A reset costs about one
-step without the sub-steps (the same pair queries, the start layout), so the step's bound
-covers it.
+line naming the option that drives the largest part and the estimate. A reset costs at most
+``RESET_FACTOR`` steps without their sub-steps (the same pair queries, the start layout), so
+the step's bound bounds it too (``Estimate.reset_seconds``).
 
 What is counted (E worlds, N robots, K contour samples, S shapes, M target vertices, P obstacle
 samples, G obstacle and wall edges, k / m neighbour / obstacle slots, h sub-steps):
@@ -62,12 +62,18 @@ __all__ = [
     "COSTS",
     "BYTES",
     "MAX_STEP_SECONDS",
+    "RESET_FACTOR",
     "PACKED_CONTACTS",
 ]
 
 MAX_STEP_SECONDS = 1.0
 """The most CPU one world's step (or reset) may be estimated to take on the reference machine
 (2 cores, numpy on one thread): about a second a step. Above it ``check`` refuses."""
+
+RESET_FACTOR = 2.0
+"""A reset costs at most this many times a step without its sub-steps (measured up to about
+that in the pair-heavy cases of docs/work_model.txt); so an accepted configuration's reset is
+estimated at most ``RESET_FACTOR * MAX_STEP_SECONDS``."""
 
 PACKED_CONTACTS = 9.0
 """Solid discs of radius r whose centres lie within 2.2 r of one robot, at most (the area of a
@@ -195,6 +201,13 @@ class Estimate:
     @property
     def total_seconds(self) -> float:
         return float(sum(self.seconds.values()))
+
+    @property
+    def reset_seconds(self) -> float:
+        """A reset's CPU: ``RESET_FACTOR`` x the step without its sub-steps (the same pair
+        queries and contact state, the start layout, first touches of the arrays); at most
+        ``RESET_FACTOR * MAX_STEP_SECONDS`` for an accepted configuration."""
+        return RESET_FACTOR * (self.total_seconds - self.seconds.get("substeps", 0.0))
 
 
 def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:

@@ -157,9 +157,9 @@ def test_contour_samples_are_capped_so_a_huge_shape_steps_quickly():
 
 
 def test_oversized_configurations_are_refused_before_allocating():
-    with pytest.raises(ValueError, match="GiB per step .* most of it from num_robots"):
+    with pytest.raises(ValueError, match="GiB .* most of it .* from num_robots="):
         SwarmVectorEnv(4096, "convergence", num_robots=256, max_cycles=5)  # dense pairs: 23 GiB
-    with pytest.raises(ValueError, match="GiB per step .* most of it from dt"):
+    with pytest.raises(ValueError, match="GiB .* most of it .* from dt="):
         SwarmVectorEnv(64, "convergence", num_robots=4, dt=2e-6, max_cycles=5, mass=30.0)
     with pytest.raises(ValueError, match="num_worlds=.* is out of range"):
         SwarmVectorEnv(10**9, "convergence", **SMALL)
