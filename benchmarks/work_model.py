@@ -43,7 +43,7 @@ CASES: tuple[tuple[str, dict], ...] = (
 )
 
 _CHILD = r"""
-import json, resource, statistics, sys, time
+import json, statistics, sys, time
 import numpy as np
 import swarm_env.budget
 swarm_env.budget.check = lambda *a, **k: None  # measured, whatever the model says
@@ -54,7 +54,8 @@ t = time.process_time(); env.reset(seed=0); reset = time.process_time() - t
 times = []
 for _ in range(steps):
     t = time.process_time(); env.step(np.zeros((worlds, env.num_robots, 2))); times.append(time.process_time() - t)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# VmHWM: this process's own peak (ru_maxrss would carry the parent's over fork and exec)
+peak = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
 print(json.dumps({"reset_s": reset, "step_s": statistics.median(times), "steps_s": times, "peak_bytes": peak}))
 """
 
