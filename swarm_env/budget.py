@@ -26,6 +26,8 @@ samples, G obstacle and wall edges, k / m neighbour / obstacle slots, h sub-step
 |                           |                                         | pair search and the sweeps)           |
 | num_neighbours, ...       | (E, N, k) / (E, N, m) observation slots  | (in the per-robot part)               |
 | grid_resolution           | the grid tables' build and tables       | (``contour_field.check_build``)       |
+| state                     | per robot: state, view, metrics, and    | --                                    |
+|                           | the (E, N, D) observations' features    |                                       |
 | dt                        | the metrics' tail ring buffer           | --                                    |
 
 n(c), the robots within c of one robot, is the model's one assumption about where robots are
@@ -55,6 +57,7 @@ from swarm_env.validation import MAX_BYTES
 
 __all__ = [
     "Crowding",
+    "crowding",
     "Estimate",
     "estimate",
     "check",
