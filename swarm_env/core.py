@@ -37,6 +37,7 @@ from swarm_env.metrics import MetricsTracker
 from swarm_env.neighbours import PairView
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
+from swarm_env.safety import SAFETY_OPTION_NAMES, SafetyConfig, SafetyFilter
 from swarm_env.scenarios import Scenario, UnknownOverrideError
 from swarm_env.step import StepView
 from swarm_env.validation import (
@@ -67,6 +68,8 @@ class EnvConfig:
         extra_observations: names of registered observation terms (``swarm_env.terms``),
             appended in this order after the built-in layout.
         extra_rewards: registered reward term name -> weight (>= 0), added to the reward.
+        safety: the safety filter's options (``safety_filter``, ``safety_margin``,
+            ``safety_gain``; ``swarm_env.safety``), off by default.
     """
 
     scenario: Scenario
@@ -78,6 +81,7 @@ class EnvConfig:
     settle_time: float = 5.0
     extra_observations: tuple[str, ...] = ()
     extra_rewards: tuple[tuple[str, float], ...] = ()
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.residual, (bool, np.bool_)):
@@ -137,7 +141,7 @@ ENV_OPTION_NAMES = (
     "settle_time",
     "extra_observations",
     "extra_rewards",
-) + _OBS_FIELDS
+) + _OBS_FIELDS + SAFETY_OPTION_NAMES
 
 
 def observation_size(config: EnvConfig) -> int:
@@ -152,7 +156,8 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
 
     Keywords are the env options (``reward_weights`` dict, ``residual``, ``residual_scale``,
     ``converge_speed``, ``settle_time``, ``num_neighbours``, ``num_obstacle_points``,
-    ``sensing_radius``, ``distance_scale``) and any scenario override (num_robots, shape,
+    ``sensing_radius``, ``distance_scale``, ``safety_filter``, ``safety_margin``,
+    ``safety_gain``) and any scenario override (num_robots, shape,
     radius, obstacles, horizon, max_cycles, dt, force parameters, attraction, obstacle,
     repulsion, ...). Unknown names raise ``UnknownOverrideError`` (a ValueError) listing the
     valid ones.
@@ -168,7 +173,8 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
         raise UnknownOverrideError(err.unknown, [*err.valid, *ENV_OPTION_NAMES], "keyword argument") from None
     obs = ObservationConfig(**{k: env_kwargs.pop(k) for k in list(env_kwargs) if k in _OBS_FIELDS})
     rewards = RewardWeights.from_dict(env_kwargs.pop("reward_weights", None))
-    return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
+    safety = SafetyConfig.from_options({k: env_kwargs.pop(k) for k in SAFETY_OPTION_NAMES if k in env_kwargs})
+    return EnvConfig(scenario=sc, observation=obs, rewards=rewards, safety=safety, **env_kwargs)
 
 
 def check_budget(
@@ -292,7 +298,10 @@ class SwarmCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
-        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
+        self.metrics = MetricsTracker(
+            self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt, filter_metrics=config.safety.safety_filter
+        )
+        self.safety_filter = SafetyFilter.for_core(self) if config.safety.safety_filter else None
         self._view: StepView | None = None  # built at reset / set_state, or when first read
         self._last_schedule_time = float(self.world.shape_times[-1])
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
@@ -439,6 +448,16 @@ class SwarmCore:
             return base + self.config.residual_scale * actions * self.max_force
         return actions * self.max_force
 
+    def filter_force(self, u: np.ndarray) -> np.ndarray:
+        """The force command through the safety filter (``swarm_env.safety``) with
+        ``safety_filter=True``, its intervention counted in the metrics; ``u`` itself when off."""
+        if self.safety_filter is None:
+            return u
+        view = self.view
+        filtered, stats = self.safety_filter.filter(view.positions, view.velocities, u, view.pairs)
+        self.metrics.observe_filter(stats)
+        return filtered
+
     def _observe_contacts(self, dt: float, worlds: np.ndarray | None = None) -> None:
         """Hand the world's contact state (issue 17's harm metrics) to the tracker."""
         w = self.world
@@ -457,7 +476,7 @@ class SwarmCore:
         terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``:
         name -> (E, N); ``applied_force``: (E, N, 2) after the actuator limit)."""
         a = self.validate_actions(actions)
-        u = self.applied_force(a)
+        u = self.filter_force(self.applied_force(a))
         u_applied = limit_norm(u, self.max_force)  # what the world's actuator limit applies
         before_pos = self.world.positions
         outside_before = np.maximum(self.signed_distance, 0.0)

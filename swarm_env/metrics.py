@@ -25,6 +25,16 @@
 | control_effort          | mean over robots and steps of ||u_i|| / (m a_max), in [0, 1]                |
 | time                    | episode time (s)                                                            |
 
+With the safety filter on (``safety_filter=True``, ``swarm_env.safety``), three more:
+
+| metric                    | definition                                                                |
+|---------------------------|---------------------------------------------------------------------------|
+| filter_intervention_rate  | fraction of robot-steps whose force the filter changed                    |
+| filter_mean_correction    | mean over robot-steps of ||u' - u|| / (m a_max) (u the limited force, u'   |
+|                           | the filtered one; 0 where unchanged)                                      |
+| filter_infeasible_rate    | fraction of robot-steps with no force within the actuator limit meeting    |
+|                           | the barrier conditions (the least-violating force was applied)            |
+
 Pairs come from the step's ``neighbours.PairView`` (``StepView.pairs``): collisions as sorted
 pair keys, the minimum separation per world, the nearest-neighbour distances for uniformity;
 its dense and cell-list paths give the same numbers.
@@ -35,9 +45,10 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_env.neighbours import PairView
+from swarm_env.safety import FILTER_METRICS, FilterStats
 from swarm_env.step import StepView
 
-__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS", "CONTACT_METRICS"]
+__all__ = ["MetricsTracker", "METRIC_NAMES", "METRIC_UNITS", "CONTACT_METRICS", "FILTER_METRICS"]
 
 #: the contact (safety) metrics: onsets, contact times, depths and the share of robots that
 #: touched; the one list of their names (FormationBench's ``SAFETY_KEYS`` derive from it)
@@ -83,6 +94,9 @@ METRIC_UNITS = {
     "control_effort": "m a_max",
     "time": "s",
     "mean_return": "reward",
+    "filter_intervention_rate": "0-1",
+    "filter_mean_correction": "m a_max",
+    "filter_infeasible_rate": "0-1",
 }
 
 
@@ -92,7 +106,13 @@ class MetricsTracker:
     the nearest-neighbour distances the same way at every N; no (E, N, N) array is held)."""
 
     def __init__(
-        self, num_worlds: int, num_robots: int, horizon: float, tail_seconds: float = 50.0, dt: float = 0.05
+        self,
+        num_worlds: int,
+        num_robots: int,
+        horizon: float,
+        tail_seconds: float = 50.0,
+        dt: float = 0.05,
+        filter_metrics: bool = False,
     ):
         self.E, self.N = num_worlds, num_robots
         self.horizon, self.tail_seconds = horizon, tail_seconds
@@ -117,6 +137,9 @@ class MetricsTracker:
         self._converged = np.zeros(E, dtype=bool)
         self._time = np.zeros(E)
         self._contact_acc = _ContactAccumulator(E, N)  # the harm metrics (issue 17)
+        # the safety filter's robot-step counts (``FILTER_METRICS``), reported when it is on
+        self.filter_metrics = bool(filter_metrics)
+        self._filter = np.zeros((E, 4))  # robot-steps, changed, correction sum, infeasible
 
     def reset(self, worlds: np.ndarray) -> None:
         """Zero the accumulators of the given worlds."""
@@ -138,6 +161,7 @@ class MetricsTracker:
             (self._inside, False),
             (self._converged, False),
             (self._time, 0.0),
+            (self._filter, 0.0),
         ):
             arr[w] = value
         self._prev_keys = self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)]
@@ -232,6 +256,20 @@ class MetricsTracker:
         w = np.arange(self.E) if worlds is None else np.asarray(worlds)
         self._contact_acc.observe(w, touching, obstacle_touching, robot_penetration, obstacle_penetration, dt)
 
+    def observe_filter(self, stats: FilterStats) -> None:
+        """Accumulate one step of the safety filter (``swarm_env.safety.FilterStats``, (E, N))."""
+        self._filter[:, 0] += self.N
+        self._filter[:, 1] += np.count_nonzero(stats.changed, axis=-1)
+        self._filter[:, 2] += stats.correction.sum(axis=-1)
+        self._filter[:, 3] += np.count_nonzero(stats.infeasible, axis=-1)
+
+    def _filter_summary(self, e: int) -> dict[str, float]:
+        if not self.filter_metrics:
+            return {}
+        steps, changed, correction, infeasible = self._filter[e]
+        total = max(steps, 1.0)
+        return dict(zip(FILTER_METRICS, (float(changed / total), float(correction / total), float(infeasible / total)), strict=True))
+
     def _contact_summary(self, e: int) -> dict[str, float]:
         return self._contact_acc.summary(e)
 
@@ -258,6 +296,7 @@ class MetricsTracker:
             "mean_path_length": float(self._path[e].mean()),
             "control_effort": float(self._effort[e] / steps),
             "time": float(self._time[e]),
+            **self._filter_summary(e),
         }
 
 

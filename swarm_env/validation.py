@@ -104,6 +104,9 @@ LIMITS: dict[str, tuple[float, float]] = {
     "settle_time": (0.0, 1e8),
     "converge_speed": (0.0, 1e6),
     "residual_scale": (0.0, 1e3),
+    # the safety filter (swarm_env.safety): the gap kept (m) and gamma of dh/dt >= -gamma h (1/s)
+    "safety_margin": (0.0, 1e4),
+    "safety_gain": (1e-6, 1e6),
     "sensing_radius": (1e-6, 1e9),  # observations divide positions (<= MAX_POSITION) by it
     "distance_scale": (1e-6, 1e9),
     "speed": (0.0, 1e6),  # target motion (m/s); the distance travelled is checked per scenario
