@@ -228,9 +228,10 @@ class SafetyFilter:
             self._edge_a = self._edge_b = np.zeros((0, 2))
 
     @classmethod
-    def for_core(cls, core) -> SafetyFilter:
-        """The filter of a ``SwarmCore``'s robots, obstacles and walls, with its env options."""
-        robot, cfg = core.scenario.robot, core.config.safety
+    def for_core(cls, core, config: SafetyConfig | None = None) -> SafetyFilter:
+        """The filter of a ``SwarmCore``'s robots, obstacles and walls, with its env options
+        (or ``config``'s margin and gain)."""
+        robot, cfg = core.scenario.robot, config or core.config.safety
         return cls(
             mass=robot.mass,
             friction=robot.friction,

@@ -49,6 +49,7 @@ from agents.bench.tasks import HELD_OUT_SEEDS, REWARD_WEIGHTS, Task, get_task
 from baselines.rollout import make_core
 from swarm_env.metrics import CONTACT_METRICS
 from swarm_env.observations import ObservationConfig
+from swarm_env.safety import FILTER_METRICS, SAFETY_OPTION_NAMES
 
 __all__ = [
     "evaluate",
@@ -58,6 +59,7 @@ __all__ = [
     "SAFETY_KEYS",
     "MIN_SEEDS_FOR_INTERVAL",
     "OBSERVATION_OPTIONS",
+    "ENV_OPTIONS",
 ]
 
 #: per-episode safety metrics reported beside the score (means over episodes; a key the env does
@@ -66,6 +68,10 @@ SAFETY_KEYS = (*CONTACT_METRICS, "min_separation")
 
 #: the env options ``evaluate(env_options=...)`` accepts: what a policy's observation depends on
 OBSERVATION_OPTIONS = (*(f.name for f in dataclasses.fields(ObservationConfig)), "extra_observations")
+
+#: the env options ``evaluate(env_options=...)`` accepts: the observation options and the safety
+#: filter's (``safety_filter=True`` scores any policy through ``swarm_env.safety``, at evaluation)
+ENV_OPTIONS = (*OBSERVATION_OPTIONS, *SAFETY_OPTION_NAMES)
 
 #: below this many seeds no interval is given (statistics rule of FormationBench)
 MIN_SEEDS_FOR_INTERVAL = 3
@@ -92,12 +98,13 @@ def _task(task) -> Task:
 
 
 def _observation_options(options: dict | None) -> dict:
-    """The env options a policy's observation depends on; any other key raises."""
+    """The env options a policy's observation depends on and the safety filter's; any other key
+    raises."""
     options = dict(options or {})
-    bad = sorted(k for k in options if k not in OBSERVATION_OPTIONS)
+    bad = sorted(k for k in options if k not in ENV_OPTIONS)
     if bad:
         raise ValueError(
-            f"env_options may hold only observation options {sorted(OBSERVATION_OPTIONS)}, got {bad}"
+            f"env_options may hold only observation and safety filter options {sorted(ENV_OPTIONS)}, got {bad}"
         )
     return options
 
@@ -143,8 +150,10 @@ def evaluate(
         deterministic: passed to ``predict``.
         env_options: observation options the policy was trained with, applied to every case
             (``observe_controller``, ``num_neighbours``, ``extra_observations``, ...;
-            ``OBSERVATION_OPTIONS``); anything else raises, since the task fixes the scenario
-            and the reward.
+            ``OBSERVATION_OPTIONS``), and the safety filter's (``safety_filter=True``,
+            ``safety_margin``, ``safety_gain``: the policy's forces filtered, the result then
+            carries the filter's means ``FILTER_METRICS``); anything else raises, since the task
+            fixes the scenario and the reward.
 
     Raises:
         ValueError / TypeError: an unknown task, bad seeds, residual_scale without residual,
@@ -269,6 +278,10 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
     for key in SAFETY_KEYS:
         vals = [float(v) for e in episodes if (v := e.get(key)) is not None]
         out[key] = float(np.mean(vals)) if vals else None
+    for key in FILTER_METRICS:  # only when the safety filter was on
+        vals = [float(v) for e in episodes if (v := e.get(key)) is not None]
+        if vals:
+            out[key] = float(np.mean(vals))
     return out
 
 
