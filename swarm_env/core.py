@@ -141,7 +141,9 @@ ENV_OPTION_NAMES = (
     "settle_time",
     "extra_observations",
     "extra_rewards",
-) + _OBS_FIELDS + SAFETY_OPTION_NAMES
+    *_OBS_FIELDS,
+    *SAFETY_OPTION_NAMES,
+)
 
 
 def observation_size(config: EnvConfig) -> int:

@@ -41,8 +41,10 @@ class FormationEnv(ParallelEnv):
     ## Action Space
     Box(-1, 1, (2,), float32): a force command in units of m a_max. The applied force is
     u = a m a_max (or, with ``residual=True``, u = u_controller + s a m a_max, s =
-    ``residual_scale``), then the robot's actuator limit ||u|| <= m a_max (eq. 43). Actions
-    outside the box are bounded to it; NaN or infinite actions raise ValueError.
+    ``residual_scale``), with ``safety_filter=True`` then the safety filter (``swarm_env.safety``:
+    the nearest force that keeps the barrier conditions), then the robot's actuator limit
+    ||u|| <= m a_max (eq. 43). Actions outside the box are bounded to it; NaN or infinite
+    actions raise ValueError.
 
     ## Observation Space
     Box(-1, 1, (D,), float32), egocentric, D = 12 + 5 k + 3 m:
@@ -96,7 +98,9 @@ class FormationEnv(ParallelEnv):
     circumradius drawn uniformly in it, a vertex array scaled to it; neither with a shape
     schedule, nor with ``shape`` / ``radius`` given too), ``reward_weights``, ``num_neighbours``, ``num_obstacle_points``,
     ``sensing_radius``, ``distance_scale``, ``residual``, ``residual_scale``,
-    ``converge_speed``, ``settle_time``, ``render_mode`` ("rgb_array" | "human" | None).
+    ``converge_speed``, ``settle_time``, ``safety_filter`` (True filters every applied force
+    through ``swarm_env.safety``), ``safety_margin`` (m), ``safety_gain`` (1/s), ``render_mode``
+    ("rgb_array" | "human" | None).
     Unknown arguments raise ValueError.
 
     ## Version History

@@ -268,7 +268,13 @@ class MetricsTracker:
             return {}
         steps, changed, correction, infeasible = self._filter[e]
         total = max(steps, 1.0)
-        return dict(zip(FILTER_METRICS, (float(changed / total), float(correction / total), float(infeasible / total)), strict=True))
+        return dict(
+            zip(
+                FILTER_METRICS,
+                (float(changed / total), float(correction / total), float(infeasible / total)),
+                strict=True,
+            )
+        )
 
     def _contact_summary(self, e: int) -> dict[str, float]:
         return self._contact_acc.summary(e)

@@ -132,9 +132,7 @@ class SafetyConfig:
             raise TypeError(f"safety_filter must be True or False, got {self.safety_filter!r}")
         object.__setattr__(self, "safety_filter", bool(self.safety_filter))
         object.__setattr__(self, "safety_margin", check_number("safety_margin", self.safety_margin))
-        object.__setattr__(
-            self, "safety_gain", check_number("safety_gain", self.safety_gain, positive=True)
-        )
+        object.__setattr__(self, "safety_gain", check_number("safety_gain", self.safety_gain, positive=True))
 
     @classmethod
     def from_options(cls, options: Mapping) -> SafetyConfig:

@@ -69,14 +69,17 @@ class SafetyFilterWrapper(BaseParallelWrapper):
         filtered, stats = self.safety.filter(view.positions, view.velocities, force, view.pairs)
         changed = stats.changed[0]
         self._counts += (len(agents), changed.sum(), stats.correction[0].sum(), stats.infeasible[0].sum())
-        out = {
-            a: filtered[0, i] / core.max_force if changed[i] else actions[a]
-            for i, a in enumerate(agents)
-        }
+        out = {a: filtered[0, i] / core.max_force if changed[i] else actions[a] for i, a in enumerate(agents)}
         return self.env.step(out)
 
     def filter_metrics(self) -> dict[str, float]:
         """The episode's ``FILTER_METRICS`` so far, as ``safety_filter=True`` reports them."""
         steps, changed, correction, infeasible = self._counts
         total = max(steps, 1.0)
-        return dict(zip(FILTER_METRICS, (float(changed / total), float(correction / total), float(infeasible / total)), strict=True))
+        return dict(
+            zip(
+                FILTER_METRICS,
+                (float(changed / total), float(correction / total), float(infeasible / total)),
+                strict=True,
+            )
+        )

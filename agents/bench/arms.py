@@ -56,7 +56,10 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns", "scripted_bars"]
+__all__ = [
+    "Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "FILTERED_ARMS", "get_arm", "arm_names", "learns",
+    "scripted_bars",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,8 @@ class Arm:
             (``ppo_blind``: scratch PPO that cannot see the controller; issue 18 item 4).
         scripted: the ``agents.bench.scripted.SCRIPTED`` policy a non-learning arm runs
             (None: the controller, a zero residual).
+        filtered_from: the arm whose trained policy this arm evaluates through the safety
+            filter (``FILTERED_ARMS``); None for an arm that is its own policy.
     """
 
     name: str
@@ -97,6 +102,7 @@ class Arm:
     algo: str = "ppo"
     observe_controller: bool = True
     scripted: str | None = None
+    filtered_from: str | None = None
 
     def __post_init__(self) -> None:
         if self.scripted is not None:
@@ -125,6 +131,11 @@ class Arm:
             return {"residual": False, **blind}
         start = self.scale_ramp[0] if self.scale_ramp else self.residual_scale
         return {"residual": True, "residual_scale": float(start), **blind}
+
+    def eval_env_options(self) -> dict:
+        """The env options added at evaluation only: ``safety_filter=True`` for a filtered arm
+        (``agents.bench.evaluate(..., env_options=...)``), nothing otherwise."""
+        return {"safety_filter": True} if self.filtered_from is not None else {}
 
     def scale_at(self, timesteps: int) -> float:
         """s after ``timesteps`` of training (the ramp, or the fixed scale)."""
@@ -184,6 +195,20 @@ ABLATION_ARMS: dict[str, Arm] = {
     "residual_plain": Arm(
         "residual_plain", zero_init=False, log_std_init=-1.0, critic_warmup=0, residual_effort=0.0
     ),
+}
+
+#: The safety-filtered arms (issue 35): the same policy as ``filtered_from``, its forces passed
+#: through ``swarm_env.safety`` (``safety_filter=True``) *at evaluation only*. Filtered at
+#: evaluation, not trained with the filter, because (1) it costs no training: the base arm's
+#: trained units are evaluated again, so the filtered and unfiltered numbers are of one policy
+#: and differ only by the filter; (2) the filter is then a certificate a user adds to any trained
+#: policy, which is the claim to test; training through it would change what the policy learns
+#: (a policy may learn to lean on the filter) and need its own budget of units. The protocol
+#: runs them from the base arm's checkpoints with ``eval_env_options()`` merged into the
+#: evaluation options; they are not among ``arm_names()`` until it does.
+FILTERED_ARMS: dict[str, Arm] = {
+    f"{base}_filtered": replace(ARMS[base], name=f"{base}_filtered", filtered_from=base)
+    for base in ("controller", "ppo", "residual")
 }
 
 

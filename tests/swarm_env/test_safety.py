@@ -189,7 +189,11 @@ def test_the_wrapper_filters_like_the_option():
     inside = formation_v1.parallel_env("convergence", num_robots=3, safety_filter=True)
     wrapped.reset(seed=0, options=start)
     inside.reset(seed=0, options=start)
-    push = {"robot_0": np.array([1.0, 0.0]), "robot_1": np.array([-1.0, 0.0]), "robot_2": np.array([0.0, -1.0])}
+    push = {
+        "robot_0": np.array([1.0, 0.0]),
+        "robot_1": np.array([-1.0, 0.0]),
+        "robot_2": np.array([0.0, -1.0]),
+    }
     for _ in range(80):
         wrapped.step(push)
         inside.step(push)
