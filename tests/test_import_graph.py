@@ -31,11 +31,12 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
     ("scenarios",),
     ("bench_scenarios", "swarm_scenario"),
     ("catalogue",),
+    ("safety",),
     ("step",),
     ("observations", "rewards", "metrics", "terms"),
     ("core",),
     ("render",),
-    ("env", "vector"),
+    ("env", "vector", "safety_wrapper"),
     ("formation_v1",),
 )
 
