@@ -48,6 +48,10 @@ METRIC_RANGES: dict[str, tuple[float | None, float | None]] = {
     "control_effort": (0.0, 1.0),
     "time": (0.0, None),
     "score": (0.0, 1.0),
+    # the safety filter's (swarm_env.safety): a change of the force is at most 2 m a_max
+    "filter_intervention_rate": (0.0, 1.0),
+    "filter_mean_correction": (0.0, 2.0),
+    "filter_infeasible_rate": (0.0, 1.0),
 }
 
 # two-sided 97.5% quantiles of Student's t for 1..30 degrees of freedom (scipy.stats.t.ppf)
