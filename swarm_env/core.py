@@ -301,7 +301,12 @@ class SwarmCore:
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
         self.metrics = MetricsTracker(
-            self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt, filter_metrics=config.safety.safety_filter
+            self.num_worlds,
+            self.num_robots,
+            sc.horizon,
+            dt=sc.dt,
+            sensing_radius=self.config.sensing_radius,
+            filter_metrics=config.safety.safety_filter,
         )
         self.safety_filter = SafetyFilter.for_core(self) if config.safety.safety_filter else None
         self._view: StepView | None = None  # built at reset / set_state, or when first read
