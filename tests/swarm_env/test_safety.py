@@ -205,3 +205,18 @@ def test_the_wrapper_filters_like_the_option():
         SafetyFilterWrapper(formation_v1.parallel_env("convergence", num_robots=2, residual=True))
     with pytest.raises(ValueError, match="already"):
         SafetyFilterWrapper(inside)
+
+
+def test_dense_and_cell_list_pairs_give_the_same_constraints():
+    from swarm_env.neighbours import PairView
+
+    rng = np.random.default_rng(1)
+    pos = rng.uniform(0, 60, (1, 300, 2))
+    vel = rng.uniform(-4, 4, (1, 300, 2))
+    f = SafetyFilter(mass=3.0, friction=5.0, a_max=7.0, collision_distance=1.0, body_radius=0.5,
+                     obstacles=[np.array([[20.0, 20.0], [30.0, 20.0], [30.0, 30.0], [20.0, 30.0]])],
+                     sensing_radius=5.0)  # fmt: skip
+    out = [f.constraints(pos, vel, PairView(pos, 1.0, 5.0, 0, method=m)) for m in ("dense", "cells")]
+    for x, y in zip(*out, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert len(out[0][0]) > 0
