@@ -103,8 +103,8 @@ MAX_GAIN_STEP = 0.25
 the buffer when gamma dt is large (measured at dt = 0.05 s: gamma = 10, gamma dt = 0.5, closes
 2 mm past it; gamma = 2 keeps it)."""
 
-BISECTION_STEPS = 40
-"""Bisection steps of the least common slack of an infeasible robot (relative precision 1e-12)."""
+BISECTION_STEPS = 30
+"""Bisection steps of the least common slack of an infeasible robot (to 1e-9 of the initial bracket)."""
 
 #: the metrics the filter adds to ``env.unwrapped.metrics()`` (when it is on)
 FILTER_METRICS = ("filter_intervention_rate", "filter_mean_correction", "filter_infeasible_rate")
@@ -329,6 +329,9 @@ class SafetyFilter:
         if len(robot):
             rows, G, Cc = _pad_per_robot(robot, g, c, F)
             u0 = limit_norm(out.reshape(-1, 2)[rows], F)
+            # only the robots whose force breaks a condition are projected (most keep theirs)
+            broken = ((G * u0[:, None, :]).sum(-1) < Cc - _TOL * F).any(-1)
+            rows, G, Cc, u0 = rows[broken], G[broken], Cc[broken], u0[broken]
             u, ok = _project(u0, G, Cc, F)
             bad = ~ok
             if bad.any():
@@ -397,7 +400,7 @@ def _project(u0: np.ndarray, G: np.ndarray, c: np.ndarray, F: float) -> tuple[np
     valid += [ok, ok]
     pts = np.concatenate(cands, axis=1)  # (R, Q, 2)
     usable = np.concatenate(valid, axis=1)
-    slack = np.einsum("rqx,rkx->rqk", pts, G) - c[:, None, :]
+    slack = pts[..., 0, None] * G[:, None, :, 0] + pts[..., 1, None] * G[:, None, :, 1] - c[:, None, :]
     tol = _TOL * F
     feasible = usable & (slack >= -tol).all(-1) & ((pts * pts).sum(-1) <= (F * (1.0 + _TOL)) ** 2)
     dist = ((pts - u0[:, None, :]) ** 2).sum(-1)
