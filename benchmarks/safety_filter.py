@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--steps", type=int, default=5)
     t = sub.add_parser("train")
     t.add_argument("--out", required=True)
-    t.add_argument("--timesteps", type=int, default=200_000)
+    t.add_argument("--timesteps", type=int, default=100_000)
     t.add_argument("--seed", type=int, default=0)
     h = sub.add_parser("harm")
     h.add_argument("--task", default="chatter")
