@@ -35,6 +35,8 @@ CASES: tuple[tuple[str, dict], ...] = (
     ("bench_generalize", {"num_robots": 3000}),
     ("obstacles", {"num_robots": 1000, "body_radius": 1485}),
     ("obstacles", {"num_robots": 2000, "obstacle_spacing": 0.01}),
+    ("convergence", {"num_robots": 2000, "safety_filter": True}),
+    ("obstacles", {"num_robots": 500, "safety_filter": True, "obstacle_spacing": 0.01}),
     # issue 37's worst cases, refused (their scaled-down forms are above)
     ("obstacles", {"num_robots": 10000, "body_radius": 1485}),
     ("bench_generalize", {"num_robots": 10000}),

@@ -26,6 +26,8 @@ samples, G obstacle and wall edges, k / m neighbour / obstacle slots, h sub-step
 |                           |                                         | pair search and the sweeps)           |
 | num_neighbours, ...       | (E, N, k) / (E, N, m) observation slots  | (in the per-robot part)               |
 | grid_resolution           | the grid tables' build and tables       | (``contour_field.check_build``)       |
+| safety_filter             | --                                      | N + N n(R_obs) sensed pairs + N G     |
+|                           |                                         | edges (``swarm_env.safety``)          |
 | state                     | per robot: state, view, metrics, and    | --                                    |
 |                           | the (E, N, D) observations' features    |                                       |
 | dt                        | the metrics' tail ring buffer           | --                                    |
@@ -95,6 +97,9 @@ COSTS: dict[str, float] = {
     "summary_pair": 100.0,  # per ordered pair within max(R_obs, d_coll) (the k nearest)
     "collision_pair": 200.0,  # per ordered pair closer than the collision distance (counts, keys)
     "overlap_pair": 250.0,  # per pair within 2 r found for the contact state, every step and reset
+    "safety_robot": 60.0e3,  # safety_filter=True: per robot (its constraints, the closed-form solve)
+    "safety_pair": 200.0,  # per ordered pair within the sensing radius (a barrier constraint)
+    "safety_edge": 40.0e3,  # per robot and obstacle or wall edge (the edge constraints)
     "substep": 16.0e3,  # per sub-step: the Euler update (eq. 20)
     "substep_robot": 20.0,  # per robot and sub-step
     "solid_round": 1.2e6,  # per robot pass of the solid contact solver (find pairs, colour, sweep)
@@ -283,6 +288,11 @@ def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
         "sensing_radius": summary,
         "body_radius": overlap_pairs * c["overlap_pair"],
     }
+    safety = getattr(config, "safety", None)
+    if safety is not None and safety.safety_filter:  # swarm_env.safety, on every applied force
+        ns["safety_filter"] = N * (
+            c["safety_robot"] + where.within(sensing) * c["safety_pair"] + G * c["safety_edge"]
+        )
     seconds = {k: v * 1e-9 for k, v in ns.items()}
     seconds["substeps"] = contact_seconds(N, int(wc.substeps), solid, solid_pairs, n_solid, rounds)
     notes = {
@@ -302,6 +312,8 @@ def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
         + (f" with contacts='solid' ({solid_pairs:.3g} contact pairs, num_robots={N})" if solid else ""),
         "state": f"num_robots={N} (state, observations of size {D})",
         "dt": f"dt={sc.dt:g} (the metrics' window)",
+        "safety_filter": f"safety_filter=True over {N * where.within(sensing):.3g} sensed pairs and {G} edges "
+        f"(num_robots={N}, sensing_radius={sensing:g})",
         "grid_resolution": f"grid_resolution={sc.variants.grid_resolution}",
     }
     context = f"num_worlds={E}, num_robots={N}, num_contour_points={K}"

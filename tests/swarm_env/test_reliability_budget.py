@@ -102,6 +102,9 @@ def test_the_parts_follow_the_options_that_drive_them():
         wide.seconds["sensing_radius"]
         > 10 * _estimate("convergence", num_robots=1000).seconds["sensing_radius"]
     )
+    filtered = _estimate("convergence", num_robots=1000, safety_filter=True)  # swarm_env.safety
+    assert "safety_filter" not in _estimate("convergence", num_robots=1000).seconds
+    assert filtered.seconds["safety_filter"] > 0.2 * filtered.total_seconds
     worlds = _estimate("convergence", num_worlds=100, num_robots=300)
     per_world = [e.total_bytes - e.bytes["num_robots"] for e in (worlds, base)]  # less the cell list's blocks
     assert per_world[0] > 50 * per_world[1]
@@ -145,6 +148,7 @@ MEASURED = [
     # ... and accepted cases near the bounds
     ("swarm", {"num_robots": 10_000, "substeps": 40}),
     ("convergence", {"num_robots": 300, "num_contour_points": 65_536}),
+    ("convergence", {"num_robots": 2000, "safety_filter": True}),
 ]
 
 
