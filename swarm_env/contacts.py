@@ -83,6 +83,7 @@ APPROACH = 1e-9  # a motion whose normal part is below this share of its length 
 SKIN = 1e-7  # x r: a swept disc stops this far (along its motion) before touching
 SWEEP_MIN = 1e-3  # x r: smaller projection corrections are not swept inside the sweeps
 REFRESHES = 3  # position passes per sub-step at most, each on pairs found afresh
+ROUNDS = REFRESHES  # the same bound, under the name ``swarm_env.budget`` reads
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_env import contour_field, geometry, neighbours, terms
+from swarm_env import budget, contour_field, geometry, neighbours, terms
 from swarm_env.catalogue import make_scenario
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
@@ -37,17 +37,11 @@ from swarm_env.metrics import MetricsTracker, contact_onsets
 from swarm_env.neighbours import PairView
 from swarm_env.observations import ObservationConfig, ObservationLayout, observe
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
+from swarm_env.safety import SAFETY_OPTION_NAMES, SafetyConfig, SafetyFilter
 from swarm_env.scenarios import Scenario, UnknownOverrideError
 from swarm_env.step import StepView
-from swarm_env.validation import (
-    NonFiniteStateError,
-    check_int,
-    check_memory,
-    check_number,
-    check_work,
-    estimate_bytes,
-)
-from swarm_env.world import RobotParams, World, WorldConfig, obstacle_sample_count
+from swarm_env.validation import NonFiniteStateError, check_int, check_number
+from swarm_env.world import RobotParams, World, WorldConfig
 
 __all__ = ["EnvConfig", "SwarmCore", "make_config", "observation_size", "ENV_OPTION_NAMES"]
 
@@ -67,6 +61,8 @@ class EnvConfig:
         extra_observations: names of registered observation terms (``swarm_env.terms``),
             appended in this order after the built-in layout.
         extra_rewards: registered reward term name -> weight (>= 0), added to the reward.
+        safety: the safety filter's options (``safety_filter``, ``safety_margin``,
+            ``safety_gain``; ``swarm_env.safety``), off by default.
     """
 
     scenario: Scenario
@@ -78,6 +74,7 @@ class EnvConfig:
     settle_time: float = 5.0
     extra_observations: tuple[str, ...] = ()
     extra_rewards: tuple[tuple[str, float], ...] = ()
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.residual, (bool, np.bool_)):
@@ -86,8 +83,11 @@ class EnvConfig:
             check_number(name, getattr(self, name))
         # normalised to tuples (the frozen config compares and hashes); unknown names raise
         extra_obs = self.extra_observations
-        if isinstance(extra_obs, str):
-            raise TypeError(f"extra_observations must be a list of term names, got the string {extra_obs!r}")
+        if isinstance(extra_obs, (str, bytes)) or not isinstance(extra_obs, (tuple, list, np.ndarray)):
+            raise TypeError(
+                f"extra_observations must be a list of observation term names (registered with "
+                f"swarm_env.terms; [] for none), got {extra_obs!r}"[:300]
+            )
         object.__setattr__(
             self, "extra_observations", tuple(terms.observation_term(n).name for n in extra_obs)
         )
@@ -137,7 +137,9 @@ ENV_OPTION_NAMES = (
     "settle_time",
     "extra_observations",
     "extra_rewards",
-) + _OBS_FIELDS
+    *_OBS_FIELDS,
+    *SAFETY_OPTION_NAMES,
+)
 
 
 def observation_size(config: EnvConfig) -> int:
@@ -152,7 +154,8 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
 
     Keywords are the env options (``reward_weights`` dict, ``residual``, ``residual_scale``,
     ``converge_speed``, ``settle_time``, ``num_neighbours``, ``num_obstacle_points``,
-    ``sensing_radius``, ``distance_scale``) and any scenario override (num_robots, shape,
+    ``sensing_radius``, ``distance_scale``, ``safety_filter``, ``safety_margin``,
+    ``safety_gain``) and any scenario override (num_robots, shape,
     radius, obstacles, horizon, max_cycles, dt, force parameters, attraction, obstacle,
     repulsion, ...). Unknown names raise ``UnknownOverrideError`` (a ValueError) listing the
     valid ones.
@@ -168,52 +171,28 @@ def make_config(scenario: str | Scenario | EnvConfig = "convergence", **kwargs) 
         raise UnknownOverrideError(err.unknown, [*err.valid, *ENV_OPTION_NAMES], "keyword argument") from None
     obs = ObservationConfig(**{k: env_kwargs.pop(k) for k in list(env_kwargs) if k in _OBS_FIELDS})
     rewards = RewardWeights.from_dict(env_kwargs.pop("reward_weights", None))
-    return EnvConfig(scenario=sc, observation=obs, rewards=rewards, **env_kwargs)
+    safety = SafetyConfig.from_options({k: env_kwargs.pop(k) for k in SAFETY_OPTION_NAMES if k in env_kwargs})
+    return EnvConfig(scenario=sc, observation=obs, rewards=rewards, safety=safety, **env_kwargs)
 
 
 def check_budget(
-    config: EnvConfig, wc: WorldConfig, num_worlds: int, *, metric_window: int, dense_pairs: bool
+    config: EnvConfig,
+    wc: WorldConfig,
+    num_worlds: int,
+    *,
+    metric_window: int,
+    dense_pairs: bool | None = None,
 ) -> None:
     """Refuse, before anything is allocated, a configuration whose arrays exceed
-    ``validation.MAX_BYTES``, whose step evaluates more than ``validation.MAX_STEP_WORK``
-    robot-sample pairs per world, or whose grid tables take more than
-    ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build (each a ValueError naming the
-    option that drives it). Counts every array the configuration allocates: pairs, contour
-    samples, target and obstacle vertices, obstacle samples, neighbour and obstacle slots, grid
-    tables, the metrics' ring buffer."""
-    sc, obs = config.scenario, config.observation
-    shapes = [v for _, v in wc.shapes] or list(wc.shape_choices)
-    outlines = list(wc.obstacles) + (wc.channel.walls() if wc.channel is not None else [])
-    vertices = max(len(v) for v in shapes)
-    obstacle_vertices = sum(len(v) for v in outlines)
-    obstacle_points = sum(obstacle_sample_count(v, wc.obstacle_spacing) for v in outlines)
-    grid = sc.variants.contour_forces == "grid"
-    assert wc.num_contour_points is not None  # WorldConfig fills the default in
-    K, N = wc.num_contour_points, sc.num_robots
-    context = (
-        f"num_worlds={num_worlds}, num_robots={N}, num_contour_points={K}, vertices={vertices}, "
-        f"obstacle samples={obstacle_points}, num_neighbours={obs.num_neighbours}"
-        + (f", grid_resolution={sc.variants.grid_resolution}" if grid else "")
-    )
-    parts = estimate_bytes(
-        num_worlds, N, K,
-        metric_window=metric_window,
-        obstacle_points=obstacle_points,
-        dense_pairs=dense_pairs,
-        vertices=vertices,
-        obstacle_vertices=obstacle_vertices,
-        num_neighbours=obs.num_neighbours,
-        num_obstacle_points=obs.num_obstacle_points,
-        grid_resolution=sc.variants.grid_resolution if grid else 0,
-        num_shapes=len(shapes),
-    )  # fmt: skip
-    check_memory(parts, context=context)
-    work = {"vertices": N * (vertices + obstacle_vertices), "obstacles": N * obstacle_points}
-    if not grid:
-        work["num_contour_points"] = 2 * N * K  # F_a and F_r (eqs. 33-34)
-    check_work(work, context=context)
-    if grid:
-        contour_field.check_build(sc.variants.grid_resolution, K)
+    ``validation.MAX_BYTES`` or whose step is estimated at more than
+    ``budget.MAX_STEP_SECONDS`` of CPU per world (``swarm_env.budget``: the one work and memory
+    model, which names the option driving the largest part), or whose grid tables take more
+    than ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build. ``dense_pairs`` is
+    ignored (the model chooses the pair path as ``neighbours`` does)."""
+    budget.check(budget.estimate(config, wc, num_worlds, metric_window=metric_window))
+    if config.scenario.variants.contour_forces == "grid":
+        assert wc.num_contour_points is not None  # WorldConfig fills the default in
+        contour_field.check_build(config.scenario.variants.grid_resolution, wc.num_contour_points)
 
 
 def _same(a: object, b: object) -> bool:
@@ -272,8 +251,7 @@ class SwarmCore:
         wc = sc.world_config()
         assert wc.num_contour_points is not None  # WorldConfig fills the default in
         window = int(np.ceil(50.0 / sc.dt)) + 2  # the metrics' tail ring buffer (MetricsTracker)
-        dense = neighbours.pair_method(sc.num_robots) == "dense"  # for the memory estimate only
-        check_budget(config, wc, num_worlds, metric_window=window, dense_pairs=dense)
+        check_budget(config, wc, num_worlds, metric_window=window)
         self.world = World(wc, num_worlds)
         self.num_worlds = self.world.num_worlds
         self.num_robots = sc.num_robots
@@ -292,15 +270,23 @@ class SwarmCore:
         self.rngs: list[np.random.Generator | None] = [None] * self.num_worlds
         self.steps = np.zeros(self.num_worlds, dtype=np.int64)
         self._settled_for = np.zeros(self.num_worlds)
-        self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
+        self.metrics = MetricsTracker(
+            self.num_worlds,
+            self.num_robots,
+            sc.horizon,
+            dt=sc.dt,
+            sensing_radius=self.config.sensing_radius,
+            filter_metrics=config.safety.safety_filter,
+        )
+        self.safety_filter = SafetyFilter.for_core(self) if config.safety.safety_filter else None
         self._view: StepView | None = None  # built at reset / set_state, or when first read
         self._last_schedule_time = float(self.world.shape_times[-1])
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
             lo, hi = sc.radius_range
-            self.world.reset(
-                self.world.positions,
-                scales=np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0]),
+            # not World.reset: the N robots all at the origin would be N^2 / 2 contact pairs
+            self.world.set_scales(
+                np.full(self.num_worlds, 0.5 * (lo + hi) / self.world.shape_circumradius[0])
             )
 
     # ---------------------------------------------------------------- episode control
@@ -439,6 +425,16 @@ class SwarmCore:
             return base + self.config.residual_scale * actions * self.max_force
         return actions * self.max_force
 
+    def filter_force(self, u: np.ndarray) -> np.ndarray:
+        """The force command through the safety filter (``swarm_env.safety``) with
+        ``safety_filter=True``, its intervention counted in the metrics; ``u`` itself when off."""
+        if self.safety_filter is None:
+            return u
+        view = self.view
+        filtered, stats = self.safety_filter.filter(view.positions, view.velocities, u, view.pairs)
+        self.metrics.observe_filter(stats)
+        return filtered
+
     def _observe_contacts(self, dt: float, worlds: np.ndarray | None = None) -> None:
         """Hand the world's contact state (issue 17's harm metrics) to the tracker."""
         w = self.world
@@ -458,7 +454,7 @@ class SwarmCore:
         terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``:
         name -> (E, N); ``applied_force``: (E, N, 2) after the actuator limit)."""
         a = self.validate_actions(actions)
-        u = self.applied_force(a)
+        u = self.filter_force(self.applied_force(a))
         u_applied = limit_norm(u, self.max_force)  # what the world's actuator limit applies
         before_pos = self.world.positions
         outside_before = np.maximum(self.signed_distance, 0.0)

@@ -21,6 +21,7 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
         "formation_v0",
     ),  # leaves: checks, option parsing, optional deps
     ("geometry",),
+    ("formation_quality",),
     ("shapes",),
     ("neighbours",),
     ("forces",),
@@ -31,11 +32,12 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
     ("scenarios",),
     ("bench_scenarios", "swarm_scenario"),
     ("catalogue",),
+    ("safety",),
     ("step",),
     ("observations", "rewards", "metrics", "terms"),
     ("core",),
     ("render",),
-    ("env", "vector"),
+    ("env", "vector", "safety_wrapper"),
     ("formation_v1",),
 )
 
