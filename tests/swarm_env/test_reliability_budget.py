@@ -130,8 +130,8 @@ def test_a_drawn_radius_no_longer_builds_the_contacts_of_robots_at_the_origin(mo
     from swarm_env import contacts
 
     calls = []
-    original = contacts.robot_overlap
-    monkeypatch.setattr(contacts, "robot_overlap", lambda *a, **k: calls.append(1) or original(*a, **k))
+    original = contacts.contact_pairs  # the world's contact state (World._observe_contacts)
+    monkeypatch.setattr(contacts, "contact_pairs", lambda *a, **k: calls.append(1) or original(*a, **k))
     env = SwarmVectorEnv(2, "bench_generalize", num_robots=300)
     assert calls == []
     env.reset(seed=0)
