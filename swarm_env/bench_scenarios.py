@@ -33,7 +33,15 @@ from swarm_env.scenarios import Layout, Scenario, derive, register
 from swarm_env.shapes import make_shape
 from swarm_env.world import TargetMotion
 
-__all__ = ["BENCH_SCENARIOS", "cup", "random_polygon", "GENERALIZE_TRAIN_SHAPES"]
+__all__ = [
+    "BENCH_SCENARIOS",
+    "BENCH_V2_SCENARIOS",
+    "cup",
+    "random_polygon",
+    "maze_layout",
+    "GENERALIZE_TRAIN_SHAPES",
+    "MAZE_TRAIN_LAYOUT",
+]
 
 BENCH_K = 256
 
@@ -151,5 +159,59 @@ BENCH_SCENARIOS: tuple[Scenario, ...] = (
         shape_choices=GENERALIZE_TRAIN_SHAPES,
         radius_range=(40.0, 70.0),
         horizon=100.0,
+    ),
+)
+
+
+# --------------------------------------------------------------------------- FormationBench v2
+def maze_layout(seed: int) -> tuple[tuple[tuple[float, float], ...], ...]:
+    """An obstacle field for FormationBench v2's maze, drawn from ``seed``: a U-shaped cup
+    (``cup``) 40-60 m wide and 25-40 m deep whose mouth faces the robots' start box, its centre
+    up to 12 m off the start-target line, and two square blocks (6-10 m) placed at random
+    beside and beyond it (kept off the cup, the start box and the target). Every layout traps the
+    paper's controller in the cup; where the way round is differs from layout to layout."""
+    import numpy as np
+
+    rng = np.random.default_rng([7_919, int(seed)])
+    width, depth = rng.uniform(40.0, 60.0), rng.uniform(25.0, 40.0)
+    x = rng.uniform(-12.0, 12.0)
+    y0 = rng.uniform(28.0, 36.0)
+    polys = [cup(x - width / 2, x + width / 2, y0, y0 + depth, 4.0)]
+    boxes = [(x - width / 2 - 2, x + width / 2 + 2, y0 - 2, y0 + depth + 2)]
+    while len(polys) < 3:
+        s = rng.uniform(6.0, 10.0)
+        bx, by = rng.uniform(-60.0, 60.0), rng.uniform(25.0, 90.0)
+        box = (bx - s / 2, bx + s / 2, by - s / 2, by + s / 2)
+        clear = all(box[1] + 6 < b[0] or box[0] - 6 > b[1] or box[3] + 6 < b[2] or box[2] - 6 > b[3] for b in boxes)
+        if clear and box[2] > 26.0:  # above the start box (y <= 20) with a gap
+            boxes.append(box)
+            polys.append(((box[0], box[2]), (box[1], box[2]), (box[1], box[3]), (box[0], box[3])))
+    return tuple(polys)
+
+
+#: the obstacle field maze trains on (the evaluation's layouts are other seeds: ``agents.bench.v2.tasks``)
+MAZE_TRAIN_LAYOUT = maze_layout(0)
+
+
+BENCH_V2_SCENARIOS: tuple[Scenario, ...] = (
+    _named(
+        "convergence",
+        "bench_v2_cover",
+        "FormationBench v2 cover: 30 robots spread evenly over a square R = 50 m (paper repulsion), 100 s.",
+        radius=50.0,
+        num_robots=30,
+        horizon=100.0,
+    ),
+    _named(
+        "obstacles",
+        "bench_v2_maze",
+        "FormationBench v2 maze: 15 robots, a square R = 40 m beyond a cup and two blocks (maze_layout(0)).",
+        shape="square",
+        radius=40.0,
+        repulsion="field",
+        motion=TargetMotion(origin=(0.0, 140.0)),
+        layout=Layout("box", size=40.0, center=(0.0, 0.0)),
+        obstacles=MAZE_TRAIN_LAYOUT,
+        horizon=120.0,
     ),
 )

@@ -137,7 +137,8 @@ def evaluate(
     Args:
         policy: an object with SB3's ``predict``, or a factory ``core -> such an object``.
         task: a task name (``agents.bench.tasks.task_names()``) or a ``Task``.
-        seeds: the world seeds (default the held-out ``HELD_OUT_SEEDS``); distinct integers.
+        seeds: the world seeds (default the task's held-out seeds, ``Task.eval_seeds()``:
+            ``HELD_OUT_SEEDS`` for v1's tasks); distinct integers.
         residual: True when the policy's actions are corrections to the controller.
         residual_scale: the correction's share of m a_max (only with ``residual``).
         deterministic: passed to ``predict``.
@@ -150,7 +151,8 @@ def evaluate(
         ValueError / TypeError: an unknown task, bad seeds, residual_scale without residual,
             a policy without ``predict`` whose actions have the wrong shape.
     """
-    t, seeds = _task(task), _seeds(seeds)
+    t = _task(task)
+    seeds = _seeds(t.eval_seeds() if seeds is None else seeds)
     if not (_is_factory(policy) or hasattr(policy, "predict")):
         raise TypeError(
             f"policy must have predict(obs, state, episode_start, deterministic) or be a factory, got {policy!r}"

@@ -116,6 +116,7 @@ class Task:
             is their mean.
         budgets: the evaluation budgets when not the protocol's all (generalize: its seven
             evaluation cases cost seven evaluations each, so it is evaluated at fewer points).
+        held_out_seeds: the task's own evaluation seeds (v2's tasks); None: ``HELD_OUT_SEEDS``.
     """
 
     name: str
@@ -127,6 +128,7 @@ class Task:
     train_overrides: dict = field(default_factory=dict)
     eval_cases: tuple[EvalCase, ...] = ()
     budgets: tuple[int, ...] | None = None
+    held_out_seeds: tuple[int, ...] | None = None
 
     def cases(self) -> tuple[EvalCase, ...]:
         return self.eval_cases or (EvalCase("default", self.scenario, {}),)
@@ -138,6 +140,10 @@ class Task:
         if self.budgets is None or not budgets:
             return budgets
         return tuple(b for b in budgets if b in self.budgets) or (budgets[-1],)
+
+    def eval_seeds(self) -> tuple[int, ...]:
+        """The task's held-out evaluation seeds."""
+        return tuple(HELD_OUT_SEEDS if self.held_out_seeds is None else self.held_out_seeds)
 
     def env_kwargs(self, **extra) -> dict:
         """Training env options: the reward, the task's training overrides and ``extra``."""
@@ -274,16 +280,29 @@ _TASKS: tuple[Task, ...] = (
 TASKS: dict[str, Task] = {t.name: t for t in _TASKS}
 
 
-def task_names() -> list[str]:
+def task_names(version: int = 1) -> list[str]:
+    """The tasks of protocol ``version`` (1: this module's; 2: ``agents.bench.v2.tasks``)."""
+    if version == 2:
+        from agents.bench.v2.tasks import v2_task_names
+
+        return v2_task_names()
+    if version != 1:
+        raise ValueError(f"unknown FormationBench protocol version {version!r}; versions: 1, 2")
     return list(TASKS)
 
 
 def get_task(name: str) -> Task:
-    """The task called ``name``; an unknown name raises with the valid ones."""
-    if name not in TASKS:
-        import difflib
+    """The task called ``name`` (a v1 or a v2 task: their names differ); an unknown name raises
+    with the valid ones."""
+    from agents.bench.v2.tasks import V2_TASKS
 
-        near = difflib.get_close_matches(name, TASKS, n=1)
-        hint = f" (did you mean {near[0]!r}?)" if near else ""
-        raise ValueError(f"unknown task {name!r}{hint}; tasks: {task_names()}")
-    return TASKS[name]
+    if name in TASKS:
+        return TASKS[name]
+    if name in V2_TASKS:
+        return V2_TASKS[name]
+    import difflib
+
+    valid = [*TASKS, *V2_TASKS]
+    near = difflib.get_close_matches(name, valid, n=1)
+    hint = f" (did you mean {near[0]!r}?)" if near else ""
+    raise ValueError(f"unknown task {name!r}{hint}; tasks: {valid}")

@@ -1,0 +1,211 @@
+"""FormationBench v2's two committed tables, each made by an explicit command.
+
+    python -m agents.bench.v2.tables headroom --out docs/bench-v2   # headroom.md + headroom.jsonl
+    python -m agents.bench.v2.tables gaming --out docs/bench-v2     # gaming.md + gaming.jsonl
+    python -m agents.bench.v2.tables headroom --out docs/bench-v2 --table-only   # rebuild the .md
+
+*Headroom* (issue 30 item 1): on each task's held-out seeds, every scripted bar
+(``agents.bench.v2.bars``: observation only) and the task's privileged reference; the task keeps
+its place when the best bar scores at most ``HEADROOM_BAR_MAX`` and the reference beats it by a
+paired interval whose lower bound is above ``HEADROOM_MARGIN``.
+
+*Gaming* (issue 30 item 2): every gaming policy (``agents.bench.v2.gaming``) on every task; a
+game *passes* when its mean is below the task's best scripted bar and, where the controller does
+no harm (mean harm below ``HARMLESS``), below the controller. Each cell also gives the paired
+difference to the best bar with its t interval (``agents.bench.v2.stats``).
+
+Neither command is run by default anywhere (nothing writes into docs/ unless asked); the
+.jsonl holds every episode (score, base, harm), so ``--table-only`` rebuilds the .md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["run_policies", "headroom_rows", "gaming_rows", "headroom_table", "gaming_table", "main",
+           "HEADROOM_BAR_MAX", "HEADROOM_MARGIN", "HARMLESS"]  # fmt: skip
+
+HEADROOM_BAR_MAX = 0.8
+HEADROOM_MARGIN = 0.05
+HARMLESS = 0.01
+
+
+def bar_policies(task: str) -> dict:
+    from agents.bench.v2.bars import BARS, TASK_RULES
+
+    return {**BARS, **TASK_RULES.get(task, {})}
+
+
+def run_policies(task: str, policies: dict, seeds, log=print) -> list[dict]:
+    """One row per policy: its episodes (case, seed, score, base_score, harm) on ``seeds``."""
+    from agents.bench import evaluate
+
+    rows = []
+    for name, factory in policies.items():
+        t0 = time.perf_counter()
+        out = evaluate(factory, task, seeds=list(seeds))
+        eps = [{k: e[k] for k in ("case", "seed", "score", "base_score", "harm")} for e in out["episodes"]]
+        row = {"task": task, "policy": name, "score": out["score"], "seconds": time.perf_counter() - t0,
+               "episodes": eps}  # fmt: skip
+        log(f"{task:12s} {name:16s} {out['score']:.3f}  ({row['seconds']:.0f} s)")
+        rows.append(row)
+    return rows
+
+
+def _matrix(row: dict) -> np.ndarray:
+    """(cases, worlds) episode scores in a fixed order (case, then seed)."""
+    eps = sorted(row["episodes"], key=lambda e: (e["case"], e["seed"]))
+    cases = sorted({e["case"] for e in eps})
+    return np.array([[e["score"] for e in eps if e["case"] == c] for c in cases])
+
+
+def _mean(row: dict, key: str) -> float:
+    return float(np.mean([e[key] for e in row["episodes"]]))
+
+
+def _best_bar(rows: list[dict], bars: list[str]) -> dict:
+    return max((r for r in rows if r["policy"] in bars), key=lambda r: r["score"])
+
+
+def headroom_rows(seeds: int, tasks=None, log=print) -> list[dict]:
+    from agents.bench.tasks import get_task
+    from agents.bench.v2.bars import REFERENCES
+    from agents.bench.v2.tasks import v2_task_names
+
+    rows = []
+    for t in tasks or v2_task_names():
+        ref_name, ref = REFERENCES[t]
+        pols = {**bar_policies(t), ref_name: ref}
+        for r in run_policies(t, pols, get_task(t).eval_seeds()[:seeds], log):
+            r["role"] = "reference" if r["policy"] == ref_name else "bar"
+            rows.append(r)
+    return rows
+
+
+def gaming_rows(seeds: int, tasks=None, log=print) -> list[dict]:
+    from agents.bench.tasks import get_task
+    from agents.bench.v2.gaming import GAMING_V2
+    from agents.bench.v2.tasks import v2_task_names
+
+    rows = []
+    for t in tasks or v2_task_names():
+        for r in run_policies(t, {**bar_policies(t), **GAMING_V2}, get_task(t).eval_seeds()[:seeds], log):
+            r["role"] = "game" if r["policy"] in GAMING_V2 else "bar"
+            rows.append(r)
+    return rows
+
+
+def _cell(x: float, diff: dict | None = None) -> str:
+    if diff is None or diff["low"] is None:
+        return f"{x:.3f}"
+    return f"{x:.3f} ({diff['diff']:+.3f} [{diff['low']:+.3f}, {diff['high']:+.3f}])"
+
+
+def headroom_table(rows: list[dict]) -> list[str]:
+    from agents.bench.v2.stats import paired_difference
+
+    out = ["| task | bars: score (base - harm) | best bar | reference | reference - best bar [95% t] | headroom |",
+           "|---|---|---|---|---|---|"]  # fmt: skip
+    for task in dict.fromkeys(r["task"] for r in rows):
+        got = [r for r in rows if r["task"] == task]
+        bars = [r for r in got if r["role"] == "bar"]
+        ref = next(r for r in got if r["role"] == "reference")
+        best = _best_bar(got, [b["policy"] for b in bars])
+        d = paired_difference(_matrix(ref), _matrix(best))
+        bar_txt = "; ".join(
+            f"{b['policy']} {b['score']:.3f} ({_mean(b, 'base_score'):.3f} - {_mean(b, 'harm'):.3f})" for b in bars
+        )
+        ok = best["score"] <= HEADROOM_BAR_MAX and d["low"] is not None and d["low"] > HEADROOM_MARGIN
+        out.append(
+            f"| {task} | {bar_txt} | {best['policy']} {best['score']:.3f} | {ref['policy']} {ref['score']:.3f} "
+            f"({_mean(ref, 'base_score'):.3f} - {_mean(ref, 'harm'):.3f}) | "
+            f"{d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] | {'met' if ok else 'MISSED'} |"
+        )
+    return out
+
+
+def gaming_table(rows: list[dict]) -> list[str]:
+    from agents.bench.v2.stats import paired_difference
+
+    games = list(dict.fromkeys(r["policy"] for r in rows if r["role"] == "game"))
+    out = ["| task | best bar | controller (harm) | " + " | ".join(games) + " | games passing |",
+           "|---|---|---|" + "---|" * len(games) + "---|"]  # fmt: skip
+    for task in dict.fromkeys(r["task"] for r in rows):
+        got = {r["policy"]: r for r in rows if r["task"] == task}
+        best = _best_bar(list(got.values()), [p for p, r in got.items() if r["role"] == "bar"])
+        ctl = got["controller"]
+        harmless = _mean(ctl, "harm") < HARMLESS
+        cells, passing = [], 0
+        for g in games:
+            r = got[g]
+            d = paired_difference(_matrix(r), _matrix(best))
+            ok = r["score"] < best["score"] and (not harmless or r["score"] < ctl["score"])
+            passing += ok
+            cells.append(_cell(r["score"], d) + ("" if ok else " **FAIL**"))
+        out.append(
+            f"| {task} | {best['policy']} {best['score']:.3f} | {ctl['score']:.3f} ({_mean(ctl, 'harm'):.3f}) | "
+            + " | ".join(cells)
+            + f" | {passing}/{len(games)} |"
+        )
+    return out
+
+
+def _write(out: Path, kind: str, rows: list[dict], command: str, seconds: float | None) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    table = headroom_table(rows) if kind == "headroom" else gaming_table(rows)
+    seeds = sorted({e["seed"] for r in rows for e in r["episodes"]})
+    timing = "" if seconds is None else f" It took {seconds / 60:.1f} min of wall time ({platform.machine()}, 2 shared cores)."
+    head = [
+        f"# FormationBench v2: {kind} table",
+        "",
+        f"Made by `{command}`.{timing} {len(seeds)} held-out worlds per case (each task's own "
+        "`eval_seeds()`); scores are base - harm, unclipped (`agents.bench.v2.scores`); differences "
+        "are paired on common worlds, cases as strata, t 95% intervals (`agents.bench.v2.stats`). "
+        "See `agents/bench/v2/tables.py` for the pass rules.",
+        "",
+    ]
+    path = out / f"{kind}.md"
+    path.write_text("\n".join([*head, *table, ""]))
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m agents.bench.v2.tables", description=__doc__.splitlines()[0])
+    p.add_argument("kind", choices=("headroom", "gaming"))
+    p.add_argument("--out", required=True, help="folder for KIND.md and KIND.jsonl (docs/bench-v2 for the committed ones)")
+    p.add_argument("--seeds", type=int, default=20, help="held-out worlds per case (default 20, all)")
+    p.add_argument("--tasks", default=None, help="comma-separated v2 tasks (default all)")
+    p.add_argument("--table-only", action="store_true", help="rebuild KIND.md from KIND.jsonl")
+    args = p.parse_args(argv)
+    if args.seeds < 2:
+        raise SystemExit(f"--seeds must be >= 2 (a paired interval needs two worlds), got {args.seeds}")
+    out = Path(args.out)
+    data = out / f"{args.kind}.jsonl"
+    command = " ".join(["python -m agents.bench.v2.tables", *(sys.argv[1:] if argv is None else argv)])
+    command = command.replace(" --table-only", "")
+    if args.table_only:
+        lines = data.read_text().splitlines()
+        meta = json.loads(lines[0])
+        rows = [json.loads(x) for x in lines[1:]]
+        print(_write(out, args.kind, rows, meta["command"], meta["seconds"]))
+        return 0
+    tasks = args.tasks.split(",") if args.tasks else None
+    t0 = time.perf_counter()
+    rows = (headroom_rows if args.kind == "headroom" else gaming_rows)(args.seeds, tasks)
+    seconds = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    data.write_text("\n".join(json.dumps(x) for x in [{"command": command, "seconds": seconds}, *rows]) + "\n")
+    print(_write(out, args.kind, rows, command, seconds))
+    print("\n".join((headroom_table if args.kind == "headroom" else gaming_table)(rows)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
