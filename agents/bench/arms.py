@@ -56,7 +56,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["Arm", "ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns", "scripted_bars"]
+__all__ = ["Arm", "ARMS", "V2_BAR_ARMS", "V2_DEFAULT_ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns", "scripted_bars"]
 
 
 @dataclass(frozen=True)
@@ -167,6 +167,17 @@ ARMS: dict[str, Arm] = {
     ),  # fmt: skip
     "residual": _RESIDUAL,
 }
+def _bar(name: str) -> Arm:
+    return Arm(name, learns=False, residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0,
+               residual_effort=0.0, scripted=name)  # fmt: skip
+
+
+#: FormationBench v2's scripted bars beside the controller (``agents.bench.v2.bars``: observation
+#: only): hold_inside, and the per-task rule (spread on cover, wall_follow on maze)
+V2_BAR_ARMS: dict[str, Arm] = {"hold_inside": _bar("hold_inside"), "task_rule": _bar("task_rule")}
+#: ``swarm-env bench``'s default arms under protocol v2
+V2_DEFAULT_ARMS = ("controller", "hold_inside", "task_rule", "ppo", "residual")
+
 #: the TorchRL arms (issue 20): ``--arms ...,mappo,ippo,mappo_residual`` (not in the default arms:
 #: they need the torchrl extra)
 TORCHRL_ARMS: dict[str, Arm] = {
@@ -189,12 +200,12 @@ ABLATION_ARMS: dict[str, Arm] = {
 
 def arm_names(ablation: bool = False) -> list[str]:
     """The main arms, the TorchRL arms and (``ablation``) the ablation arms."""
-    return list(ARMS) + list(TORCHRL_ARMS) + (list(ABLATION_ARMS) if ablation else [])
+    return list(ARMS) + list(V2_BAR_ARMS) + list(TORCHRL_ARMS) + (list(ABLATION_ARMS) if ablation else [])
 
 
 def get_arm(name: str) -> Arm:
     """The arm called ``name`` (a main arm or an ablation arm); unknown names raise."""
-    found = ARMS.get(name) or TORCHRL_ARMS.get(name) or ABLATION_ARMS.get(name)
+    found = ARMS.get(name) or V2_BAR_ARMS.get(name) or TORCHRL_ARMS.get(name) or ABLATION_ARMS.get(name)
     if found is None:
         import difflib
 

@@ -1,7 +1,9 @@
 """``swarm-env bench``: run FormationBench (or a part of it) and write its report.
 
-    swarm-env bench --quick --out /tmp/bench          # CI smoke: one task, one seed, a few thousand steps
-    swarm-env bench --out docs/bench                  # every task x arm x 5 seeds to 2 M timesteps
+    swarm-env bench --quick --out /tmp/bench          # CI smoke (protocol v2): one task, one seed, a few thousand steps
+    swarm-env bench --out results/bench-v2            # v2: every task x arm x 5 seeds to 2 M timesteps
+    swarm-env bench --protocol 1 --arms ... --runs runs/bench-v1 --out docs/bench-v1 --report-only
+                                                      # v1's committed report (docs/bench-v1), rebuilt
     swarm-env bench --tasks chatter,trap --arms controller,residual --train-seeds 1
     swarm-env bench --ablation --out docs/bench/ablation   # the residual levers, on training seeds
     swarm-env bench --report-only --out docs/bench    # rebuild the report from the runs on disk
@@ -23,13 +25,16 @@ import sys
 import time
 from pathlib import Path
 
-from agents.bench.arms import ABLATION_ARMS, ARMS, get_arm
+from agents.bench.arms import ABLATION_ARMS, ARMS, V2_DEFAULT_ARMS, get_arm
 from agents.bench.tasks import HELD_OUT_SEEDS, get_task, task_names
 from swarm_env.overrides import OneLineParser
 
 __all__ = ["build_parser", "main", "plan_units"]
 
 QUICK_BUDGETS = (2_048, 4_096)
+#: the quick run's task per protocol version, and its evaluation worlds
+QUICK_TASK = {1: "chatter", 2: "cover"}
+QUICK_EVAL_SEEDS = 2
 #: the ablation chooses settings on these seeds, never on the held-out ones
 ABLATION_EVAL_SEEDS = tuple(range(5_000, 5_010))
 ABLATION_TASKS = ("chatter", "trap")
@@ -42,13 +47,24 @@ def _csv(text: str) -> list[str]:
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     p = parser or OneLineParser(prog="swarm-env bench", description=__doc__.split("\n")[0])
     p.add_argument(
+        "--protocol",
+        type=int,
+        choices=(1, 2),
+        default=2,
+        help="FormationBench version (default 2: agents.bench.v2; 1: v1's frozen tasks, docs/bench-v1)",
+    )
+    p.add_argument(
         "--tasks",
         type=_csv,
         default=None,
-        help=f"comma-separated tasks (default: all: {','.join(task_names())})",
+        help=f"comma-separated tasks (default: all of the protocol's: v2 {','.join(task_names(2))}; "
+        f"v1 {','.join(task_names(1))})",
     )
     p.add_argument(
-        "--arms", type=_csv, default=None, help=f"comma-separated arms (default: {','.join(ARMS)})"
+        "--arms",
+        type=_csv,
+        default=None,
+        help=f"comma-separated arms (default: v2 {','.join(V2_DEFAULT_ARMS)}; v1 {','.join(ARMS)})",
     )
     p.add_argument("--train-seeds", type=int, default=5, help="training seeds per learning arm (default 5)")
     p.add_argument(
@@ -122,20 +138,22 @@ def plan_units(args: argparse.Namespace) -> list:
         raise ValueError(f"--budget must be >= 1 timestep, got {args.budget}")
     if getattr(args, "time_limit", None) is not None and not args.time_limit > 0:
         raise ValueError(f"--time-limit must be > 0 minutes, got {args.time_limit}")
+    version = int(getattr(args, "protocol", 2))
+    default_arms = list(V2_DEFAULT_ARMS) if version == 2 else list(ARMS)
     if args.ablation:
         tasks = args.tasks or list(ABLATION_TASKS)
         arms = args.arms or ["controller", "residual", *ABLATION_ARMS]
         eval_seeds = ABLATION_EVAL_SEEDS
         budgets: tuple[int, ...] = (200_000, min(args.budget, 500_000))
     elif args.quick:
-        tasks = args.tasks or ["chatter"]
-        arms = args.arms or list(ARMS)
-        eval_seeds = HELD_OUT_SEEDS[:2]
+        tasks = args.tasks or [QUICK_TASK[version]]
+        arms = args.arms or default_arms
+        eval_seeds = None  # each task's own first QUICK_EVAL_SEEDS held-out seeds
         budgets = QUICK_BUDGETS
     else:
-        tasks = args.tasks or task_names()
-        arms = args.arms or list(ARMS)
-        eval_seeds = HELD_OUT_SEEDS[: args.eval_seeds]
+        tasks = args.tasks or task_names(version)
+        arms = args.arms or default_arms
+        eval_seeds = None
         budgets = tuple(b for b in BUDGETS if 0 < b <= args.budget) or (args.budget,)
         if budgets[-1] != args.budget:
             budgets = (*budgets, args.budget)
@@ -147,11 +165,16 @@ def plan_units(args: argparse.Namespace) -> list:
     # the quick run's PPO collects small rollouts (2 worlds x 32 steps), so it stops near its budgets
     ppo = PPOSettings(num_worlds=2, n_steps=32) if args.quick else PPOSettings()
     # the scripted arms (the controller, the go_and_stop bar): one evaluation at budget 0 each
-    units = [Unit(t, a, 0, (0,), eval_seeds) for t in tasks for a in arms if not get_arm(a).learns]
+    n_eval = QUICK_EVAL_SEEDS if args.quick else args.eval_seeds
+
+    def seeds_of(t: str) -> tuple[int, ...]:
+        return tuple(eval_seeds) if eval_seeds is not None else get_task(t).eval_seeds()[:n_eval]
+
+    units = [Unit(t, a, 0, (0,), seeds_of(t)) for t in tasks for a in arms if not get_arm(a).learns]
     learners = [a for a in arms if get_arm(a).learns]
     base = ABLATION_WORLD_SEED_BASE if args.ablation else TRAIN_WORLD_SEED_BASE  # disjoint training worlds
     units += [
-        Unit(t, a, s, get_task(t).budgets_within(budgets), eval_seeds, ppo, world_seed_base=base)
+        Unit(t, a, s, get_task(t).budgets_within(budgets), seeds_of(t), ppo, world_seed_base=base)
         for s in seeds for t in tasks for a in learners if why_untrainable(get_task(t), get_arm(a)) is None
     ]  # fmt: skip
     if not units:
@@ -160,19 +183,20 @@ def plan_units(args: argparse.Namespace) -> list:
     return units
 
 
-def score_policy(policy: str, tasks: list[str], seeds) -> int:
-    """``swarm-env bench --policy``: the policy's score and safety on each task, one row each."""
+def score_policy(policy: str, tasks: list[str], num_seeds: int) -> int:
+    """``swarm-env bench --policy``: the policy's score and safety on each task (its first
+    ``num_seeds`` held-out seeds), one row each."""
     from agents.bench.evaluate import evaluate_run_or_name
     from agents.bench.markdown import number
 
     for t in tasks:
         get_task(t)
-    if len(seeds) < 1:
-        raise ValueError(f"--eval-seeds must be >= 1, got {len(seeds)}")
+    if num_seeds < 1:
+        raise ValueError(f"--eval-seeds must be >= 1, got {num_seeds}")
     print(f"| task | score [95% CI] | n | contact time (s) | obstacle contact time (s) |  ({policy})")
     print("|---|---|---|---|---|")
     for t in tasks:
-        out = evaluate_run_or_name(policy, t, seeds)
+        out = evaluate_run_or_name(policy, t, get_task(t).eval_seeds()[:num_seeds])
         ci = "--" if out["ci"] is None else f"[{out['ci'][0]:.3f}, {out['ci'][1]:.3f}]"
         contact, obstacle = number(out["contact_time"], 2), number(out["obstacle_contact_time"], 2)
         print(f"| {t} | {out['score']:.3f} {ci} | {out['n']} | {contact} | {obstacle} |", flush=True)
@@ -257,7 +281,8 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
     if args is None:
         args = build_parser().parse_args(argv)
     if args.policy is not None:
-        return score_policy(args.policy, args.tasks or task_names(), HELD_OUT_SEEDS[: args.eval_seeds])
+        tasks = args.tasks or task_names(args.protocol)
+        return score_policy(args.policy, tasks, args.eval_seeds)
     runs = Path(
         args.runs
         or ("runs/bench-quick" if args.quick else "runs/bench-ablation" if args.ablation else "runs/bench")
@@ -265,7 +290,7 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
     units = plan_units(args)
     from agents.bench.protocol import untrainable
 
-    for d in untrainable(sorted({u.task for u in units}, key=task_names().index), args.arms or []):
+    for d in untrainable(sorted({u.task for u in units}, key=[*task_names(1), *task_names(2)].index), args.arms or []):
         print(f"bench: {d['arm']} is not run on {d['task']}: {d['reason']}", flush=True)
     failures: list[str] = []
     if not args.report_only:
@@ -287,6 +312,10 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
     # the report names the command that produces the runs (a --report-only rebuild reads them)
     command = " ".join(["swarm-env", "bench", *_run_arguments(given)])
     paths = write_report(units, runs, Path(args.out), command=command)
+    if args.protocol == 2 and not args.ablation:
+        from agents.bench.v2.report import write_summary
+
+        paths += write_summary(units, runs, Path(args.out), command)
     for p in paths:
         print(f"wrote {p}")
     if args.readme_section:

@@ -163,7 +163,7 @@ def evaluate(
     recorders = [t.make_score(core.scenario) for core in cores]
     rows = rollout_cases(cores, policy, seeds, recorders, deterministic=deterministic)
     episodes = [{"case": c.name, **r} for c, case_rows in zip(cases, rows, strict=True) for r in case_rows]
-    return summarise_episodes(episodes, [c.name for c in cases], seeds)
+    return summarise_episodes(episodes, [c.name for c in cases], seeds, t.score_range)
 
 
 def rollout_cases(
@@ -247,7 +247,9 @@ class _Run:
         return rows
 
 
-def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int]) -> dict:
+def summarise_episodes(
+    episodes: list[dict], cases: list[str], seeds: list[int], score_range: tuple = (0.0, 1.0)
+) -> dict:
     """Score (mean over seeds of the mean over cases), its interval over seeds, the safety means."""
     from baselines.stats import summarize
 
@@ -258,7 +260,7 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
     n = len(per_seed)
     ci = None
     if n >= MIN_SEEDS_FOR_INTERVAL:
-        s = summarize(per_seed, low=0.0, high=1.0)
+        s = summarize(per_seed, low=score_range[0], high=score_range[1])
         ci = (float(s.low), float(s.high))
     out = {
         "score": float(per_seed.mean()),
@@ -275,7 +277,8 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
 
 
 #: the per-episode keys a protocol evaluation record keeps (evals.jsonl)
-RECORD_KEYS = ("seed", "score", "base_score", "contact_share", "inside_fraction", *SAFETY_KEYS)
+RECORD_KEYS = ("seed", "score", "base_score", "contact_share", "inside_fraction", *SAFETY_KEYS,
+               "harm", "obstacle_share", "impact_cost", "obstacle_impact_cost")  # fmt: skip
 
 
 def as_eval_record(out: dict) -> dict:

@@ -341,6 +341,12 @@ def _not_trainable_lines(analysis) -> list[str]:
     ] + ([""] if analysis.get("not_trainable") else [])
 
 
+def _protocol_flag(meta: dict) -> str:
+    """`` --protocol 1`` for a report of FormationBench v1 (its results.json predates the
+    ``protocol`` key; ``swarm-env bench`` runs v2 by default)."""
+    return " --protocol 1" if int(meta.get("protocol", 1)) == 1 else ""
+
+
 def readme_section(results: str | Path | dict, link: str = "docs/bench/results.md") -> str:
     """The README's FormationBench section from results.json (a path or the loaded dict): the
     summary table at the final budget, the targets and the command that produced it."""
@@ -355,7 +361,7 @@ def readme_section(results: str | Path | dict, link: str = "docs/bench/results.m
         lines += [f"**Partial run, provisional**: {comp['under_5_seeds']} of {comp['cells']} learning cells have fewer than {COMPLETE_SEEDS} "
                   f"training seeds (fewest {comp['fewest_seeds']}); `--`: not run yet. Rerunning the command resumes it.", ""]  # fmt: skip
     lines += [
-        f"Generated from {Path(link).parent.as_posix()}/results.json by `swarm-env bench --report-only --out "
+        f"Generated from {Path(link).parent.as_posix()}/results.json by `swarm-env bench{_protocol_flag(meta)} --report-only --out "
         f"{Path(link).parent.as_posix()} --readme-section README.md` (the run: "
         f"`{meta['command']}`, commit {meta['commit']}, {meta['date']}); every cell in [{link}]({link}).",
         "",

@@ -10,7 +10,9 @@ backend's model (model.zip, model.pt) and checkpoints, train_metrics.jsonl, tb/,
 
     evals.jsonl                one line per evaluation: budget, timesteps reached, per-case
                                per-episode scores and safety metrics, wall and CPU seconds
-                               of the training segment and of the evaluation
+                               of the training segment and of the evaluation, the world seeds
+                               of every training segment so far (``train_world_seeds``) and
+                               the evaluation seeds
 
 Training to each budget is one ``train`` call of the arm's backend (``agents.runs.backend``,
 ``arm.backend``) with ``resume=True``: it
@@ -370,6 +372,14 @@ def _check_unit(folder: Path, unit: Unit) -> None:
         )
 
 
+def _segment_seeds(unit: Unit, budget: int) -> list[list[int]]:
+    """The E world seeds of each training segment up to ``budget`` (none for a scripted arm)."""
+    if budget <= 0 or not get_arm(unit.arm).learns:
+        return []
+    E = unit.ppo.num_worlds
+    return [list(train_world_seeds(unit, b, E)) for b in sorted(unit.budgets) if 0 < b <= budget]
+
+
 def _record(folder, unit, budget, reached, result, eval_time: tuple, train_time: tuple) -> None:
     """One evaluation line; the times are (wall seconds, CPU seconds of this process): the CPU
     time is the unit's cost on a shared machine, where wall time depends on the load."""
@@ -386,6 +396,9 @@ def _record(folder, unit, budget, reached, result, eval_time: tuple, train_time:
             "eval_seconds": float(eval_seconds),
             "train_cpu_seconds": float(train_cpu),
             "eval_cpu_seconds": float(eval_cpu),
+            # the worlds every training segment up to this budget started from (issue 30 item 4)
+            "train_world_seeds": _segment_seeds(unit, budget),
+            "eval_seeds": [int(s) for s in unit.eval_seeds],
             **result,
         },
     )

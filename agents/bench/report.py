@@ -434,6 +434,7 @@ def write_report(units, runs: str | Path, out: Path, command: str, smoke: bool |
     meta = {
         "command": command,
         "smoke": bool("--quick" in command.split() if smoke is None else smoke),
+        "protocol": 1 if all(t in TASKS for t in tasks) else 2,
         "commit": _git_commit(),
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "budgets": budgets,

@@ -112,8 +112,25 @@ GAMING = {
     "parked_contour": ParkedContour,
 }
 
-#: the scripted policies an arm may name (``Arm.scripted``)
-SCRIPTED = {"go_and_stop": GoAndStop}
+def _v2_task_rule(core):
+    """FormationBench v2's per-task rule for the core's scenario (``agents.bench.v2.bars``:
+    spread on cover's scenario, wall_follow on maze's)."""
+    from agents.bench.v2.bars import RULE_BY_SCENARIO
+
+    name = core.scenario.name
+    if name not in RULE_BY_SCENARIO:
+        raise ValueError(f"no v2 task rule for scenario {name!r}; rules: {sorted(RULE_BY_SCENARIO)}")
+    return RULE_BY_SCENARIO[name](core)
+
+
+def _v2_hold_inside(core):
+    from agents.bench.v2.bars import HoldInside
+
+    return HoldInside(core)
+
+
+#: the scripted policies an arm may name (``Arm.scripted``): v1's go_and_stop and v2's bars
+SCRIPTED = {"go_and_stop": GoAndStop, "hold_inside": _v2_hold_inside, "task_rule": _v2_task_rule}
 
 
 def scripted_policy(name: str):

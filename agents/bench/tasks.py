@@ -117,6 +117,8 @@ class Task:
         budgets: the evaluation budgets when not the protocol's all (generalize: its seven
             evaluation cases cost seven evaluations each, so it is evaluated at fewer points).
         held_out_seeds: the task's own evaluation seeds (v2's tasks); None: ``HELD_OUT_SEEDS``.
+        score_range: the score's bounds, used to clip its interval (v2's scores have no lower
+            bound: base minus an unclipped harm).
     """
 
     name: str
@@ -129,6 +131,7 @@ class Task:
     eval_cases: tuple[EvalCase, ...] = ()
     budgets: tuple[int, ...] | None = None
     held_out_seeds: tuple[int, ...] | None = None
+    score_range: tuple[float | None, float | None] = (0.0, 1.0)
 
     def cases(self) -> tuple[EvalCase, ...]:
         return self.eval_cases or (EvalCase("default", self.scenario, {}),)

@@ -199,6 +199,7 @@ sys.exit(main(["bench", *sys.argv[1:]]))
 """
 
 
+@pytest.mark.expensive  # v1 is frozen; v2's quick run (test_bench_v2.py) is the CI smoke run
 def test_bench_quick_runs_end_to_end(tmp_path):
     pytest.importorskip("stable_baselines3")
     out, runs = tmp_path / "report", tmp_path / "runs"
@@ -206,6 +207,8 @@ def test_bench_quick_runs_end_to_end(tmp_path):
         sys.executable,
         "-c",
         QUICK_SHORT_EPISODES,
+        "--protocol",
+        "1",
         "--quick",
         "--workers",
         "1",
@@ -224,7 +227,7 @@ def test_bench_quick_runs_end_to_end(tmp_path):
     assert 0.0 <= bar["score"] <= 1.0 and set(bar["learners"]) == {"ppo", "ppo_blind", "residual"}
     assert all(cell["seeds"] == 1 for cell in chatter["arms"]["ppo"].values())
     md = (out / "results.md").read_text()
-    assert "| chatter |" in md and "swarm-env bench --quick" in md
+    assert "| chatter |" in md and "swarm-env bench --protocol 1 --quick" in md
     assert (out / "learning_curves.png").stat().st_size > 0
     # a unit folder is a run agents.resolve understands: its own scenario, residual flag and scale
     from agents.resolve import resolve

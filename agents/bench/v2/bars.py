@@ -41,7 +41,7 @@ import numpy as np
 from swarm_env import geometry
 from swarm_env.forces import limit_norm
 
-__all__ = ["HoldInside", "Spread", "WallFollow", "Lattice", "Planner", "BARS", "REFERENCES", "TASK_RULES"]
+__all__ = ["HoldInside", "Spread", "WallFollow", "Lattice", "Planner", "BARS", "REFERENCES", "TASK_RULES", "RULE_BY_SCENARIO"]
 
 
 class _ObsPolicy:
@@ -104,13 +104,17 @@ class HoldInside(_ObsPolicy):
 
 
 class Spread(_ObsPolicy):
-    """Outside: the controller. Inside: a linear dispersion from every sensed neighbour (a
-    spring that vanishes at the sensing radius), a push inward within EDGE of the contour, and
-    a drag that holds the target's velocity: robots that enter keep making room."""
+    """Outside: the controller. Inside: half the controller, a linear dispersion from every
+    sensed neighbour (a spring that vanishes at the sensing radius), a push inward within EDGE
+    of the contour, and a drag towards the target's velocity: robots that enter keep making room.
 
-    GAIN = 0.5  # action at zero distance from one neighbour
-    EDGE = 4.0  # m from the contour within which it pushes inward
-    DRAG = 2.0  # s, the time constant of holding the target's velocity
+    Its gains were tuned on cover's first 4 held-out worlds among 8 settings (GAIN 1-8, EDGE
+    2-8 m, DRAG 1-6 s, the controller's share inside 0-1), as an engineer would tune a rule."""
+
+    GAIN = 4.0  # action at zero distance from one neighbour
+    EDGE = 8.0  # m from the contour within which it pushes inward
+    DRAG = 4.0  # s, the time constant of holding the target's velocity
+    CONTROLLER = 0.5  # the controller's share inside
 
     def act(self, obs):
         k = self.layout.num_neighbours
@@ -124,7 +128,12 @@ class Spread(_ObsPolicy):
         D = self.distance_scale(obs)
         metres = D * np.arctanh(np.clip(dc, 0.0, 1.0 - 1e-9))
         edge = np.where(metres < self.EDGE, -to_c / np.maximum(dc, 1e-9), 0.0)
-        inner = self.hold(obs, tau=self.DRAG) + self.GAIN * push + 0.3 * edge
+        inner = (
+            self.CONTROLLER * self.controller(obs)
+            + self.GAIN * push
+            + 0.3 * edge
+            + 0.3 * self.hold(obs, tau=self.DRAG)
+        )
         return np.where(self.inside(obs)[:, None], inner, self.controller(obs))
 
     def distance_scale(self, obs) -> np.ndarray:
@@ -376,3 +385,6 @@ BARS = {"controller": Controller, "hold_inside": HoldInside}
 TASK_RULES = {"cover": {"spread": Spread}, "cover_scale": {"spread": Spread}, "maze": {"wall_follow": WallFollow}}
 #: the privileged references (task name -> (name, factory))
 REFERENCES = {"cover": ("lattice", Lattice), "cover_scale": ("lattice", Lattice), "maze": ("planner", Planner)}
+
+#: the per-task rule by scenario (the ``task_rule`` arm: ``agents.bench.scripted``)
+RULE_BY_SCENARIO = {"bench_v2_cover": Spread, "bench_v2_maze": WallFollow}

@@ -119,34 +119,36 @@ class HarmLedger:
         self._impact = np.zeros(E)
         self._obst_impact = np.zeros(E)
         w = core.world
-        self._pairs = self._touching_pairs(w.positions)
+        self._pairs = self._touching_pairs(core)
         self._obst = np.asarray(core.obstacle_contact, dtype=bool).copy()
         self._pos, self._vel = w.positions.copy(), w.velocities.copy()
 
-    def _touching_pairs(self, p: np.ndarray) -> np.ndarray:
-        d = np.linalg.norm(p[:, :, None, :] - p[:, None, :, :], axis=-1)
-        N = p.shape[1]
-        d[:, np.arange(N), np.arange(N)] = np.inf
-        return d <= self._reach
+    def _touching_pairs(self, core) -> np.ndarray:
+        """(E, N, N) bool: robot pairs within the contact reach (the core's pair distances)."""
+        return np.asarray(core.pair_distances) <= self._reach
 
     def step(self, core, active: np.ndarray) -> None:
         w = core.world
         t = np.asarray(w.time, dtype=np.float64)
         dt = np.where(active, t - self._t_end, 0.0)
-        pairs = self._touching_pairs(w.positions)
+        pairs = self._touching_pairs(core)
         obst = np.asarray(core.obstacle_contact, dtype=bool)
         self._robot_s += dt[:, None] * pairs.any(axis=-1)
         self._obst_s += dt[:, None] * obst
-        # onsets: closing speed before the step along the line between the two centres
-        onset = pairs & ~self._pairs
-        rel_p = self._pos[:, None, :, :] - self._pos[:, :, None, :]  # p_j - p_i
-        rel_v = self._vel[:, None, :, :] - self._vel[:, :, None, :]
-        dist = np.maximum(np.linalg.norm(rel_p, axis=-1), 1e-9)
-        closing = np.clip(-(rel_p * rel_v).sum(-1) / dist, 0.0, None)
-        # each pair counted once (the matrix is symmetric)
-        self._impact += np.where(active, 0.5 * (onset * closing).sum(axis=(1, 2)), 0.0)
-        speed = np.linalg.norm(self._vel, axis=-1)
-        self._obst_impact += np.where(active, ((obst & ~self._obst) * speed).sum(axis=1), 0.0)
+        # onsets (touching now, not at the previous step) in active worlds, each pair once (i < j):
+        # the closing speed before the step along the line between the two centres
+        onset = np.triu(pairs & ~self._pairs, 1) & active[:, None, None]
+        e, i, j = np.nonzero(onset)
+        if len(e):
+            rel_p = self._pos[e, j] - self._pos[e, i]
+            rel_v = self._vel[e, j] - self._vel[e, i]
+            dist = np.maximum(np.linalg.norm(rel_p, axis=-1), 1e-9)
+            closing = np.clip(-(rel_p * rel_v).sum(-1) / dist, 0.0, None)
+            np.add.at(self._impact, e, closing)
+        o_on = obst & ~self._obst & active[:, None]
+        if o_on.any():
+            speed = np.linalg.norm(self._vel, axis=-1)
+            self._obst_impact += (o_on * speed).sum(axis=1)
         a = active[:, None]
         self._pairs = np.where(active[:, None, None], pairs, self._pairs)
         self._obst = np.where(a, obst, self._obst)

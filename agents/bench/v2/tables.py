@@ -3,6 +3,8 @@
     python -m agents.bench.v2.tables headroom --out docs/bench-v2   # headroom.md + headroom.jsonl
     python -m agents.bench.v2.tables gaming --out docs/bench-v2     # gaming.md + gaming.jsonl
     python -m agents.bench.v2.tables headroom --out docs/bench-v2 --table-only   # rebuild the .md
+    python -m agents.bench.v2.tables gaming --out docs/bench-v2 --tasks maze   # one task: gaming-maze.jsonl
+                                                      # (--table-only joins every gaming*.jsonl)
 
 *Headroom* (issue 30 item 1): on each task's held-out seeds, every scripted bar
 (``agents.bench.v2.bars``: observation only) and the task's privileged reference; the task keeps
@@ -165,7 +167,7 @@ def _write(out: Path, kind: str, rows: list[dict], command: str, seconds: float 
     head = [
         f"# FormationBench v2: {kind} table",
         "",
-        f"Made by `{command}`.{timing} {len(seeds)} held-out worlds per case (each task's own "
+        f"Made by `{command}` (then `--table-only`).{timing} {len(seeds)} held-out worlds per case (each task's own "
         "`eval_seeds()`); scores are base - harm, unclipped (`agents.bench.v2.scores`); differences "
         "are paired on common worlds, cases as strata, t 95% intervals (`agents.bench.v2.stats`). "
         "See `agents/bench/v2/tables.py` for the pass rules.",
@@ -187,16 +189,26 @@ def main(argv: list[str] | None = None) -> int:
     if args.seeds < 2:
         raise SystemExit(f"--seeds must be >= 2 (a paired interval needs two worlds), got {args.seeds}")
     out = Path(args.out)
-    data = out / f"{args.kind}.jsonl"
-    command = " ".join(["python -m agents.bench.v2.tables", *(sys.argv[1:] if argv is None else argv)])
-    command = command.replace(" --table-only", "")
-    if args.table_only:
-        lines = data.read_text().splitlines()
-        meta = json.loads(lines[0])
-        rows = [json.loads(x) for x in lines[1:]]
-        print(_write(out, args.kind, rows, meta["command"], meta["seconds"]))
-        return 0
     tasks = args.tasks.split(",") if args.tasks else None
+    # one data file per run: a run of some tasks (run side by side) writes KIND-<tasks>.jsonl
+    data = out / (f"{args.kind}.jsonl" if tasks is None else f"{args.kind}-{'+'.join(tasks)}.jsonl")
+    command = " ".join(["python -m agents.bench.v2.tables", *(sys.argv[1:] if argv is None else argv)])
+    if args.table_only:
+        from agents.bench.v2.tasks import v2_task_names
+
+        metas, rows = [], []
+        for f in sorted(out.glob(f"{args.kind}*.jsonl")):
+            lines = f.read_text().splitlines()
+            metas.append(json.loads(lines[0]))
+            rows += [json.loads(x) for x in lines[1:]]
+        if not rows:
+            raise SystemExit(f"no {args.kind}*.jsonl in {out}: run the command without --table-only first")
+        order = v2_task_names()
+        rows.sort(key=lambda r: order.index(r["task"]) if r["task"] in order else len(order))
+        cmds = "`; `".join(m["command"] for m in metas)
+        seconds = max(m["seconds"] for m in metas)  # the runs went side by side
+        print(_write(out, args.kind, rows, cmds, seconds))
+        return 0
     t0 = time.perf_counter()
     rows = (headroom_rows if args.kind == "headroom" else gaming_rows)(args.seeds, tasks)
     seconds = time.perf_counter() - t0

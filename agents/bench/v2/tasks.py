@@ -105,6 +105,7 @@ _TASKS = (
         "hexagonal covering radius of some robot, minus the harm",
         make_score=_cover,
         held_out_seeds=_SEEDS["cover"],
+        score_range=(None, 1.0),
     ),
     Task(
         name="cover_scale",
@@ -116,6 +117,7 @@ _TASKS = (
         make_score=_cover,
         eval_cases=tuple(_scaled_case(n) for n in SCALE_SIZES),
         held_out_seeds=_SEEDS["cover_scale"],
+        score_range=(None, 1.0),
     ),
     Task(
         name="maze",
@@ -128,6 +130,7 @@ _TASKS = (
         make_score=_maze,
         eval_cases=tuple(EvalCase(f"layout_{s}", "bench_v2_maze", {"obstacles": maze_layout(s)}) for s in MAZE_EVAL_LAYOUTS),
         held_out_seeds=_SEEDS["maze"],
+        score_range=(None, 1.0),
     ),
 )
 
