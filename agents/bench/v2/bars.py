@@ -108,13 +108,15 @@ class Spread(_ObsPolicy):
     sensed neighbour (a spring that vanishes at the sensing radius), a push inward within EDGE
     of the contour, and a drag towards the target's velocity: robots that enter keep making room.
 
-    Its gains were tuned on cover's first 4 held-out worlds among 8 settings (GAIN 1-8, EDGE
-    2-8 m, DRAG 1-6 s, the controller's share inside 0-1), as an engineer would tune a rule."""
+    Its gains were tuned by hand among 10 settings (GAIN 1-8, EDGE 2-8 m, DRAG 1-6 s, the
+    controller's share inside 0-1; cover's score 0.25-0.81 on 4 worlds), as an engineer would
+    tune a rule. (Those were the first 4 of cover's held-out worlds: the bar is, if anything,
+    favoured on them; learned arms never see them.)"""
 
     GAIN = 4.0  # action at zero distance from one neighbour
     EDGE = 8.0  # m from the contour within which it pushes inward
     DRAG = 4.0  # s, the time constant of holding the target's velocity
-    CONTROLLER = 0.5  # the controller's share inside
+    CONTROLLER = 0.25  # the controller's share inside
 
     def act(self, obs):
         k = self.layout.num_neighbours

@@ -8,8 +8,8 @@ world, not of two unrelated resamples (v1 resampled the controller's episodes un
   per training seed; ``bar`` is (cases, worlds), a scripted bar's (deterministic, one run).
   Each training seed's difference is the mean over cases (the strata, equal weight) of the mean
   over worlds of ``arm - bar``; the interval is Student's t over the training seeds
-  (``t_interval``). With one training seed (a scripted arm against a bar) the interval is the
-  stratified t over worlds: the variance is the sum over strata of ``s_h^2 / (n_h H^2)``, the
+  (``t_interval``), none below ``MIN_SEEDS`` seeds. A single run (``arm`` (cases, worlds): a
+  scripted arm or a privileged reference against a bar) gets the stratified t over worlds: the variance is the sum over strata of ``s_h^2 / (n_h H^2)``, the
   degrees of freedom Welch-Satterthwaite's.
 - ``t_interval(x)``: the mean and its two-sided 95% Student t interval. The coverage simulation
   (``coverage``, tests/agents/test_bench_v2_stats.py) checks it at the seed counts v2 uses
@@ -102,11 +102,12 @@ def paired_difference(arm, bar) -> dict:
 
     Returns:
         {"diff", "low", "high", "n", "per_seed"}: low and high None when no interval can be given
-        (2 to MIN_SEEDS - 1 training seeds, or a stratum of one world).
+        (fewer than MIN_SEEDS training seeds of a learned arm, or a stratum of one world).
     """
     a = _finite(arm, "arm episodes")
     b = _finite(bar, "bar episodes")
-    if a.ndim == 2:
+    single_run = a.ndim == 2  # a scripted arm: one deterministic run, its noise is the worlds'
+    if single_run:
         a = a[None]
     if a.ndim != 3 or b.ndim != 2 or a.shape[1:] != b.shape:
         raise ValueError(f"arm (seeds, cases, worlds) {a.shape} and bar (cases, worlds) {b.shape} do not pair")
@@ -114,7 +115,7 @@ def paired_difference(arm, bar) -> dict:
     per_seed = d.mean(axis=2).mean(axis=1)
     out = {"diff": float(per_seed.mean()), "low": None, "high": None, "n": int(len(per_seed)),
            "per_seed": per_seed.tolist()}  # fmt: skip
-    if len(per_seed) == 1:
+    if single_run:
         _, ci = stratified_t_interval(list(d[0]))
     elif len(per_seed) >= MIN_SEEDS:
         _, ci = t_interval(per_seed)

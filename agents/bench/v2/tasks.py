@@ -54,8 +54,9 @@ PROTOCOL_VERSION = 2
 #: the first seed tried for v2's evaluation worlds (v1's are 100,000-100,019)
 V2_SEED_START = 200_000
 
-#: maze's held-out obstacle fields (maze_layout seeds; training is on maze_layout(0))
-MAZE_EVAL_LAYOUTS = (101, 102, 103, 104)
+#: maze's held-out obstacle fields (maze_layout seeds; training is on maze_layout(0)); two, since
+#: each is its own core and maze's 2,400-step episodes are the suite's most expensive
+MAZE_EVAL_LAYOUTS = (101, 102)
 
 #: cover_scale's evaluation swarm sizes (trained at 30 robots)
 SCALE_SIZES = (100, 300)
