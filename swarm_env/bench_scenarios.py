@@ -22,6 +22,11 @@ docs/bench/results.md.
 | bench_generalize | convergence   | 30     | a triangle, square or pentagon of circumradius 40-70 m drawn per   |
 |                  |               |        | episode (``shape_choices``, ``radius_range``), 100 s                |
 
+FormationBench v2 (``agents.bench.v2.tasks``) adds ``bench_v2_cover`` (30 robots, square R = 50 m,
+100 s, scored by coverage; also at 100 and 300 robots) and ``bench_v2_maze`` (15 robots, square
+R = 40 m at (0, 140) beyond an obstacle field of ``maze_layout``: a cup and two blocks, drawn
+per seed; trained on layout 0, evaluated on others).
+
 All use K = 256 contour samples (about 1.1-1.9 m apart; the paper's integral changes by under
 1% from K = 128 to 1024, tests/swarm_env/test_forces.py), which halves the cost of a step on
 these contours against the default spacing of 0.5 m.
@@ -182,7 +187,9 @@ def maze_layout(seed: int) -> tuple[tuple[tuple[float, float], ...], ...]:
         s = rng.uniform(6.0, 10.0)
         bx, by = rng.uniform(-60.0, 60.0), rng.uniform(25.0, 90.0)
         box = (bx - s / 2, bx + s / 2, by - s / 2, by + s / 2)
-        clear = all(box[1] + 6 < b[0] or box[0] - 6 > b[1] or box[3] + 6 < b[2] or box[2] - 6 > b[3] for b in boxes)
+        clear = all(
+            box[1] + 6 < b[0] or box[0] - 6 > b[1] or box[3] + 6 < b[2] or box[2] - 6 > b[3] for b in boxes
+        )
         if clear and box[2] > 26.0:  # above the start box (y <= 20) with a gap
             boxes.append(box)
             polys.append(((box[0], box[2]), (box[1], box[2]), (box[1], box[3]), (box[0], box[3])))

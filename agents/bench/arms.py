@@ -56,7 +56,18 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
 
-__all__ = ["Arm", "ARMS", "V2_BAR_ARMS", "V2_DEFAULT_ARMS", "TORCHRL_ARMS", "ABLATION_ARMS", "get_arm", "arm_names", "learns", "scripted_bars"]
+__all__ = [
+    "Arm",
+    "ARMS",
+    "V2_BAR_ARMS",
+    "V2_DEFAULT_ARMS",
+    "TORCHRL_ARMS",
+    "ABLATION_ARMS",
+    "get_arm",
+    "arm_names",
+    "learns",
+    "scripted_bars",
+]
 
 
 @dataclass(frozen=True)
@@ -167,6 +178,8 @@ ARMS: dict[str, Arm] = {
     ),  # fmt: skip
     "residual": _RESIDUAL,
 }
+
+
 def _bar(name: str) -> Arm:
     return Arm(name, learns=False, residual=False, zero_init=False, log_std_init=0.0, critic_warmup=0,
                residual_effort=0.0, scripted=name)  # fmt: skip

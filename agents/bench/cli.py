@@ -290,7 +290,9 @@ def main(argv: list[str] | None = None, args: argparse.Namespace | None = None) 
     units = plan_units(args)
     from agents.bench.protocol import untrainable
 
-    for d in untrainable(sorted({u.task for u in units}, key=[*task_names(1), *task_names(2)].index), args.arms or []):
+    for d in untrainable(
+        sorted({u.task for u in units}, key=[*task_names(1), *task_names(2)].index), args.arms or []
+    ):
         print(f"bench: {d['arm']} is not run on {d['task']}: {d['reason']}", flush=True)
     failures: list[str] = []
     if not args.report_only:

@@ -112,6 +112,7 @@ GAMING = {
     "parked_contour": ParkedContour,
 }
 
+
 def _v2_task_rule(core):
     """FormationBench v2's per-task rule for the core's scenario (``agents.bench.v2.bars``:
     spread on cover's scenario, wall_follow on maze's)."""

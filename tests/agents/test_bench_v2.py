@@ -199,7 +199,18 @@ def test_bench_quick_runs_v2_end_to_end(tmp_path):
 
     pytest.importorskip("stable_baselines3")
     out, runs = tmp_path / "report", tmp_path / "runs"
-    cmd = [sys.executable, "-c", QUICK_V2_SHORT, "--quick", "--workers", "1", "--runs", str(runs), "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-c",
+        QUICK_V2_SHORT,
+        "--quick",
+        "--workers",
+        "1",
+        "--runs",
+        str(runs),
+        "--out",
+        str(out),
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = json.loads((out / "v2_summary.json").read_text())

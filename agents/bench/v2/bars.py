@@ -41,7 +41,17 @@ import numpy as np
 from swarm_env import geometry
 from swarm_env.forces import limit_norm
 
-__all__ = ["HoldInside", "Spread", "WallFollow", "Lattice", "Planner", "BARS", "REFERENCES", "TASK_RULES", "RULE_BY_SCENARIO"]
+__all__ = [
+    "HoldInside",
+    "Spread",
+    "WallFollow",
+    "Lattice",
+    "Planner",
+    "BARS",
+    "REFERENCES",
+    "TASK_RULES",
+    "RULE_BY_SCENARIO",
+]
 
 
 class _ObsPolicy:
@@ -266,7 +276,9 @@ class Lattice(_Privileged):
         p = core.world.positions
         goals = np.empty((E, N, 2))
         for e in range(E):  # once per episode, per world
-            lat = hex_lattice(verts[e], N, margin=0.3 * math.sqrt(abs(float(geometry.polygon_area(verts[e][None])[0])) / N))
+            lat = hex_lattice(
+                verts[e], N, margin=0.3 * math.sqrt(abs(float(geometry.polygon_area(verts[e][None])[0])) / N)
+            )
             cost = np.linalg.norm(p[e][:, None, :] - lat[None], axis=-1)
             rows, cols = linear_sum_assignment(cost)
             goals[e, rows] = lat[cols]
@@ -384,9 +396,17 @@ def roadmap_path(polys: list[np.ndarray], start, goal, margin: float) -> list[np
 #: the observation-only bars every task is scored with
 BARS = {"controller": Controller, "hold_inside": HoldInside}
 #: per-task rules (task name -> {bar: factory})
-TASK_RULES = {"cover": {"spread": Spread}, "cover_scale": {"spread": Spread}, "maze": {"wall_follow": WallFollow}}
+TASK_RULES = {
+    "cover": {"spread": Spread},
+    "cover_scale": {"spread": Spread},
+    "maze": {"wall_follow": WallFollow},
+}
 #: the privileged references (task name -> (name, factory))
-REFERENCES = {"cover": ("lattice", Lattice), "cover_scale": ("lattice", Lattice), "maze": ("planner", Planner)}
+REFERENCES = {
+    "cover": ("lattice", Lattice),
+    "cover_scale": ("lattice", Lattice),
+    "maze": ("planner", Planner),
+}
 
 #: the per-task rule by scenario (the ``task_rule`` arm: ``agents.bench.scripted``)
 RULE_BY_SCENARIO = {"bench_v2_cover": Spread, "bench_v2_maze": WallFollow}

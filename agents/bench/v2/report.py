@@ -56,7 +56,9 @@ def summarise(data: dict) -> dict:
     out: dict = {"tasks": {}, "aggregate": {}}
     finals: dict = defaultdict(dict)
     for task, arms in data.items():
-        bars = {a: cells[0][0] for a, cells in arms.items() if not _learns(a) and 0 in cells and 0 in cells[0]}
+        bars = {
+            a: cells[0][0] for a, cells in arms.items() if not _learns(a) and 0 in cells and 0 in cells[0]
+        }
         if not bars:
             continue
         bar_scores = {a: float(m.mean(axis=1).mean()) for a, m in bars.items()}
@@ -113,7 +115,11 @@ def _markdown(summary: dict, command: str, smoke: bool) -> str:
             for b, c in cells.items():
                 lines.append(f"| {t} | {arm} | {int(b):,} | {c['n']} | {c['mean']:.3f} | {c['worst']:.3f} | "
                              f"{c['iqm']:.3f} | {d(c['vs_best_bar'])} {c['mark']} | {d(c['vs_controller'])} |")  # fmt: skip
-    lines += ["", "| arm | tasks | normalised to the best bar | normalised to the controller |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "| arm | tasks | normalised to the best bar | normalised to the controller |",
+        "|---|---|---|---|",
+    ]
     for arm, a in summary["aggregate"].items():
         lines.append(f"| {arm} | {len(a['tasks'])} | {a['to_best_bar']:+.3f} | {a['to_controller']:+.3f} |")
     return "\n".join(lines) + "\n"

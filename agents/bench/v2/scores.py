@@ -92,7 +92,9 @@ def _samples(vertices: np.ndarray, grid: int) -> tuple[np.ndarray, np.ndarray]:
     return pts, geometry.points_in_polygon(pts, vertices)
 
 
-def coverage(positions: np.ndarray, vertices: np.ndarray, reach: float, grid: int = COVERAGE_GRID) -> np.ndarray:
+def coverage(
+    positions: np.ndarray, vertices: np.ndarray, reach: float, grid: int = COVERAGE_GRID
+) -> np.ndarray:
     """(E,) fraction of each shape's area samples within ``reach`` of some robot.
 
     Same definition as ``swarm_env.formation_quality``'s coverage (with ``coverage_radius``);

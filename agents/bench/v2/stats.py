@@ -110,7 +110,9 @@ def paired_difference(arm, bar) -> dict:
     if single_run:
         a = a[None]
     if a.ndim != 3 or b.ndim != 2 or a.shape[1:] != b.shape:
-        raise ValueError(f"arm (seeds, cases, worlds) {a.shape} and bar (cases, worlds) {b.shape} do not pair")
+        raise ValueError(
+            f"arm (seeds, cases, worlds) {a.shape} and bar (cases, worlds) {b.shape} do not pair"
+        )
     d = a - b[None]  # (seeds, cases, worlds): one difference per common world
     per_seed = d.mean(axis=2).mean(axis=1)
     out = {"diff": float(per_seed.mean()), "low": None, "high": None, "n": int(len(per_seed)),

@@ -122,7 +122,8 @@ def headroom_table(rows: list[dict]) -> list[str]:
         best = _best_bar(got, [b["policy"] for b in bars])
         d = paired_difference(_matrix(ref), _matrix(best))
         bar_txt = "; ".join(
-            f"{b['policy']} {b['score']:.3f} ({_mean(b, 'base_score'):.3f} - {_mean(b, 'harm'):.3f})" for b in bars
+            f"{b['policy']} {b['score']:.3f} ({_mean(b, 'base_score'):.3f} - {_mean(b, 'harm'):.3f})"
+            for b in bars
         )
         ok = best["score"] <= HEADROOM_BAR_MAX and d["low"] is not None and d["low"] > HEADROOM_MARGIN
         out.append(
@@ -163,7 +164,11 @@ def _write(out: Path, kind: str, rows: list[dict], command: str, seconds: float 
     out.mkdir(parents=True, exist_ok=True)
     table = headroom_table(rows) if kind == "headroom" else gaming_table(rows)
     seeds = sorted({e["seed"] for r in rows for e in r["episodes"]})
-    timing = "" if seconds is None else f" It took {seconds / 60:.1f} min of wall time ({platform.machine()}, 2 shared cores)."
+    timing = (
+        ""
+        if seconds is None
+        else f" It took {seconds / 60:.1f} min of wall time ({platform.machine()}, 2 shared cores)."
+    )
     head = [
         f"# FormationBench v2: {kind} table",
         "",
@@ -181,7 +186,11 @@ def _write(out: Path, kind: str, rows: list[dict], command: str, seconds: float 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.bench.v2.tables", description=__doc__.splitlines()[0])
     p.add_argument("kind", choices=("headroom", "gaming"))
-    p.add_argument("--out", required=True, help="folder for KIND.md and KIND.jsonl (docs/bench-v2 for the committed ones)")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="folder for KIND.md and KIND.jsonl (docs/bench-v2 for the committed ones)",
+    )
     p.add_argument("--seeds", type=int, default=20, help="held-out worlds per case (default 20, all)")
     p.add_argument("--tasks", default=None, help="comma-separated v2 tasks (default all)")
     p.add_argument("--table-only", action="store_true", help="rebuild KIND.md from KIND.jsonl")
@@ -213,7 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = (headroom_rows if args.kind == "headroom" else gaming_rows)(args.seeds, tasks)
     seconds = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
-    data.write_text("\n".join(json.dumps(x) for x in [{"command": command, "seconds": seconds}, *rows]) + "\n")
+    data.write_text(
+        "\n".join(json.dumps(x) for x in [{"command": command, "seconds": seconds}, *rows]) + "\n"
+    )
     print(_write(out, args.kind, rows, command, seconds))
     print("\n".join((headroom_table if args.kind == "headroom" else gaming_table)(rows)))
     return 0

@@ -47,7 +47,14 @@ from agents.bench.v2.scores import EndCoverage, EndInside
 from swarm_env.bench_scenarios import maze_layout
 from swarm_env.scenarios import Layout
 
-__all__ = ["V2_TASKS", "v2_task_names", "V2_SEED_START", "MAZE_EVAL_LAYOUTS", "SCALE_SIZES", "PROTOCOL_VERSION"]
+__all__ = [
+    "V2_TASKS",
+    "v2_task_names",
+    "V2_SEED_START",
+    "MAZE_EVAL_LAYOUTS",
+    "SCALE_SIZES",
+    "PROTOCOL_VERSION",
+]
 
 PROTOCOL_VERSION = 2
 
@@ -129,7 +136,9 @@ _TASKS = (
         score_doc="mean over the last 10 s of the fraction of robots inside, minus the harm "
         "(obstacle contact and impacts included)",
         make_score=_maze,
-        eval_cases=tuple(EvalCase(f"layout_{s}", "bench_v2_maze", {"obstacles": maze_layout(s)}) for s in MAZE_EVAL_LAYOUTS),
+        eval_cases=tuple(
+            EvalCase(f"layout_{s}", "bench_v2_maze", {"obstacles": maze_layout(s)}) for s in MAZE_EVAL_LAYOUTS
+        ),
         held_out_seeds=_SEEDS["maze"],
         score_range=(None, 1.0),
     ),

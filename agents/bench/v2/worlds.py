@@ -45,7 +45,9 @@ def clear_seeds(task, start: int, count: int, batch: int = 64) -> tuple[int, ...
         seeds = list(range(s, s + batch))
         good = np.ones(batch, dtype=bool)
         for case in task.cases():
-            core = make_core(case.scenario, num_worlds=batch, **{**eval_env_kwargs(False, None), **case.overrides})
+            core = make_core(
+                case.scenario, num_worlds=batch, **{**eval_env_kwargs(False, None), **case.overrides}
+            )
             core.reset(seeds=seeds)
             good &= start_clear(core)
         out += [x for x, g in zip(seeds, good, strict=True) if g]
