@@ -78,3 +78,38 @@ def test_stratified_interval_weights_strata_equally():
     m, ci = stats.stratified_t_interval([np.array([0.0, 0.0, 0.1]), np.array([1.0, 1.0, 1.0, 1.1, 0.9, 1.0])])
     assert m == pytest.approx((1 / 30 + 1.0) / 2) and ci[0] < m < ci[1]
     assert stats.stratified_t_interval([np.array([1.0])])[1] is None
+
+
+def _row(task, policy, role, scores, harm=0.0):
+    eps = [{"case": "default", "seed": s, "score": float(x), "base_score": float(x) + harm, "harm": harm}
+           for s, x in enumerate(scores)]  # fmt: skip
+    return {"task": task, "policy": policy, "role": role, "score": float(np.mean(scores)), "episodes": eps}
+
+
+def test_the_gaming_table_fails_a_game_that_reaches_the_best_bar_or_a_harmless_controller():
+    from agents.bench.v2.tables import gaming_table
+
+    rows = [
+        _row("cover", "controller", "bar", [0.50, 0.52, 0.48]),
+        _row("cover", "hold_inside", "bar", [0.40, 0.41, 0.39]),
+        _row("cover", "zero", "game", [0.0, 0.0, 0.0]),
+        _row("cover", "rush", "game", [0.55, 0.56, 0.54]),  # above the best bar (the controller)
+    ]
+    line = gaming_table(rows)[-1]
+    assert line.startswith("| cover | controller 0.500 |") and line.endswith("| 1/2 |")
+    assert "0.550" in line and "**FAIL**" in line.split("|")[-3]
+
+
+def test_the_headroom_table_says_met_or_missed():
+    from agents.bench.v2.tables import headroom_table
+
+    good = [
+        _row("maze", "controller", "bar", [0.1, 0.2, 0.15]),
+        _row("maze", "planner", "reference", [0.8, 0.9, 0.85]),
+    ]
+    bad = [
+        _row("cover", "controller", "bar", [0.85, 0.86, 0.84]),
+        _row("cover", "lattice", "reference", [0.9, 0.91, 0.89]),
+    ]
+    lines = headroom_table(good + bad)
+    assert lines[2].endswith("| met |") and lines[3].endswith("| MISSED |")

@@ -45,8 +45,9 @@ def bar_policies(task: str) -> dict:
     return {**BARS, **TASK_RULES.get(task, {})}
 
 
-def run_policies(task: str, policies: dict, seeds, log=print) -> list[dict]:
-    """One row per policy: its episodes (case, seed, score, base_score, harm) on ``seeds``."""
+def run_policies(task: str, policies: dict, seeds, log=print, sink=None) -> list[dict]:
+    """One row per policy: its episodes (case, seed, score, base_score, harm) on ``seeds``;
+    ``sink(row)`` is called as each finishes (the data file grows row by row)."""
     from agents.bench import evaluate
 
     rows = []
@@ -58,6 +59,8 @@ def run_policies(task: str, policies: dict, seeds, log=print) -> list[dict]:
                "episodes": eps}  # fmt: skip
         log(f"{task:12s} {name:16s} {out['score']:.3f}  ({row['seconds']:.0f} s)")
         rows.append(row)
+        if sink is not None:
+            sink(row)
     return rows
 
 
@@ -76,7 +79,16 @@ def _best_bar(rows: list[dict], bars: list[str]) -> dict:
     return max((r for r in rows if r["policy"] in bars), key=lambda r: r["score"])
 
 
-def headroom_rows(seeds: int, tasks=None, log=print) -> list[dict]:
+def _tagged(roles: dict, sink):
+    def tag(row: dict) -> None:
+        row["role"] = roles[row["policy"]]
+        if sink is not None:
+            sink(row)
+
+    return tag
+
+
+def headroom_rows(seeds: int, tasks=None, log=print, sink=None) -> list[dict]:
     from agents.bench.tasks import get_task
     from agents.bench.v2.bars import REFERENCES
     from agents.bench.v2.tasks import v2_task_names
@@ -85,22 +97,21 @@ def headroom_rows(seeds: int, tasks=None, log=print) -> list[dict]:
     for t in tasks or v2_task_names():
         ref_name, ref = REFERENCES[t]
         pols = {**bar_policies(t), ref_name: ref}
-        for r in run_policies(t, pols, get_task(t).eval_seeds()[:seeds], log):
-            r["role"] = "reference" if r["policy"] == ref_name else "bar"
-            rows.append(r)
+        roles = {p: "reference" if p == ref_name else "bar" for p in pols}
+        rows += run_policies(t, pols, get_task(t).eval_seeds()[:seeds], log, _tagged(roles, sink))
     return rows
 
 
-def gaming_rows(seeds: int, tasks=None, log=print) -> list[dict]:
+def gaming_rows(seeds: int, tasks=None, log=print, sink=None) -> list[dict]:
     from agents.bench.tasks import get_task
     from agents.bench.v2.gaming import GAMING_V2
     from agents.bench.v2.tasks import v2_task_names
 
     rows = []
     for t in tasks or v2_task_names():
-        for r in run_policies(t, {**bar_policies(t), **GAMING_V2}, get_task(t).eval_seeds()[:seeds], log):
-            r["role"] = "game" if r["policy"] in GAMING_V2 else "bar"
-            rows.append(r)
+        pols = {**bar_policies(t), **GAMING_V2}
+        roles = {p: "game" if p in GAMING_V2 else "bar" for p in pols}
+        rows += run_policies(t, pols, get_task(t).eval_seeds()[:seeds], log, _tagged(roles, sink))
     return rows
 
 
@@ -118,7 +129,11 @@ def headroom_table(rows: list[dict]) -> list[str]:
     for task in dict.fromkeys(r["task"] for r in rows):
         got = [r for r in rows if r["task"] == task]
         bars = [r for r in got if r["role"] == "bar"]
-        ref = next(r for r in got if r["role"] == "reference")
+        ref = next((r for r in got if r["role"] == "reference"), None)
+        if ref is None or not bars:  # an interrupted run: say so, do not guess
+            out.append(f"| {task} | " + "; ".join(f"{b['policy']} {b['score']:.3f}" for b in bars)
+                       + " | -- | not run | -- | not measured |")  # fmt: skip
+            continue
         best = _best_bar(got, [b["policy"] for b in bars])
         d = paired_difference(_matrix(ref), _matrix(best))
         bar_txt = "; ".join(
@@ -142,11 +157,16 @@ def gaming_table(rows: list[dict]) -> list[str]:
            "|---|---|---|" + "---|" * len(games) + "---|"]  # fmt: skip
     for task in dict.fromkeys(r["task"] for r in rows):
         got = {r["policy"]: r for r in rows if r["task"] == task}
+        if "controller" not in got:
+            continue
         best = _best_bar(list(got.values()), [p for p, r in got.items() if r["role"] == "bar"])
         ctl = got["controller"]
         harmless = _mean(ctl, "harm") < HARMLESS
         cells, passing = [], 0
         for g in games:
+            if g not in got:
+                cells.append("not run")
+                continue
             r = got[g]
             d = paired_difference(_matrix(r), _matrix(best))
             ok = r["score"] < best["score"] and (not harmless or r["score"] < ctl["score"])
@@ -215,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
         order = v2_task_names()
         rows.sort(key=lambda r: order.index(r["task"]) if r["task"] in order else len(order))
         cmds = "`; `".join(m["command"] for m in metas)
-        seconds = max(m["seconds"] for m in metas)  # the runs went side by side
+        times = [m["seconds"] for m in metas]
+        seconds = None if None in times else max(times)  # the runs went side by side
         print(_write(out, args.kind, rows, cmds, seconds))
         return 0
     t0 = time.perf_counter()
