@@ -57,7 +57,7 @@ SECTIONS: tuple[Section, ...] = (
     Section(
         "FormationBench v1: when does RL beat the paper's controller?",
         "docs/bench-v1/results.md",
-        "swarm-env bench --arms controller,go_and_stop,ppo,ppo_blind,residual,residual_explore,mappo,ippo --train-seeds 5 "
+        "swarm-env bench --protocol 1 --arms controller,go_and_stop,ppo,ppo_blind,residual,residual_explore,mappo,ippo --train-seeds 5 "
         "--runs runs/bench-v1 --out docs/bench-v1   # resumable; --report-only rebuilds from docs/bench-v1/units",
         "Seven tasks built on failures of the controller, each with one score in [0, 1] fixed before "
         "training that pays for contact time (solid obstacles and robots); the controller, PPO from scratch "

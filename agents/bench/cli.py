@@ -35,6 +35,9 @@ QUICK_BUDGETS = (2_048, 4_096)
 #: the quick run's task per protocol version, and its evaluation worlds
 QUICK_TASK = {1: "chatter", 2: "cover"}
 QUICK_EVAL_SEEDS = 2
+#: v2's headline comparison (issue 30 item 4): these arms get V2_HEADLINE_SEEDS training seeds by default
+V2_HEADLINE_ARMS = ("ppo", "residual")
+V2_HEADLINE_SEEDS = 10
 #: the ablation chooses settings on these seeds, never on the held-out ones
 ABLATION_EVAL_SEEDS = tuple(range(5_000, 5_010))
 ABLATION_TASKS = ("chatter", "trap")
@@ -66,7 +69,13 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         default=None,
         help=f"comma-separated arms (default: v2 {','.join(V2_DEFAULT_ARMS)}; v1 {','.join(ARMS)})",
     )
-    p.add_argument("--train-seeds", type=int, default=5, help="training seeds per learning arm (default 5)")
+    p.add_argument(
+        "--train-seeds",
+        type=int,
+        default=None,
+        help="training seeds per learning arm (default: v2 10 for the headline arms ppo and residual, 5 for "
+        "the others; v1 5)",
+    )
     p.add_argument(
         "--budget", type=int, default=2_000_000, help="largest budget in timesteps (default 2,000,000)"
     )
@@ -130,7 +139,7 @@ def plan_units(args: argparse.Namespace) -> list:
         why_untrainable,
     )
 
-    if args.train_seeds < 1:
+    if args.train_seeds is not None and args.train_seeds < 1:
         raise ValueError(f"--train-seeds must be >= 1, got {args.train_seeds}")
     if args.eval_seeds < 1:
         raise ValueError(f"--eval-seeds must be >= 1, got {args.eval_seeds}")
@@ -161,7 +170,15 @@ def plan_units(args: argparse.Namespace) -> list:
         get_task(t)
     for a in arms:
         get_arm(a)
-    seeds = range(1 if args.quick else args.train_seeds)
+
+    def seeds_for(arm: str) -> range:
+        if args.quick:
+            return range(1)
+        if args.train_seeds is not None:
+            return range(args.train_seeds)
+        headline = version == 2 and not args.ablation and arm in V2_HEADLINE_ARMS
+        return range(V2_HEADLINE_SEEDS if headline else 5)
+
     # the quick run's PPO collects small rollouts (2 worlds x 32 steps), so it stops near its budgets
     ppo = PPOSettings(num_worlds=2, n_steps=32) if args.quick else PPOSettings()
     # the scripted arms (the controller, the go_and_stop bar): one evaluation at budget 0 each
@@ -175,7 +192,9 @@ def plan_units(args: argparse.Namespace) -> list:
     base = ABLATION_WORLD_SEED_BASE if args.ablation else TRAIN_WORLD_SEED_BASE  # disjoint training worlds
     units += [
         Unit(t, a, s, get_task(t).budgets_within(budgets), seeds_of(t), ppo, world_seed_base=base)
-        for s in seeds for t in tasks for a in learners if why_untrainable(get_task(t), get_arm(a)) is None
+        for s in range(max(len(seeds_for(a)) for a in learners) if learners else 0)
+        for t in tasks for a in learners
+        if s < len(seeds_for(a)) and why_untrainable(get_task(t), get_arm(a)) is None
     ]  # fmt: skip
     if not units:
         why = "; ".join(f"{d['arm']} on {d['task']}: {d['reason']}" for d in untrainable(tasks, arms))

@@ -226,3 +226,17 @@ def test_bench_quick_runs_v2_end_to_end(tmp_path):
     evals = [json.loads(x) for x in (runs / "cover" / "ppo" / "s0" / "evals.jsonl").read_text().splitlines()]
     assert [len(e["train_world_seeds"]) for e in evals] == [1, 2]  # every segment's worlds, recorded
     assert evals[0]["eval_seeds"] == list(get_task("cover").eval_seeds()[:2])
+
+
+def test_v2_gives_the_headline_arms_ten_training_seeds():
+    from agents.bench.cli import build_parser, plan_units
+
+    units = plan_units(
+        build_parser().parse_args(["--tasks", "cover", "--arms", "controller,ppo,residual,ppo_blind"])
+    )
+    seeds = {a: {u.seed for u in units if u.arm == a} for a in ("ppo", "residual", "ppo_blind")}
+    assert seeds == {"ppo": set(range(10)), "residual": set(range(10)), "ppo_blind": set(range(5))}
+    v1 = plan_units(build_parser().parse_args(["--protocol", "1", "--tasks", "chatter", "--arms", "ppo"]))
+    assert {u.seed for u in v1} == set(range(5))
+    with pytest.raises(ValueError, match="train-seeds"):
+        plan_units(build_parser().parse_args(["--train-seeds", "0"]))
