@@ -65,7 +65,7 @@ class _ObsPolicy:
         self.R_obs = float(core.config.sensing_radius)
         self.N = core.num_robots
         self.D = float(np.asarray(core.distance_scale).mean())  # the target's circumradius (a constant)
-        self._state = None
+        self._state: np.ndarray | None = None
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(obs, dtype=np.float64)
@@ -154,7 +154,7 @@ class Spread(_ObsPolicy):
         return np.full((len(obs), 1), self.D)
 
 
-class WallFollow(_ObsPolicy):
+class WallFollow(HoldInside):
     """The controller; a robot stuck at an obstacle follows its boundary for FOLLOW steps."""
 
     FOLLOW = 300  # steps of boundary following (30 s at dt 0.1) before the controller again
@@ -163,8 +163,9 @@ class WallFollow(_ObsPolicy):
 
     def act(self, obs):
         n = len(obs)
-        if self._state is None or len(self._state) != n:
-            self._state = np.zeros(n, dtype=np.int64)
+        state = self._state
+        if state is None or len(state) != n:
+            state = np.zeros(n, dtype=np.int64)
         m = self.layout.num_obstacle_points
         ob = self._slice(obs, "obstacles").reshape(n, m, 3)
         rel, valid = ob[..., :2], ob[..., 2] > 0.5
@@ -174,8 +175,9 @@ class WallFollow(_ObsPolicy):
         near = d.min(axis=1) < self.NEAR
         speed = np.linalg.norm(self.velocity(obs), axis=-1)
         stuck = near & (speed < self.STUCK_SPEED) & ~self.inside(obs)
-        self._state = np.where(self._state > 0, self._state - 1, np.where(stuck, self.FOLLOW, 0))
-        follow = (self._state > 0) & np.isfinite(d.min(axis=1))
+        state = np.where(state > 0, state - 1, np.where(stuck, self.FOLLOW, 0))
+        self._state = state
+        follow = (state > 0) & np.isfinite(d.min(axis=1))
         unit = nearest / np.maximum(np.linalg.norm(nearest, axis=-1, keepdims=True), 1e-9)
         tangent = np.stack([unit[:, 1], -unit[:, 0]], axis=-1)  # obstacle on the left
         keep = (np.linalg.norm(nearest, axis=-1, keepdims=True) - 0.2) * unit  # stay ~2 m off
@@ -363,7 +365,7 @@ def roadmap_path(polys: list[np.ndarray], start, goal, margin: float) -> list[np
     ]
     idx = [i for i, good in enumerate(ok) if good]
     dist = {0: 0.0}
-    prev: dict[int, int] = {}
+    came_from: dict[int, int] = {}
     heap = [(0.0, 0)]
     done = set()
     while heap:
@@ -380,13 +382,13 @@ def roadmap_path(polys: list[np.ndarray], start, goal, margin: float) -> list[np
                 continue
             nd = d + float(np.linalg.norm(nodes[j] - nodes[i]))
             if nd < dist.get(j, np.inf):
-                dist[j], prev[j] = nd, i
+                dist[j], came_from[j] = nd, i
                 heapq.heappush(heap, (nd, j))
-    if 1 not in prev and not _segment_clear(start, goal, polys, clearance):
+    if 1 not in came_from and not _segment_clear(start, goal, polys, clearance):
         return [start, goal]
     path, i = [goal], 1
-    while i in prev:
-        i = prev[i]
+    while i in came_from:
+        i = came_from[i]
         path.append(nodes[i])
     if path[-1] is not start:
         path.append(start)
@@ -394,7 +396,7 @@ def roadmap_path(polys: list[np.ndarray], start, goal, margin: float) -> list[np
 
 
 #: the observation-only bars every task is scored with
-BARS = {"controller": Controller, "hold_inside": HoldInside}
+BARS: dict[str, type] = {"controller": Controller, "hold_inside": HoldInside}
 #: per-task rules (task name -> {bar: factory})
 TASK_RULES = {
     "cover": {"spread": Spread},

@@ -42,6 +42,9 @@ class _Full:
             self.reset()
         return limit_norm(self.act(obs), 1.0).reshape(-1, 2).astype(np.float32), state
 
+    def act(self, obs) -> np.ndarray:  # (E, N, 2)
+        raise NotImplementedError
+
     def ctl(self) -> np.ndarray:
         return np.asarray(self.core.controller_action)
 

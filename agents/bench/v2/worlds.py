@@ -42,7 +42,7 @@ def clear_seeds(task, start: int, count: int, batch: int = 64) -> tuple[int, ...
     out: list[int] = []
     s = int(start)
     while len(out) < count:
-        seeds = list(range(s, s + batch))
+        seeds: list[int | None] = list(range(s, s + batch))
         good = np.ones(batch, dtype=bool)
         for case in task.cases():
             core = make_core(
@@ -50,6 +50,6 @@ def clear_seeds(task, start: int, count: int, batch: int = 64) -> tuple[int, ...
             )
             core.reset(seeds=seeds)
             good &= start_clear(core)
-        out += [x for x, g in zip(seeds, good, strict=True) if g]
+        out += [int(x) for x, g in zip(seeds, good, strict=True) if g and x is not None]
         s += batch
     return tuple(out[:count])
