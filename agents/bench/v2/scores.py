@@ -82,28 +82,16 @@ def coverage_radius(area: float, num_robots: int) -> float:
     return a / math.sqrt(3.0)
 
 
-def _samples(vertices: np.ndarray, grid: int) -> tuple[np.ndarray, np.ndarray]:
-    """(E, G, 2) cell centres of a grid x grid lattice over each shape's box, (E, G) inside."""
-    lo, hi = vertices.min(axis=1), vertices.max(axis=1)  # (E, 2)
-    u = (np.arange(grid) + 0.5) / grid
-    gx, gy = np.meshgrid(u, u, indexing="ij")
-    unit = np.stack([gx.ravel(), gy.ravel()], axis=-1)  # (G, 2)
-    pts = lo[:, None, :] + unit[None] * (hi - lo)[:, None, :]
-    return pts, geometry.points_in_polygon(pts, vertices)
-
-
 def coverage(
     positions: np.ndarray, vertices: np.ndarray, reach: float, grid: int = COVERAGE_GRID
 ) -> np.ndarray:
-    """(E,) fraction of each shape's area samples within ``reach`` of some robot.
+    """(E,) fraction of each shape's area samples within ``reach`` of some robot:
+    ``swarm_env.metrics.formation_quality``'s coverage with ``coverage_radius=reach`` on a
+    ``grid x grid`` lattice (only that measure: the others are not needed per step)."""
+    from swarm_env import formation_quality as quality
 
-    Same definition as ``swarm_env.formation_quality``'s coverage (with ``coverage_radius``);
-    ``positions`` (E, N, 2) and ``vertices`` (E, M, 2) in one frame."""
-    pts, inside = _samples(np.asarray(vertices, np.float64), grid)
-    p = np.asarray(positions, np.float64)
-    d2 = ((pts[:, :, None, :] - p[:, None, :, :]) ** 2).sum(-1).min(axis=-1)  # (E, G)
-    hit = (d2 <= reach * reach) & inside
-    return hit.sum(axis=1) / np.maximum(inside.sum(axis=1), 1)
+    samples, inside = quality.area_samples(np.asarray(vertices, np.float64), grid)
+    return quality.coverage(np.asarray(positions, np.float64), samples, inside, float(reach))
 
 
 class HarmLedger:
