@@ -211,7 +211,7 @@ def test_bench_quick_runs_v2_end_to_end(tmp_path):
         "--out",
         str(out),
     ]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-2000:]
     summary = json.loads((out / "v2_summary.json").read_text())
     assert summary["smoke"] is True

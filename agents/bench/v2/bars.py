@@ -398,13 +398,13 @@ def roadmap_path(polys: list[np.ndarray], start, goal, margin: float) -> list[np
 #: the observation-only bars every task is scored with
 BARS: dict[str, type] = {"controller": Controller, "hold_inside": HoldInside}
 #: per-task rules (task name -> {bar: factory})
-TASK_RULES = {
+TASK_RULES: dict[str, dict[str, type]] = {
     "cover": {"spread": Spread},
     "cover_scale": {"spread": Spread},
     "maze": {"wall_follow": WallFollow},
 }
 #: the privileged references (task name -> (name, factory))
-REFERENCES = {
+REFERENCES: dict[str, tuple[str, type]] = {
     "cover": ("lattice", Lattice),
     "cover_scale": ("lattice", Lattice),
     "maze": ("planner", Planner),
