@@ -1,4 +1,7 @@
-"""Every FormationBench task scored under hand-written gaming policies (and the controller).
+"""Every FormationBench v1 task scored under hand-written gaming policies (and the controller).
+
+FormationBench v2's gaming and headroom tables are made by ``python -m agents.bench.v2.tables
+gaming|headroom --out docs/bench-v2`` (docs/bench-v2/README.md); this script stays v1's.
 
     PYTHONPATH=. python benchmarks/bench_gaming.py                 # all tasks, 5 held-out seeds
     PYTHONPATH=. python benchmarks/bench_gaming.py --tasks trap --seeds 20
