@@ -96,7 +96,7 @@ def headroom_rows(seeds: int, tasks=None, log=print, sink=None) -> list[dict]:
     rows = []
     for t in tasks or v2_task_names():
         ref_name, ref = REFERENCES[t]
-        pols = {**bar_policies(t), ref_name: ref}
+        pols = {ref_name: ref, **bar_policies(t)}  # the reference first: an interrupted run keeps it
         roles = {p: "reference" if p == ref_name else "bar" for p in pols}
         rows += run_policies(t, pols, get_task(t).eval_seeds()[:seeds], log, _tagged(roles, sink))
     return rows
@@ -135,16 +135,20 @@ def headroom_table(rows: list[dict]) -> list[str]:
                        + " | -- | not run | -- | not measured |")  # fmt: skip
             continue
         best = _best_bar(got, [b["policy"] for b in bars])
+        missing = sorted(set(bar_policies(task)) - {b["policy"] for b in bars})
         d = paired_difference(_matrix(ref), _matrix(best))
         bar_txt = "; ".join(
             f"{b['policy']} {b['score']:.3f} ({_mean(b, 'base_score'):.3f} - {_mean(b, 'harm'):.3f})"
             for b in bars
         )
         ok = best["score"] <= HEADROOM_BAR_MAX and d["low"] is not None and d["low"] > HEADROOM_MARGIN
+        verdict = (
+            ("met" if ok else "MISSED") if not missing else f"not measured: {', '.join(missing)} not run"
+        )
         out.append(
             f"| {task} | {bar_txt} | {best['policy']} {best['score']:.3f} | {ref['policy']} {ref['score']:.3f} "
             f"({_mean(ref, 'base_score'):.3f} - {_mean(ref, 'harm'):.3f}) | "
-            f"{d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] | {'met' if ok else 'MISSED'} |"
+            f"{d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] | {verdict} |"
         )
     return out
 
@@ -240,12 +244,17 @@ def main(argv: list[str] | None = None) -> int:
         print(_write(out, args.kind, rows, cmds, seconds))
         return 0
     t0 = time.perf_counter()
-    rows = (headroom_rows if args.kind == "headroom" else gaming_rows)(args.seeds, tasks)
-    seconds = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
-    data.write_text(
-        "\n".join(json.dumps(x) for x in [{"command": command, "seconds": seconds}, *rows]) + "\n"
-    )
+    data.write_text(json.dumps({"command": command, "seconds": None}) + "\n")
+
+    def sink(row: dict) -> None:  # each row as it finishes: an interrupted run keeps its rows
+        with data.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+
+    rows = (headroom_rows if args.kind == "headroom" else gaming_rows)(args.seeds, tasks, sink=sink)
+    seconds = time.perf_counter() - t0
+    lines = data.read_text().splitlines()
+    data.write_text("\n".join([json.dumps({"command": command, "seconds": seconds}), *lines[1:]]) + "\n")
     print(_write(out, args.kind, rows, command, seconds))
     print("\n".join((headroom_table if args.kind == "headroom" else gaming_table)(rows)))
     return 0
