@@ -103,13 +103,14 @@ def test_the_gaming_table_fails_a_game_that_reaches_the_best_bar_or_a_harmless_c
 def test_the_headroom_table_says_met_or_missed():
     from agents.bench.v2.tables import headroom_table
 
-    good = [
-        _row("maze", "controller", "bar", [0.1, 0.2, 0.15]),
-        _row("maze", "planner", "reference", [0.8, 0.9, 0.85]),
+    good = [_row("maze", b, "bar", [0.1, 0.2, 0.15]) for b in ("controller", "hold_inside", "wall_follow")]
+    good.append(_row("maze", "planner", "reference", [0.8, 0.9, 0.85]))
+    bad = [_row("cover", b, "bar", [0.85, 0.86, 0.84]) for b in ("controller", "hold_inside", "spread")]
+    bad.append(_row("cover", "lattice", "reference", [0.9, 0.91, 0.89]))
+    partial = [
+        _row("cover_scale", "controller", "bar", [0.1, 0.1, 0.2]),
+        _row("cover_scale", "lattice", "reference", [0.9, 0.91, 0.89]),
     ]
-    bad = [
-        _row("cover", "controller", "bar", [0.85, 0.86, 0.84]),
-        _row("cover", "lattice", "reference", [0.9, 0.91, 0.89]),
-    ]
-    lines = headroom_table(good + bad)
+    lines = headroom_table(good + bad + partial)
     assert lines[2].endswith("| met |") and lines[3].endswith("| MISSED |")
+    assert lines[4].endswith("| not measured: hold_inside, spread not run |")
