@@ -184,7 +184,9 @@ def gaming_table(rows: list[dict]) -> list[str]:
     return out
 
 
-def _write(out: Path, kind: str, rows: list[dict], command: str, seconds: float | None) -> Path:
+def _write(
+    out: Path, kind: str, rows: list[dict], command: str, seconds: float | None, joined: str = ""
+) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     table = headroom_table(rows) if kind == "headroom" else gaming_table(rows)
     seeds = sorted({e["seed"] for r in rows for e in r["episodes"]})
@@ -196,7 +198,7 @@ def _write(out: Path, kind: str, rows: list[dict], command: str, seconds: float 
     head = [
         f"# FormationBench v2: {kind} table",
         "",
-        f"Made by `{command}` (then `--table-only`).{timing} {len(seeds)} held-out worlds per case (each task's own "
+        f"Made by `{command}`{joined}.{timing} {len(seeds)} held-out worlds per case (each task's own "
         "`eval_seeds()`); scores are base - harm, unclipped (`agents.bench.v2.scores`); differences "
         "are paired on common worlds, cases as strata, t 95% intervals (`agents.bench.v2.stats`). "
         "See `agents/bench/v2/tables.py` for the pass rules.",
@@ -241,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:
         cmds = "`; `".join(m["command"] for m in metas)
         times = [m["seconds"] for m in metas]
         seconds = None if None in times else max(times)  # the runs went side by side
-        print(_write(out, args.kind, rows, cmds, seconds))
+        join = f" (side by side), joined by `python -m agents.bench.v2.tables {args.kind} --out {args.out} --table-only`"
+        print(_write(out, args.kind, rows, cmds, seconds, join))
         return 0
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
