@@ -189,7 +189,11 @@ def _write(
 ) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     table = headroom_table(rows) if kind == "headroom" else gaming_table(rows)
-    seeds = sorted({e["seed"] for r in rows for e in r["episodes"]})
+    per_task = {
+        t: len({e["seed"] for r in rows if r["task"] == t for e in r["episodes"]})
+        for t in dict.fromkeys(r["task"] for r in rows)
+    }
+    worlds = ", ".join(f"{t} {n}" for t, n in per_task.items())
     timing = (
         ""
         if seconds is None
@@ -198,7 +202,7 @@ def _write(
     head = [
         f"# FormationBench v2: {kind} table",
         "",
-        f"Made by `{command}`{joined}.{timing} {len(seeds)} held-out worlds per case (each task's own "
+        f"Made by `{command}`{joined}.{timing} held-out worlds per case: {worlds} (each task's own "
         "`eval_seeds()`); scores are base - harm, unclipped (`agents.bench.v2.scores`); differences "
         "are paired on common worlds, cases as strata, t 95% intervals (`agents.bench.v2.stats`). "
         "See `agents/bench/v2/tables.py` for the pass rules.",
