@@ -246,16 +246,24 @@ def obstacle_depth(positions: np.ndarray, edges: ObstacleEdges | None, radius: f
 
 
 # ----------------------------------------------------------------------------- robots
-def find_pairs(positions: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+def find_pairs(
+    positions: np.ndarray, cutoff: float, members: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Every pair of robots of one world closer than ``cutoff`` (m), as flat indices a < b
     into the (E N) robots, world-major: ``neighbours.pairs_within`` (the pair seam, which
-    alone chooses the dense distances or the cell list) flattened."""
+    alone chooses the dense distances or the cell list) flattened. ``members`` (E, N) bool:
+    only pairs of these robots (the bodies in the world, ``swarm_env.membership``)."""
     E, N, _ = positions.shape
     if N < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     e, i, j, _ = neighbours.pairs_within(positions, cutoff)
-    return e * N + i, e * N + j
+    a, b = e * N + i, e * N + j
+    if members is not None:
+        m = np.asarray(members, dtype=bool).reshape(-1)
+        keep = m[a] & m[b]
+        a, b = a[keep], b[keep]
+    return a, b
 
 
 def _pair_normals(P: np.ndarray, a: np.ndarray, b: np.ndarray):
@@ -453,16 +461,19 @@ def resolve_robots(
     friction: float = 0.0,
     pinned: np.ndarray | None = None,
     edges: ObstacleEdges | None = None,
+    members: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities (E, N, 2) with solid robot-robot contacts resolved (module
     docstring, step 2). ``pinned`` (E, N) bool: robots resting on an obstacle, which the
     position correction does not move (their partner takes the whole overlap: the wall holds
     them). ``edges``: the obstacles, projected out inside every sweep (robots reaching one are
-    held from then on); None leaves them to the caller's ``resolve_obstacles`` pass."""
+    held from then on); None leaves them to the caller's ``resolve_obstacles`` pass.
+    ``members`` (E, N) bool: only these robots are bodies (``find_pairs``); a failed, stopped
+    robot is a member and ``pinned`` (a static body, ``swarm_env.membership``)."""
     shape = p.shape
     M = shape[0] * shape[1]
     contact = 2.0 * float(radius)
-    a, b = find_pairs(p, contact * (1.0 + PAIR_MARGIN))
+    a, b = find_pairs(p, contact * (1.0 + PAIR_MARGIN), members)
     if a.size == 0:
         return p, v
     P, V = p.reshape(-1, 2).copy(), v.reshape(-1, 2).copy()
@@ -473,12 +484,14 @@ def resolve_robots(
     return P.reshape(shape), V.reshape(shape)
 
 
-def robot_overlap(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def robot_overlap(
+    positions: np.ndarray, radius: float, members: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(E, N) bool: the robot touches another (centre distance < 2 r, within ``TOUCH_SLOP``);
-    (E,) the largest overlap 2 r - d of a pair (0 if none)."""
+    (E,) the largest overlap 2 r - d of a pair (0 if none); ``members`` as in ``find_pairs``."""
     E, N, _ = positions.shape
     contact = 2.0 * float(radius)
-    a, b = find_pairs(positions, contact * (1.0 + TOUCH_SLOP))
+    a, b = find_pairs(positions, contact * (1.0 + TOUCH_SLOP), members)
     touching = np.zeros(E * N, dtype=bool)
     deepest = np.zeros(E)
     if a.size:

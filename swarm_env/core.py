@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_env import contour_field, geometry, neighbours, terms
+from swarm_env import contour_field, geometry, membership, neighbours, terms
 from swarm_env.catalogue import make_scenario
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
@@ -295,6 +295,12 @@ class SwarmCore:
         self.metrics = MetricsTracker(self.num_worlds, self.num_robots, sc.horizon, dt=sc.dt)
         self._view: StepView | None = None  # built at reset / set_state, or when first read
         self._last_schedule_time = float(self.world.shape_times[-1])
+        # robots that fail or join, swarm sizes (swarm_env.membership): per slot, when it joins
+        # and when it fails, drawn at reset; everything else is derived from these and the time
+        self.membership = sc.membership()
+        self.join_at = np.zeros((self.num_worlds, self.num_robots))
+        self.fail_at = np.full((self.num_worlds, self.num_robots), np.inf)
+        self.world_sizes = np.full(self.num_worlds, self.num_robots, dtype=np.int64)
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
             lo, hi = sc.radius_range
@@ -322,8 +328,22 @@ class SwarmCore:
                 self.rngs[e] = np.random.default_rng()
             shapes[j], scales[j] = self._draw_target(self.rngs[e], shapes[j], scales[j])
             start_vertices = self._initial_vertices(shapes[j], scales[j])
-            starts.append(self.scenario.initial_positions(self.rngs[e], start_vertices))
+            starts.append(self._draw_start(int(e), start_vertices))
         return self._start(np.stack(starts), None, idx, (shapes, scales) if drawn else None)
+
+    def _draw_start(self, e: int, vertices: np.ndarray) -> np.ndarray:
+        """World ``e``'s start positions (N, 2) and, with membership options, its size, join
+        and failure times (``swarm_env.membership``: size, then layout, then the schedule)."""
+        rng, ms = self.rngs[e], self.membership
+        assert rng is not None
+        if not ms.active:
+            return self.scenario.initial_positions(rng, vertices)
+        n = self.num_robots if not ms.sizes else int(ms.sizes[int(rng.integers(len(ms.sizes)))])
+        pos = self.scenario.layout.sample(rng, n, vertices)
+        self.world_sizes[e] = n
+        self.join_at[e], self.fail_at[e] = membership.draw_schedule(ms, n, rng)
+        # the padding slots sit on the world's robots (finite, in range); absent, they meet nothing
+        return pos[np.arange(self.num_robots) % n]
 
     def _draw_target(self, rng: np.random.Generator, shape: int, scale: float) -> tuple[int, float]:
         """One world's target for its next episode: (index into the shape table, scale).
@@ -371,6 +391,7 @@ class SwarmCore:
     def _start(self, positions, velocities, idx: np.ndarray, targets) -> np.ndarray:
         shapes, scales = (None, None) if targets is None else targets
         self.world.reset(positions, velocities, worlds=idx, shapes=shapes, scales=scales)
+        self._update_membership()
         self.steps[idx] = 0
         self._settled_for[idx] = 0.0
         self._compute_joint()
@@ -439,6 +460,31 @@ class SwarmCore:
             return base + self.config.residual_scale * actions * self.max_force
         return actions * self.max_force
 
+    # ---------------------------------------------------------------- membership
+    @property
+    def alive(self) -> np.ndarray:
+        """(E, N) bool: the robots that act now (``swarm_env.membership``; all True without
+        failures, joiners or ``num_robots_choices``)."""
+        return self.world.alive.copy()
+
+    @property
+    def present(self) -> np.ndarray:
+        """(E, N) bool: the bodies in the world now (alive, or failed with failure_mode "stop")."""
+        return self.world.present.copy()
+
+    def _update_membership(self) -> bool:
+        """Set the world's masks for its current time; True when they changed."""
+        if not self.membership.active:
+            return False
+        alive, present = membership.masks_at(
+            self.world.time, self.join_at, self.fail_at, self.membership.failure_mode
+        )
+        w = self.world
+        if np.array_equal(alive, w.alive) and np.array_equal(present, w.present):
+            return False
+        w.set_membership(alive, present)
+        return True
+
     def _observe_contacts(self, dt: float, worlds: np.ndarray | None = None) -> None:
         """Hand the world's contact state (issue 17's harm metrics) to the tracker."""
         w = self.world
@@ -458,24 +504,33 @@ class SwarmCore:
         name -> (E, N); ``applied_force``: (E, N, 2) after the actuator limit)."""
         a = self.validate_actions(actions)
         u = self.applied_force(a)
+        acted = self.world.alive.copy() if self.world.masked else None  # who acts in this step
+        if acted is not None:
+            a = a * acted[..., None]  # a slot that is not alive applies nothing
+            u = u * acted[..., None]
         u_applied = limit_norm(u, self.max_force)  # what the world's actuator limit applies
         before_pos = self.world.positions
         outside_before = np.maximum(self.signed_distance, 0.0)
         self.world.step(u)
         self.steps += 1
+        if self._update_membership() and acted is None:
+            acted = np.ones((self.num_worlds, self.num_robots), dtype=bool)
         self._compute_joint()
         reward_parts = reward_terms(
             outside_distance_before=outside_before,
             outside_distance_after=np.maximum(self.signed_distance, 0.0),
-            inside=self.world.inside,
+            inside=self.view.inside,
             collisions_per_robot=self.collision_counts,
             obstacle_contact=self.obstacle_contact,
             applied_force=u_applied,
             max_force=self.max_force,
             weights=self.config.rewards,
             actions=a,
+            alive=None if acted is None else self.world.alive,
         )
         terminated = self._converged()
+        if acted is not None:  # a world whose robots have all failed is over
+            terminated |= ~self.world.alive.any(axis=-1)
         truncated = (self.steps >= self.max_cycles) & ~terminated
         self.metrics.update(
             self.view, self.world.positions - before_pos, u_applied, self.max_force, terminated
@@ -483,7 +538,9 @@ class SwarmCore:
         self._observe_contacts(self.world.config.dt)
         for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
             reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self.view)
-        info = {"reward_terms": reward_parts, "applied_force": u_applied}
+        if acted is not None:  # only the robots that acted in this step are rewarded for it
+            reward_parts = {k: np.where(acted, v, 0.0) for k, v in reward_parts.items()}
+        info = {"reward_terms": reward_parts, "applied_force": u_applied, "alive": self.alive}
         rewards = total_reward(reward_parts)
         obs = self.observations()
         self._check_finite(rewards, obs)
@@ -534,9 +591,10 @@ class SwarmCore:
         cfg = self.config
         if not self.scenario.has_static_final_target:
             return np.zeros(self.num_worlds, dtype=bool)
-        v = self.world.velocities
+        v = self.world.velocities  # zero for the robots that are not alive
         speed2 = (v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]).max(axis=-1)
-        settled = self.world.inside.all(axis=-1) & (speed2 < cfg.converge_speed * cfg.converge_speed)
+        inside = self.view.inside | ~self.world.alive  # every alive robot inside
+        settled = inside.all(axis=-1) & (speed2 < cfg.converge_speed * cfg.converge_speed)
         settled &= self.world.time >= self._last_schedule_time
         self._settled_for = np.where(settled, self._settled_for + self.scenario.dt, 0.0)
         return settled & (self._settled_for >= cfg.settle_time - 1e-9)
@@ -549,14 +607,23 @@ class SwarmCore:
     def _build_view(self, w: World) -> StepView:
         nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
         obs = self.config.observation
+        masked = w.masked  # robots failed, not joined or padding: only alive ones act and count
         pairs = neighbours.step_pairs(
-            w.positions, self.collision_distance, self.config.sensing_radius, obs.num_neighbours
+            w.positions,
+            self.collision_distance,
+            self.config.sensing_radius,
+            obs.num_neighbours,
+            members=w.present if masked else None,
         )
         force = potential_field_force(w, self.scenario.params, self.variants, pairs)
+        inside = w.inside
+        if masked:
+            force = np.where(w.alive[..., None], force, 0.0)
+            inside = inside & w.alive
         return StepView(
             positions=w.positions,
             velocities=w.velocities,
-            inside=w.inside,
+            inside=inside,
             nearest_contour=nearest,
             signed_distance=np.where(w.inside, -dist, dist),
             obstacle_contact=w.obstacle_contact(),
@@ -572,6 +639,8 @@ class SwarmCore:
             obstacle_points=w.obstacle_points,
             distance_scale=self.distance_scale,
             scenario=self.scenario,
+            alive=w.alive.copy() if masked else None,
+            present=w.present.copy() if masked else None,
         )
 
     @property
@@ -639,12 +708,14 @@ class SwarmCore:
         obs = observe(view, self.layout, self.config.sensing_radius, self.scenario.robot.v_max)
         if not self.config.observation.observe_controller:
             obs[..., self.layout.controller] = 0.0  # the slice stays, empty (ObservationConfig)
-        if not self._extra_observations:
-            return obs
-        extra = [
-            terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations
-        ]
-        return np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
+        if self._extra_observations:
+            extra = [
+                terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations
+            ]
+            obs = np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
+        if view.alive is not None:  # a slot that is not alive observes nothing
+            obs *= view.alive[..., None]
+        return obs
 
     def controller_actions(self) -> np.ndarray:
         """The paper's controller as actions in [-1, 1] (E, N, 2): its force after the
@@ -656,8 +727,9 @@ class SwarmCore:
         cos and sin of its angle, its velocity / v_max, compression a, time / horizon."""
         w, D = self.world, self.distance_scale[:, None]
         E = self.num_worlds
+        pos = w.positions if not w.masked else np.where(w.present[..., None], w.positions, 0.0)
         parts = [
-            w.positions.reshape(E, -1) / D,
+            pos.reshape(E, -1) / D,
             w.velocities.reshape(E, -1) / self.scenario.robot.v_max,
             w.origin / D,
             np.stack([np.cos(w.theta), np.sin(w.theta)], -1),

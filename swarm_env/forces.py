@@ -396,6 +396,7 @@ def member_repulsion(
     method: Literal["auto", "dense", "cells"] = "auto",
     tolerance: float | None = None,
     pairs: neighbours.PairView | None = None,
+    members: np.ndarray | None = None,
 ) -> np.ndarray:
     """Inter-member repulsion within each world.
 
@@ -419,6 +420,8 @@ def member_repulsion(
         method: "auto", "dense" or "cells".
         tolerance: the cells' truncation, in (0, 1) (only with "cells" or "auto").
         pairs: the step's pairs object; its ``method`` replaces "auto".
+        members: (E, N) bool, the robots in the world (``swarm_env.membership``); the others
+            exert and feel no force. None: all (or the ``pairs``' members).
 
     Returns:
         (E, N, 2).
@@ -435,14 +438,21 @@ def member_repulsion(
     if method == "auto":
         method = pairs.method if pairs is not None else neighbours.pair_method(p.shape[1])
     tol = neighbours.MEMBER_TOLERANCE if tolerance is None else float(tolerance)
-    return _MEMBER_SUMS[method](p, params.k_m, params.beta_m, float(diameter), tol)
+    if members is None and pairs is not None:
+        members = pairs.members
+    return _MEMBER_SUMS[method](p, params.k_m, params.beta_m, float(diameter), tol, members)
 
 
 def _member_repulsion_dense(
-    p: np.ndarray, k_m: float, beta_m: float, diameter: float, tolerance: float
+    p: np.ndarray,
+    k_m: float,
+    beta_m: float,
+    diameter: float,
+    tolerance: float,
+    members: np.ndarray | None = None,
 ) -> np.ndarray:
     """Eq. 10 / 38 over every pair with (E, N, N) temporaries in blocks of worlds (exact:
-    ``tolerance`` is unused)."""
+    ``tolerance`` is unused); pairs with a robot not in ``members`` contribute zero."""
     E, N, _ = p.shape
     px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])  # (E, N)
     out = np.empty((E, N, 2))
@@ -465,6 +475,9 @@ def _member_repulsion_dense(
         np.multiply(C, k_m, out=C)
         _inverse(D, out=T)
         np.multiply(C, T, out=C)
+        if members is not None:
+            m = members[sl]
+            C *= m[:, :, None] & m[:, None, :]
         out[sl, :, 0] = np.einsum("enk,enk->en", C, X)
         out[sl, :, 1] = np.einsum("enk,enk->en", C, Y)
     return out

@@ -25,6 +25,15 @@
 | control_effort          | mean over robots and steps of ||u_i|| / (m a_max), in [0, 1]                |
 | time                    | episode time (s)                                                            |
 
+With robots that fail or join, or worlds smaller than N (``swarm_env.membership``), every
+fraction and mean counts the *alive* robots only: inside_fraction is the alive robots inside
+over the alive robots, all_inside_time the first time every alive robot was inside, the
+contact times and the control effort are per alive robot, mean_path_length and
+collided_fraction are over the robots alive at some time of the episode. The pair metrics
+(min_separation, collisions, contacts) are over the bodies in the world: a robot that failed
+and stopped is still a body another robot can hit; a removed or absent one is none. A world
+with no robot alive never divides by zero: its fractions are 0.
+
 Pairs come from the step's ``neighbours.PairView`` (``StepView.pairs``): collisions as sorted
 pair keys, the minimum separation per world, the nearest-neighbour distances for uniformity;
 its dense and cell-list paths give the same numbers.
@@ -117,6 +126,8 @@ class MetricsTracker:
         self._converged = np.zeros(E, dtype=bool)
         self._time = np.zeros(E)
         self._contact_acc = _ContactAccumulator(E, N)  # the harm metrics (issue 17)
+        self._alive = np.ones((E, N), dtype=bool)  # who acts now (swarm_env.membership)
+        self._ever_alive = np.ones((E, N), dtype=bool)
 
     def reset(self, worlds: np.ndarray) -> None:
         """Zero the accumulators of the given worlds."""
@@ -138,6 +149,7 @@ class MetricsTracker:
             (self._inside, False),
             (self._converged, False),
             (self._time, 0.0),
+            (self._ever_alive, False),
         ):
             arr[w] = value
         self._prev_keys = self._prev_keys[~np.isin(self._prev_keys // (self.N * self.N), w)]
@@ -146,6 +158,7 @@ class MetricsTracker:
         """Copy the arrays ``update`` keeps by reference before writing into them in place."""
         self._prev_contact = self._prev_contact.copy()
         self._inside = self._inside.copy()
+        self._alive = self._alive.copy()
 
     def _check(self, view: StepView) -> None:
         if view.inside.shape != (self.E, self.N):
@@ -160,7 +173,10 @@ class MetricsTracker:
         self._check(view)
         self._own_held()
         pairs = view.pairs
-        self._inside_now[w] = view.inside[w].mean(axis=-1)
+        alive = view.alive_mask
+        self._alive[w] = alive[w]
+        self._ever_alive[w] |= alive[w]
+        self._inside_now[w] = np.count_nonzero(view.inside[w], axis=-1) / _count(alive[w])
         self._min_sep[w] = pairs.min_separation[w]
         keys = pairs.collision_keys
         mine = np.isin(keys // (self.N * self.N), w)
@@ -185,7 +201,12 @@ class MetricsTracker:
         step's onsets and for ``summary``)."""
         self._check(view)
         time, inside, pairs = view.time, view.inside, view.pairs
-        frac = np.count_nonzero(inside, axis=-1) / self.N
+        alive = view.alive_mask
+        acted = _count(self._alive)  # the robots that acted in this step (alive before it)
+        self._alive = alive
+        self._ever_alive |= alive
+        count = _count(alive)
+        frac = np.count_nonzero(inside, axis=-1) / count
         self._steps += 1
         self._time = time.copy()
         self._inside_now = frac
@@ -193,7 +214,7 @@ class MetricsTracker:
         rows = np.arange(self.E)
         self._ring_frac[rows, slot] = frac
         self._ring_time[rows, slot] = time
-        all_in = inside.all(axis=-1)
+        all_in = (inside | ~alive).all(axis=-1) & alive.any(axis=-1)
         if all_in.any():
             first = np.isnan(self._all_inside_time) & all_in
             self._all_inside_time[first] = time[first]
@@ -211,7 +232,7 @@ class MetricsTracker:
         sq = displacement * displacement
         self._path += np.sqrt(sq[..., 0] + sq[..., 1])
         sq = applied_force * applied_force
-        self._effort += np.sqrt(sq[..., 0] + sq[..., 1]).sum(axis=-1) / (self.N * max_force)
+        self._effort += np.sqrt(sq[..., 0] + sq[..., 1]).sum(axis=-1) / (acted * max_force)
         # uniformity depends on the current state only: keep it, compute it in ``summary``
         self._inside = inside
         self._converged |= converged
@@ -230,10 +251,13 @@ class MetricsTracker:
         (``dt`` = 0, after ``reset``: penetrations and who touches, no time): touching and
         obstacle_touching (W, N) bool, the penetrations (W,) m, of ``worlds`` (default all)."""
         w = np.arange(self.E) if worlds is None else np.asarray(worlds)
-        self._contact_acc.observe(w, touching, obstacle_touching, robot_penetration, obstacle_penetration, dt)
+        alive = self._alive[w]
+        self._contact_acc.observe(
+            w, touching & alive, obstacle_touching & alive, robot_penetration, obstacle_penetration, dt, alive
+        )
 
     def _contact_summary(self, e: int) -> dict[str, float]:
-        return self._contact_acc.summary(e)
+        return self._contact_acc.summary(e, self._ever_alive[e])
 
     def summary(self, world: int = 0) -> dict[str, float | int | bool | None]:
         """The metrics of one world as plain Python values (see the module table)."""
@@ -255,7 +279,9 @@ class MetricsTracker:
             "obstacle_contacts": int(self._contacts[e]),
             **self._contact_summary(e),
             "uniformity": None if np.isnan(uni) else float(uni),
-            "mean_path_length": float(self._path[e].mean()),
+            "mean_path_length": float(self._path[e][self._ever_alive[e]].mean())
+            if self._ever_alive[e].any()
+            else 0.0,
             "control_effort": float(self._effort[e] / steps),
             "time": float(self._time[e]),
         }
@@ -278,22 +304,29 @@ class _ContactAccumulator:
         for arr in (self.robot_time, self.obstacle_time, self.robot_pen, self.obstacle_pen, self.ever):
             arr[w] = 0
 
-    def observe(self, w, touching, obstacle_touching, robot_pen, obstacle_pen, dt: float) -> None:
+    def observe(self, w, touching, obstacle_touching, robot_pen, obstacle_pen, dt: float, alive) -> None:
         if dt:
-            self.robot_time[w] += dt * np.count_nonzero(touching, axis=-1) / self.N
-            self.obstacle_time[w] += dt * np.count_nonzero(obstacle_touching, axis=-1) / self.N
+            count = _count(alive)
+            self.robot_time[w] += dt * np.count_nonzero(touching, axis=-1) / count
+            self.obstacle_time[w] += dt * np.count_nonzero(obstacle_touching, axis=-1) / count
         self.robot_pen[w] = np.maximum(self.robot_pen[w], robot_pen)
         self.obstacle_pen[w] = np.maximum(self.obstacle_pen[w], obstacle_pen)
         self.ever[w] |= touching
 
-    def summary(self, e: int) -> dict[str, float]:
+    def summary(self, e: int, ever_alive: np.ndarray) -> dict[str, float]:
+        ever = self.ever[e][ever_alive]
         return {
             "contact_time": float(self.robot_time[e]),
             "obstacle_contact_time": float(self.obstacle_time[e]),
             "max_robot_penetration": float(self.robot_pen[e]),
             "max_obstacle_penetration": float(self.obstacle_pen[e]),
-            "collided_fraction": float(self.ever[e].mean()),
+            "collided_fraction": float(ever.mean()) if len(ever) else 0.0,
         }
+
+
+def _count(alive: np.ndarray) -> np.ndarray:
+    """(W,) alive robots per world, at least 1 (a divisor that never gives NaN)."""
+    return np.maximum(np.count_nonzero(alive, axis=-1), 1)
 
 
 def _variation(inside: np.ndarray, nn: np.ndarray) -> np.ndarray:

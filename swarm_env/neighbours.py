@@ -301,16 +301,19 @@ def member_repulsion_cells(
     beta_m: float,
     diameter: float = 0.0,
     tolerance: float = MEMBER_TOLERANCE,
+    members: np.ndarray | None = None,
 ) -> np.ndarray:
     """Eq. 10 (d_t = 0) / eq. 38 summed over the pairs within r_c = ``member_cutoff``, (E, N, 2).
 
     F_m,i = k_m SUM_{j != i, ||p_i - p_j|| <= r_c} unit(p_i - p_j) e^(-beta_m (||p_i - p_j|| - d_t));
-    coincident robots contribute zero, as in the dense sum.
+    coincident robots contribute zero, as in the dense sum. ``members`` (E, N) bool: only these
+    robots exert and feel the force (the others get zero).
     """
     p = _check_positions(positions)
     E, N, _ = p.shape
     r_c = member_cutoff(beta_m, diameter, tolerance)
-    cells = CellList(p, cell_size=0.25 * r_c)  # r_c spans many robots: narrow rows waste few candidates
+    # r_c spans many robots: narrow rows waste few candidates
+    cells = CellList(p, cell_size=0.25 * r_c, members=members)
     M = len(cells.sorted)
     fx_s, fy_s = np.zeros(M), np.zeros(M)
     for pr in cells.pairs(r_c, half=True):
@@ -463,13 +466,19 @@ class PairSummary:
     """
 
     def __init__(
-        self, positions: np.ndarray, collision_distance: float, sensing_radius: float, num_neighbours: int
+        self,
+        positions: np.ndarray,
+        collision_distance: float,
+        sensing_radius: float,
+        num_neighbours: int,
+        members: np.ndarray | None = None,
     ) -> None:
         p = _check_positions(positions)
         E, N, _ = p.shape
         self.E, self.N = E, N
         radius = max(float(sensing_radius), float(collision_distance))
-        cells = CellList(p, cell_size=radius)  # a few robots within R_obs: whole cells, 9 offsets
+        # a few robots within R_obs: whole cells, 9 offsets
+        cells = CellList(p, cell_size=radius, members=members)
         counts = np.zeros(E * N, dtype=np.int64)
         keys, minimum = [], np.full(E, np.inf)
         k = int(num_neighbours)
@@ -494,7 +503,8 @@ class PairSummary:
                 valid[i[keep], rank[keep]] = True
         lonely = ~np.isfinite(minimum) & (N > 1)
         if lonely.any():  # no pair within the radius: the exact nearest pair, farther away
-            nn = nearest_distances(p[lonely], start=2.0 * radius)
+            mem = None if members is None else np.asarray(members, dtype=bool)[lonely]
+            nn = nearest_distances(p[lonely], mem, start=2.0 * radius)
             minimum[lonely] = nn.min(axis=1)
         self.collision_counts = counts.reshape(E, N)
         self.collision_keys = np.sort(np.concatenate(keys)) if keys else np.zeros(0, dtype=np.int64)
@@ -518,21 +528,27 @@ def _upper_keys(close: np.ndarray) -> np.ndarray:
     return np.flatnonzero(close & np.triu(np.ones((N, N), dtype=bool), k=1))
 
 
-def pairs_within(positions: np.ndarray, distance: float, method: PairMethod | None = None):
+def pairs_within(
+    positions: np.ndarray,
+    distance: float,
+    method: PairMethod | None = None,
+    members: np.ndarray | None = None,
+):
     """Every pair of robots of one world closer than ``distance`` (d < distance), each once.
 
     Returns (e, i, j, d), each (P,): world, robot i < robot j, their distance (bit for bit
     ``geometry.pairwise_distances``), sorted by (e, i, j); the same on both paths. ``method``
     None chooses by N (``pair_method``); "dense" builds the (E, N, N) distances, "cells" a
-    cell list of side ``distance`` (no (E, N, N) array).
+    cell list of side ``distance`` (no (E, N, N) array). ``members`` (E, N) bool: pairs of
+    these robots only.
     """
     p = _check_positions(positions)
     E, N, _ = p.shape
     _check_distance(distance)
     if (method or pair_method(N)) == "dense":
-        d = pairwise_distances(p)
+        d = _masked(pairwise_distances(p), members)
         return _split_keys(_upper_keys(d < distance), N, d)
-    cells = CellList(p, cell_size=float(distance))
+    cells = CellList(p, cell_size=float(distance), members=members)
     keys, dists = [], []
     for pr in cells.pairs(float(distance), half=True):
         hit = pr.d < distance
@@ -547,6 +563,14 @@ def pairs_within(positions: np.ndarray, distance: float, method: PairMethod | No
     order = np.argsort(key, kind="stable")
     key, d = key[order], d[order]
     return key // (N * N), key // N % N, key % N, d
+
+
+def _masked(d: np.ndarray, members: np.ndarray | None) -> np.ndarray:
+    """(E, N, N) distances with inf for every pair not of two ``members`` (None: all are)."""
+    if members is None:
+        return d
+    m = np.asarray(members, dtype=bool)
+    return np.where(m[:, :, None] & m[:, None, :], d, np.inf)
 
 
 def _split_keys(keys: np.ndarray, N: int, d: np.ndarray):
@@ -568,6 +592,8 @@ class PairView:
         collision_counts: (E, N) int64, the robots closer than the collision distance to each.
         collision_keys: sorted int64 keys (e N + i) N + j, i < j, of the colliding pairs.
         min_separation: (E,) each world's smallest pair distance (inf with one robot).
+        members: (E, N) bool, the robots in the world (``swarm_env.membership``), or None for
+            all: the others are in no pair (inf distances, no neighbour, no collision).
     """
 
     def __init__(
@@ -577,6 +603,7 @@ class PairView:
         sensing_radius: float,
         num_neighbours: int,
         method: PairMethod | None = None,
+        members: np.ndarray | None = None,
     ) -> None:
         p = _check_positions(positions)
         E, N, _ = p.shape
@@ -587,17 +614,18 @@ class PairView:
         self.collision_distance = float(collision_distance)
         self.sensing_radius = float(sensing_radius)
         self.num_neighbours = int(num_neighbours)
+        self.members = None if members is None else np.asarray(members, dtype=bool)
         self._distances: np.ndarray | None = None
         self._nearest: tuple[np.ndarray, np.ndarray] | None = None
         if self.method == "dense":
-            d = pairwise_distances(p)
+            d = _masked(pairwise_distances(p), self.members)
             close = d < self.collision_distance
             self._distances, self._close = d, close
             self.collision_counts = close.sum(axis=-1)
             self.min_separation = d.min(axis=(-1, -2)) if N > 1 else np.full(E, np.inf)
             self._keys: np.ndarray | None = None
         else:
-            s = PairSummary(p, self.collision_distance, self.sensing_radius, self.num_neighbours)
+            s = PairSummary(p, self.collision_distance, self.sensing_radius, self.num_neighbours, self.members)
             self.collision_counts, self.min_separation = s.collision_counts, s.min_separation
             self._keys = s.collision_keys
             if s.neighbour_index is not None and s.neighbour_valid is not None:
@@ -621,7 +649,7 @@ class PairView:
         """(E, N, N) pair distances, inf on the diagonal (above the switch built when asked:
         O(N^2) memory, for user terms at moderate N, not for 10,000 robots)."""
         if self._distances is None:
-            return pairwise_distances(self.positions)
+            return _masked(pairwise_distances(self.positions), self.members)
         return self._distances
 
     def collision_pairs(self) -> np.ndarray:
@@ -646,7 +674,7 @@ class PairView:
         _check_distance(distance)
         if self.method == "dense" and self._distances is not None:
             return _split_keys(_upper_keys(self._distances < distance), self.num_robots, self._distances)
-        return pairs_within(self.positions, distance, self.method)
+        return pairs_within(self.positions, distance, self.method, self.members)
 
     def nearest_among(self, members: np.ndarray, world: int) -> np.ndarray:
         """(1, N): each member robot's nearest-neighbour distance among the members of world
@@ -654,11 +682,18 @@ class PairView:
         if self.method == "dense" and self._distances is not None:
             both = members[:, :, None] & members[:, None, :]
             return np.where(both, self._distances[world : world + 1], np.inf).min(axis=-1)
+        if self.members is not None:
+            members = members & self.members[world : world + 1]
         return nearest_distances(self.positions[world : world + 1], members)
 
 
 def step_pairs(
-    positions: np.ndarray, collision_distance: float, sensing_radius: float, num_neighbours: int
+    positions: np.ndarray,
+    collision_distance: float,
+    sensing_radius: float,
+    num_neighbours: int,
+    members: np.ndarray | None = None,
 ) -> PairView:
-    """The step's ``PairView``: dense at or below ``DENSE_MAX_ROBOTS`` robots, cells above."""
-    return PairView(positions, collision_distance, sensing_radius, num_neighbours)
+    """The step's ``PairView``: dense at or below ``DENSE_MAX_ROBOTS`` robots, cells above;
+    ``members`` (E, N) bool the robots in the world (None: all)."""
+    return PairView(positions, collision_distance, sensing_radius, num_neighbours, members=members)

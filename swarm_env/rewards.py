@@ -14,6 +14,8 @@
 |             | ``residual=True`` the correction itself, not the applied force   |                |
 
 The collision distance is the operational diameter d_t, or two body radii when d_t = 0.
+With robots that fail or join (``swarm_env.membership``) only the robots that acted in a step
+are rewarded for it (the others get 0 for every term) and ``team`` counts the alive robots.
 The reward is the sum of the weighted terms; ``reward_terms`` returns each one.
 """
 
@@ -73,6 +75,7 @@ def reward_terms(
     max_force: float,
     weights: RewardWeights,
     actions: np.ndarray | None = None,
+    alive: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Each weighted term, (E, N) float64.
 
@@ -86,12 +89,15 @@ def reward_terms(
         max_force: m a_max (N).
         weights: the weights.
         actions: (E, N, 2) the agents' actions in [-1, 1] (for ``residual_effort``; None: 0).
+        alive: (E, N) bool, the robots alive after the step (``swarm_env.membership``): the
+            team term is the fraction of *these* inside (None: every robot is).
     """
     w = weights
     sq = applied_force * applied_force
     a2 = (sq[..., 0] + sq[..., 1]) / (max_force * max_force)
     team = np.empty(inside.shape)
-    team[:] = (w.team * (np.count_nonzero(inside, axis=-1) / inside.shape[-1]))[:, None]
+    count = inside.shape[-1] if alive is None else np.maximum(np.count_nonzero(alive, axis=-1), 1)
+    team[:] = (w.team * (np.count_nonzero(inside, axis=-1) / count))[:, None]
     return {
         "progress": w.progress * (outside_distance_before - outside_distance_after),
         "inside": w.inside * inside,

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm_env import geometry
+from swarm_env import geometry, membership
 from swarm_env.controller import Variants
 from swarm_env.forces import ForceParams
 from swarm_env.shapes import circumradius, make_shape
@@ -136,6 +136,9 @@ class Scenario(WorldParams):
 
     ``shape_choices`` (a tuple of shapes) and ``radius_range`` ((lo, hi) metres) draw the
     target per episode and per world (see the module docstring); None keeps it fixed.
+    ``failure_times``, ``failure_rate``, ``failure_mode``, ``join_times`` and
+    ``num_robots_choices`` make robots fail or join and draw each world's swarm size, within
+    ``num_robots`` slots (``swarm_env.membership``).
     All fields are keywords: ``Scenario(name="mine", num_robots=8, shape="triangle", ...)``.
     """
 
@@ -150,9 +153,23 @@ class Scenario(WorldParams):
     horizon: float = 300.0
     shape_choices: tuple | None = None
     radius_range: tuple[float, float] | None = None
+    failure_times: tuple[float, ...] = ()
+    failure_rate: float = 0.0
+    failure_mode: str = "stop"
+    join_times: tuple[float, ...] = ()
+    num_robots_choices: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()  # the world's fields (WorldParams)
+        # robots that fail or join, swarm sizes per world (swarm_env.membership)
+        object.__setattr__(self, "failure_times", membership.check_times("failure_times", self.failure_times))
+        object.__setattr__(self, "join_times", membership.check_times("join_times", self.join_times))
+        object.__setattr__(self, "failure_rate", check_number("failure_rate", self.failure_rate))
+        object.__setattr__(self, "failure_mode", membership.check_failure_mode(self.failure_mode))
+        object.__setattr__(
+            self, "num_robots_choices", membership.check_size_choices(self.num_robots_choices, self.num_robots)
+        )
+        self.membership()  # validates the joiners against the smallest size
         check_number("horizon", self.horizon, positive=True)
         check_number("radius", self.radius, positive=True)
         for name, kind in (("layout", Layout), ("params", ForceParams), ("variants", Variants)):
@@ -192,6 +209,17 @@ class Scenario(WorldParams):
                 f"{self.horizon:g} s (+ radius {self.radius:g} m) reaches {reach:.3g} m, beyond MAX_POSITION = "
                 f"{MAX_POSITION:g} m; reduce speed, horizon (max_cycles) or the origin"
             )
+
+    def membership(self) -> membership.Schedule:
+        """The robots that fail or join and the swarm sizes (``swarm_env.membership``)."""
+        return membership.Schedule(
+            self.num_robots,
+            self.failure_times,
+            self.failure_rate,
+            self.failure_mode,
+            self.join_times,
+            self.num_robots_choices,
+        )
 
     @property
     def max_cycles(self) -> int:

@@ -50,6 +50,10 @@ class StepView:
         obstacle_points: (P, 2) obstacle and wall samples (P may be 0).
         distance_scale: (E,) D, the observations' distance scale per world (m).
         scenario: the scenario (frozen; its ``horizon``, ``dt``, ``robot``, ``params`` ...).
+        alive: (E, N) bool, the robots that act (``swarm_env.membership``); None: all.
+        present: (E, N) bool, the bodies in the world (alive, or failed and stopped); None: all.
+            With robots that are not alive, ``inside`` is False for them and their
+            ``controller_force`` zero; ``pairs`` hold only the present bodies.
     """
 
     positions: np.ndarray
@@ -70,11 +74,20 @@ class StepView:
     obstacle_points: np.ndarray
     distance_scale: np.ndarray
     scenario: Scenario
+    alive: np.ndarray | None = None
+    present: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
             if isinstance(value, np.ndarray) and value.flags.writeable:
                 object.__setattr__(self, name, read_only(value))
+
+    @property
+    def alive_mask(self) -> np.ndarray:
+        """(E, N) bool: ``alive``, or all True."""
+        if self.alive is None:
+            return np.ones(self.inside.shape, dtype=bool)
+        return self.alive
 
     @property
     def num_worlds(self) -> int:

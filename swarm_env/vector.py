@@ -12,6 +12,13 @@ into ``infos["final_observation"][i]``, ``infos["final_metrics"][i]`` and
 ``infos["final_target"][i]`` ({"shape": name, "radius": m}), and it is reset at once
 (its Generator continues, as a Gymnasium env's does on reset() without a seed); the returned
 ``obs[i]`` is the first observation of its next episode.
+
+Robots that fail or join, and worlds of several sizes (``swarm_env.membership``): the arrays
+keep N slots (the maximum) and ``infos["alive"]`` (E, N) bool marks the slots that hold an
+acting robot in the returned ``obs`` (after any auto-reset); ``infos["robot_done"]`` (E, N)
+marks the slots that are done at this step: their robot failed in it or before, never joined
+yet, is padding, or its world finished. A slot that is not alive has a zero observation and
+zero reward. ``venv.alive`` is the mask now.
 """
 
 from __future__ import annotations
@@ -83,12 +90,15 @@ class SwarmVectorEnv:
             obs (E, N, D) float32, rewards (E, N) float64, terminated (E,) bool, truncated (E,)
             bool, infos: dict with "reward_terms" (name -> (E, N)), "final_observation"
             ((E, N, D), rows of finished worlds valid), "final_metrics" (list of E dicts or
-            None), "final_target" (list of E {"shape", "radius"} dicts or None), "done" ((E,) bool).
+            None), "final_target" (list of E {"shape", "radius"} dicts or None), "done" ((E,) bool),
+            "robot_done" ((E, N) bool: the slot is done at this step) and "alive" ((E, N) bool:
+            the slots of the returned ``obs`` that hold an acting robot).
         """
         if not self._started:
             raise ValueError("call reset() before step()")
         obs, rewards, terminated, truncated, info = self.core.step(actions)
         done = terminated | truncated
+        robot_done = ~info["alive"] | done[:, None]
         final_metrics: list[dict | None] = [None] * self.num_worlds
         final_target: list[dict | None] = [None] * self.num_worlds
         final_obs = np.zeros_like(obs)
@@ -105,8 +115,15 @@ class SwarmVectorEnv:
             "final_metrics": final_metrics,
             "final_target": final_target,
             "done": done,
+            "robot_done": robot_done,
+            "alive": self.core.alive,
         }
         return obs, rewards, terminated, truncated, infos
+
+    @property
+    def alive(self) -> np.ndarray:
+        """(E, N) bool: the slots that hold an acting robot now (``swarm_env.membership``)."""
+        return self.core.alive
 
     def controller_actions(self) -> np.ndarray:
         """(E, N, 2) the paper's controller as actions at the current state."""

@@ -497,6 +497,9 @@ class World:
         self._contour_key: tuple[np.ndarray, ...] | None = None  # what the contour was built from
         self._update_target(np.arange(E))
         # no contacts before the robots are placed (all at the origin until ``reset``)
+        # who is in the world (swarm_env.membership): set by the core, all True by default
+        self.alive = np.ones((E, N), dtype=bool)
+        self.present = np.ones((E, N), dtype=bool)
         self.robot_touching = np.zeros((E, N), dtype=bool)
         self.robot_penetration = np.zeros(E)
         self.obstacle_depth = np.full((E, N), -np.inf)
@@ -590,8 +593,29 @@ class World:
         self._update_target(idx)
         self._observe_contacts()
 
+    @property
+    def masked(self) -> bool:
+        """True when some slot is not an alive robot (``alive``, ``present``)."""
+        return not self.alive.all()
+
+    def set_membership(self, alive: np.ndarray, present: np.ndarray) -> None:
+        """Set the (E, N) masks (``swarm_env.membership``): robots that are not alive are not
+        actuated and do not move (velocity zero); those not present are in no pair or contact.
+        A robot leaving ``alive`` is stopped at once (velocity zero)."""
+        alive, present = np.asarray(alive, dtype=bool), np.asarray(present, dtype=bool)
+        if alive.shape != self.alive.shape or present.shape != self.alive.shape or (alive & ~present).any():
+            raise ValueError(
+                f"membership masks must be {self.alive.shape} bool with alive a subset of present, got "
+                f"{alive.shape} and {present.shape}"
+            )
+        self.alive, self.present = alive, present
+        if not alive.all():
+            self.velocities = np.where(alive[..., None], self.velocities, 0.0)
+        self._observe_contacts()
+
     def step(self, u: np.ndarray) -> None:
-        """Advance every world by dt under control forces u (E, N, 2) in newtons."""
+        """Advance every world by dt under control forces u (E, N, 2) in newtons. Robots that
+        are not ``alive`` stay where they are, at rest (a stopped robot is a static body)."""
         u = np.asarray(u, dtype=np.float64)
         if u.shape != self.positions.shape:
             raise ValueError(f"u must have shape {self.positions.shape}, got {u.shape}")
@@ -607,15 +631,25 @@ class World:
         solid = cfg.contacts == "solid"
         e, mu = float(cfg.restitution), float(cfg.contact_friction)
         edges, r = self.obstacle_edges, rp.body_radius
+        masked = self.masked  # robots failed, not joined or padding (swarm_env.membership)
+        still = ~self.alive[..., None] if masked else None
+        members = self.present if masked else None
         for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
+            if still is not None:
+                v = np.where(still, 0.0, v)
             moved, v, held = contact_model.resolve_obstacles(p, p + h * v, v, edges, r, e, mu)
             # without obstacles one robot pass is all there is to do
             for _ in range((contact_model.ROUNDS if edges is not None else 1) if solid else 0):
                 # robots, then the obstacles again (a crowd never pushes a body into a wall)
                 start = moved
-                moved, v = contact_model.resolve_robots(start, v, r, e, mu, pinned=held, edges=edges)
+                pinned = held if still is None else held | still[..., 0]  # a stopped robot is static
+                moved, v = contact_model.resolve_robots(
+                    start, v, r, e, mu, pinned=pinned, edges=edges, members=members
+                )
                 moved, v, held = contact_model.resolve_obstacles(start, moved, v, edges, r, e, mu)
+            if still is not None:
+                moved, v = np.where(still, p, moved), np.where(still, 0.0, v)
             p = moved
         self.velocities, self.positions = v, p
         self.time = self.time + cfg.dt
@@ -690,8 +724,11 @@ class World:
         overlap 2 r - d; ``obstacle_depth`` (E, N) m (r minus the signed distance to the nearest
         obstacle, <= 0 when clear) and ``obstacle_penetration`` (E,) m, its largest value (>= 0)."""
         r = self.config.robot.body_radius
-        self.robot_touching, self.robot_penetration = contact_model.robot_overlap(self.positions, r)
+        members = self.present if not self.present.all() else None
+        self.robot_touching, self.robot_penetration = contact_model.robot_overlap(self.positions, r, members)
         self.obstacle_depth = contact_model.obstacle_depth(self.positions, self.obstacle_edges, r)
+        if members is not None:  # an absent robot touches nothing
+            self.obstacle_depth = np.where(members, self.obstacle_depth, -np.inf)
         self.obstacle_penetration = np.maximum(self.obstacle_depth.max(axis=-1), 0.0)
 
     def obstacle_contact(self) -> np.ndarray:
