@@ -82,7 +82,13 @@ class FormationEnv(ParallelEnv):
       than ``converge_speed`` (0.5 m/s) for ``settle_time`` (5 s) -- in scenarios whose final
       target is static.
     - Truncation (all agents): ``max_cycles`` steps (horizon / dt).
-    Agents are never removed one by one; at the end ``env.agents`` becomes empty and the
+    - Termination (one agent): its robot failed (``failure_times`` / ``failure_rate``); it
+      is removed from ``env.agents`` after that step, as PettingZoo specifies (with
+      ``failure_mode="stop"`` its body stays in the world as a static obstacle). A robot that
+      joins (``join_times``) enters ``env.agents`` at the step it appears. With
+      ``num_robots_choices`` the episode's agents are robot_0 .. robot_{n-1}, n drawn at
+      reset. A world with no robot left alive terminates.
+    At the end ``env.agents`` becomes empty and the
     infos carry ``metrics`` (see ``swarm_env.metrics``) and ``target`` ({"shape": name,
     "radius": m}, the episode's target).
 
@@ -96,7 +102,9 @@ class FormationEnv(ParallelEnv):
     circumradius drawn uniformly in it, a vertex array scaled to it; neither with a shape
     schedule, nor with ``shape`` / ``radius`` given too), ``reward_weights``, ``num_neighbours``, ``num_obstacle_points``,
     ``sensing_radius``, ``distance_scale``, ``residual``, ``residual_scale``,
-    ``converge_speed``, ``settle_time``, ``render_mode`` ("rgb_array" | "human" | None).
+    ``converge_speed``, ``settle_time``, ``render_mode`` ("rgb_array" | "human" | None);
+    robots that fail or join: ``failure_times``, ``failure_rate``, ``failure_mode``
+    ("stop" | "remove"), ``join_times``, and ``num_robots_choices`` (``swarm_env.membership``).
     Unknown arguments raise ValueError.
 
     ## Version History
@@ -182,15 +190,22 @@ class FormationEnv(ParallelEnv):
         obs = self.core.reset(seeds=[seed])[0]
         if pos is not None:
             obs = self.core.set_state(pos, vel)[0]
-        self.agents = list(self.possible_agents)
+        self.agents = self._alive_agents()
         self._needs_reset = False
         self._ever_reset = True
         if self._renderer is not None:
             self._renderer.reset()
             self._renderer.record()
-        observations = dict(zip(self.agents, obs, strict=True))
+        observations = {a: obs[self._index[a]] for a in self.agents}
         infos: dict[str, dict] = {a: {} for a in self.agents}
         return observations, infos
+
+    def _alive_agents(self) -> list[str]:
+        """The agents whose robots act now, in index order (all without ``swarm_env.membership``)."""
+        alive = self.core.world.alive[0]
+        if alive.all():
+            return list(self.possible_agents)
+        return [a for a, live in zip(self.possible_agents, alive, strict=True) if live]
 
     def step(self, actions: dict):
         if not isinstance(actions, dict):
@@ -198,13 +213,24 @@ class FormationEnv(ParallelEnv):
         if self._needs_reset:
             self._raise_not_running(actions)
         batch = self._action_batch(actions)
+        before = self.agents
+        if len(before) != len(self.possible_agents):  # the live agents' actions in their slots
+            full = np.zeros((1, len(self.possible_agents), 2), dtype=batch.dtype)
+            full[0, [self._index[a] for a in before]] = batch[0]
+            batch = full
         obs, rewards, terminated, truncated, info = self.core.step(batch)
         done = bool(terminated[0] or truncated[0])
-        agents = self.agents
-        obs0, rew0 = obs[0], rewards[0].tolist()
-        observations = dict(zip(agents, obs0, strict=True))
-        reward_dict = dict(zip(agents, rew0, strict=True))
-        term = dict.fromkeys(agents, bool(terminated[0]))
+        now = self._alive_agents()
+        if len(now) == len(before) == len(self.possible_agents):
+            agents = before
+        else:  # the live agents of this step, and those that joined in it
+            joined = set(now) - set(before)
+            agents = [a for a in self.possible_agents if a in joined or a in before]
+        obs0, rew0 = obs[0], rewards[0]
+        observations = {a: obs0[self._index[a]] for a in agents}
+        reward_dict = {a: float(rew0[self._index[a]]) for a in agents}
+        failed = set(before) - set(now)
+        term = {a: bool(terminated[0]) or a in failed for a in agents}
         trunc = dict.fromkeys(agents, bool(truncated[0]))
         if done:
             metrics = self.core.metrics.summary(0)
@@ -214,6 +240,7 @@ class FormationEnv(ParallelEnv):
             self._needs_reset = True
         else:
             infos = {a: {} for a in agents}
+            self.agents = now
         if self._renderer is not None:
             self._renderer.record()
         if self.render_mode == "human":
