@@ -25,8 +25,8 @@ The scenario options (``swarm_env.scenarios.Scenario`` fields, so overrides of e
 | failure_mode       | "stop" (a static obstacle body) or "remove" (it leaves the world)         |
 | join_times         | times (s, > 0): the last len(join_times) slots of the world start absent  |
 |                    | and join, in slot order, at these times, where the layout drew them       |
-| num_robots_choices | swarm sizes (each <= num_robots): each world draws its size at every      |
-|                    | reset; the slots above it are absent (padding)                            |
+| num_robots_choices | swarm sizes: each world draws its size at every reset; N becomes the     |
+|                    | largest, and the slots above a world's size are absent (padding)          |
 
 Everything is drawn at reset from the world's own Generator, after its target and its layout
 (so a scenario without these options draws exactly what it drew before), and is held as two
@@ -77,19 +77,17 @@ def check_failure_mode(value: object) -> str:
     return str(value)
 
 
-def check_size_choices(value: object, num_robots: int) -> tuple[int, ...] | None:
-    """``num_robots_choices`` as a tuple of ints in [1, num_robots], or None."""
+def check_size_choices(value: object) -> tuple[int, ...] | None:
+    """``num_robots_choices`` as a tuple of positive ints, or None (the scenario's num_robots
+    becomes the largest: the slots of every world)."""
     if value is None:
         return None
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence | np.ndarray) or len(value) == 0:
         raise ValueError(f"num_robots_choices must be a non-empty list of swarm sizes, got {value!r}"[:300])
     out = []
     for n in value:
-        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or not 1 <= n <= num_robots:
-            raise ValueError(
-                f"num_robots_choices must hold integers in [1, num_robots={num_robots}] (num_robots is the "
-                f"maximum, the slots of every world), got {n!r} in {list(value)!r}"[:300]
-            )
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"num_robots_choices must hold positive integers, got {n!r} in {list(value)!r}"[:300])
         out.append(int(n))
     return tuple(out)
 

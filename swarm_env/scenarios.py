@@ -138,7 +138,8 @@ class Scenario(WorldParams):
     target per episode and per world (see the module docstring); None keeps it fixed.
     ``failure_times``, ``failure_rate``, ``failure_mode``, ``join_times`` and
     ``num_robots_choices`` make robots fail or join and draw each world's swarm size, within
-    ``num_robots`` slots (``swarm_env.membership``).
+    ``num_robots`` slots (``swarm_env.membership``; with ``num_robots_choices`` num_robots
+    becomes the largest choice).
     All fields are keywords: ``Scenario(name="mine", num_robots=8, shape="triangle", ...)``.
     """
 
@@ -166,9 +167,10 @@ class Scenario(WorldParams):
         object.__setattr__(self, "join_times", membership.check_times("join_times", self.join_times))
         object.__setattr__(self, "failure_rate", check_number("failure_rate", self.failure_rate))
         object.__setattr__(self, "failure_mode", membership.check_failure_mode(self.failure_mode))
-        object.__setattr__(
-            self, "num_robots_choices", membership.check_size_choices(self.num_robots_choices, self.num_robots)
-        )
+        sizes = membership.check_size_choices(self.num_robots_choices)
+        object.__setattr__(self, "num_robots_choices", sizes)
+        if sizes is not None and self.num_robots != max(sizes):  # the slots: the largest size
+            object.__setattr__(self, "num_robots", max(sizes))
         self.membership()  # validates the joiners against the smallest size
         check_number("horizon", self.horizon, positive=True)
         check_number("radius", self.radius, positive=True)

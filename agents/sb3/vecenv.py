@@ -40,6 +40,15 @@ observation and action spaces are the same for every size (the observation is pe
     obs = vec.reset()                                  # (8 * 30, D)
     obs, rewards, dones, infos = vec.step(actions)     # actions (8 * 30, 2)
     mixed = SwarmVecEnv(num_worlds=6, num_robots_choices=(10, 30, 60), seed=0)   # 200 slots
+
+Robots that fail or join (``failure_times``, ``failure_rate``, ``failure_mode``, ``join_times``;
+``swarm_env.membership``): the slots stay N per world; a slot without an acting robot (failed,
+not joined yet) observes zeros, is rewarded 0 and is done at every step, and its info carries
+``"alive": False`` (the slot of a robot that fails is done at that step with its
+``terminal_observation``, zeros, and ``"alive": False``). SB3's algorithms have no per-slot
+mask, so PPO still sees these (zero) transitions: with a zero reward and no bootstrap their
+value target is 0. VecMonitor counts each such step as a one-step episode of return 0; read
+the episode metrics from ``infos[i]["metrics"]`` instead.
 """
 
 from __future__ import annotations
@@ -307,6 +316,9 @@ class SwarmVecEnv(VecEnv):
             obs, rewards, terminated, truncated, info = v.step(actions[s0 : s0 + E * N].reshape(E, N, 2))
             done = info["done"]
             final_obs = info["final_observation"]
+            slot_done = info["robot_done"]  # the world's flag, or the slot holds no acting robot
+            if v.core.membership.active:
+                self._mark_dead_slots(infos, s0, obs, done, slot_done)
             for e in np.flatnonzero(done):
                 time_limit = bool(truncated[e] and not terminated[e])
                 metrics, target = info["final_metrics"][e], info["final_target"][e]
@@ -322,7 +334,7 @@ class SwarmVecEnv(VecEnv):
                 finished_worlds.append(w0 + int(e))
             obs_parts.append(obs.reshape(E * N, -1))
             reward_parts.append(rewards.reshape(E * N))
-            done_parts.append(np.repeat(done, N))
+            done_parts.append(slot_done.reshape(E * N))
         self._record_frames(np.array(finished_worlds, dtype=np.int64))
         return (
             np.concatenate(obs_parts),
@@ -330,6 +342,13 @@ class SwarmVecEnv(VecEnv):
             np.concatenate(done_parts),
             infos,
         )
+
+    def _mark_dead_slots(self, infos: list, s0: int, obs: np.ndarray, done: np.ndarray, slot_done) -> None:
+        """The infos of the slots done while their world goes on: no acting robot (zero
+        ``terminal_observation``, ``"alive": False``)."""
+        E, N = slot_done.shape
+        for e, i in np.argwhere(slot_done & ~done[:, None]):
+            infos[s0 + e * N + i] = {"TimeLimit.truncated": False, "terminal_observation": obs[e, i], "alive": False}
 
     def seed(self, seed: int | None = None) -> list[int | None]:
         """World e gets ``seed + e`` at the next ``reset()`` (None draws one, as SB3 does).

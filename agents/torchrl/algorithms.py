@@ -128,7 +128,10 @@ def build_modules(opts: TorchRLOptions, env: SwarmTorchRLEnv):
     return actor, _critic(opts, env)
 
 
-def make_loss(opts: TorchRLOptions, actor, critic):
+def make_loss(opts: TorchRLOptions, actor, critic, masked: bool = False):
+    """ClipPPOLoss with GAE over the group's keys; ``masked`` (an env whose robots fail or join,
+    or whose worlds differ in size: ``SwarmTorchRLEnv.masked``): the slots without an acting
+    robot are left out of every loss term (TorchRL's validity mask ``("agents", "alive")``)."""
     loss = _objectives.ClipPPOLoss(
         actor_network=actor, critic_network=critic, clip_epsilon=opts.clip_epsilon,
         entropy_coeff=opts.ent_coef, critic_coeff=opts.vf_coef, loss_critic_type="l2",
@@ -139,6 +142,8 @@ def make_loss(opts: TorchRLOptions, actor, critic):
         value=(GROUP, "state_value"), done=(GROUP, "done"), terminated=(GROUP, "terminated"),
     )  # fmt: skip
     loss.make_value_estimator(_objectives.ValueEstimators.GAE, gamma=opts.gamma, lmbda=opts.gae_lambda)
+    if masked:
+        loss.loss_mask_key = (GROUP, "alive")
     return loss
 
 

@@ -16,7 +16,17 @@ loop over robots or worlds in a step):
 | ``("agents", "reward")``              | (E, N, 1)    | float32 | each robot's own reward               |
 | ``("agents", "done" / "terminated" / "truncated")`` | (E, N, 1) | bool | the world's flags, per robot |
 | ``"done"`` / ``"terminated"`` / ``"truncated"`` | (E, 1) | bool  | per world (episodes end per world)    |
+| ``("agents", "alive")``               | (E, N, 1)    | bool    | the slot holds an acting robot        |
 | ``"state"``                           | (E, 4N + 8)  | float32 | ``SwarmCore.state()``, for centralised critics |
+
+Robots that fail or join, and worlds of several sizes (``swarm_env.membership``: options
+``failure_times``, ``failure_rate``, ``failure_mode``, ``join_times``, ``num_robots_choices``):
+N is the maximum and ``("agents", "alive")`` (part of the observation spec) marks the slots
+that hold an acting robot; the other slots observe zeros and get zero rewards, and their
+``("agents", "done")`` / ``("agents", "terminated")`` are True (a robot that fails is terminal at
+the step it fails). A loss ignores them with ``loss.loss_mask_key = ("agents", "alive")``
+(TorchRL's validity mask; ``agents.torchrl.algorithms.make_loss`` sets it for such envs). A
+reset that finds no world to reset (only dead slots are done) changes nothing.
 
 Partial reset follows TorchRL's contract: ``reset(td)`` with a ``"_reset"`` (E, 1) mask (or
 ``("agents", "_reset")`` (E, N, 1), any robot's flag resets its world) resets only those worlds;
@@ -92,6 +102,8 @@ class SwarmTorchRLEnv(EnvBase):
         self._pending_seed = seed
         self._done = np.zeros(E, dtype=bool)
         self._episode_metrics: list[dict] = []
+        self.masked = self.core.membership.active  # robots fail or join, or sizes differ
+        self._last = None  # the last output (a reset of no world returns it again)
         self._make_specs()
 
     # ---------------------------------------------------------------- specs
@@ -102,7 +114,11 @@ class SwarmTorchRLEnv(EnvBase):
         self.observation_spec = Composite(
             {
                 GROUP: Composite(
-                    {"observation": Unbounded(shape=(E, N, D), dtype=torch.float32, device=dev)}, shape=(E, N)
+                    {
+                        "observation": Unbounded(shape=(E, N, D), dtype=torch.float32, device=dev),
+                        "alive": Categorical(2, shape=(E, N, 1), dtype=torch.bool, device=dev),
+                    },
+                    shape=(E, N),
                 ),
                 "state": Unbounded(shape=(E, self.state_size), dtype=torch.float32, device=dev),
             },
@@ -144,6 +160,8 @@ class SwarmTorchRLEnv(EnvBase):
             self._done[:] = False
         else:
             idx = np.flatnonzero(mask)
+            if not idx.size and self._last is not None:  # only dead slots were done: nothing resets
+                return self._last.exclude((GROUP, "reward"))
             obs = self.core.reset(worlds=idx) if idx.size else self.core.observations()
             self._done[idx] = False
         return self._output(obs, self._done, self._done, np.zeros_like(self._done))
@@ -169,6 +187,7 @@ class SwarmTorchRLEnv(EnvBase):
             self._episode_metrics.extend(self.core.metrics.summary(int(e)) for e in np.flatnonzero(done))
         out = self._output(obs, done, terminated, truncated)
         out.set((GROUP, "reward"), self._tensor(rewards.astype(np.float32)[..., None]))
+        self._last = out
         return out
 
     def _tensor(self, a: np.ndarray):
@@ -181,7 +200,12 @@ class SwarmTorchRLEnv(EnvBase):
         flags = {"done": done, "terminated": terminated, "truncated": truncated}
         root = {k: self._tensor(v.reshape(E, 1).copy()) for k, v in flags.items()}  # no alias of _done
         group = {k: v[:, None, :].expand(E, N, 1).clone() for k, v in root.items()}
+        alive = self._tensor(self.core.world.alive[..., None].copy())
+        if self.masked:  # a slot without an acting robot is done (terminal when its robot failed)
+            for k in ("done", "terminated"):
+                group[k] |= ~alive
         group["observation"] = self._tensor(obs)
+        group["alive"] = alive
         agents = TensorDict(group, batch_size=(E, N), device=self.device)
         state = self._tensor(self.core.state())
         return TensorDict({**root, GROUP: agents, "state": state}, batch_size=(E,), device=self.device)

@@ -215,7 +215,7 @@ class _Learner:
 
         self.args = args
         self.actor, self.critic = build_modules(args, env)
-        self.loss = make_loss(args, self.actor, self.critic)
+        self.loss = make_loss(args, self.actor, self.critic, masked=getattr(env, "masked", False))
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=args.learning_rate)
         shape = (env.num_worlds, env.num_robots, 1)
         self.scaler = RewardScaler(args.gamma, shape) if args.norm_reward else None

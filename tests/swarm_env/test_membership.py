@@ -152,7 +152,8 @@ def test_default_scenario_draws_what_it_drew_before():
 
 
 def test_mixed_sizes_pad_to_the_maximum_and_mask():
-    venv = SwarmVectorEnv(num_worlds=6, seed=0, scenario="convergence", num_robots=8, num_robots_choices=(4, 6, 8))
+    venv = SwarmVectorEnv(num_worlds=6, seed=0, scenario="convergence", num_robots_choices=(4, 6, 8))
+    assert venv.num_robots == 8  # the slots: the largest size
     obs = venv.reset()
     sizes = venv.alive.sum(axis=1)
     assert set(sizes.tolist()) <= {4, 6, 8} and len(set(sizes.tolist())) > 1
@@ -176,7 +177,7 @@ def test_mixed_sizes_pad_to_the_maximum_and_mask():
         ({"failure_times": "soon"}, "failure_times"),
         ({"join_times": (1.0,) * 6}, "join_times"),
         ({"failure_rate": -0.1}, "failure_rate"),
-        ({"num_robots_choices": (4, 12)}, "num_robots_choices"),
+        ({"num_robots_choices": (4, 0)}, "num_robots_choices"),
         ({"num_robots_choices": ()}, "num_robots_choices"),
     ],
 )

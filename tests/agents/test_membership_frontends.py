@@ -1,0 +1,83 @@
+"""Robots that fail or join, and mixed swarm sizes, through the SB3 VecEnv and the TorchRL env
+(issue 34): fixed N slots, an ``alive`` mask, dead slots zero and done, learners on them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+pytest.importorskip("torchrl")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.vec_env import VecMonitor  # noqa: E402
+from torchrl.envs.utils import check_env_specs  # noqa: E402
+
+from agents.sb3 import SwarmVecEnv  # noqa: E402
+from agents.torchrl.algorithms import make_loss  # noqa: E402
+from agents.torchrl.args import TorchRLTrainArgs  # noqa: E402
+from agents.torchrl.env import GROUP, SwarmTorchRLEnv  # noqa: E402
+from agents.torchrl.train import train  # noqa: E402
+
+torch.set_num_threads(1)
+FAIL = {"num_robots": 4, "max_cycles": 20, "failure_times": (0.2, 0.4), "join_times": (0.3,)}
+
+
+def test_sb3_dead_slots_are_zero_and_done_and_ppo_learns_through_them():
+    vec = SwarmVecEnv(2, seed=0, failure_mode="stop", **FAIL)
+    vec.reset()
+    saw_dead = False
+    for _ in range(12):
+        alive = vec.venv.alive.reshape(-1)
+        obs, rewards, dones, infos = vec.step(np.zeros((vec.num_envs, 2)))
+        now = vec.venv.alive.reshape(-1)
+        dead = ~now
+        saw_dead |= bool(dead.any())
+        assert dones[dead].all() and not obs[dead].any() and not rewards[~alive].any()
+        for i in np.flatnonzero(dead & ~dones.all()):
+            assert infos[i]["alive"] is False and not infos[i]["terminal_observation"].any()
+        assert not dones[now].any()  # the world goes on for the robots that act
+    assert saw_dead
+    model = PPO("MlpPolicy", VecMonitor(vec), n_steps=8, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=64)
+    assert model.num_timesteps >= 64
+
+
+def test_torchrl_alive_mask_is_in_the_spec_and_dead_slots_are_done():
+    env = SwarmTorchRLEnv(num_worlds=2, seed=0, failure_mode="remove", **FAIL)
+    assert (GROUP, "alive") in env.observation_spec.keys(True)
+    check_env_specs(env)
+    td = env.rollout(15, break_when_any_done=False)
+    alive = td["next", GROUP, "alive"]
+    assert (~alive).any()
+    assert td["next", GROUP, "done"][~alive].all() and td["next", GROUP, "terminated"][~alive].all()
+    assert not td["next", GROUP, "observation"][~alive.squeeze(-1)].any()
+    assert not td["next", GROUP, "reward"][~td[GROUP, "alive"]].any()
+    assert torch.isfinite(td["next", "state"]).all()
+
+
+def test_torchrl_loss_leaves_the_dead_slots_out():
+    opts = TorchRLTrainArgs(num_worlds=2, overrides={}, out="unused")
+    from agents.torchrl.algorithms import build_modules
+
+    env = SwarmTorchRLEnv(num_worlds=2, seed=0, **FAIL)
+    actor, critic = build_modules(opts, env)
+    assert make_loss(opts, actor, critic, masked=env.masked).loss_mask_key == (GROUP, "alive")
+    assert make_loss(opts, actor, critic).loss_mask_key == "auto"  # unchanged without membership
+
+
+@pytest.mark.parametrize("algo", ["mappo", "ippo"])
+def test_torchrl_trains_on_a_mixed_size_batch(tmp_path, algo):
+    # worlds of 2, 3 and 4 robots side by side, padded to 4 and masked; MAPPO's critic reads the
+    # fixed-size state (4 N + 8, the padding zero)
+    args = TorchRLTrainArgs(
+        algo=algo, num_worlds=3, overrides={"num_robots_choices": (2, 3, 4), "max_cycles": 20}, n_steps=25,
+        n_epochs=1, minibatches=2, net_arch=(8, 8), timesteps=300, checkpoint_freq=0, verbose=0,
+        out=str(tmp_path / "run"),
+    )  # fmt: skip
+    run = train(args)
+    assert (run / "model.pt").exists() or any(run.glob("*.pt"))
+    env = SwarmTorchRLEnv(num_worlds=6, seed=0, num_robots_choices=(2, 3, 4))
+    sizes = env.reset()[GROUP, "alive"].sum((-1, -2))
+    assert env.num_robots == 4 and len(set(sizes.tolist())) > 1
