@@ -3,6 +3,7 @@
     swarm-env demo                                   # the baseline on paper scenarios, metrics + figure
     swarm-env evaluate --scenario convergence --policy potential-field --variant modified --seeds 10 --out results/
     swarm-env evaluate --policy runs/NAME --seeds 20          # a trained run, on its own scenario and options
+    swarm-env evaluate --policy runs/NAME --num-robots 100 300 1000   # trained small, tested large
     swarm-env compare potential-field runs/NAME --seeds 20   # side by side on the same seeds, paired differences
     swarm-env reproduce [--quick] [--out results/reproduce]
     swarm-env render --scenario channel --policy potential-field --out channel.gif
@@ -128,23 +129,40 @@ def _cmd_evaluate(args) -> int:
 
     overrides = _check_override_names(parse_overrides(args.set))
     seeds = _seeds(args.seeds, args.seed_start)
+    sizes = _check_sizes(args.num_robots, overrides)
     for scenario_arg in args.scenario or [None]:
         policy, scenario, kwargs = _policy(
             args.policy, scenario_arg, overrides, "convergence", threads=args.torch_threads
         )
-        result = evaluate(
-            policy,
-            scenario,
-            seeds=seeds,
-            variant=args.variant,
-            progress=not args.no_progress and sys.stderr.isatty(),
-            **kwargs,
-        )
-        print(result.table())
-        if args.out:
-            jpath, cpath = result.save(args.out)
-            print(f"wrote {jpath} and {cpath}")
+        for n in sizes:
+            if n is not None:  # the same observation layout at every swarm size (it is per robot)
+                kwargs = {k: v for k, v in kwargs.items() if k != "num_robots_choices"} | {"num_robots": n}
+                print(f"num_robots={n}")
+            result = evaluate(
+                policy,
+                scenario,
+                seeds=seeds,
+                variant=args.variant,
+                progress=not args.no_progress and sys.stderr.isatty(),
+                **kwargs,
+            )
+            print(result.table())
+            if args.out:
+                jpath, cpath = result.save(args.out if n is None else Path(args.out) / f"num_robots_{n}")
+                print(f"wrote {jpath} and {cpath}")
     return 0
+
+
+def _check_sizes(sizes: list[int] | None, overrides: dict) -> list[int | None]:
+    """``--num-robots`` as a list of swarm sizes >= 1 (None: the scenario's / run's own)."""
+    if not sizes:
+        return [None]
+    if "num_robots" in overrides:
+        raise UsageError("give --num-robots or --set num_robots=..., not both")
+    bad = [n for n in sizes if n < 1]
+    if bad:
+        raise UsageError(f"--num-robots takes swarm sizes >= 1, got {bad[0]}")
+    return list(sizes)
 
 
 def _cmd_compare(args) -> int:
@@ -355,6 +373,12 @@ def _add_evaluation_parsers(sub, policy_help: str) -> None:
         "baselines.evaluate.EVAL_SEED_START)",
     )  # fmt: skip
     e.add_argument("--out", default=None)
+    e.add_argument(
+        "--num-robots", type=int, nargs="+", default=None, metavar="N",
+        help="evaluate at each of these swarm sizes in turn (a policy trained at 30 robots at 100 300 "
+        "1000: the observation is per robot, the same layout at every size); with --out each size "
+        "writes to OUT/num_robots_N",
+    )  # fmt: skip
     add_set_argument(e)
     _add_torch_threads(e)
     e.add_argument("--no-progress", action="store_true")

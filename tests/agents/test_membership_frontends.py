@@ -81,3 +81,17 @@ def test_torchrl_trains_on_a_mixed_size_batch(tmp_path, algo):
     env = SwarmTorchRLEnv(num_worlds=6, seed=0, num_robots_choices=(2, 3, 4))
     sizes = env.reset()[GROUP, "alive"].sum((-1, -2))
     assert env.num_robots == 4 and len(set(sizes.tolist())) > 1
+
+
+def test_evaluate_a_policy_trained_small_at_larger_swarms(obstacles_run, capsys, tmp_path):
+    # trained at 3 robots; evaluated at 5 and 8 with the same observation layout (per robot)
+    from agents.cli import main
+
+    argv = ["evaluate", "--policy", str(obstacles_run), "--num-robots", "5", "8", "--seeds", "1",
+            "--set", "max_cycles=5", "--no-progress", "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "num_robots=5" in out and "num_robots=8" in out
+    assert (tmp_path / "num_robots_8").is_dir() and (tmp_path / "num_robots_5").is_dir()
+    assert main(["evaluate", "--policy", str(obstacles_run), "--num-robots", "0", "--seeds", "1"]) == 2
+    assert "--num-robots takes swarm sizes >= 1, got 0" in capsys.readouterr().err
