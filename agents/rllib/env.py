@@ -20,6 +20,13 @@ and Box(-1, 1, (2,)) action, per-robot rewards, ``"__all__"`` done when the worl
 on the last step every robot's info holds the episode's ``"metrics"`` (``swarm_env.metrics``)
 and ``"target"``, which ``agents.rllib.callbacks`` reports in RLlib's results.
 
+Robots that fail or join, and swarm sizes drawn per episode (``swarm_env.membership``): RLlib's
+multi-agent API lets agents come and go, so both adapters do as PettingZoo does -- a robot
+that fails is ``terminated`` at that step and sends nothing after it (RLlib's episode closes
+that agent's trajectory: no learner sees a dead robot), a robot that joins appears in the
+observations at the step it joins, and the spaces list all N possible agents. ``"__all__"`` is
+done when the world ends.
+
 The default adapter is "pettingzoo" -- RLlib as it is, on our PettingZoo env -- because
 ``benchmarks/rllib_throughput.py`` found "core" no faster (x0.77-0.88 of it in three runs, also
 per CPU-second): both hand RLlib one dict entry per robot per step, and the cost per step is
@@ -79,9 +86,13 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs = self.core.reset(seeds=[seed])[0]
-        self.agents = list(self.possible_agents)
+        self.agents = self._alive_agents()
         self._running = True
-        return dict(zip(self.agents, obs, strict=True)), {a: {} for a in self.agents}
+        return {a: obs[int(a[6:])] for a in self.agents}, {a: {} for a in self.agents}
+
+    def _alive_agents(self) -> list[str]:
+        alive = self.core.world.alive[0]
+        return [a for a, live in zip(self.possible_agents, alive, strict=True) if live]
 
     def step(self, action_dict: dict):
         if not self._running:
@@ -92,13 +103,18 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
             raise ValueError(
                 f"actions must cover exactly the live agents; missing {missing}, unknown {unknown}"
             )
-        batch = np.stack([np.asarray(action_dict[a], dtype=np.float64) for a in self.agents])[None]
+        before = self.agents
+        batch = np.zeros((1, len(self.possible_agents), 2))
+        batch[0, [int(a[6:]) for a in before]] = [np.asarray(action_dict[a], dtype=np.float64) for a in before]
         obs, rewards, terminated, truncated, _ = self.core.step(batch)
-        agents = self.agents
+        now = self._alive_agents()
+        live = set(before) | set(now)  # the agents of this step and those that joined in it
+        agents = [a for a in self.possible_agents if a in live]
         term, trunc = bool(terminated[0]), bool(truncated[0])
-        observations = dict(zip(agents, obs[0], strict=True))
-        reward_dict = dict(zip(agents, rewards[0].tolist(), strict=True))
-        terms = {**dict.fromkeys(agents, term), "__all__": term}
+        observations = {a: obs[0, int(a[6:])] for a in agents}
+        reward_dict = {a: float(rewards[0, int(a[6:])]) for a in agents}
+        failed = set(before) - set(now)
+        terms = {**{a: term or a in failed for a in agents}, "__all__": term}
         truncs = {**dict.fromkeys(agents, trunc), "__all__": trunc}
         if term or trunc:
             info = {"metrics": self.core.metrics.summary(0), "target": self.core.target(0)}
@@ -107,6 +123,7 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
             self._running = False
         else:
             infos = {a: {} for a in agents}
+            self.agents = now
         return observations, reward_dict, terms, truncs, infos
 
 
@@ -140,6 +157,12 @@ def make_env(config: Any = None):
     # RLlib's wrapper lists agents from a set (no fixed order); keep robot_0 .. robot_{N-1}
     env.agents = list(env.par_env.possible_agents)
     env.possible_agents = list(env.par_env.possible_agents)
+    # and its spaces from the agents of its first reset: every possible agent's (a robot that
+    # joins later, or a slot of a larger swarm size, is not there at that reset)
+    par = env.par_env
+    env._agent_ids = set(env.possible_agents)
+    env.observation_space = spaces.Dict({a: par.observation_space(a) for a in env.possible_agents})
+    env.action_space = spaces.Dict({a: par.action_space(a) for a in env.possible_agents})
     return env
 
 

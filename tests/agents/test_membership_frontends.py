@@ -95,3 +95,33 @@ def test_evaluate_a_policy_trained_small_at_larger_swarms(obstacles_run, capsys,
     assert (tmp_path / "num_robots_8").is_dir() and (tmp_path / "num_robots_5").is_dir()
     assert main(["evaluate", "--policy", str(obstacles_run), "--num-robots", "0", "--seeds", "1"]) == 2
     assert "--num-robots takes swarm sizes >= 1, got 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("mode", ["stop", "remove"])
+def test_rllib_adapters_drop_failed_agents_alike(mode):
+    pytest.importorskip("ray.rllib")
+    from agents.rllib.env import check_env, make_env
+
+    kwargs = {"scenario": "convergence", "env_kwargs": {**FAIL, "failure_mode": mode, "num_robots": 5}}
+    a, b = make_env({**kwargs, "adapter": "pettingzoo"}), make_env({**kwargs, "adapter": "core"})
+    check_env(b)
+    assert set(a.observation_space.keys()) == set(a.possible_agents)  # the joiner's space too
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    rng = np.random.default_rng(0)
+    ended = set()
+    for _ in range(20):
+        assert oa.keys() == ob.keys() and not (set(oa) & ended)  # a dead agent sends nothing
+        for agent in oa:
+            np.testing.assert_array_equal(oa[agent], ob[agent])
+        live = [x for x in oa if x not in ended]
+        actions = {x: rng.uniform(-1, 1, 2).astype(np.float32) for x in live}
+        oa, ra, ta, tra, _ = a.step(actions)
+        ob, rb, tb, trb, _ = b.step(actions)
+        assert ra == rb and ta == tb and tra == trb
+        ended |= {x for x, t in ta.items() if t and x != "__all__"}
+        oa = {x: o for x, o in oa.items() if x not in ended}
+        ob = {x: o for x, o in ob.items() if x not in ended}
+        if tra["__all__"] or ta["__all__"]:
+            break
+    assert len(ended) == 2 and tra["__all__"]
