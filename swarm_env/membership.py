@@ -87,7 +87,9 @@ def check_size_choices(value: object) -> tuple[int, ...] | None:
     out = []
     for n in value:
         if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"num_robots_choices must hold positive integers, got {n!r} in {list(value)!r}"[:300])
+            raise ValueError(
+                f"num_robots_choices must hold positive integers, got {n!r} in {list(value)!r}"[:300]
+            )
         out.append(int(n))
     return tuple(out)
 
@@ -162,11 +164,12 @@ def draw_schedule(s: Schedule, n: int, rng: np.random.Generator) -> tuple[np.nda
     return join_at, fail_at
 
 
-def masks_at(time: np.ndarray, join_at: np.ndarray, fail_at: np.ndarray, mode: str) -> tuple[np.ndarray, np.ndarray]:
+def masks_at(
+    time: np.ndarray, join_at: np.ndarray, fail_at: np.ndarray, mode: str
+) -> tuple[np.ndarray, np.ndarray]:
     """(alive, present), (E, N) bool each, at the worlds' times (E,)."""
     t = time[:, None] + _EPS
     joined = join_at <= t
     alive = joined & (fail_at > t)
     present = alive if mode == "remove" else joined
     return alive, present
-

@@ -625,7 +625,9 @@ class PairView:
             self.min_separation = d.min(axis=(-1, -2)) if N > 1 else np.full(E, np.inf)
             self._keys: np.ndarray | None = None
         else:
-            s = PairSummary(p, self.collision_distance, self.sensing_radius, self.num_neighbours, self.members)
+            s = PairSummary(
+                p, self.collision_distance, self.sensing_radius, self.num_neighbours, self.members
+            )
             self.collision_counts, self.min_separation = s.collision_counts, s.min_separation
             self._keys = s.collision_keys
             if s.neighbour_index is not None and s.neighbour_valid is not None:

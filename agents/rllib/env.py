@@ -75,6 +75,7 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
         names = [f"robot_{i}" for i in range(n)]
         self.possible_agents = [*names]
         self.agents = []
+        self._slot: dict[Any, int] = {a: i for i, a in enumerate(names)}
         obs_space = spaces.Box(-1.0, 1.0, (self.core.observation_size,), np.float32)
         act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_spaces = dict.fromkeys(self.possible_agents, obs_space)
@@ -88,9 +89,9 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
         obs = self.core.reset(seeds=[seed])[0]
         self.agents = self._alive_agents()
         self._running = True
-        return {a: obs[int(a[6:])] for a in self.agents}, {a: {} for a in self.agents}
+        return {a: obs[self._slot[a]] for a in self.agents}, {a: {} for a in self.agents}
 
-    def _alive_agents(self) -> list[str]:
+    def _alive_agents(self) -> list[Any]:
         alive = self.core.world.alive[0]
         return [a for a, live in zip(self.possible_agents, alive, strict=True) if live]
 
@@ -105,14 +106,16 @@ class SwarmMultiAgentEnv(MultiAgentEnv):
             )
         before = self.agents
         batch = np.zeros((1, len(self.possible_agents), 2))
-        batch[0, [int(a[6:]) for a in before]] = [np.asarray(action_dict[a], dtype=np.float64) for a in before]
+        batch[0, [self._slot[a] for a in before]] = [
+            np.asarray(action_dict[a], dtype=np.float64) for a in before
+        ]
         obs, rewards, terminated, truncated, _ = self.core.step(batch)
         now = self._alive_agents()
         live = set(before) | set(now)  # the agents of this step and those that joined in it
         agents = [a for a in self.possible_agents if a in live]
         term, trunc = bool(terminated[0]), bool(truncated[0])
-        observations = {a: obs[0, int(a[6:])] for a in agents}
-        reward_dict = {a: float(rewards[0, int(a[6:])]) for a in agents}
+        observations = {a: obs[0, self._slot[a]] for a in agents}
+        reward_dict = {a: float(rewards[0, self._slot[a]]) for a in agents}
         failed = set(before) - set(now)
         terms = {**{a: term or a in failed for a in agents}, "__all__": term}
         truncs = {**dict.fromkeys(agents, trunc), "__all__": trunc}
@@ -161,8 +164,9 @@ def make_env(config: Any = None):
     # joins later, or a slot of a larger swarm size, is not there at that reset)
     par = env.par_env
     env._agent_ids = set(env.possible_agents)
-    env.observation_space = spaces.Dict({a: par.observation_space(a) for a in env.possible_agents})
-    env.action_space = spaces.Dict({a: par.action_space(a) for a in env.possible_agents})
+    names = list(par.possible_agents)
+    env.observation_space = spaces.Dict({a: par.observation_space(a) for a in names})
+    env.action_space = spaces.Dict({a: par.action_space(a) for a in names})
     return env
 
 

@@ -348,7 +348,11 @@ class SwarmVecEnv(VecEnv):
         ``terminal_observation``, ``"alive": False``)."""
         E, N = slot_done.shape
         for e, i in np.argwhere(slot_done & ~done[:, None]):
-            infos[s0 + e * N + i] = {"TimeLimit.truncated": False, "terminal_observation": obs[e, i], "alive": False}
+            infos[s0 + e * N + i] = {
+                "TimeLimit.truncated": False,
+                "terminal_observation": obs[e, i],
+                "alive": False,
+            }
 
     def seed(self, seed: int | None = None) -> list[int | None]:
         """World e gets ``seed + e`` at the next ``reset()`` (None draws one, as SB3 does).
