@@ -28,6 +28,7 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
     ("world",),
     ("contour_field",),
     ("controller",),
+    ("membership",),  # who is in the world (robots that fail or join, sizes): scenario options
     ("scenarios",),
     ("bench_scenarios", "swarm_scenario"),
     ("catalogue",),
