@@ -23,6 +23,12 @@ def test_pettingzoo_api_with_agents_failing_and_joining(mode):
         parallel_api_test(env, num_cycles=40)
 
 
+def test_aec_api_with_agents_failing_and_joining():
+    from pettingzoo.test import api_test
+
+    api_test(formation_v1.env(**SMALL, failure_times=(0.5, 1.0), join_times=(0.75,)), num_cycles=40)
+
+
 def test_pettingzoo_removes_failed_agents_and_adds_joiners():
     env = formation_v1.parallel_env(**SMALL, failure_times=(0.5,), join_times=(0.75,))
     env.reset(seed=3)
