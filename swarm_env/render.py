@@ -54,6 +54,7 @@ OBSTACLE_EDGE = (90, 90, 90)
 SENSING = (225, 225, 225)
 ROBOT_INSIDE = (20, 70, 200)
 ROBOT_OUTSIDE = (235, 110, 0)
+ROBOT_STOPPED = (120, 120, 120)  # a failed robot left as a static body (swarm_env.membership)
 TRAIL_INSIDE = (150, 175, 230)
 TRAIL_OUTSIDE = (245, 190, 140)
 TEXT = (20, 20, 20)
@@ -265,14 +266,17 @@ class Renderer:
                 colour = TRAIL_INSIDE if inside[n] else TRAIL_OUTSIDE
                 pg.draw.lines(surf, colour, False, trail[n].tolist(), 1)
         radius = max(3, int(round(w.config.robot.body_radius * scale)))
-        for (x, y), ins in zip(ipos.tolist(), inside.tolist(), strict=True):
-            if -radius <= x < self.width + radius and -radius <= y < self.height + radius:
-                colour = ROBOT_INSIDE if ins else ROBOT_OUTSIDE
+        alive, present = w.alive[i].tolist(), w.present[i].tolist()  # failed, absent robots
+        for (x, y), ins, live, here in zip(ipos.tolist(), inside.tolist(), alive, present, strict=True):
+            if here and -radius <= x < self.width + radius and -radius <= y < self.height + radius:
+                colour = (ROBOT_INSIDE if ins else ROBOT_OUTSIDE) if live else ROBOT_STOPPED
                 gfxdraw.filled_circle(surf, x, y, radius, colour)
                 gfxdraw.aacircle(surf, x, y, radius, colour)
 
         if self._font is not None:
-            text = f"t = {w.time[i]:6.2f} s   inside {int(inside.sum())}/{w.num_robots}"
+            text = (
+                f"t = {w.time[i]:6.2f} s   inside {int((inside & w.alive[i]).sum())}/{int(w.alive[i].sum())}"
+            )
             if w.config.channel is not None:
                 text += f"   a = {w.compression[i]:.3f}"
             label = self._font.render(text, True, TEXT, BACKGROUND)

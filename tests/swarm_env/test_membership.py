@@ -116,6 +116,7 @@ def test_vector_env_masks_dead_slots_and_counts_only_alive_robots():
     inside = venv.core.view.inside[0]
     assert m["inside_fraction"] == pytest.approx(inside.sum() / 3)  # of the 3 alive, not of 6
     assert 0.0 <= m["control_effort"] <= 1.0 and 0.0 <= m["collided_fraction"] <= 1.0
+    assert 0.0 <= m["coverage"] <= 1.0 and np.isfinite(m["shape_error"])  # of the alive robots
 
 
 def test_world_whose_robots_all_fail_terminates_without_nan():
