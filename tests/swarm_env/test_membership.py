@@ -191,3 +191,15 @@ def test_mixed_sizes_pad_to_the_maximum_and_mask():
 def test_bad_membership_options_raise_naming_them(options, match):
     with pytest.raises((ValueError, TypeError), match=match):
         formation_v1.parallel_env(**SMALL, **options)
+
+
+def test_render_draws_a_stopped_robot_grey():
+    pytest.importorskip("pygame")
+    from swarm_env.render import ROBOT_STOPPED
+
+    env = formation_v1.parallel_env(**SMALL, failure_times=(0.05,), render_mode="rgb_array")
+    env.reset(seed=0)
+    grey = lambda f: int(np.all(f == np.array(ROBOT_STOPPED, dtype=np.uint8), axis=-1).sum())  # noqa: E731
+    before = grey(env.render())
+    env.step({a: np.zeros(2) for a in env.agents})
+    assert len(env.agents) == 5 and grey(env.render()) > before
