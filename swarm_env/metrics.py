@@ -45,6 +45,16 @@ collided_fraction are over the robots alive at some time of the episode. The pai
 and stopped is still a body another robot can hit; a removed or absent one is none. A world
 with no robot alive never divides by zero: its fractions are 0.
 
+With the safety filter on (``safety_filter=True``, ``swarm_env.safety``), three more:
+
+| metric                    | definition                                                                |
+|---------------------------|---------------------------------------------------------------------------|
+| filter_intervention_rate  | fraction of robot-steps whose force the filter changed                    |
+| filter_mean_correction    | mean over robot-steps of ||u' - u|| / (m a_max) (u the limited force, u'   |
+|                           | the filtered one; 0 where unchanged)                                      |
+| filter_infeasible_rate    | fraction of robot-steps with no force within the actuator limit meeting    |
+|                           | the barrier conditions (the least-violating force was applied)            |
+
 Pairs come from the step's ``neighbours.PairView`` (``StepView.pairs``): collisions as sorted
 pair keys, the minimum separation per world, the nearest-neighbour distances for uniformity;
 its dense and cell-list paths give the same numbers.
@@ -56,6 +66,7 @@ import numpy as np
 
 from swarm_env import formation_quality as quality
 from swarm_env.neighbours import PairView
+from swarm_env.safety import FILTER_METRICS, FilterStats
 from swarm_env.step import StepView
 
 __all__ = [
@@ -64,6 +75,7 @@ __all__ = [
     "METRIC_UNITS",
     "CONTACT_METRICS",
     "QUALITY_METRICS",
+    "FILTER_METRICS",
     "CONVERGENCE_THRESHOLD",
     "QUALITY_MAX_ROBOTS",
     "formation_quality",
@@ -131,6 +143,9 @@ METRIC_UNITS = {
     "control_effort": "m a_max",
     "time": "s",
     "mean_return": "reward",
+    "filter_intervention_rate": "0-1",
+    "filter_mean_correction": "m a_max",
+    "filter_infeasible_rate": "0-1",
 }
 
 
@@ -147,9 +162,11 @@ class MetricsTracker:
         tail_seconds: float = 50.0,
         dt: float = 0.05,
         sensing_radius: float | None = None,
+        filter_metrics: bool = False,
     ):
         """``sensing_radius`` (m): the disk graph's edge and coverage's reach of the formation
-        quality metrics; None leaves those metrics None."""
+        quality metrics; None leaves those metrics None. ``filter_metrics``: report the safety
+        filter's ``FILTER_METRICS`` (``observe_filter``)."""
         self.E, self.N = num_worlds, num_robots
         self.sensing_radius = sensing_radius
         self._quality_stride = max(1, int(round(1.0 / dt)))  # connectivity: once a simulated second
@@ -178,6 +195,9 @@ class MetricsTracker:
         self._contact_acc = _ContactAccumulator(E, N)  # the harm metrics (issue 17)
         self._alive = np.ones((E, N), dtype=bool)  # who acts now (swarm_env.membership)
         self._ever_alive = np.ones((E, N), dtype=bool)
+        # the safety filter's robot-step counts (``FILTER_METRICS``), reported when it is on
+        self.filter_metrics = bool(filter_metrics)
+        self._filter = np.zeros((E, 4))  # robot-steps, changed, correction sum, infeasible
         self._positions: np.ndarray | None = None  # the last view's (E, N, 2), for the quality metrics
         self._contour: np.ndarray | None = None  # the last view's (E, K, 2) target contour
         self._conn_samples = np.zeros(E, dtype=np.int64)
@@ -206,6 +226,7 @@ class MetricsTracker:
             (self._converged, False),
             (self._time, 0.0),
             (self._ever_alive, False),
+            (self._filter, 0.0),
             (self._conn_samples, 0),
             (self._conn_connected, 0),
             (self._min_lambda2, np.inf),
@@ -341,6 +362,26 @@ class MetricsTracker:
             w, touching & alive, obstacle_touching & alive, robot_penetration, obstacle_penetration, dt, alive
         )
 
+    def observe_filter(self, stats: FilterStats) -> None:
+        """Accumulate one step of the safety filter (``swarm_env.safety.FilterStats``, (E, N))."""
+        self._filter[:, 0] += self.N
+        self._filter[:, 1] += np.count_nonzero(stats.changed, axis=-1)
+        self._filter[:, 2] += stats.correction.sum(axis=-1)
+        self._filter[:, 3] += np.count_nonzero(stats.infeasible, axis=-1)
+
+    def _filter_summary(self, e: int) -> dict[str, float]:
+        if not self.filter_metrics:
+            return {}
+        steps, changed, correction, infeasible = self._filter[e]
+        total = max(steps, 1.0)
+        return dict(
+            zip(
+                FILTER_METRICS,
+                (float(changed / total), float(correction / total), float(infeasible / total)),
+                strict=True,
+            )
+        )
+
     def _contact_summary(self, e: int) -> dict[str, float]:
         return self._contact_acc.summary(e, self._ever_alive[e])
 
@@ -376,6 +417,7 @@ class MetricsTracker:
             else 0.0,
             "control_effort": float(self._effort[e] / steps),
             "time": float(self._time[e]),
+            **self._filter_summary(e),
         }
 
     def _shape_quality(self, e: int) -> dict[str, float | None]:
