@@ -5,18 +5,23 @@ value raises our ``TypeError`` / ``ValueError`` (never numpy's, never a NaN late
 
 | check                         | accepts                                                        |
 |-------------------------------|----------------------------------------------------------------|
-| ``check_number(name, v)``     | a real number (not bool, not str), finite, >= 0 (``positive``: |
-|                               | > 0), within ``LIMITS[name]`` when the name has limits         |
+| ``check_number(name, v)``     | an int or a float (Python's or numpy's; not bool, str,         |
+|                               | Fraction, Decimal), finite, >= 0 (``positive``: > 0), within   |
+|                               | ``LIMITS[name]`` when the name has limits                      |
 | ``check_int(name, v)``        | an integer (an integral float such as 3.0 too; not bool, str,  |
-|                               | 1.5), >= ``minimum``, within ``LIMITS[name]``                  |
+|                               | 1.5, Fraction), >= ``minimum``, within ``LIMITS[name]``        |
 | ``check_seed(v)``             | None or an integer >= 0 (numpy integers too)                   |
 | ``check_points(name, v, n)``  | an (n, 2) array (n None: any (M, 2)) of finite real numbers    |
 |                               | within ``max_abs`` (complex numbers raise, naming the value)   |
 | ``check_point(name, v)``      | an (x, y) pair of finite real numbers within ``max_abs``       |
 | ``check_integrator(...)``     | friction * dt / (substeps * mass) <= 1 (see below)             |
-| ``check_memory(bytes, ...)``  | a configuration whose arrays fit in ``MAX_BYTES``              |
-| ``check_work(ops, ...)``      | a configuration whose step costs at most ``MAX_STEP_WORK``     |
-|                               | robot-sample pairs per world                                   |
+| ``check_memory(bytes, ...)``  | parts (name -> bytes) that fit in ``MAX_BYTES``                |
+| ``check_work(ops, ...)``      | parts (name -> robot-sample pairs) within ``MAX_STEP_WORK``    |
+
+The env checks a configuration's memory and work with ``swarm_env.budget`` (one model of
+everything a step and a reset allocate and compute, against ``MAX_BYTES`` and
+``budget.MAX_STEP_SECONDS``); ``estimate_bytes``, ``check_memory`` and ``check_work`` are the
+older, partial counts, kept for their callers.
 
 ``LIMITS`` bounds what one step may cost and what float64 can hold: a force gain of 1e308
 or a mass of 1e-300 overflows to NaN on the first step, a radius of 1e12 m needs terabytes of
@@ -38,7 +43,10 @@ distance the target travels in one episode); observations divide relative positi
 a few ``MAX_POSITION``) by the sensing radius and the distance scale, so both are at least
 ``1e-6`` m (1e7 / 1e-6 = 1e13, far inside float32's 3.4e38); a radius or a ``radius_range``
 bound is within ``LIMITS["radius"]``; eq. 38's e^(beta_m d_t) is bounded by
-``MAX_EXPONENT``. A 400-digit integer is out of range, not an ``OverflowError``. What the
+``MAX_EXPONENT``. Only ints and floats (Python's and numpy's) are numbers here: a
+``fractions.Fraction`` or ``decimal.Decimal`` is refused naming it, and every value is checked
+before anything is derived from it, so a 400-digit integer is out of range, not an
+``OverflowError`` (``swarm``'s radius and layout, which follow ``num_robots``, included). What the
 ranges do not foresee is caught every step: ``SwarmCore`` checks the state, the observations,
 ``state()`` and the rewards and raises ``NonFiniteStateError`` naming the options that differ
 from the scenario (``tests/swarm_env/test_reliability_fuzz.py`` fuzzes the ranges' edges).
@@ -137,8 +145,10 @@ every pair of edges (O(M^2) time, in blocks of bounded memory) and every step re
 (E, N, M) arrays; 4096 vertices take well under a second to check."""
 
 MAX_STEP_WORK = 2**28
-"""Robot-sample pairs one step may evaluate per world (N * (K + M + obstacle samples)): the
-exact contour sums (eqs. 33-34) cost about 1 ns each, so a step stays under a second or so."""
+"""Robot-sample pairs ``check_work`` allows per world (N * (K + M + obstacle samples)). The env
+no longer uses it: ``swarm_env.budget`` costs a robot-sample pair of eqs. 33-34 at
+``budget.COSTS["sample"]`` ns as ``benchmarks/work_model.py`` measured it (this limit assumed
+1 ns), and counts the pairs, contacts and sub-steps too, against ``budget.MAX_STEP_SECONDS``."""
 
 
 def _show(value: object) -> str:
@@ -157,8 +167,24 @@ def _limit(name: str) -> tuple[float, float] | None:
     return LIMITS.get(name.rsplit(".", 1)[-1])
 
 
-def _is_real(value: object) -> TypeGuard[numbers.Real]:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+#: The number types every check accepts: Python's and numpy's integers and floats. Not any
+#: ``numbers.Real``: a ``fractions.Fraction`` or ``decimal.Decimal`` would pass a range check and
+#: then reach numpy as an object array (eqs. 8-10 would fail inside a ufunc), so it is refused.
+NUMBER_TYPES: tuple[type, ...] = (int, float, np.integer, np.floating)
+INTEGER_TYPES: tuple[type, ...] = (int, np.integer)
+
+
+def _is_real(value: object) -> TypeGuard[int | float | np.integer | np.floating]:
+    return isinstance(value, NUMBER_TYPES) and not isinstance(value, (bool, np.bool_))
+
+
+def _kind(value: object, instead: str = "an int or a float") -> str:
+    """What a refused value is, for the message: its type, and for a number of another type
+    (Fraction, Decimal) what to pass instead."""
+    name = type(value).__name__
+    if isinstance(value, numbers.Number) and not isinstance(value, (bool, np.bool_, complex)):
+        return f"{name}; pass {instead}"
+    return name
 
 
 def check_number(name: str, value: object, *, positive: bool = False, maximum: float | None = None) -> float:
@@ -172,7 +198,7 @@ def check_number(name: str, value: object, *, positive: bool = False, maximum: f
         ValueError: NaN, infinite or out of range; the message names the value and the range.
     """
     if not _is_real(value):
-        raise TypeError(f"{name} must be a number, got {_show(value)} ({type(value).__name__})")
+        raise TypeError(f"{name} must be a number, got {_show(value)} ({_kind(value)})")
     lo, hi = _limit(name) or (0.0, math.inf)
     if maximum is not None:
         hi = min(hi, maximum)
@@ -201,8 +227,8 @@ def check_int(name: str, value: object, *, minimum: int = 1, maximum: int | None
         ValueError: not integral, not finite, or out of range.
     """
     if not _is_real(value):
-        raise TypeError(f"{name} must be an integer, got {_show(value)} ({type(value).__name__})")
-    if isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {_show(value)} ({_kind(value, 'an int')})")
+    if isinstance(value, INTEGER_TYPES):
         n = int(value)
     else:
         x = float(value)
@@ -222,8 +248,8 @@ def check_seed(value: object, name: str = "seed") -> int | None:
     """None, or an integer >= 0 (Python or numpy; not bool, float or str)."""
     if value is None:
         return None
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer or None, got {_show(value)} ({type(value).__name__})")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):  # INTEGER_TYPES
+        raise TypeError(f"{name} must be an integer or None, got {_show(value)} ({_kind(value, 'an int')})")
     if value < 0:
         raise ValueError(f"{name} must be >= 0, got {_show(value)}")
     return int(value)
