@@ -103,7 +103,9 @@ def test_scripted_arms_are_one_evaluation_at_budget_zero_before_any_training():
     from agents.bench.cli import build_parser, plan_units
 
     units = plan_units(
-        build_parser().parse_args(["--protocol", "1", "--tasks", "chatter,trap", "--arms", "ppo,go_and_stop,controller"])
+        build_parser().parse_args(
+            ["--protocol", "1", "--tasks", "chatter,trap", "--arms", "ppo,go_and_stop,controller"]
+        )
     )
     head = [(u.task, u.arm, u.budgets) for u in units[:4]]
     assert head == [(t, a, (0,)) for t in ("chatter", "trap") for a in ("go_and_stop", "controller")]
