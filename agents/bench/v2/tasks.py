@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 
-from agents.bench.tasks import EvalCase, Task
+from agents.bench.task import EvalCase, Task
 from agents.bench.v2.scores import EndCoverage, EndInside
 from swarm_env.bench_scenarios import maze_layout
 from swarm_env.scenarios import Layout
