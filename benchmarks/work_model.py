@@ -68,12 +68,14 @@ def model(scenario: str, kw: dict, num_worlds: int = 1) -> dict:
     import math
 
     from swarm_env import budget
-    from swarm_env.core import make_config
+    from swarm_env.core import make_config, observation_size
 
     config = make_config(scenario, **kw)
     wc = config.scenario.world_config()
     window = int(math.ceil(50.0 / config.scenario.dt)) + 2
-    est = budget.estimate(config, wc, num_worlds, metric_window=window)
+    est = budget.estimate(
+        config, wc, num_worlds, metric_window=window, observation_size=observation_size(config)
+    )
     try:
         budget.check(est)
         refused = None

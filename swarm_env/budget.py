@@ -56,6 +56,7 @@ import numpy as np
 
 from swarm_env import contacts, geometry, neighbours
 from swarm_env.validation import MAX_BYTES
+from swarm_env.world import obstacle_sample_count
 
 __all__ = [
     "Crowding",
@@ -218,11 +219,10 @@ class Estimate:
         return RESET_FACTOR * (self.total_seconds - self.seconds.get("substeps", 0.0))
 
 
-def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
+def estimate(config, wc, num_worlds: int, *, metric_window: int, observation_size: int) -> Estimate:
     """The memory and the CPU per world-step of ``config`` (an ``EnvConfig``) on the world
-    ``wc`` (its ``WorldConfig``) with ``num_worlds`` worlds (module docstring's table)."""
-    from swarm_env.core import observation_size
-
+    ``wc`` (its ``WorldConfig``) with ``num_worlds`` worlds and ``observation_size`` features
+    per robot (``core.observation_size``; passed in, since core imports this module)."""
     sc, obs = config.scenario, config.observation
     E, N = int(num_worlds), int(sc.num_robots)
     assert wc.num_contour_points is not None
@@ -231,8 +231,6 @@ def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
     outlines = list(wc.obstacles) + (wc.channel.walls() if wc.channel is not None else [])
     M = max(len(v) for v in shapes)
     G = sum(len(v) for v in outlines)
-    from swarm_env.world import obstacle_sample_count
-
     P = sum(obstacle_sample_count(v, wc.obstacle_spacing) for v in outlines)
     grid = sc.variants.contour_forces == "grid"
     dense = not neighbours.uses_cells(N)
@@ -246,7 +244,7 @@ def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
     n_solid = where.within(2.0 * r * (1.0 + contacts.PAIR_MARGIN), PACKED_CONTACTS) if solid else 0.0
     overlap_pairs, solid_pairs = N * n_overlap / 2.0, N * n_solid / 2.0
     collision_pairs = N * where.within(d_coll) / 2.0
-    D = observation_size(config)
+    D = int(observation_size)
     b, c = BYTES, COSTS
 
     size = {
@@ -295,7 +293,16 @@ def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
         )
     seconds = {k: v * 1e-9 for k, v in ns.items()}
     seconds["substeps"] = contact_seconds(N, int(wc.substeps), solid, solid_pairs, n_solid, rounds)
-    notes = {
+    notes = _notes(
+        sc, wc, obs, N, K, M, P, G, D, r_c, where, solid, solid_pairs, overlap_pairs, sensing, r, d_coll
+    )
+    context = f"num_worlds={E}, num_robots={N}, num_contour_points={K}"
+    return Estimate(size, seconds, context, notes)
+
+
+def _notes(sc, wc, obs, N, K, M, P, G, D, r_c, where, solid, solid_pairs, overlap_pairs, sensing, r, d_coll):
+    """The one-line description of each part of an estimate (named in a refusal)."""
+    return {
         "num_robots": f"num_robots={N}",
         "num_contour_points": f"num_contour_points={K} x num_robots={N}",
         "vertices": f"{M} target vertices x num_robots={N}",
@@ -316,8 +323,6 @@ def estimate(config, wc, num_worlds: int, *, metric_window: int) -> Estimate:
         f"(num_robots={N}, sensing_radius={sensing:g})",
         "grid_resolution": f"grid_resolution={sc.variants.grid_resolution}",
     }
-    context = f"num_worlds={E}, num_robots={N}, num_contour_points={K}"
-    return Estimate(size, seconds, context, notes)
 
 
 def check(est: Estimate, *, max_bytes: float = MAX_BYTES, max_seconds: float = MAX_STEP_SECONDS) -> None:

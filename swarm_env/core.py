@@ -189,7 +189,11 @@ def check_budget(
     model, which names the option driving the largest part), or whose grid tables take more
     than ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build. ``dense_pairs`` is
     ignored (the model chooses the pair path as ``neighbours`` does)."""
-    budget.check(budget.estimate(config, wc, num_worlds, metric_window=metric_window))
+    budget.check(
+        budget.estimate(
+            config, wc, num_worlds, metric_window=metric_window, observation_size=observation_size(config)
+        )
+    )
     if config.scenario.variants.contour_forces == "grid":
         assert wc.num_contour_points is not None  # WorldConfig fills the default in
         contour_field.check_build(config.scenario.variants.grid_resolution, wc.num_contour_points)

@@ -29,6 +29,7 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
     ("world",),
     ("contour_field",),
     ("controller",),
+    ("budget",),  # the work and memory model, checked before a world is built
     ("membership",),  # who is in the world (robots that fail or join, sizes): scenario options
     ("scenarios",),
     ("bench_scenarios", "swarm_scenario"),

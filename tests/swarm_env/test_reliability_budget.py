@@ -20,7 +20,7 @@ import traceback
 import pytest
 
 from swarm_env import formation_v1
-from swarm_env.core import make_config
+from swarm_env.core import make_config, observation_size
 from swarm_env.scenarios import scenario_names
 from swarm_env.vector import SwarmVectorEnv
 
@@ -69,7 +69,13 @@ def _estimate(scenario: str, num_worlds: int = 1, **overrides):
 
     config = make_config(scenario, **overrides)
     window = int(math.ceil(50.0 / config.scenario.dt)) + 2
-    return budget.estimate(config, config.scenario.world_config(), num_worlds, metric_window=window)
+    return budget.estimate(
+        config,
+        config.scenario.world_config(),
+        num_worlds,
+        metric_window=window,
+        observation_size=observation_size(config),
+    )
 
 
 @pytest.mark.parametrize("scenario", scenario_names())
