@@ -216,6 +216,9 @@ def check_budget(
         contour_field.check_build(sc.variants.grid_resolution, K)
 
 
+_F32_MAX = float(np.finfo(np.float32).max)
+
+
 def _same(a: object, b: object) -> bool:
     """Equal values, element by element for arrays and (nested) tuples of them."""
     if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
@@ -495,12 +498,19 @@ class SwarmCore:
         (the ranges of ``swarm_env.validation`` are chosen so that this does not happen; it is
         the net under them)."""
         w = self.world
+        # |x| <= bound is False for NaN and inf: one reduction checks each array finite and
+        # within float32 once scaled as state() scales it (positions / D, velocities / v_max)
+        D, v_max = self.distance_scale, self.scenario.robot.v_max
         parts = {
-            "positions": np.isfinite(w.positions).all(axis=(1, 2)),
-            "velocities": np.isfinite(w.velocities).all(axis=(1, 2)),
-            "controller force": np.isfinite(self.controller_force).all(axis=(1, 2)),
-            "state()": np.isfinite(self.state()).all(axis=1),
+            "positions": np.abs(w.positions).max(axis=(1, 2)) <= _F32_MAX * D,
+            "velocities": np.abs(w.velocities).max(axis=(1, 2)) <= _F32_MAX * v_max,
+            "state()": np.isfinite(w.origin / D[:, None]).all(axis=1)
+            & np.isfinite(w.theta + w.time + w.compression)
+            & np.isfinite(w.target_velocity).all(axis=1),
         }
+        view = self._view
+        if view is not None and view.controller_computed:  # not computed: nothing to check
+            parts["controller force"] = np.isfinite(view.controller_force).all(axis=(1, 2))
         if obs is not None:
             parts["observations"] = np.isfinite(obs).all(axis=(1, 2))
         if rewards is not None:
@@ -552,7 +562,6 @@ class SwarmCore:
         pairs = neighbours.step_pairs(
             w.positions, self.collision_distance, self.config.sensing_radius, obs.num_neighbours
         )
-        force = potential_field_force(w, self.scenario.params, self.variants, pairs)
         return StepView(
             positions=w.positions,
             velocities=w.velocities,
@@ -560,8 +569,7 @@ class SwarmCore:
             nearest_contour=nearest,
             signed_distance=np.where(w.inside, -dist, dist),
             obstacle_contact=w.obstacle_contact(),
-            controller_force=force,
-            controller_action=limit_norm(force, self.max_force) / self.max_force,
+            controller=self._controller_of(w, pairs),
             pairs=pairs,
             time=w.time,
             steps=self.steps.copy(),
@@ -573,6 +581,20 @@ class SwarmCore:
             distance_scale=self.distance_scale,
             scenario=self.scenario,
         )
+
+    def _controller_of(self, w: World, pairs: PairView):
+        """The controller's (force, action) at the world's current state, as a function the
+        view calls when something first reads it (the observation's ``controller`` slice, a
+        residual action, a scripted policy, a term): a blind observation with a plain action
+        never computes it. It computes from a snapshot of the state (``World.snapshot``), so
+        the numbers are those of the state the view was built of, whenever it is read."""
+        snap, params, variants, max_force = w.snapshot(), self.scenario.params, self.variants, self.max_force
+
+        def controller() -> tuple[np.ndarray, np.ndarray]:
+            force = potential_field_force(snap, params, variants, pairs)
+            return force, limit_norm(force, max_force) / max_force
+
+        return controller
 
     @property
     def view(self) -> StepView:
@@ -636,9 +658,13 @@ class SwarmCore:
         """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``), then
         the env's ``extra_observations`` terms (``swarm_env.terms``)."""
         view = self.view
-        obs = observe(view, self.layout, self.config.sensing_radius, self.scenario.robot.v_max)
-        if not self.config.observation.observe_controller:
-            obs[..., self.layout.controller] = 0.0  # the slice stays, empty (ObservationConfig)
+        obs = observe(
+            view,
+            self.layout,
+            self.config.sensing_radius,
+            self.scenario.robot.v_max,
+            controller=self.config.observation.observe_controller,  # False: the slice stays, empty
+        )
         if not self._extra_observations:
             return obs
         extra = [

@@ -148,7 +148,14 @@ def _obstacle_block(positions, obstacle_points, m: int, sensing_radius: float):
     return block.reshape(E, N, 3 * m)
 
 
-def observe(view: StepView, layout: ObservationLayout, sensing_radius: float, v_max: float) -> np.ndarray:
+def observe(
+    view: StepView,
+    layout: ObservationLayout,
+    sensing_radius: float,
+    v_max: float,
+    *,
+    controller: bool = True,
+) -> np.ndarray:
     """Observations (E, N, layout.size) float32 for every robot of every world.
 
     Args:
@@ -158,6 +165,8 @@ def observe(view: StepView, layout: ObservationLayout, sensing_radius: float, v_
             nearest robots within R_obs, the same on the dense and the cell-list path).
         layout: the slices to fill (its ``num_neighbours`` must be the pairs' k).
         sensing_radius: R_obs (m); v_max (m/s).
+        controller: False leaves the ``controller`` slice zero and does not read the view's
+            controller (``ObservationConfig.observe_controller``: it is then not computed).
 
     Every value is computed in float64 and rounded once to float32 on assignment.
     """
@@ -202,7 +211,8 @@ def observe(view: StepView, layout: ObservationLayout, sensing_radius: float, v_
         obs[..., L.obstacles] = _obstacle_block(
             positions, view.obstacle_points, layout.num_obstacle_points, sensing_radius
         )
-    obs[..., L.controller] = view.controller_action
+    if controller:
+        obs[..., L.controller] = view.controller_action
     # float rounding can put a value a hair outside [-1, 1]; everything is bounded by design.
     np.clip(obs, -1.0, 1.0, out=obs)
     return obs

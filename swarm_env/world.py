@@ -533,6 +533,46 @@ class World:
         m = int(self.shape_vertex_counts[self.shape_index[world]])
         return self.contour_vertices[world, :m].copy()
 
+    # state the world changes in place (``reset``, ``_update_target``): ``snapshot`` copies these
+    _IN_PLACE_STATE = (
+        "positions",
+        "velocities",
+        "time",
+        "deformation",
+        "shape_index",
+        "shape_scale",
+        "origin",
+        "theta",
+        "target_velocity",
+        "pressure",
+    )
+
+    def snapshot(self) -> World:
+        """A frozen copy of the current state for a later read (the step view's controller,
+        computed when first read): a shallow copy whose arrays that the world writes in place
+        are copied (the others -- the contour, the inside flags, the tables -- are replaced,
+        never written, by a step, so they are shared)."""
+        snap = object.__new__(type(self))
+        snap.__dict__.update(self.__dict__)
+        for name in self._IN_PLACE_STATE:
+            setattr(snap, name, getattr(self, name).copy())
+        return snap
+
+    def target_is_fixed(self) -> bool:
+        """True when a step cannot move, switch or deform the target: a static motion, one
+        shape (not a schedule of several; or a shape drawn per world), no channel pressure
+        and no deformation left. Then ``step`` keeps the contour and only recomputes the
+        inside flags (the pose of a static motion is its constant origin and heading, the
+        very numbers ``_update_target`` would write again)."""
+        cfg = self.config
+        if not cfg.motion.is_static:
+            return False
+        if cfg.channel is not None and cfg.contour.enabled:
+            return False
+        if not self.per_world_shapes and len(self.shape_times) > 1:
+            return False
+        return not self.deformation.any()
+
     # ----------------------------------------------------------------- state changes
     def reset(
         self,
@@ -618,9 +658,13 @@ class World:
                 moved, v, held = contact_model.resolve_obstacles(start, moved, v, edges, r, e, mu)
             p = moved
         self.velocities, self.positions = v, p
+        fixed = self.target_is_fixed()  # decided before time advances
         self.time = self.time + cfg.dt
-        self._advance_contour()
-        self._update_target(np.arange(self.num_worlds))
+        if fixed:  # the contour and the pose stay as they are: only the robots moved
+            self.inside = geometry.points_in_polygon(self.positions, self.contour_vertices)
+        else:
+            self._advance_contour()
+            self._update_target(np.arange(self.num_worlds))
         self._observe_contacts()
 
     def _advance_contour(self) -> None:
