@@ -445,20 +445,19 @@ def _member_repulsion_dense(
     ``tolerance`` is unused)."""
     E, N, _ = p.shape
     px, py = np.ascontiguousarray(p[..., 0]), np.ascontiguousarray(p[..., 1])  # (E, N)
+    # the step's pair distances (shared with the contacts, the pairs and the metrics); inf on
+    # the diagonal, where e^(-inf) = 0 and 1 / inf = 0 drop the self term exactly
+    dist = neighbours.shared_distances(p)
     out = np.empty((E, N, 2))
     per_block = max(1, _BLOCK // (N * N))  # worlds per block
     m = min(per_block, E)
-    dx, dy, dist, coef, tmp = (np.empty((m, N, N)) for _ in range(5))
+    dx, dy, coef, tmp = (np.empty((m, N, N)) for _ in range(4))
     for start in range(0, E, per_block):
         sl = slice(start, min(start + per_block, E))
         r = sl.stop - start
-        X, Y, D, C, T = dx[:r], dy[:r], dist[:r], coef[:r], tmp[:r]
+        X, Y, D, C, T = dx[:r], dy[:r], dist[sl], coef[:r], tmp[:r]
         np.subtract(px[sl, :, None], px[sl, None, :], out=X)  # p_i - p_j, (r, N, N)
         np.subtract(py[sl, :, None], py[sl, None, :], out=Y)
-        np.multiply(X, X, out=D)
-        np.multiply(Y, Y, out=T)
-        np.add(D, T, out=D)
-        np.sqrt(D, out=D)
         np.subtract(D, diameter, out=C)
         np.multiply(C, -beta_m, out=C)
         np.exp(C, out=C)

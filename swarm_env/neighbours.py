@@ -32,6 +32,7 @@ broken by the lower robot index in both).
 | PairSummary            | the cell list's per-step pairs: collisions, min separation, k nearest |
 | PairView / step_pairs  | the step's pairs object, dense or cells (chosen here, only here)   |
 | pairs_within           | (e, i, j, d) of every pair closer than a distance, either path     |
+| shared_distances       | the dense (E, N, N) distances, one pass per distinct positions     |
 
 The switch (``DENSE_MAX_ROBOTS = 256``) is where the cell list's step (its build, the queries
 and the bookkeeping) became cheaper than the dense arrays in ``benchmarks/scale.py``'s
@@ -64,6 +65,7 @@ __all__ = [
     "pair_method",
     "step_pairs",
     "pairs_within",
+    "shared_distances",
 ]
 
 DENSE_MAX_ROBOTS = 256
@@ -530,7 +532,7 @@ def pairs_within(positions: np.ndarray, distance: float, method: PairMethod | No
     E, N, _ = p.shape
     _check_distance(distance)
     if (method or pair_method(N)) == "dense":
-        d = pairwise_distances(p)
+        d = shared_distances(p)
         return _split_keys(_upper_keys(d < distance), N, d)
     cells = CellList(p, cell_size=float(distance))
     keys, dists = [], []
@@ -547,6 +549,25 @@ def pairs_within(positions: np.ndarray, distance: float, method: PairMethod | No
     order = np.argsort(key, kind="stable")
     key, d = key[order], d[order]
     return key // (N * N), key // N % N, key % N, d
+
+
+_LAST_PASS: tuple[np.ndarray, np.ndarray] | None = None  # (positions copy, their distances)
+
+
+def shared_distances(positions: np.ndarray) -> np.ndarray:
+    """(E, N, N) ``geometry.pairwise_distances(positions)``, read-only: the step's one dense
+    pair pass. The last positions' distances are kept, so the world's contact pass, the step's
+    ``PairView`` and anything else that asks for the same positions (equal values, whatever
+    array holds them) share one computation; other positions replace them. Comparing the
+    positions is O(E N), the pass O(E N^2)."""
+    global _LAST_PASS
+    last = _LAST_PASS
+    if last is not None and last[0].shape == positions.shape and np.array_equal(last[0], positions):
+        return last[1]
+    d = pairwise_distances(positions)
+    d.flags.writeable = False
+    _LAST_PASS = (np.array(positions, dtype=np.float64), d)
+    return d
 
 
 def _split_keys(keys: np.ndarray, N: int, d: np.ndarray):
@@ -590,7 +611,7 @@ class PairView:
         self._distances: np.ndarray | None = None
         self._nearest: tuple[np.ndarray, np.ndarray] | None = None
         if self.method == "dense":
-            d = pairwise_distances(p)
+            d = shared_distances(p)
             close = d < self.collision_distance
             self._distances, self._close = d, close
             self.collision_counts = close.sum(axis=-1)

@@ -126,3 +126,26 @@ def test_positions_that_overflow_the_float32_state_are_refused_naming_it():
     core.world.positions[:] = 1e300  # finite in float64, inf once state() scales it to float32
     with pytest.raises(NonFiniteStateError, match="positions"):
         core._check_finite()
+
+
+def test_one_dense_pair_pass_per_step_serves_contacts_pairs_and_member_repulsion(monkeypatch):
+    from swarm_env import neighbours
+
+    venv = SwarmVectorEnv(3, "convergence", seed=0, num_robots=7, max_cycles=50)
+    venv.reset()
+    calls = [0]
+    original = neighbours.pairwise_distances
+
+    def counting(p):
+        calls[0] += 1
+        return original(p)
+
+    monkeypatch.setattr(neighbours, "pairwise_distances", counting)
+    rng = np.random.default_rng(0)
+    for _ in range(4):  # the world's contact pass, the step's pairs, the controller's F_m
+        venv.step(rng.uniform(-1, 1, (3, 7, 2)))
+    assert calls[0] == 4
+    d = venv.core.pair_distances
+    np.testing.assert_array_equal(d, original(venv.world.positions))  # the current positions'
+    with pytest.raises(ValueError, match="read-only"):
+        venv.core.pairs.distances()[0, 0, 1] = 0.0  # shared: nobody may write it
