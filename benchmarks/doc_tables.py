@@ -370,6 +370,55 @@ def rllib_chatter(link: str = "rllib/") -> str:
     ])  # fmt: skip
 
 
+TARGET_FILES = ("docs/speed/targets_api.json", "docs/speed/targets_vector.json", "docs/speed/targets_eval.json")
+_TARGET_WHAT = {
+    "api3": "PettingZoo API, N = 3, env-steps/s",
+    "api30": "PettingZoo API, N = 30, env-steps/s",
+    "chatter": "vector bench_chatter E = 1024, agent-steps/s",
+    "chatter_blind": "the same, observe_controller=False",
+    "swarm": "swarm N = 10,000, residual zero, steps/s",
+    "bench_eval": "bench evaluation (chatter, 1 seed), CPU s",
+    "bench_eval_blind": "the same, observe_controller=False",
+    "bench_eval_residual": "the same, residual=True",
+}
+
+
+def _target_cell(r: dict) -> str:
+    verdict = {True: "met", False: "missed", None: "n/a"}[r.get("met")]
+    if r["target_unit"] == "x mpe2":
+        got = f"{r['vs_mpe2']:.2f}x mpe2 (main {r['reference_vs_mpe2']:.2f}x)" if "vs_mpe2" in r else "no mpe2"
+        return f">= {g3(r['target'])}x mpe2: {got}, {verdict}"
+    if r["target_unit"] == "x reference CPU s":
+        return f"<= {g3(r['target'])}x main's CPU s: {r['vs_reference']:.2f}x, {verdict}"
+    return f">= {n0(r['target'])}: {verdict}"
+
+
+def speed_targets() -> str:
+    out = []
+    for name in TARGET_FILES:
+        doc = _load(name)
+        rows = []
+        for r in doc["rows"]:
+            m = r["median"]
+            figures = r.get("cpu_seconds", m)
+            rows.append([
+                _TARGET_WHAT[r["probe"]],
+                g3(figures["this"]),
+                g3(figures["reference"]) if "reference" in figures else "-",
+                g3(figures["mpe2"]) if "mpe2" in figures else "-",
+                f"{r['vs_reference']:.2f}" if "vs_reference" in r else "-",
+                _target_cell(r),
+            ])  # fmt: skip
+        out += [
+            load_note(doc),
+            f"Medians of {doc['rounds']} interleaved rounds{' (--quick)' if doc['quick'] else ''}.",
+            "",
+            table(["what", "this", "main", "mpe2", "this / main", "target"], rows),
+            "",
+        ]
+    return "\n".join(out[:-1])
+
+
 @dataclass(frozen=True)
 class Section:
     """One generated section: the page, its marker name, the JSON files it is rendered from."""
@@ -389,6 +438,7 @@ SECTIONS: tuple[Section, ...] = (
     Section("docs/speed.md", "contour-error", ("docs/speed/contour_field.json",), contour_error),
     Section("docs/speed.md", "contour-step", ("docs/speed/contour_field.json",), contour_step),
     Section("docs/speed.md", "speed-scale", ("docs/speed/scale.json",), speed_scale),
+    Section("docs/speed.md", "speed-targets", TARGET_FILES, speed_targets),
     Section("docs/rllib.md", "rllib-throughput", ("docs/rllib/throughput.json",), rllib_throughput_summary),
     Section("docs/rllib.md", "rllib-chatter", ("docs/rllib/chatter.json", "docs/rllib/chatter_sb3_loss.json"), rllib_chatter),
     Section("docs/rllib/README.md", "rllib-chatter-readme", ("docs/rllib/chatter.json", "docs/rllib/chatter_sb3_loss.json"),

@@ -219,7 +219,9 @@ def main(argv: list[str] | None = None) -> int:
     for p in probes:
         if p not in PROBES:
             ap.error(f"unknown probe {p!r}; probes: {list(PROBES)}")
-    load_before = os.getloadavg()
+    from doc_tables import machine_start, write_result
+
+    started = machine_start()
     codes: list[tuple[str, str, Path | None]] = [("this", sys.executable, HERE)]
     if args.reference is not None:
         codes.append(("reference", sys.executable, args.reference.resolve()))
@@ -267,26 +269,32 @@ def main(argv: list[str] | None = None) -> int:
         cells = [f"{m[c]:14,.1f}" if c in m else f"{'-':>14s}" for c in ("this", "reference")]
         mpe = f"{m['mpe2']:12,.1f}" if "mpe2" in m else f"{'-':>12s}"
         tgt = f"{row['target']:g} {row['target_unit']}"
-        extra = f" (x mpe2: {row['vs_mpe2']:.2f}; reference {row['reference_vs_mpe2']:.2f})" if "vs_mpe2" in row else ""
+        extra = (
+            f" (x mpe2: {row['vs_mpe2']:.2f}; reference {row['reference_vs_mpe2']:.2f})"
+            if "vs_mpe2" in row
+            else ""
+        )
         verdict = {True: "met", False: "missed", None: "n/a"}[row.get("met")]
-        print(f"{row['probe']:20s} {cells[0]} {cells[1]} {mpe} {ratio if ratio is None else f'{ratio:8.2f}'}  {tgt}: {verdict}{extra}")
+        print(
+            f"{row['probe']:20s} {cells[0]} {cells[1]} {mpe} {ratio if ratio is None else f'{ratio:8.2f}'}  {tgt}: {verdict}{extra}"
+        )
     print(
         "\nfigures: medians over rounds of CPU-time rates (bench_eval: 1 / CPU s; its ratio is this "
         "checkout's CPU seconds over the reference's); chatter: agent-steps/s"
     )
     if args.out is not None:
-        record = {
-            "command": "python benchmarks/speed_targets.py " + " ".join(a for a in (argv or sys.argv[1:])),
-            "measured": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-            "cores": os.cpu_count(),
-            "load_before": load_before,
-            "load_after": os.getloadavg(),
-            "rounds": args.rounds,
-            "quick": args.quick,
-            "rows": rows,
-        }
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(record, indent=1) + "\n")
+        argv_used = list(sys.argv[1:] if argv is None else argv)
+        write_result(
+            args.out,
+            __file__,
+            argv_used,
+            started,
+            rounds=args.rounds,
+            quick=args.quick,
+            reference=str(args.reference) if args.reference else None,
+            mpe2=args.mpe2_python is not None,
+            rows=rows,
+        )
     return 0
 
 

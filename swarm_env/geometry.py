@@ -258,6 +258,12 @@ def _broadcast_vertices(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return v
 
 
+def _next_vertices(v: np.ndarray) -> np.ndarray:
+    """Each vertex's successor, the last one's the first: ``np.roll(v, -1, axis=-2)`` without
+    its per-call overhead (the same values)."""
+    return np.concatenate([v[..., 1:, :], v[..., :1, :]], axis=-2)
+
+
 def points_in_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """n(l, p): True where a point lies strictly inside the polygon (crossing-number rule).
 
@@ -271,7 +277,7 @@ def points_in_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     v = _broadcast_vertices(p, vertices)
     a = v[..., None, :, :]  # (..., 1, M, 2)
-    b = np.roll(v, -1, axis=-2)[..., None, :, :]
+    b = _next_vertices(v)[..., None, :, :]
     px, py = p[..., :, None, 0], p[..., :, None, 1]  # (..., N, 1)
     ay, by = a[..., 1], b[..., 1]
     straddle = (ay > py) != (by > py)
@@ -294,7 +300,7 @@ def nearest_on_contour(points: np.ndarray, vertices: np.ndarray) -> tuple[np.nda
     p = np.asarray(points, dtype=np.float64)
     v = _broadcast_vertices(p, vertices)
     a = v[..., None, :, :]
-    ab = np.roll(v, -1, axis=-2)[..., None, :, :] - a
+    ab = _next_vertices(v)[..., None, :, :] - a
     ap = p[..., :, None, :] - a  # (..., N, M, 2)
     len2 = np.sum(ab * ab, axis=-1)
     t = np.clip(np.sum(ap * ab, axis=-1) / np.where(len2 > 0, len2, 1.0), 0.0, 1.0)
