@@ -370,7 +370,11 @@ def rllib_chatter(link: str = "rllib/") -> str:
     ])  # fmt: skip
 
 
-TARGET_FILES = ("docs/speed/targets_api.json", "docs/speed/targets_vector.json", "docs/speed/targets_eval.json")
+TARGET_FILES = (
+    "docs/speed/targets_api.json",
+    "docs/speed/targets_vector.json",
+    "docs/speed/targets_eval.json",
+)
 _TARGET_WHAT = {
     "api3": "PettingZoo API, N = 3, env-steps/s",
     "api30": "PettingZoo API, N = 30, env-steps/s",
@@ -386,7 +390,9 @@ _TARGET_WHAT = {
 def _target_cell(r: dict) -> str:
     verdict = {True: "met", False: "missed", None: "n/a"}[r.get("met")]
     if r["target_unit"] == "x mpe2":
-        got = f"{r['vs_mpe2']:.2f}x mpe2 (main {r['reference_vs_mpe2']:.2f}x)" if "vs_mpe2" in r else "no mpe2"
+        got = (
+            f"{r['vs_mpe2']:.2f}x mpe2 (main {r['reference_vs_mpe2']:.2f}x)" if "vs_mpe2" in r else "no mpe2"
+        )
         return f">= {g3(r['target'])}x mpe2: {got}, {verdict}"
     if r["target_unit"] == "x reference CPU s":
         return f"<= {g3(r['target'])}x main's CPU s: {r['vs_reference']:.2f}x, {verdict}"

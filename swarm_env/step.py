@@ -108,6 +108,10 @@ class StepView:
     obstacle_points: np.ndarray
     distance_scale: np.ndarray
     scenario: Scenario
+    if TYPE_CHECKING:  # set in __init__, not fields (``dataclasses.fields`` lists the state only)
+        _controller: Callable[[], tuple[np.ndarray, np.ndarray]] | None
+        _force: np.ndarray | None
+        _action: np.ndarray | None
 
     def __init__(
         self,
