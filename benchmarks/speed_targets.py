@@ -202,6 +202,61 @@ def _figure(result: dict, probe: str) -> float:
     return result["agent_rate"] if probe.startswith("chatter") else result["rate"]
 
 
+def _rows(probes: list[str], samples: dict) -> list[dict]:
+    """Each probe's medians, ratios and verdict."""
+    rows = []
+    for probe in probes:
+        med = {
+            code: statistics.median(_figure(s, probe) for s in samples[(probe, code)])
+            for code in ("this", "reference", "mpe2")
+            if (probe, code) in samples
+        }
+        unit, target = TARGETS[probe]
+        row: dict = {"probe": probe, "median": med, "target": target, "target_unit": unit}
+        if probe.startswith("bench_eval"):  # figures are 1 / CPU s: the CPU-seconds ratio is ref / this
+            row["cpu_seconds"] = {c: 1.0 / v for c, v in med.items()}
+            if "reference" in med:
+                row["vs_reference"] = med["reference"] / med["this"]
+                row["met"] = row["vs_reference"] <= target
+        else:
+            if "reference" in med:
+                row["vs_reference"] = med["this"] / med["reference"]
+            if "mpe2" in med:
+                row["vs_mpe2"] = med["this"] / med["mpe2"]
+                if "reference" in med:
+                    row["reference_vs_mpe2"] = med["reference"] / med["mpe2"]
+            if unit == "x mpe2":
+                row["met"] = row["vs_mpe2"] >= target if "vs_mpe2" in row else None
+            else:
+                row["met"] = med["this"] >= target
+        rows.append(row)
+    return rows
+
+
+def _print(rows: list[dict]) -> None:
+    """The table of medians, ratios and verdicts."""
+    print(f"\n{'probe':20s} {'this':>14s} {'reference':>14s} {'mpe2':>12s} {'ratio':>8s}  target")
+    for row in rows:
+        m = row["median"]
+        ratio = row.get("vs_reference")
+        cells = [f"{m[c]:14,.1f}" if c in m else f"{'-':>14s}" for c in ("this", "reference")]
+        mpe = f"{m['mpe2']:12,.1f}" if "mpe2" in m else f"{'-':>12s}"
+        tgt = f"{row['target']:g} {row['target_unit']}"
+        extra = (
+            f" (x mpe2: {row['vs_mpe2']:.2f}; reference {row['reference_vs_mpe2']:.2f})"
+            if "vs_mpe2" in row
+            else ""
+        )
+        verdict = {True: "met", False: "missed", None: "n/a"}[row.get("met")]
+        print(
+            f"{row['probe']:20s} {cells[0]} {cells[1]} {mpe} {ratio if ratio is None else f'{ratio:8.2f}'}  {tgt}: {verdict}{extra}"
+        )
+    print(
+        "\nfigures: medians over rounds of CPU-time rates (bench_eval: 1 / CPU s; its ratio is this "
+        "checkout's CPU seconds over the reference's); chatter: agent-steps/s"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--probe", help=argparse.SUPPRESS)
@@ -236,52 +291,8 @@ def main(argv: list[str] | None = None) -> int:
                 res = _child(python, path, name, args.quick)
                 samples.setdefault((probe, code), []).append(res)
                 print(f"  round {r + 1} {probe:20s} {code:9s} {_figure(res, probe):14,.1f}", file=sys.stderr)
-    rows = []
-    for probe in probes:
-        med = {
-            code: statistics.median(_figure(s, probe) for s in samples[(probe, code)])
-            for code in ("this", "reference", "mpe2")
-            if (probe, code) in samples
-        }
-        unit, target = TARGETS[probe]
-        row: dict = {"probe": probe, "median": med, "target": target, "target_unit": unit}
-        if probe.startswith("bench_eval"):  # figures are 1 / CPU s: the CPU-seconds ratio is ref / this
-            row["cpu_seconds"] = {c: 1.0 / v for c, v in med.items()}
-            if "reference" in med:
-                row["vs_reference"] = med["reference"] / med["this"]
-                row["met"] = row["vs_reference"] <= target
-        else:
-            if "reference" in med:
-                row["vs_reference"] = med["this"] / med["reference"]
-            if "mpe2" in med:
-                row["vs_mpe2"] = med["this"] / med["mpe2"]
-                if "reference" in med:
-                    row["reference_vs_mpe2"] = med["reference"] / med["mpe2"]
-            if unit == "x mpe2":
-                row["met"] = row["vs_mpe2"] >= target if "vs_mpe2" in row else None
-            else:
-                row["met"] = med["this"] >= target
-        rows.append(row)
-    print(f"\n{'probe':20s} {'this':>14s} {'reference':>14s} {'mpe2':>12s} {'ratio':>8s}  target")
-    for row in rows:
-        m = row["median"]
-        ratio = row.get("vs_reference")
-        cells = [f"{m[c]:14,.1f}" if c in m else f"{'-':>14s}" for c in ("this", "reference")]
-        mpe = f"{m['mpe2']:12,.1f}" if "mpe2" in m else f"{'-':>12s}"
-        tgt = f"{row['target']:g} {row['target_unit']}"
-        extra = (
-            f" (x mpe2: {row['vs_mpe2']:.2f}; reference {row['reference_vs_mpe2']:.2f})"
-            if "vs_mpe2" in row
-            else ""
-        )
-        verdict = {True: "met", False: "missed", None: "n/a"}[row.get("met")]
-        print(
-            f"{row['probe']:20s} {cells[0]} {cells[1]} {mpe} {ratio if ratio is None else f'{ratio:8.2f}'}  {tgt}: {verdict}{extra}"
-        )
-    print(
-        "\nfigures: medians over rounds of CPU-time rates (bench_eval: 1 / CPU s; its ratio is this "
-        "checkout's CPU seconds over the reference's); chatter: agent-steps/s"
-    )
+    rows = _rows(probes, samples)
+    _print(rows)
     if args.out is not None:
         argv_used = list(sys.argv[1:] if argv is None else argv)
         write_result(
