@@ -189,10 +189,17 @@ def check_budget(
     model, which names the option driving the largest part), or whose grid tables take more
     than ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build. ``dense_pairs`` is
     ignored (the model chooses the pair path as ``neighbours`` does)."""
-    budget.check(budget.estimate(config, wc, num_worlds, metric_window=metric_window))
+    budget.check(
+        budget.estimate(
+            config, wc, num_worlds, metric_window=metric_window, observation_size=observation_size(config)
+        )
+    )
     if config.scenario.variants.contour_forces == "grid":
         assert wc.num_contour_points is not None  # WorldConfig fills the default in
         contour_field.check_build(config.scenario.variants.grid_resolution, wc.num_contour_points)
+
+
+_F32_MAX = float(np.finfo(np.float32).max)
 
 
 def _same(a: object, b: object) -> bool:
@@ -549,12 +556,19 @@ class SwarmCore:
         (the ranges of ``swarm_env.validation`` are chosen so that this does not happen; it is
         the net under them)."""
         w = self.world
+        # |x| <= bound is False for NaN and inf: one reduction checks each array finite and
+        # within float32 once scaled as state() scales it (positions / D, velocities / v_max)
+        D, v_max = self.distance_scale, self.scenario.robot.v_max
         parts = {
-            "positions": np.isfinite(w.positions).all(axis=(1, 2)),
-            "velocities": np.isfinite(w.velocities).all(axis=(1, 2)),
-            "controller force": np.isfinite(self.controller_force).all(axis=(1, 2)),
-            "state()": np.isfinite(self.state()).all(axis=1),
+            "positions": np.abs(w.positions).max(axis=(1, 2)) <= _F32_MAX * D,
+            "velocities": np.abs(w.velocities).max(axis=(1, 2)) <= _F32_MAX * v_max,
+            "state()": np.isfinite(w.origin / D[:, None]).all(axis=1)
+            & np.isfinite(w.theta + w.time + w.compression)
+            & np.isfinite(w.target_velocity).all(axis=1),
         }
+        view = self._view
+        if view is not None and view.controller_computed:  # not computed: nothing to check
+            parts["controller force"] = np.isfinite(view.controller_force).all(axis=(1, 2))
         if obs is not None:
             parts["observations"] = np.isfinite(obs).all(axis=(1, 2))
         if rewards is not None:
@@ -612,11 +626,7 @@ class SwarmCore:
             obs.num_neighbours,
             members=w.present if masked else None,
         )
-        force = potential_field_force(w, self.scenario.params, self.variants, pairs)
-        inside = w.inside
-        if masked:
-            force = np.where(w.alive[..., None], force, 0.0)
-            inside = inside & w.alive
+        inside = w.inside & w.alive if masked else w.inside
         return StepView(
             positions=w.positions,
             velocities=w.velocities,
@@ -624,8 +634,7 @@ class SwarmCore:
             nearest_contour=nearest,
             signed_distance=np.where(w.inside, -dist, dist),
             obstacle_contact=w.obstacle_contact(),
-            controller_force=force,
-            controller_action=limit_norm(force, self.max_force) / self.max_force,
+            controller=self._controller_of(w, pairs, w.alive.copy() if masked else None),
             pairs=pairs,
             time=w.time,
             steps=self.steps.copy(),
@@ -639,6 +648,23 @@ class SwarmCore:
             alive=w.alive.copy() if masked else None,
             present=w.present.copy() if masked else None,
         )
+
+    def _controller_of(self, w: World, pairs: PairView, alive: np.ndarray | None = None):
+        """The controller's (force, action) at the world's current state, as a function the
+        view calls when something first reads it (the observation's ``controller`` slice, a
+        residual action, a scripted policy, a term): a blind observation with a plain action
+        never computes it. It computes from a snapshot of the state (``World.snapshot``), so
+        the numbers are those of the state the view was built of, whenever it is read. Robots
+        that are not ``alive`` (None: all are) get zero force."""
+        snap, params, variants, max_force = w.snapshot(), self.scenario.params, self.variants, self.max_force
+
+        def controller() -> tuple[np.ndarray, np.ndarray]:
+            force = potential_field_force(snap, params, variants, pairs)
+            if alive is not None:
+                force = np.where(alive[..., None], force, 0.0)
+            return force, limit_norm(force, max_force) / max_force
+
+        return controller
 
     @property
     def view(self) -> StepView:
@@ -702,9 +728,13 @@ class SwarmCore:
         """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``), then
         the env's ``extra_observations`` terms (``swarm_env.terms``)."""
         view = self.view
-        obs = observe(view, self.layout, self.config.sensing_radius, self.scenario.robot.v_max)
-        if not self.config.observation.observe_controller:
-            obs[..., self.layout.controller] = 0.0  # the slice stays, empty (ObservationConfig)
+        obs = observe(
+            view,
+            self.layout,
+            self.config.sensing_radius,
+            self.scenario.robot.v_max,
+            controller=self.config.observation.observe_controller,  # False: the slice stays, empty
+        )
         if self._extra_observations:
             extra = [
                 terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations
