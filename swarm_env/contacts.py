@@ -330,16 +330,24 @@ def obstacle_depth(positions: np.ndarray, edges: ObstacleEdges | None, radius: f
 
 
 # ----------------------------------------------------------------------------- robots
-def find_pairs(positions: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+def find_pairs(
+    positions: np.ndarray, cutoff: float, members: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Every pair of robots of one world closer than ``cutoff`` (m), as flat indices a < b
     into the (E N) robots, world-major: ``neighbours.pairs_within`` (the pair seam, which
-    alone chooses the dense distances or the cell list) flattened."""
+    alone chooses the dense distances or the cell list) flattened. ``members`` (E, N) bool:
+    only pairs of these robots (the bodies in the world, ``swarm_env.membership``)."""
     E, N, _ = positions.shape
     if N < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     e, i, j, _ = neighbours.pairs_within(positions, cutoff)
-    return e * N + i, e * N + j
+    a, b = e * N + i, e * N + j
+    if members is not None:
+        m = np.asarray(members, dtype=bool).reshape(-1)
+        keep = m[a] & m[b]
+        a, b = a[keep], b[keep]
+    return a, b
 
 
 def _pair_normals(P: np.ndarray, a: np.ndarray, b: np.ndarray):
@@ -548,6 +556,7 @@ def _impulses(
     walls: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
     N: int,
     friction: float,
+    static: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sequential impulses: velocities (M, 2) after Gauss-Seidel sweeps over the pairs'
     matchings (``_colours``) of accumulated, clamped (>= 0) equal and opposite normal impulses
@@ -565,26 +574,30 @@ def _impulses(
     plan = []
     for k, g in enumerate(groups):
         share = _share(M, a[g], b[g], np.ones(len(g), dtype=bool)) if rest and k == len(groups) - 1 else 1.0
-        plan.append((g, a[g], b[g], n[g], tangent[g], target[g], share))
+        # inverse masses: a static robot (``static`` (M,) bool) is of infinite mass
+        wa = np.ones(len(g)) if static is None else np.where(static[a[g]], 0.0, 1.0)
+        wb = np.ones(len(g)) if static is None else np.where(static[b[g]], 0.0, 1.0)
+        scale = np.where(wa + wb > 0, 1.0 / np.maximum(wa + wb, 1e-300), 0.0) * share
+        plan.append((g, a[g], b[g], n[g], tangent[g], target[g], scale, wa, wb))
     V = V.copy()
     for _ in range(VELOCITY_ITERATIONS):
         biggest = 0.0
-        for g, ga, gb, gn, gt, gtarget, share in plan:
+        for g, ga, gb, gn, gt, gtarget, share, wa, wb in plan:
             rel = V[gb] - V[ga]
             vn = rel[:, 0] * gn[:, 0] + rel[:, 1] * gn[:, 1]
-            new = np.maximum(lam[g] + 0.5 * (gtarget - vn) * share, 0.0)
+            new = np.maximum(lam[g] + (gtarget - vn) * share, 0.0)
             dl = new - lam[g]
             lam[g] = new
             impulse = dl[:, None] * gn
             if friction > 0:
                 vt = rel[:, 0] * gt[:, 0] + rel[:, 1] * gt[:, 1]
                 bound = friction * new
-                new_t = np.clip(lam_t[g] + 0.5 * vt * share, -bound, bound)
+                new_t = np.clip(lam_t[g] + vt * share, -bound, bound)
                 impulse += (new_t - lam_t[g])[:, None] * gt
                 lam_t[g] = new_t
             if dl.size:
                 biggest = max(biggest, float(np.abs(dl).max()))
-            V += _scatter(M, ga, gb, impulse)
+            V += _scatter(M, ga, gb, wb[:, None] * impulse, wa[:, None] * impulse)
         if walls is not None:
             idx, nw, tw = walls
             vn = V[idx, 0] * nw[:, 0] + V[idx, 1] * nw[:, 1]
@@ -615,6 +628,7 @@ def _impact_solve(
     r: float,
     restitution: float,
     friction: float,
+    static: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The sub-step's impacts (module docstring, step 2a): positions and velocities (M, 2).
 
@@ -652,7 +666,7 @@ def _impact_solve(
                 np.minimum.at(t_robot, near[on], tw[on])
     if a.size == 0 and walls is None:
         return P0 + D, V
-    V, lam = _impulses(V, a, b, n, target, walls, N, friction)
+    V, lam = _impulses(V, a, b, n, target, walls, N, friction, static)
     # each robot moves with its old velocity until its earliest impact, then with the new one
     active = lam > 0
     t_pair = np.where(np.isfinite(toi), toi, 0.0)[active]
@@ -672,12 +686,14 @@ def _settle(
     r: float,
     friction: float,
     shape: tuple[int, ...],
+    members: np.ndarray | None = None,
+    static: np.ndarray | None = None,
 ) -> np.ndarray:
     """Velocities (M, 2) consistent with the positions P after the corrections (module
     docstring, step 4): no pair within 2 r (1 + ``PAIR_MARGIN``) approaches faster than it
     closes its gap in one sub-step h (touching pairs: not at all), nor a robot near a wall;
     the speculative contacts of ``_impact_solve`` at rest (no phantom velocity in a pile)."""
-    a, b = find_pairs(P.reshape(shape), contact * (1.0 + PAIR_MARGIN))
+    a, b = find_pairs(P.reshape(shape), contact * (1.0 + PAIR_MARGIN), members)
     walls = None
     if edges is not None:
         near = np.flatnonzero(_near_boxes(P - 1.5 * r, P + 1.5 * r, edges))
@@ -693,7 +709,7 @@ def _settle(
         return V
     n = _unit(P[b] - P[a])
     gap = np.hypot(*(P[b] - P[a]).T) - contact
-    V, _ = _impulses(V, a, b, n, -np.maximum(gap, 0.0) / h, walls, N, friction)
+    V, _ = _impulses(V, a, b, n, -np.maximum(gap, 0.0) / h, walls, N, friction, static)
     return V
 
 
@@ -705,17 +721,19 @@ def resolve_robots(
     friction: float = 0.0,
     pinned: np.ndarray | None = None,
     edges: ObstacleEdges | None = None,
+    members: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities (E, N, 2) with solid robot-robot overlaps resolved (module
     docstring, step 2b): the position projection over the pairs within 2 r (1 +
     ``PAIR_MARGIN``), then the touching pairs' velocity impulses. ``pinned`` (E, N) bool:
     robots resting on an obstacle, which the position correction does not move (their partner
     takes the whole overlap: the wall holds them). ``edges``: the obstacles, which every
-    sweep's corrections are swept against (robots reaching one are held from then on)."""
+    sweep's corrections are swept against (robots reaching one are held from then on).
+    ``members`` (E, N) bool: only these robots are bodies (``find_pairs``)."""
     shape = p.shape
     M = shape[0] * shape[1]
     contact = 2.0 * float(radius)
-    a, b = find_pairs(p, contact * (1.0 + PAIR_MARGIN))
+    a, b = find_pairs(p, contact * (1.0 + PAIR_MARGIN), members)
     if a.size == 0:
         return p, v
     P, V = p.reshape(-1, 2).copy(), v.reshape(-1, 2).copy()
@@ -735,9 +753,12 @@ def substep(
     mode: str,
     restitution: float = 0.0,
     friction: float = 0.0,
+    members: np.ndarray | None = None,
+    still: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One sub-step's motion p0 -> p0 + h v (E, N, 2) with the contacts of ``mode`` (module
-    docstring): positions and velocities (E, N, 2)."""
+    docstring): positions and velocities (E, N, 2). ``members`` (E, N) bool: only these robots
+    are bodies; ``still`` (E, N) bool: stopped robots (static bodies, ``swarm_env.membership``)."""
     r = float(radius)
     if mode != "solid" or p0.shape[1] < 2:
         p, v, _ = resolve_obstacles(p0, p0 + h * v, v, edges, r, restitution, friction)
@@ -750,7 +771,7 @@ def substep(
     # each world's own margin (a world's result never depends on the worlds stepped beside it)
     step = np.hypot(D[:, 0], D[:, 1]).reshape(E, N).max(axis=1)
     margin = 2.0 * (1.0 + PAIR_MARGIN) * step + PAIR_MARGIN * contact
-    a, b = find_pairs(p0, contact + float(margin.max()))
+    a, b = find_pairs(p0, contact + float(margin.max()), members)
     if a.size:
         _, d0 = _pair_normals(P0, a, b)
         mine = d0 < contact + margin[a // N]
@@ -758,7 +779,8 @@ def substep(
         order = np.lexsort((b, a))
         a, b = a[order], b[order]
     if a.size:
-        P1, V1 = _impact_solve(P0, D, V0, a, b, contact, h, N, edges, r, restitution, friction)
+        still_flat = None if still is None else still.reshape(-1)
+        P1, V1 = _impact_solve(P0, D, V0, a, b, contact, h, N, edges, r, restitution, friction, still_flat)
     else:
         P1, V1 = P0 + D, V0
     p1, v1 = P1.reshape(shape), V1.reshape(shape)
@@ -767,27 +789,51 @@ def substep(
     for _ in range(REFRESHES):
         # on pairs found afresh each time, for the worlds still deeper than the tolerance
         start = p[todo]
-        q, w = resolve_robots(start, v1[todo], r, restitution, friction, pinned=held[todo], edges=edges)
+        pin = held if still is None else held | still
+        q, w = resolve_robots(
+            start,
+            v1[todo],
+            r,
+            restitution,
+            friction,
+            pinned=pin[todo],
+            edges=edges,
+            members=None if members is None else members[todo],
+        )
         if edges is not None:
             q, w, held_now = resolve_obstacles(start, q, w, edges, r, 0.0, friction)
             held = held.copy()
             held[todo] = held_now
         p, v1 = p.copy(), v1.copy()
         p[todo], v1[todo] = q, w
-        _, deepest = robot_overlap(q, r)
+        _, deepest = robot_overlap(q, r, None if members is None else members[todo])
         todo = todo[deepest > ROBOT_TOLERANCE * contact]
         if todo.size == 0:
             break
-    V = _settle(p.reshape(-1, 2), v1.reshape(-1, 2), contact, h, N, edges, r, friction, shape)
+    V = _settle(
+        p.reshape(-1, 2),
+        v1.reshape(-1, 2),
+        contact,
+        h,
+        N,
+        edges,
+        r,
+        friction,
+        shape,
+        members,
+        None if still is None else still.reshape(-1),
+    )
     return p, V.reshape(shape)
 
 
-def robot_overlap(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def robot_overlap(
+    positions: np.ndarray, radius: float, members: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(E, N) bool: the robot touches another (centre distance < 2 r, within ``TOUCH_SLOP``);
-    (E,) the largest overlap 2 r - d of a pair (0 if none)."""
+    (E,) the largest overlap 2 r - d of a pair (0 if none); ``members`` as in ``find_pairs``."""
     E, N, _ = positions.shape
     contact = 2.0 * float(radius)
-    a, b = find_pairs(positions, contact * (1.0 + TOUCH_SLOP))
+    a, b = find_pairs(positions, contact * (1.0 + TOUCH_SLOP), members)
     touching = np.zeros(E * N, dtype=bool)
     deepest = np.zeros(E)
     if a.size:
@@ -798,11 +844,13 @@ def robot_overlap(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.
     return touching.reshape(E, N), deepest
 
 
-def contact_pairs(positions: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def contact_pairs(
+    positions: np.ndarray, radius: float, members: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The pairs within the metrics' contact band, d <= 2 r (1 + ``CONTACT_TOLERANCE``):
     sorted int64 keys (e N + i) N + j, i < j, and their centre distances d (m)."""
     E, N, _ = positions.shape
-    a, b = find_pairs(positions, 2.0 * float(radius) * (1.0 + CONTACT_TOLERANCE))
+    a, b = find_pairs(positions, 2.0 * float(radius) * (1.0 + CONTACT_TOLERANCE), members)
     if a.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0)
     P = positions.reshape(-1, 2)

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_env import budget, contour_field, geometry, neighbours, terms
+from swarm_env import budget, contour_field, geometry, membership, neighbours, terms
 from swarm_env.catalogue import make_scenario
 from swarm_env.controller import potential_field_force
 from swarm_env.forces import ForceParams, limit_norm
@@ -189,10 +189,17 @@ def check_budget(
     model, which names the option driving the largest part), or whose grid tables take more
     than ``contour_field.MAX_BUILD_WORK`` node-sample pairs to build. ``dense_pairs`` is
     ignored (the model chooses the pair path as ``neighbours`` does)."""
-    budget.check(budget.estimate(config, wc, num_worlds, metric_window=metric_window))
+    budget.check(
+        budget.estimate(
+            config, wc, num_worlds, metric_window=metric_window, observation_size=observation_size(config)
+        )
+    )
     if config.scenario.variants.contour_forces == "grid":
         assert wc.num_contour_points is not None  # WorldConfig fills the default in
         contour_field.check_build(config.scenario.variants.grid_resolution, wc.num_contour_points)
+
+
+_F32_MAX = float(np.finfo(np.float32).max)
 
 
 def _same(a: object, b: object) -> bool:
@@ -281,6 +288,12 @@ class SwarmCore:
         self.safety_filter = SafetyFilter.for_core(self) if config.safety.safety_filter else None
         self._view: StepView | None = None  # built at reset / set_state, or when first read
         self._last_schedule_time = float(self.world.shape_times[-1])
+        # robots that fail or join, swarm sizes (swarm_env.membership): per slot, when it joins
+        # and when it fails, drawn at reset; everything else is derived from these and the time
+        self.membership = sc.membership()
+        self.join_at = np.zeros((self.num_worlds, self.num_robots))
+        self.fail_at = np.full((self.num_worlds, self.num_robots), np.inf)
+        self.world_sizes = np.full(self.num_worlds, self.num_robots, dtype=np.int64)
         self.shape_labels = sc.shape_labels()  # names of the world's shape table
         if sc.radius_range is not None:  # before any reset: the first choice, mid-range
             lo, hi = sc.radius_range
@@ -308,8 +321,22 @@ class SwarmCore:
                 self.rngs[e] = np.random.default_rng()
             shapes[j], scales[j] = self._draw_target(self.rngs[e], shapes[j], scales[j])
             start_vertices = self._initial_vertices(shapes[j], scales[j])
-            starts.append(self.scenario.initial_positions(self.rngs[e], start_vertices))
+            starts.append(self._draw_start(int(e), start_vertices))
         return self._start(np.stack(starts), None, idx, (shapes, scales) if drawn else None)
+
+    def _draw_start(self, e: int, vertices: np.ndarray) -> np.ndarray:
+        """World ``e``'s start positions (N, 2) and, with membership options, its size, join
+        and failure times (``swarm_env.membership``: size, then layout, then the schedule)."""
+        rng, ms = self.rngs[e], self.membership
+        assert rng is not None
+        if not ms.active:
+            return self.scenario.initial_positions(rng, vertices)
+        n = self.num_robots if not ms.sizes else int(ms.sizes[int(rng.integers(len(ms.sizes)))])
+        pos = self.scenario.layout.sample(rng, n, vertices)
+        self.world_sizes[e] = n
+        self.join_at[e], self.fail_at[e] = membership.draw_schedule(ms, n, rng)
+        # the padding slots sit on the world's robots (finite, in range); absent, they meet nothing
+        return pos[np.arange(self.num_robots) % n]
 
     def _draw_target(self, rng: np.random.Generator, shape: int, scale: float) -> tuple[int, float]:
         """One world's target for its next episode: (index into the shape table, scale).
@@ -357,6 +384,7 @@ class SwarmCore:
     def _start(self, positions, velocities, idx: np.ndarray, targets) -> np.ndarray:
         shapes, scales = (None, None) if targets is None else targets
         self.world.reset(positions, velocities, worlds=idx, shapes=shapes, scales=scales)
+        self._update_membership()
         self.steps[idx] = 0
         self._settled_for[idx] = 0.0
         self._compute_joint()
@@ -425,6 +453,31 @@ class SwarmCore:
             return base + self.config.residual_scale * actions * self.max_force
         return actions * self.max_force
 
+    # ---------------------------------------------------------------- membership
+    @property
+    def alive(self) -> np.ndarray:
+        """(E, N) bool: the robots that act now (``swarm_env.membership``; all True without
+        failures, joiners or ``num_robots_choices``)."""
+        return self.world.alive.copy()
+
+    @property
+    def present(self) -> np.ndarray:
+        """(E, N) bool: the bodies in the world now (alive, or failed with failure_mode "stop")."""
+        return self.world.present.copy()
+
+    def _update_membership(self) -> bool:
+        """Set the world's masks for its current time; True when they changed."""
+        if not self.membership.active:
+            return False
+        alive, present = membership.masks_at(
+            self.world.time, self.join_at, self.fail_at, self.membership.failure_mode
+        )
+        w = self.world
+        if np.array_equal(alive, w.alive) and np.array_equal(present, w.present):
+            return False
+        w.set_membership(alive, present)
+        return True
+
     def filter_force(self, u: np.ndarray) -> np.ndarray:
         """The force command through the safety filter (``swarm_env.safety``) with
         ``safety_filter=True``, its intervention counted in the metrics; ``u`` itself when off."""
@@ -454,25 +507,35 @@ class SwarmCore:
         terminated (E,), truncated (E,) bool and an info dict of arrays (``reward_terms``:
         name -> (E, N); ``applied_force``: (E, N, 2) after the actuator limit)."""
         a = self.validate_actions(actions)
-        u = self.filter_force(self.applied_force(a))
+        acted = self.world.alive.copy() if self.world.masked else None  # who acts in this step
+        if acted is not None:
+            a = a * acted[..., None]  # a slot that is not alive applies nothing
+            u = self.filter_force(self.applied_force(a) * acted[..., None]) * acted[..., None]
+        else:
+            u = self.filter_force(self.applied_force(a))
         u_applied = limit_norm(u, self.max_force)  # what the world's actuator limit applies
         before_pos = self.world.positions
         outside_before = np.maximum(self.signed_distance, 0.0)
         self.world.step(u)
         self.steps += 1
+        if self._update_membership() and acted is None:
+            acted = np.ones((self.num_worlds, self.num_robots), dtype=bool)
         self._compute_joint()
         reward_parts = reward_terms(
             outside_distance_before=outside_before,
             outside_distance_after=np.maximum(self.signed_distance, 0.0),
-            inside=self.world.inside,
+            inside=self.view.inside,
             collisions_per_robot=self.collision_counts,
             obstacle_contact=self.obstacle_contact,
             applied_force=u_applied,
             max_force=self.max_force,
             weights=self.config.rewards,
             actions=a,
+            alive=None if acted is None else self.world.alive,
         )
         terminated = self._converged()
+        if acted is not None:  # a world whose robots have all failed is over
+            terminated |= ~self.world.alive.any(axis=-1)
         truncated = (self.steps >= self.max_cycles) & ~terminated
         self.metrics.update(
             self.view, self.world.positions - before_pos, u_applied, self.max_force, terminated
@@ -480,7 +543,9 @@ class SwarmCore:
         self._observe_contacts(self.world.config.dt)
         for term, weight in self._extra_rewards:  # user terms (swarm_env.terms), after the built-in ones
             reward_parts[term.name] = weight * terms.evaluate_reward_term(term, self.view)
-        info = {"reward_terms": reward_parts, "applied_force": u_applied}
+        if acted is not None:  # only the robots that acted in this step are rewarded for it
+            reward_parts = {k: np.where(acted, v, 0.0) for k, v in reward_parts.items()}
+        info = {"reward_terms": reward_parts, "applied_force": u_applied, "alive": self.alive}
         rewards = total_reward(reward_parts)
         obs = self.observations()
         self._check_finite(rewards, obs)
@@ -492,12 +557,19 @@ class SwarmCore:
         (the ranges of ``swarm_env.validation`` are chosen so that this does not happen; it is
         the net under them)."""
         w = self.world
+        # |x| <= bound is False for NaN and inf: one reduction checks each array finite and
+        # within float32 once scaled as state() scales it (positions / D, velocities / v_max)
+        D, v_max = self.distance_scale, self.scenario.robot.v_max
         parts = {
-            "positions": np.isfinite(w.positions).all(axis=(1, 2)),
-            "velocities": np.isfinite(w.velocities).all(axis=(1, 2)),
-            "controller force": np.isfinite(self.controller_force).all(axis=(1, 2)),
-            "state()": np.isfinite(self.state()).all(axis=1),
+            "positions": np.abs(w.positions).max(axis=(1, 2)) <= _F32_MAX * D,
+            "velocities": np.abs(w.velocities).max(axis=(1, 2)) <= _F32_MAX * v_max,
+            "state()": np.isfinite(w.origin / D[:, None]).all(axis=1)
+            & np.isfinite(w.theta + w.time + w.compression)
+            & np.isfinite(w.target_velocity).all(axis=1),
         }
+        view = self._view
+        if view is not None and view.controller_computed:  # not computed: nothing to check
+            parts["controller force"] = np.isfinite(view.controller_force).all(axis=(1, 2))
         if obs is not None:
             parts["observations"] = np.isfinite(obs).all(axis=(1, 2))
         if rewards is not None:
@@ -531,9 +603,10 @@ class SwarmCore:
         cfg = self.config
         if not self.scenario.has_static_final_target:
             return np.zeros(self.num_worlds, dtype=bool)
-        v = self.world.velocities
+        v = self.world.velocities  # zero for the robots that are not alive
         speed2 = (v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]).max(axis=-1)
-        settled = self.world.inside.all(axis=-1) & (speed2 < cfg.converge_speed * cfg.converge_speed)
+        inside = self.view.inside | ~self.world.alive  # every alive robot inside
+        settled = inside.all(axis=-1) & (speed2 < cfg.converge_speed * cfg.converge_speed)
         settled &= self.world.time >= self._last_schedule_time
         self._settled_for = np.where(settled, self._settled_for + self.scenario.dt, 0.0)
         return settled & (self._settled_for >= cfg.settle_time - 1e-9)
@@ -546,19 +619,23 @@ class SwarmCore:
     def _build_view(self, w: World) -> StepView:
         nearest, dist = geometry.nearest_on_contour(w.positions, w.contour_vertices)
         obs = self.config.observation
+        masked = w.masked  # robots failed, not joined or padding: only alive ones act and count
         pairs = neighbours.step_pairs(
-            w.positions, self.collision_distance, self.config.sensing_radius, obs.num_neighbours
+            w.positions,
+            self.collision_distance,
+            self.config.sensing_radius,
+            obs.num_neighbours,
+            members=w.present if masked else None,
         )
-        force = potential_field_force(w, self.scenario.params, self.variants, pairs)
+        inside = w.inside & w.alive if masked else w.inside
         return StepView(
             positions=w.positions,
             velocities=w.velocities,
-            inside=w.inside,
+            inside=inside,
             nearest_contour=nearest,
             signed_distance=np.where(w.inside, -dist, dist),
             obstacle_contact=w.obstacle_contact(),
-            controller_force=force,
-            controller_action=limit_norm(force, self.max_force) / self.max_force,
+            controller=self._controller_of(w, pairs, w.alive.copy() if masked else None),
             pairs=pairs,
             time=w.time,
             steps=self.steps.copy(),
@@ -569,7 +646,26 @@ class SwarmCore:
             obstacle_points=w.obstacle_points,
             distance_scale=self.distance_scale,
             scenario=self.scenario,
+            alive=w.alive.copy() if masked else None,
+            present=w.present.copy() if masked else None,
         )
+
+    def _controller_of(self, w: World, pairs: PairView, alive: np.ndarray | None = None):
+        """The controller's (force, action) at the world's current state, as a function the
+        view calls when something first reads it (the observation's ``controller`` slice, a
+        residual action, a scripted policy, a term): a blind observation with a plain action
+        never computes it. It computes from a snapshot of the state (``World.snapshot``), so
+        the numbers are those of the state the view was built of, whenever it is read. Robots
+        that are not ``alive`` (None: all are) get zero force."""
+        snap, params, variants, max_force = w.snapshot(), self.scenario.params, self.variants, self.max_force
+
+        def controller() -> tuple[np.ndarray, np.ndarray]:
+            force = potential_field_force(snap, params, variants, pairs)
+            if alive is not None:
+                force = np.where(alive[..., None], force, 0.0)
+            return force, limit_norm(force, max_force) / max_force
+
+        return controller
 
     @property
     def view(self) -> StepView:
@@ -633,15 +729,21 @@ class SwarmCore:
         """obs (E, N, D) float32 of the current state (see ``swarm_env.observations``), then
         the env's ``extra_observations`` terms (``swarm_env.terms``)."""
         view = self.view
-        obs = observe(view, self.layout, self.config.sensing_radius, self.scenario.robot.v_max)
-        if not self.config.observation.observe_controller:
-            obs[..., self.layout.controller] = 0.0  # the slice stays, empty (ObservationConfig)
-        if not self._extra_observations:
-            return obs
-        extra = [
-            terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations
-        ]
-        return np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
+        obs = observe(
+            view,
+            self.layout,
+            self.config.sensing_radius,
+            self.scenario.robot.v_max,
+            controller=self.config.observation.observe_controller,  # False: the slice stays, empty
+        )
+        if self._extra_observations:
+            extra = [
+                terms.evaluate_observation_term(t, view).astype(np.float32) for t in self._extra_observations
+            ]
+            obs = np.concatenate([obs, *extra], axis=-1)  # user terms after the built-in layout
+        if view.alive is not None:  # a slot that is not alive observes nothing
+            obs *= view.alive[..., None]
+        return obs
 
     def controller_actions(self) -> np.ndarray:
         """The paper's controller as actions in [-1, 1] (E, N, 2): its force after the
@@ -653,8 +755,9 @@ class SwarmCore:
         cos and sin of its angle, its velocity / v_max, compression a, time / horizon."""
         w, D = self.world, self.distance_scale[:, None]
         E = self.num_worlds
+        pos = w.positions if not w.masked else np.where(w.present[..., None], w.positions, 0.0)
         parts = [
-            w.positions.reshape(E, -1) / D,
+            pos.reshape(E, -1) / D,
             w.velocities.reshape(E, -1) / self.scenario.robot.v_max,
             w.origin / D,
             np.stack([np.cos(w.theta), np.sin(w.theta)], -1),

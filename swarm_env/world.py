@@ -497,6 +497,9 @@ class World:
         self._contour_key: tuple[np.ndarray, ...] | None = None  # what the contour was built from
         self._update_target(np.arange(E))
         # no contacts before the robots are placed (all at the origin until ``reset``)
+        # who is in the world (swarm_env.membership): set by the core, all True by default
+        self.alive = np.ones((E, N), dtype=bool)
+        self.present = np.ones((E, N), dtype=bool)
         self.robot_touching = np.zeros((E, N), dtype=bool)
         self.robot_penetration = np.zeros(E)
         self.contact_keys, self.contact_distance = np.zeros(0, dtype=np.int64), np.zeros(0)
@@ -533,6 +536,46 @@ class World:
         """(M, 2) world ``world``'s target polygon now (moved and deformed), unpadded."""
         m = int(self.shape_vertex_counts[self.shape_index[world]])
         return self.contour_vertices[world, :m].copy()
+
+    # state the world changes in place (``reset``, ``_update_target``): ``snapshot`` copies these
+    _IN_PLACE_STATE = (
+        "positions",
+        "velocities",
+        "time",
+        "deformation",
+        "shape_index",
+        "shape_scale",
+        "origin",
+        "theta",
+        "target_velocity",
+        "pressure",
+    )
+
+    def snapshot(self) -> World:
+        """A frozen copy of the current state for a later read (the step view's controller,
+        computed when first read): a shallow copy whose arrays that the world writes in place
+        are copied (the others -- the contour, the inside flags, the tables -- are replaced,
+        never written, by a step, so they are shared)."""
+        snap = object.__new__(type(self))
+        snap.__dict__.update(self.__dict__)
+        for name in self._IN_PLACE_STATE:
+            setattr(snap, name, getattr(self, name).copy())
+        return snap
+
+    def target_is_fixed(self) -> bool:
+        """True when a step cannot move, switch or deform the target: a static motion, one
+        shape (not a schedule of several; or a shape drawn per world), no channel pressure
+        and no deformation left. Then ``step`` keeps the contour and only recomputes the
+        inside flags (the pose of a static motion is its constant origin and heading, the
+        very numbers ``_update_target`` would write again)."""
+        cfg = self.config
+        if not cfg.motion.is_static:
+            return False
+        if cfg.channel is not None and cfg.contour.enabled:
+            return False
+        if not self.per_world_shapes and len(self.shape_times) > 1:
+            return False
+        return not self.deformation.any()
 
     # ----------------------------------------------------------------- state changes
     def reset(
@@ -591,6 +634,26 @@ class World:
         self._update_target(idx)
         self._observe_contacts()
 
+    @property
+    def masked(self) -> bool:
+        """True when some slot is not an alive robot (``alive``, ``present``)."""
+        return not self.alive.all()
+
+    def set_membership(self, alive: np.ndarray, present: np.ndarray) -> None:
+        """Set the (E, N) masks (``swarm_env.membership``): robots that are not alive are not
+        actuated and do not move (velocity zero); those not present are in no pair or contact.
+        A robot leaving ``alive`` is stopped at once (velocity zero)."""
+        alive, present = np.asarray(alive, dtype=bool), np.asarray(present, dtype=bool)
+        if alive.shape != self.alive.shape or present.shape != self.alive.shape or (alive & ~present).any():
+            raise ValueError(
+                f"membership masks must be {self.alive.shape} bool with alive a subset of present, got "
+                f"{alive.shape} and {present.shape}"
+            )
+        self.alive, self.present = alive, present
+        if not alive.all():
+            self.velocities = np.where(alive[..., None], self.velocities, 0.0)
+        self._observe_contacts()
+
     def set_scales(self, scales: np.ndarray) -> None:
         """Scale every world's target by ``scales`` (E,) without touching the robots (before the
         first ``reset``: the robots all sit at the origin, and their contacts are not computed)."""
@@ -601,7 +664,8 @@ class World:
         self._update_target(np.arange(self.num_worlds))
 
     def step(self, u: np.ndarray) -> None:
-        """Advance every world by dt under control forces u (E, N, 2) in newtons."""
+        """Advance every world by dt under control forces u (E, N, 2) in newtons. Robots that
+        are not ``alive`` stay where they are, at rest (a stopped robot is a static body)."""
         u = np.asarray(u, dtype=np.float64)
         if u.shape != self.positions.shape:
             raise ValueError(f"u must have shape {self.positions.shape}, got {u.shape}")
@@ -616,13 +680,27 @@ class World:
         v, p = self.velocities, self.positions
         e, mu = float(cfg.restitution), float(cfg.contact_friction)
         edges, r = self.obstacle_edges, rp.body_radius
+        masked = self.masked  # robots failed, not joined or padding (swarm_env.membership)
+        still = ~self.alive[..., None] if masked else None
+        members = self.present if masked else None
         for _ in range(cfg.substeps):
             v = limit_norm(v + h * (u - rp.friction * v) / rp.mass, rp.v_max)
-            p, v = contact_model.substep(p, v, h, edges, r, cfg.contacts, e, mu)
+            if still is not None:
+                v = np.where(still, 0.0, v)
+            moved, v = contact_model.substep(
+                p, v, h, edges, r, cfg.contacts, e, mu, members, None if still is None else still[..., 0]
+            )
+            if still is not None:
+                moved, v = np.where(still, p, moved), np.where(still, 0.0, v)
+            p = moved
         self.velocities, self.positions = v, p
+        fixed = self.target_is_fixed()  # decided before time advances
         self.time = self.time + cfg.dt
-        self._advance_contour()
-        self._update_target(np.arange(self.num_worlds))
+        if fixed:  # the contour and the pose stay as they are: only the robots moved
+            self.inside = geometry.points_in_polygon(self.positions, self.contour_vertices)
+        else:
+            self._advance_contour()
+            self._update_target(np.arange(self.num_worlds))
         self._observe_contacts()
 
     def _advance_contour(self) -> None:
@@ -693,8 +771,9 @@ class World:
         and ``robot_penetration`` (E,) m, the deepest robot-robot overlap 2 r - d; ``obstacle_depth`` (E, N) m (r minus the signed distance to the nearest
         obstacle, <= 0 when clear) and ``obstacle_penetration`` (E,) m, its largest value (>= 0)."""
         r = self.config.robot.body_radius
+        members = self.present if not self.present.all() else None
         E, N, _ = self.positions.shape
-        keys, d = contact_model.contact_pairs(self.positions, r)
+        keys, d = contact_model.contact_pairs(self.positions, r, members)
         self.contact_keys, self.contact_distance = keys, d  # the metrics' onsets (hysteresis)
         touching = np.zeros(E * N, dtype=bool)
         touching[keys // N] = touching[(keys // (N * N)) * N + keys % N] = True
@@ -702,6 +781,8 @@ class World:
         self.robot_penetration = np.zeros(E)
         np.maximum.at(self.robot_penetration, keys // (N * N), np.maximum(2.0 * r - d, 0.0))
         self.obstacle_depth = contact_model.obstacle_depth(self.positions, self.obstacle_edges, r)
+        if members is not None:  # an absent robot touches nothing
+            self.obstacle_depth = np.where(members, self.obstacle_depth, -np.inf)
         self.obstacle_penetration = np.maximum(self.obstacle_depth.max(axis=-1), 0.0)
 
     def obstacle_contact(self) -> np.ndarray:

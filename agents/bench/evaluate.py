@@ -144,7 +144,8 @@ def evaluate(
     Args:
         policy: an object with SB3's ``predict``, or a factory ``core -> such an object``.
         task: a task name (``agents.bench.tasks.task_names()``) or a ``Task``.
-        seeds: the world seeds (default the held-out ``HELD_OUT_SEEDS``); distinct integers.
+        seeds: the world seeds (default the task's held-out seeds, ``Task.eval_seeds()``:
+            ``HELD_OUT_SEEDS`` for v1's tasks); distinct integers.
         residual: True when the policy's actions are corrections to the controller.
         residual_scale: the correction's share of m a_max (only with ``residual``).
         deterministic: passed to ``predict``.
@@ -159,7 +160,8 @@ def evaluate(
         ValueError / TypeError: an unknown task, bad seeds, residual_scale without residual,
             a policy without ``predict`` whose actions have the wrong shape.
     """
-    t, seeds = _task(task), _seeds(seeds)
+    t = _task(task)
+    seeds = _seeds(t.eval_seeds() if seeds is None else seeds)
     if not (_is_factory(policy) or hasattr(policy, "predict")):
         raise TypeError(
             f"policy must have predict(obs, state, episode_start, deterministic) or be a factory, got {policy!r}"
@@ -170,7 +172,7 @@ def evaluate(
     recorders = [t.make_score(core.scenario) for core in cores]
     rows = rollout_cases(cores, policy, seeds, recorders, deterministic=deterministic)
     episodes = [{"case": c.name, **r} for c, case_rows in zip(cases, rows, strict=True) for r in case_rows]
-    return summarise_episodes(episodes, [c.name for c in cases], seeds)
+    return summarise_episodes(episodes, [c.name for c in cases], seeds, t.score_range)
 
 
 def rollout_cases(
@@ -254,7 +256,9 @@ class _Run:
         return rows
 
 
-def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int]) -> dict:
+def summarise_episodes(
+    episodes: list[dict], cases: list[str], seeds: list[int], score_range: tuple = (0.0, 1.0)
+) -> dict:
     """Score (mean over seeds of the mean over cases), its interval over seeds, the safety means."""
     from baselines.stats import summarize
 
@@ -265,7 +269,7 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
     n = len(per_seed)
     ci = None
     if n >= MIN_SEEDS_FOR_INTERVAL:
-        s = summarize(per_seed, low=0.0, high=1.0)
+        s = summarize(per_seed, low=score_range[0], high=score_range[1])
         ci = (float(s.low), float(s.high))
     out = {
         "score": float(per_seed.mean()),
@@ -286,7 +290,8 @@ def summarise_episodes(episodes: list[dict], cases: list[str], seeds: list[int])
 
 
 #: the per-episode keys a protocol evaluation record keeps (evals.jsonl)
-RECORD_KEYS = ("seed", "score", "base_score", "contact_share", "inside_fraction", *SAFETY_KEYS)
+RECORD_KEYS = ("seed", "score", "base_score", "contact_share", "inside_fraction", *SAFETY_KEYS,
+               "harm", "obstacle_share", "impact_cost", "obstacle_impact_cost")  # fmt: skip
 
 
 def as_eval_record(out: dict) -> dict:

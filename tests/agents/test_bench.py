@@ -103,7 +103,9 @@ def test_scripted_arms_are_one_evaluation_at_budget_zero_before_any_training():
     from agents.bench.cli import build_parser, plan_units
 
     units = plan_units(
-        build_parser().parse_args(["--tasks", "chatter,trap", "--arms", "ppo,go_and_stop,controller"])
+        build_parser().parse_args(
+            ["--protocol", "1", "--tasks", "chatter,trap", "--arms", "ppo,go_and_stop,controller"]
+        )
     )
     head = [(u.task, u.arm, u.budgets) for u in units[:4]]
     assert head == [(t, a, (0,)) for t in ("chatter", "trap") for a in ("go_and_stop", "controller")]
@@ -199,6 +201,7 @@ sys.exit(main(["bench", *sys.argv[1:]]))
 """
 
 
+@pytest.mark.expensive  # v1 is frozen; v2's quick run (test_bench_v2.py) is the CI smoke run
 def test_bench_quick_runs_end_to_end(tmp_path):
     pytest.importorskip("stable_baselines3")
     out, runs = tmp_path / "report", tmp_path / "runs"
@@ -206,6 +209,8 @@ def test_bench_quick_runs_end_to_end(tmp_path):
         sys.executable,
         "-c",
         QUICK_SHORT_EPISODES,
+        "--protocol",
+        "1",
         "--quick",
         "--workers",
         "1",
@@ -224,7 +229,7 @@ def test_bench_quick_runs_end_to_end(tmp_path):
     assert 0.0 <= bar["score"] <= 1.0 and set(bar["learners"]) == {"ppo", "ppo_blind", "residual"}
     assert all(cell["seeds"] == 1 for cell in chatter["arms"]["ppo"].values())
     md = (out / "results.md").read_text()
-    assert "| chatter |" in md and "swarm-env bench --quick" in md
+    assert "| chatter |" in md and "swarm-env bench --protocol 1 --quick" in md
     assert (out / "learning_curves.png").stat().st_size > 0
     # a unit folder is a run agents.resolve understands: its own scenario, residual flag and scale
     from agents.resolve import resolve
