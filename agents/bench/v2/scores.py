@@ -12,7 +12,8 @@ one number (v1's ``max(b - c, 0)`` gave trap's controller, go_and_stop and zero 
 **The harm** ``h = contact_share + obstacle_share + impact_cost + obstacle_impact_cost``:
 
 - *contact share*: the mean over robots of the seconds a robot is within
-  ``2 r + RESTING_CONTACT_TOLERANCE`` of another robot's centre, over the horizon. The solver
+  ``2 r (1 + swarm_env.contacts.CONTACT_TOLERANCE)`` of another robot's centre (the env's own
+  contact band), over the horizon. The solver
   holds solid bodies at exactly 2 r (``swarm_env.contacts``), so v1's strict ``d < 2 r`` never
   paid for resting contact; this does.
 - *obstacle share*: the same for obstacle/wall contact (the env's ``obstacle_contact``, which
@@ -43,6 +44,7 @@ import math
 import numpy as np
 
 from swarm_env import geometry
+from swarm_env.contacts import CONTACT_TOLERANCE
 
 __all__ = [
     "HarmLedger",
@@ -56,11 +58,10 @@ __all__ = [
     "HARM_KEYS",
 ]
 
-#: metres beyond 2 r that still count as robot-robot contact: the solver holds resting bodies
-#: at 2 r up to round-off (``swarm_env.contacts``); 1 mm is far above round-off, far below any
-#: gap a policy keeps on purpose. (The contacts-v2 work names its own tolerance constant in
-#: ``swarm_env.contacts``/``metrics``; this one is used until the two are merged.)
-RESTING_CONTACT_TOLERANCE = 1e-3
+#: the share of the collision distance beyond it that still counts as robot-robot contact: the
+#: env's contact band (``swarm_env.contacts.CONTACT_TOLERANCE``, 1e-3: 1 mm at the default 1 m
+#: diameter), far above the solver's round-off at 2 r, far below any gap a policy keeps on purpose
+RESTING_CONTACT_TOLERANCE = CONTACT_TOLERANCE
 
 #: harm per contact onset at closing speed v_max, per robot of the swarm (a swarm of N robots
 #: with N onsets at full speed loses IMPACT_WEIGHT of its score)
@@ -101,7 +102,7 @@ class HarmLedger:
         E, N = core.num_worlds, core.num_robots
         self.horizon = float(horizon)
         self._N = N
-        self._reach = core.collision_distance + RESTING_CONTACT_TOLERANCE
+        self._reach = core.collision_distance * (1.0 + RESTING_CONTACT_TOLERANCE)
         self._vmax = float(core.scenario.robot.v_max)
         self._t_end = np.zeros(E)
         self._robot_s = np.zeros((E, N))
