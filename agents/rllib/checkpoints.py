@@ -31,6 +31,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS, find_checkpoints
+from agents.runs.trust import SIGNATURE, sign_folder
 
 __all__ = [
     "checkpoint_dir", "checkpoint_steps", "latest_checkpoint", "is_checkpoint", "checkpoint_problem",
@@ -58,7 +59,7 @@ def _sha256(path: Path) -> str:
 
 
 def _files(folder: Path) -> list[Path]:
-    return sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST)
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.name not in (MANIFEST, SIGNATURE))
 
 
 def write_manifest(folder: str | Path) -> Path:
@@ -172,5 +173,6 @@ def save_checkpoint(path: str | Path, algo) -> Path:
         algo.save_to_path(str(tmp.resolve()))
         _write_weights(tmp)
         write_manifest(tmp)
+        sign_folder(tmp)  # this user's key: what lets --resume unpickle it (agents.runs.resume)
 
     return atomic_save_dir(path, save)

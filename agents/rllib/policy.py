@@ -110,7 +110,7 @@ def _build_module(config):
     rl_module = require("ray.rllib.core.rl_module.rl_module", "ray", "loading a trained RLlib policy")
     silence_known_warnings()  # RLlib warns of the deprecated RLModuleConfig it builds itself
     from agents.rllib.module import SwarmPPOTorchRLModule, module_config
-    from agents.sb3.weights import net_arch_of
+    from agents.runs.trust import net_arch_of
     from swarm_env.core import make_config, observation_size
 
     size = observation_size(make_config(config.scenario, **dict(config.env_kwargs)))
@@ -118,7 +118,7 @@ def _build_module(config):
         module_class=SwarmPPOTorchRLModule,
         observation_space=spaces.Box(-1.0, 1.0, (size,), np.float32),
         action_space=spaces.Box(-1.0, 1.0, (2,), np.float32),
-        model_config=module_config(net_arch_of(config), 0.0),
+        model_config=module_config(net_arch_of(config, size), 0.0),
     )
     return spec.build()
 
@@ -133,11 +133,24 @@ def load_weights(
     import torch
 
     from agents.rllib.checkpoints import WEIGHTS
-    from agents.sb3.weights import ModelFileError, check_model_zip
+    from agents.runs.trust import ModelFileError, check_model_zip, npz_headers
 
     path = Path(checkpoint) / WEIGHTS
     check_model_zip(path, members=())  # an npz is a zip: sizes checked before decompressing
     module = _build_module(config)
+    expected = {k: tuple(v.shape) for k, v in module.state_dict().items()}
+    try:
+        found = {k: shape for k, (shape, _) in npz_headers(path).items()}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise ModelFileError(
+            f"{path} is damaged ({type(err).__name__}: {err}); use another checkpoint"
+        ) from None
+    if found != expected:  # compared from the headers, before any array is read
+        wrong = sorted(set(found) ^ set(expected)) or [k for k in expected if found[k] != expected[k]]
+        raise ModelFileError(
+            f"{path}: its weights do not fit the network of config.json ({wrong[0]}: "
+            f"{found.get(wrong[0])} in the file, {expected.get(wrong[0])} expected)"
+        )
     try:
         with np.load(path, allow_pickle=False) as npz:
             state = {k: torch.from_numpy(np.array(npz[k])) for k in npz.files}
@@ -158,7 +171,7 @@ def load(model_path: Path, run_dir: Path, config, device: str = "cpu") -> RLlibP
     ``"backend": "rllib"``: the checkpoint's pickle-free ``policy_weights.npz``; an older
     checkpoint without it only when trusted (``SWARM_ENV_TRUST_PICKLE=1``: RLlib unpickles)."""
     from agents.rllib.checkpoints import WEIGHTS
-    from agents.sb3.weights import TRUST_ENV, ModelFileError, trust_pickle
+    from agents.runs.trust import TRUST_ENV, ModelFileError, trust_pickle
 
     if device != "cpu":
         raise ValueError(f"the RLlib policy loader runs on the CPU only, got device {device!r}")

@@ -332,7 +332,7 @@ def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
     else:
         from agents.runs.resume import require_trusted
 
-        require_trusted(run)  # restoring unpickles the learner state
+        require_trusted(run, resume_from[0])  # restoring unpickles: only this user's signed checkpoints
     for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
         shutil.rmtree(stale, ignore_errors=True)
     drop_after(run, 0 if resume_from is None else resume_from[1])

@@ -165,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     from agents.runs.files import DiskFullError, RunLockedError
     from agents.runs.folder import RunExistsError, TrainingInterrupted
     from agents.runs.resume import ResumeError
+    from agents.runs.trust import ModelFileError, RunFolderError
 
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -185,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
         RunExistsError,
         ResumeError,
         DiskFullError,
+        RunFolderError,
+        ModelFileError,
     ) as err:  # failures inside a library stay tracebacks
         return user_error(err)
     except TrainingInterrupted as err:  # Ctrl-C: a checkpoint was saved; one line, exit 130

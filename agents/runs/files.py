@@ -204,6 +204,8 @@ class RunLock:
     Raises:
         RunLockedError: the folder is locked by another process (or another RunLock of this
             one); the message is one line naming the folder and the holder's pid.
+        agents.runs.trust.RunFolderError: ``.lock`` or any other entry of the folder is a
+            symbolic link (one line; nothing is written through it).
     """
 
     def __init__(self, run_dir: str | Path) -> None:
@@ -218,8 +220,21 @@ class RunLock:
     def acquire(self) -> RunLock:
         if self._fd is not None:
             return self
+        from agents.runs.trust import RunFolderError, refuse_symlinks
+
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:  # O_NOFOLLOW: a .lock that is a symbolic link is refused, never truncated through
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as err:
+            if err.errno == errno.ELOOP or self.path.is_symlink():
+                raise RunFolderError(
+                    f"{self.path} is a symbolic link; a run folder may hold none (nothing outside it "
+                    "is touched): remove it, or choose another --out"
+                ) from None
+            raise
+        if not os.path.samestat(os.fstat(fd), os.lstat(self.path)):  # pragma: no cover - a race
+            os.close(fd)
+            raise RunFolderError(f"{self.path} changed while it was opened; retry")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -231,6 +246,12 @@ class RunLock:
                 f"{self.run_dir} is in use by another process (pid {holder}); "
                 "wait for it to finish or choose another --out"
             ) from None
+        try:  # held: no other writer can add a link from now on; refuse any already there
+            refuse_symlinks(self.run_dir)
+        except RunFolderError:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+            raise
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode("ascii"), 0)
         self._fd = fd

@@ -71,24 +71,21 @@ def read_run_config(run: str | Path) -> dict:
     return config
 
 
-def require_trusted(run: str | Path) -> None:
-    """Resuming unpickles (SB3's model zip with its optimizer state, the replay buffer,
-    VecNormalize; RLlib's learner state), which can run code: a run folder resumed is trusted
-    input. Raise ResumeError unless config.json says this code wrote the folder
-    (``written_by``) or the user trusts it (``SWARM_ENV_TRUST_PICKLE=1``)."""
-    from agents.runs.config import ConfigError, RunConfig, read_config_dict
-    from agents.sb3.weights import TRUST_ENV, trust_pickle
+def require_trusted(run: str | Path, checkpoint: str | Path) -> None:
+    """Restoring ``checkpoint`` unpickles (RLlib's learner state: RLlib insists on pickle), which
+    can run code. Raise ResumeError unless the checkpoint carries this user's signature (made
+    with a key that lives outside every run folder: ``agents.runs.trust.sign_folder``), so a
+    received folder cannot pass, or the user trusts it explicitly (``SWARM_ENV_TRUST_PICKLE=1``).
+    config.json's ``written_by`` is not a reason: anyone can write it."""
+    from agents.runs.trust import TRUST_ENV, folder_signature_problem, trust_pickle
 
     if trust_pickle():
         return
-    try:
-        written_here = RunConfig.from_dict(read_config_dict(run)).written_here
-    except ConfigError:
-        written_here = False
-    if not written_here:
+    problem = folder_signature_problem(checkpoint, run)
+    if problem is not None:
         raise ResumeError(
-            f"cannot resume {run}: its config.json does not say this code wrote it (no 'written_by'), and "
-            f"resuming unpickles its checkpoints, which can run code; if you trust it, rerun with {TRUST_ENV}=1"
+            f"cannot resume {run}: {Path(checkpoint).name} is not signed by this user ({problem}), and "
+            f"restoring it unpickles, which can run code; if you trust it, rerun with {TRUST_ENV}=1"
         )
 
 

@@ -59,12 +59,15 @@ def _append_jsonl(path: Path | None, record: dict) -> None:
 
 def checkpoint_paths(folder: str | Path, steps: int, prefix: str = "rl_model") -> dict[str, Path]:
     """The files of the checkpoint set at ``steps`` (SB3's CheckpointCallback names):
-    ``model`` (<prefix>_<t>_steps.zip), ``vecnormalize`` and ``replay_buffer`` (.pkl)."""
+    ``model`` (<prefix>_<t>_steps.zip), ``vecnormalize`` (SB3's .pkl, for SB3's own tools),
+    ``vecnormalize_json`` (the statistics --resume and evaluation read) and ``replay_buffer``
+    (.npz: nothing of a run folder is unpickled)."""
     folder = Path(folder)
     return {
         "model": folder / f"{prefix}_{steps}_steps.zip",
         "vecnormalize": folder / f"{prefix}_vecnormalize_{steps}_steps.pkl",
-        "replay_buffer": folder / f"{prefix}_replay_buffer_{steps}_steps.pkl",
+        "vecnormalize_json": folder / f"{prefix}_vecnormalize_{steps}_steps.json",
+        "replay_buffer": folder / f"{prefix}_replay_buffer_{steps}_steps.npz",
     }
 
 
@@ -92,17 +95,19 @@ def save_checkpoint(
         vec = model.get_vec_normalize_env()
         if vec is None:
             raise ValueError("save_checkpoint(vecnormalize=True): the model's env has no VecNormalize")
-        from agents.sb3.weights import save_vecnormalize_stats, stats_path
+        from agents.sb3.weights import save_vecnormalize_stats
 
         atomic_save(paths["vecnormalize"], lambda tmp: vec.save(str(tmp)))
-        save_vecnormalize_stats(vec, stats_path(paths["vecnormalize"]))  # what evaluation reads (no pickle)
+        save_vecnormalize_stats(vec, paths["vecnormalize_json"])  # what --resume and evaluation read
     if replay_buffer:
-        atomic_save(paths["replay_buffer"], lambda tmp: model.save_replay_buffer(tmp))
+        from agents.sb3.resume import save_replay_buffer
+
+        save_replay_buffer(model, paths["replay_buffer"])
     atomic_save(paths["model"], lambda tmp: model.save(tmp))
     if replay_buffer:
         found = []
-        for old in Path(folder).glob(f"{prefix}_replay_buffer_*_steps.pkl"):
-            digits = old.name[len(f"{prefix}_replay_buffer_") : -len("_steps.pkl")]
+        for old in Path(folder).glob(f"{prefix}_replay_buffer_*_steps.npz"):
+            digits = old.name[len(f"{prefix}_replay_buffer_") : -len("_steps.npz")]
             if digits.isdigit():
                 found.append((int(digits), old))
         for _, old in sorted(found, reverse=True)[max(int(keep_replay_buffers), 1) :]:

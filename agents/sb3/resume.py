@@ -1,34 +1,96 @@
-"""Resuming an SB3 run: the newest checkpoint set whose model zip, VecNormalize statistics and
-replay buffer all load (falling back one set with a warning line); see ``agents.runs.resume``
-for what is common to every backend (the config check, dropping the discarded branch)."""
+"""Resuming an SB3 run without unpickling anything: the newest checkpoint set whose model zip,
+VecNormalize statistics and replay buffer all read (falling back one set with a warning line);
+see ``agents.runs.resume`` for what is common to every backend (the config check, dropping the
+discarded branch).
+
+SB3's own ``PPO.load`` unpickles the zip's ``data`` (cloudpickle) and VecNormalize / replay
+buffer files are pickles: any of them can run code. Here the model is rebuilt from the run's
+config.json (``agents.sb3.train``) and only data is read from the checkpoint set:
+
+| file                                     | read as                                            |
+|------------------------------------------|----------------------------------------------------|
+| ``rl_model_<t>_steps.zip``: ``data``     | JSON, its plain values only (``num_timesteps``...) |
+| ``.zip``: ``*.pth``                      | state dicts, ``torch.load(weights_only=True)`` of  |
+|                                          | stored records (``agents.runs.trust``)             |
+| ``rl_model_vecnormalize_<t>_steps.json`` | the running statistics as JSON                     |
+| ``rl_model_replay_buffer_<t>_steps.npz`` | the buffer's arrays, ``allow_pickle=False``, every |
+|                                          | shape compared with the model's before it is read  |
+"""
 
 from __future__ import annotations
 
-import pickle
+import json
+import math
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from agents.runs.checkpoints import SB3_CHECKPOINTS, find_checkpoints
-from agents.runs.resume import ResumeError, require_trusted
-from agents.sb3.callbacks import checkpoint_paths
-from agents.sb3.weights import ModelFileError, check_sizes
+import numpy as np
 
-__all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point"]
+from agents.runs.checkpoints import SB3_CHECKPOINTS, find_checkpoints
+from agents.runs.resume import ResumeError
+from agents.runs.trust import ModelFileError, check_sizes, npz_headers, read_member, torch_load_bytes
+from agents.sb3.callbacks import checkpoint_paths
+
+__all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point", "BUFFER_FIELDS"]
+
+#: the replay buffer's arrays written to (and read from) the npz
+BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+#: the largest ``data`` JSON of a model zip read
+MAX_DATA_BYTES = 64 << 20
 
 
 @dataclass
 class ResumePoint:
-    """The checkpoint set a run resumes from, loaded."""
+    """The checkpoint set a run resumes from, read (nothing built yet: ``apply`` loads it into
+    the model ``agents.sb3.train`` rebuilds from config.json)."""
 
     checkpoint: Path
     steps: int
-    model: Any
-    vecnormalize: Any | None = None
-    """the VecNormalize object (without its venv: call ``set_venv``), or None"""
-    replay_buffer_loaded: bool = False
+    params: dict[str, Any]
+    """the state dicts of the zip's ``.pth`` members: ``policy``, ``policy.optimizer``, ..."""
+    variables: dict[str, Any] = field(default_factory=dict)
+    """``pytorch_variables.pth`` (SAC's ``log_ent_coef``)"""
+    counters: dict[str, int] = field(default_factory=dict)
+    """``num_timesteps``, ``_n_updates``, ``_episode_num`` from ``data``"""
+    vecnormalize: dict | None = None
+    """the VecNormalize statistics (JSON), or None"""
+    replay_buffer: Path | None = None
+    """the replay buffer's npz (its headers checked; read into the model by ``apply``), or None"""
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def replay_buffer_loaded(self) -> bool:
+        return self.replay_buffer is not None
+
+    def apply(self, model) -> None:
+        """Load the weights, optimizer state, counters and replay buffer into ``model`` (built
+        from config.json). Raises ResumeError (one line) if they do not fit it."""
+        import torch
+
+        try:
+            model.set_parameters(self.params, exact_match=True, device=model.device)
+            for name, value in self.variables.items():
+                target = getattr(model, name, None)
+                if not isinstance(value, torch.Tensor) or not isinstance(target, torch.Tensor):
+                    raise ValueError(f"pytorch variable {name!r} is not a tensor of this model")
+                if tuple(value.shape) != tuple(target.shape):
+                    raise ValueError(
+                        f"{name} has shape {tuple(value.shape)}, the model {tuple(target.shape)}"
+                    )
+                target.data.copy_(value.data)
+        except (RuntimeError, ValueError, KeyError, TypeError, AttributeError) as err:
+            first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+            raise ResumeError(
+                f"cannot resume from {self.checkpoint}: it does not fit the network of the run's "
+                f"config.json ({first})"
+            ) from None
+        model.num_timesteps = int(self.counters.get("num_timesteps", self.steps))
+        model._n_updates = int(self.counters.get("_n_updates", 0))
+        model._episode_num = int(self.counters.get("_episode_num", 0))
+        if self.replay_buffer is not None:
+            load_replay_buffer(model, self.replay_buffer)
 
 
 def checkpoint_steps(run: str | Path) -> list[int]:
@@ -36,88 +98,201 @@ def checkpoint_steps(run: str | Path) -> list[int]:
     return [steps for steps, _ in find_checkpoints(run, SB3_CHECKPOINTS)]
 
 
-def _check_zip(path: Path) -> str | None:
-    """Why an SB3 model zip is unusable, or None."""
-    if not path.exists():
-        return "missing"
+def read_model_zip(path: Path) -> tuple[dict, dict, dict]:
+    """(state dicts, pytorch variables, counters) of an SB3 model zip, nothing unpickled.
+    Raises ModelFileError (one line)."""
+    if not path.is_file():
+        raise ModelFileError(f"{path}: missing")
     if path.stat().st_size == 0:
-        return "empty"
+        raise ModelFileError(f"{path}: empty")
     if not zipfile.is_zipfile(path):
-        return "not a zip file (truncated?)"
+        raise ModelFileError(f"{path}: not a zip file (truncated?)")
     try:
         with zipfile.ZipFile(path) as z:
-            names = set(z.namelist())
-            if "data" not in names or "policy.pth" not in names:
-                return "not an SB3 model (no data or policy.pth)"
-            check_sizes(path, z.infolist())  # a zip bomb is refused before testzip decompresses it
-            bad = z.testzip()
-            if bad is not None:
-                return f"damaged member {bad}"
-    except (zipfile.BadZipFile, OSError, EOFError) as err:
-        return f"unreadable ({err})"
-    except ModelFileError as err:
-        return str(err)
+            infos = z.infolist()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
+        raise ModelFileError(f"{path}: unreadable ({err})") from None
+    names = {i.filename for i in infos}
+    if "data" not in names or "policy.pth" not in names:
+        raise ModelFileError(f"{path}: not an SB3 model (no data or policy.pth)")
+    check_sizes(path, infos)
+    try:
+        data = json.loads(read_member(path, "data", MAX_DATA_BYTES))
+    except (ValueError, RecursionError, UnicodeDecodeError) as err:
+        raise ModelFileError(f"{path}: data is not JSON ({type(err).__name__})") from None
+    counters = {}
+    for key in ("num_timesteps", "_n_updates", "_episode_num"):
+        value = data.get(key) if isinstance(data, dict) else None
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+            counters[key] = int(value)
+    if "num_timesteps" not in counters:
+        raise ModelFileError(f"{path}: data has no num_timesteps")
+    params, variables = {}, {}
+    for name in sorted(n for n in names if n.endswith(".pth")):
+        state = torch_load_bytes(read_member(path, name), f"{path}: {name}")
+        if name == "pytorch_variables.pth":
+            if not isinstance(state, dict):
+                raise ModelFileError(f"{path}: {name} is not a dict of tensors")
+            variables = state
+        else:
+            params[name[: -len(".pth")]] = state
+    return params, variables, counters
+
+
+def read_vecnormalize(path: Path) -> dict:
+    """The VecNormalize statistics JSON of a checkpoint set. Raises ModelFileError."""
+    if not path.is_file():
+        raise ModelFileError(f"{path.name} missing")
+    try:
+        if path.stat().st_size > 64 << 20:
+            raise ModelFileError(f"{path.name} is larger than 64 MiB")
+        stats = json.loads(path.read_text(encoding="utf-8"))
+    except ModelFileError:
+        raise
+    except (OSError, ValueError, UnicodeDecodeError, RecursionError) as err:
+        raise ModelFileError(f"{path.name} unreadable ({type(err).__name__})") from None
+    if not isinstance(stats, dict) or "ret_var" not in stats:
+        raise ModelFileError(f"{path.name} not VecNormalize statistics of this version (no ret_var)")
+    return stats
+
+
+def apply_vecnormalize(norm, stats: dict, where: Path | str) -> None:
+    """Set a fresh VecNormalize's running statistics from ``stats``; ResumeError if they do not
+    fit its observation size or are not finite."""
+    try:
+        if norm.norm_obs:
+            mean = np.asarray(stats["mean"], dtype=np.float64)
+            var = np.asarray(stats["var"], dtype=np.float64)
+            if mean.shape != norm.obs_rms.mean.shape or var.shape != norm.obs_rms.var.shape:
+                raise ValueError(
+                    f"observation statistics of shape {mean.shape}, the env has {norm.obs_rms.mean.shape}"
+                )
+            norm.obs_rms.mean, norm.obs_rms.var = mean, var
+            norm.obs_rms.count = float(stats["count"])
+        norm.ret_rms.mean = np.asarray(float(stats["ret_mean"]), dtype=np.float64)
+        norm.ret_rms.var = np.asarray(float(stats["ret_var"]), dtype=np.float64)
+        norm.ret_rms.count = float(stats["ret_count"])
+        values = [norm.ret_rms.mean, norm.ret_rms.var, norm.ret_rms.count]
+        if norm.norm_obs:
+            values += [norm.obs_rms.mean, norm.obs_rms.var, norm.obs_rms.count]
+        if not all(np.isfinite(v).all() for v in values):
+            raise ValueError("non-finite values")
+    except (KeyError, TypeError, ValueError) as err:
+        raise ResumeError(f"cannot resume: {where} does not fit this run's VecNormalize ({err})") from None
+
+
+def save_replay_buffer(model, path: Path) -> Path:
+    """SAC's replay buffer as an npz (its arrays, ``pos`` and ``full``), atomically."""
+    from agents.runs.files import atomic_save
+
+    buf = model.replay_buffer
+    arrays = {k: getattr(buf, k) for k in BUFFER_FIELDS if getattr(buf, k, None) is not None}
+    arrays["pos"] = np.asarray(int(buf.pos))
+    arrays["full"] = np.asarray(bool(buf.full))
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as f:
+            np.savez(f, **arrays)
+
+    return atomic_save(path, write)
+
+
+def check_replay_buffer(model_buffer_shapes: dict | None, path: Path) -> str | None:
+    """Why the npz at ``path`` is not a replay buffer (shapes, if given, compared), or None."""
+    if not path.is_file():
+        return "missing"
+    try:
+        headers = npz_headers(path)
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
+        return f"unreadable ({type(err).__name__})"
+    need = {"observations", "actions", "rewards", "dones", "pos", "full"}
+    if not need <= set(headers):
+        return "not a replay buffer"
+    if model_buffer_shapes is not None:
+        for key, (shape, dtype) in model_buffer_shapes.items():
+            if key in headers and (headers[key][0] != shape or headers[key][1] != dtype):
+                return (
+                    f"{key} has shape {headers[key][0]} {headers[key][1]}, the model's buffer {shape} {dtype}"
+                )
     return None
 
 
-def _load_pickle(path: Path) -> tuple[Any | None, str | None]:
-    if not path.exists():
-        return None, "missing"
-    try:
-        with path.open("rb") as f:
-            return pickle.load(f), None
-    except Exception as err:  # noqa: BLE001 -- any unpickling failure means "unusable"
-        return None, f"unreadable ({type(err).__name__}: {err})"
+def load_replay_buffer(model, path: Path) -> None:
+    """Read the npz into ``model.replay_buffer`` after comparing every array's shape and dtype
+    with the buffer's (from the headers, before any data is read)."""
+    buf = model.replay_buffer
+    shapes = {k: (tuple(getattr(buf, k).shape), getattr(buf, k).dtype) for k in BUFFER_FIELDS
+              if getattr(buf, k, None) is not None}  # fmt: skip
+    problem = check_replay_buffer(shapes, path)
+    if problem is not None:
+        raise ResumeError(f"cannot resume: {path} does not fit this run's replay buffer ({problem})")
+    with np.load(path, allow_pickle=False) as npz:
+        for key in shapes:
+            if key in npz.files:
+                getattr(buf, key)[...] = npz[key]
+        buf.pos = int(npz["pos"])
+        buf.full = bool(npz["full"])
+    if not 0 <= buf.pos < buf.buffer_size:
+        raise ResumeError(f"cannot resume: {path}: pos {buf.pos} is outside the buffer")
 
 
 def load_resume_point(
     run: str | Path,
-    algo_cls,
     *,
-    device: str = "cpu",
     vecnormalize: bool,
     replay_buffer: bool,
     partial: bool = False,
 ) -> ResumePoint | None:
-    """Load the newest complete checkpoint set of a run.
+    """Read the newest complete checkpoint set of a run.
 
-    A set is complete when its model zip loads and, where the run uses them, its VecNormalize
-    statistics and replay buffer load. Damaged or incomplete newer sets are skipped with one
+    A set is complete when its model zip reads and, where the run uses them, its VecNormalize
+    statistics and replay buffer read. Damaged or incomplete newer sets are skipped with one
     warning line (in ``ResumePoint.warnings``). If no set is complete, ``partial=True`` resumes
-    from the newest loadable model zip without the missing pieces (fresh VecNormalize
+    from the newest readable model zip without the missing pieces (fresh VecNormalize
     statistics, an empty replay buffer), with a warning saying so.
 
     Returns:
-        The loaded ResumePoint, or None if the run has no checkpoint at all.
+        The ResumePoint, or None if the run has no checkpoint at all.
 
     Raises:
-        ResumeError: there are checkpoints but none can be resumed from (as asked).
+        ResumeError: there are checkpoints but none can be resumed from (as asked); nothing
+            in the run folder is changed.
     """
     run = Path(run)
     steps_list = checkpoint_steps(run)
     if not steps_list:
         return None
-    require_trusted(run)  # everything below unpickles
     skipped: list[str] = []
-    partial_candidate: tuple[int, list[str]] | None = None
+    partial_candidate: ResumePoint | None = None
     for steps in steps_list:
         paths = checkpoint_paths(run / "checkpoints", steps)
-        problem = _check_zip(paths["model"])
-        if problem is not None:
-            skipped.append(f"{paths['model'].name}: {problem}")
+        try:
+            params, variables, counters = read_model_zip(paths["model"])
+        except ModelFileError as err:
+            skipped.append(f"{paths['model'].name}: {str(err).removeprefix(str(paths['model']) + ': ')}")
             continue
-        vec, missing = _load_extras(paths, vecnormalize=vecnormalize, replay_buffer=replay_buffer)
+        point = ResumePoint(paths["model"], steps, params, variables, counters)
+        missing = []
+        if vecnormalize:
+            try:
+                point.vecnormalize = read_vecnormalize(paths["vecnormalize_json"])
+            except ModelFileError as err:
+                missing.append(str(err))
+        if replay_buffer:
+            why = check_replay_buffer(None, paths["replay_buffer"])
+            if why is None:
+                point.replay_buffer = paths["replay_buffer"]
+            else:
+                missing.append(f"{paths['replay_buffer'].name} {why}")
         if missing:
             skipped.append(f"{paths['model'].name}: {', '.join(missing)}")
             if partial_candidate is None:
-                partial_candidate = (steps, missing)
+                point.warnings.append(
+                    f"warning: --resume-partial: resuming from {paths['model'].name} without "
+                    f"{', '.join(missing)} (fresh statistics / empty buffer)"
+                )
+                partial_candidate = point
             continue
-        try:
-            model = algo_cls.load(paths["model"], device=device)
-        except Exception as err:  # noqa: BLE001 -- a zip that does not load is a damaged set
-            skipped.append(f"{paths['model'].name}: does not load ({type(err).__name__}: {err})")
-            continue
-        point = _resume_point(paths, steps, model, vec, replay_buffer=replay_buffer)
         if skipped:
             point.warnings.append(
                 f"warning: skipping {len(skipped)} newer checkpoint(s) that cannot be resumed from "
@@ -125,62 +300,10 @@ def load_resume_point(
             )
         return point
     if partial and partial_candidate is not None:
-        return _load_partial(run, *partial_candidate, algo_cls, device, vecnormalize, replay_buffer)
+        return partial_candidate
     hint = (
         "pass --resume-partial to resume without the missing pieces, or --overwrite to start over"
         if partial_candidate is not None and not partial
         else "use --overwrite to start over"
     )
     raise ResumeError(f"cannot resume {run}: no complete checkpoint ({'; '.join(skipped)}); {hint}")
-
-
-def _load_extras(
-    paths: dict[str, Path], *, vecnormalize: bool, replay_buffer: bool
-) -> tuple[Any | None, list[str]]:
-    """(the set's VecNormalize statistics or None, what of the pieces the run uses is missing
-    or unusable -- one "<file> <why>" each). The replay buffer is only checked here; it is
-    loaded into the model by ``_resume_point``."""
-    from stable_baselines3.common.buffers import ReplayBuffer
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    vec, missing = None, []
-    for used, key, kind, what in (
-        (vecnormalize, "vecnormalize", VecNormalize, "not VecNormalize statistics"),
-        (replay_buffer, "replay_buffer", ReplayBuffer, "not a replay buffer"),
-    ):
-        if not used:
-            continue
-        obj, why = _load_pickle(paths[key])
-        if why is None and not isinstance(obj, kind):
-            why = what
-        if why is not None:
-            missing.append(f"{paths[key].name} {why}")
-        elif key == "vecnormalize":
-            vec = obj
-    return vec, missing
-
-
-def _resume_point(paths: dict[str, Path], steps: int, model, vec, *, replay_buffer: bool) -> ResumePoint:
-    """The loaded set as a ResumePoint, its replay buffer loaded into ``model`` if asked."""
-    if replay_buffer:
-        model.load_replay_buffer(paths["replay_buffer"])
-    return ResumePoint(paths["model"], steps, model, vec, replay_buffer_loaded=replay_buffer)
-
-
-def _load_partial(
-    run: Path, steps: int, missing: list[str], algo_cls, device: str, vecnormalize: bool, replay_buffer: bool
-) -> ResumePoint:
-    """``--resume-partial``: the newest set whose model loads, with whichever of its
-    VecNormalize statistics and replay buffer are usable, and a warning naming the rest."""
-    paths = checkpoint_paths(run / "checkpoints", steps)
-    vec = None
-    if vecnormalize and not any("vecnormalize" in m for m in missing):
-        vec, _ = _load_pickle(paths["vecnormalize"])
-    model = algo_cls.load(paths["model"], device=device)
-    with_buffer = replay_buffer and not any("replay_buffer" in m for m in missing)
-    point = _resume_point(paths, steps, model, vec, replay_buffer=with_buffer)
-    point.warnings.append(
-        f"warning: --resume-partial: resuming from {paths['model'].name} without "
-        f"{', '.join(missing)} (fresh statistics / empty buffer)"
-    )
-    return point

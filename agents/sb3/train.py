@@ -287,8 +287,8 @@ def _prepare_run_folder(args: TrainArgs, run: Path):
             args, run, "sb3", _RESUME_KEYS
         )  # a missing or broken config.json is an error
     resume_from = load_resume_point(
-        run, _algo_class(args.algo), device=args.device, vecnormalize=_uses_vecnormalize(args),
-        replay_buffer=args.algo == "sac", partial=args.resume_partial,
+        run, vecnormalize=_uses_vecnormalize(args), replay_buffer=args.algo == "sac",
+        partial=args.resume_partial,
     )  # fmt: skip
     if resume_from is None:
         print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
@@ -353,13 +353,11 @@ def _make_envs(args: TrainArgs, seed: int, resume_from):
     env: VecEnv = VecMonitor(vec)
     eval_env: VecEnv = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
     if _uses_vecnormalize(args):
+        env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
         if resume_from is not None and resume_from.vecnormalize is not None:
-            norm: VecNormalize = resume_from.vecnormalize
-            norm.set_venv(VecMonitor(vec))
-            norm.training = True
-            env = norm
-        else:
-            env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
+            from agents.sb3.resume import apply_vecnormalize
+
+            apply_vecnormalize(env, resume_from.vecnormalize, resume_from.checkpoint)
         eval_env = VecNormalize(
             eval_env, training=False, norm_obs=args.norm_obs, norm_reward=False, gamma=args.gamma
         )
@@ -367,19 +365,13 @@ def _make_envs(args: TrainArgs, seed: int, resume_from):
 
 
 def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resume_from):
-    """The checkpoint's model on ``env`` when resuming, else a new PPO or SAC."""
+    """A new PPO or SAC from the arguments; when resuming, the checkpoint's weights, optimizer
+    state, counters and replay buffer loaded into it (nothing unpickled: ``agents.sb3.resume``)."""
     from stable_baselines3 import PPO, SAC
 
     from agents.policies import policy_kwargs
 
     tb = str(run / "tb")
-    if resume_from is not None:
-        model = resume_from.model
-        model.set_env(env)
-        model.tensorboard_log = tb
-        model.set_random_seed(seed)
-        print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
-        return model
     log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
     common: dict[str, Any] = dict(
         learning_rate=args.learning_rate,
@@ -390,16 +382,23 @@ def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resum
         device=args.device,
         verbose=args.verbose,
     )
+    model: Any
     if args.algo == "ppo":
         batch = args.batch_size or ppo_batch_size(args.n_steps * num_envs)
-        return PPO(
+        model = PPO(
             "MlpPolicy", env, n_steps=args.n_steps, batch_size=batch, n_epochs=args.n_epochs,
             ent_coef=args.ent_coef, **common,
         )  # fmt: skip
-    return SAC(
-        "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
-        batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
-    )  # fmt: skip
+    else:
+        model = SAC(
+            "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
+            batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
+        )  # fmt: skip
+    if resume_from is not None:  # the network rebuilt from the run's config; the checkpoint's data in it
+        resume_from.apply(model)
+        model.set_random_seed(seed)
+        print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
+    return model
 
 
 def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:

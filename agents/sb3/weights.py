@@ -15,18 +15,15 @@ code on load. Evaluating and rendering never call it:
 | ``save_vecnormalize_stats(vec, path)``   | the observation statistics as JSON (beside the .pkl)      |
 | ``load_obs_normalizer(path)``            | those statistics as an ``ObsNormalizer``                  |
 
-Only ``--resume`` unpickles (the optimizer state, the replay buffer, VecNormalize's pickle): a
-run folder resumed is trusted input, and ``agents.sb3.resume`` resumes only folders whose
-config.json says this code wrote them (``written_by``), or any with ``SWARM_ENV_TRUST_PICKLE=1``.
+``--resume`` unpickles nothing either (``agents.sb3.resume``): the model is rebuilt from
+config.json and its weights and optimizer state are read the same way; VecNormalize's
+statistics and SAC's replay buffer come from JSON and npz (``allow_pickle=False``).
 """
 
 from __future__ import annotations
 
-import io
 import json
 import math
-import os
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -46,70 +43,29 @@ __all__ = [
     "load_obs_normalizer",
     "stats_path",
     "trust_pickle",
+    "MAX_RATIO",
+    "TRUST_ENV",
+    "check_sizes",
+    "net_arch_of",
 ]
 
-#: the largest decompressed size of a model zip (all members) read; past it the file is refused
-MAX_BYTES = 1 << 30
-#: the largest compression ratio of a member (zip bombs compress far more than weights do)
-MAX_RATIO = 200
-TRUST_ENV = "SWARM_ENV_TRUST_PICKLE"
+from agents.runs.trust import (  # noqa: E402 -- the neutral helpers, re-exported for older callers
+    MAX_BYTES,
+    MAX_RATIO,
+    TRUST_ENV,
+    ModelFileError,
+    check_model_zip,
+    check_sizes,
+    net_arch_of,
+    read_member,
+    torch_load_bytes,
+    trust_pickle,
+)
 
 
-class ModelFileError(ValueError):
-    """A model file cannot be used; the message is one line naming the file and why."""
-
-
-def trust_pickle(flag: bool = False) -> bool:
-    """True if pickles of a run folder may be read: ``flag`` or ``SWARM_ENV_TRUST_PICKLE=1``."""
-    return bool(flag) or os.environ.get(TRUST_ENV, "") not in ("", "0")
-
-
-def check_model_zip(path: str | Path, members: tuple[str, ...] = ("policy.pth",)) -> None:
-    """Raise ModelFileError (one line) unless ``path`` is a readable zip holding ``members``
-    whose decompressed size stays under ``MAX_BYTES`` and no member compresses more than
-    ``MAX_RATIO`` to 1."""
-    path = Path(path)
-    if path.is_dir():
-        raise ModelFileError(f"{path} is a folder, not a model zip; pass the run folder or a .zip file")
-    if not path.is_file():
-        raise ModelFileError(f"{path}: no such model file")
-    if not zipfile.is_zipfile(path):
-        raise ModelFileError(f"{path} is not a zip file (truncated or damaged?); use another checkpoint")
-    try:
-        with zipfile.ZipFile(path) as z:
-            infos = z.infolist()
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
-        raise ModelFileError(f"{path} is unreadable ({err}); use another checkpoint") from None
-    names = {i.filename for i in infos}
-    missing = [m for m in members if m not in names]
-    if missing:
-        raise ModelFileError(f"{path} is not an SB3 model zip (no {', '.join(missing)})")
-    check_sizes(path, infos)
-
-
-def check_sizes(path: Path, infos: list[zipfile.ZipInfo]) -> None:
-    """ModelFileError if the zip's members would decompress past ``MAX_BYTES`` or one member
-    compresses more than ``MAX_RATIO`` to 1 (the declared sizes bound what is decompressed)."""
-    total = sum(i.file_size for i in infos)
-    if total > MAX_BYTES:
-        raise ModelFileError(f"{path} would decompress to {total:,} bytes (> {MAX_BYTES:,}); refused")
-    for i in infos:
-        if i.file_size > MAX_RATIO * max(i.compress_size, 1) and i.file_size > 1 << 20:
-            raise ModelFileError(
-                f"{path}: member {i.filename} compresses {i.file_size / max(i.compress_size, 1):.0f}:1 "
-                "(a zip bomb?); refused"
-            )
-
-
-def _read_member(path: Path, name: str) -> bytes:
-    """A member's bytes (its declared size, already checked, bounds what is decompressed)."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            return z.read(name)
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError, RuntimeError) as err:
-        raise ModelFileError(
-            f"{path}: {name} is damaged ({type(err).__name__}: {err}); use another checkpoint"
-        ) from None
+def _read_member(path: Path, name: str, limit: int = MAX_BYTES) -> bytes:
+    """A member's bytes, decompressed in bounded chunks (``agents.runs.trust.read_member``)."""
+    return read_member(path, name, limit)
 
 
 def _num_timesteps(path: Path) -> int | None:
@@ -133,16 +89,11 @@ def _spaces(config) -> tuple[Any, Any]:
         vec.close()
 
 
-def net_arch_of(config) -> tuple[int, ...]:
-    """config.json's net_arch (the shared argument; the RunArgs default if absent)."""
-    from agents.runs.args import RunArgs
-
-    arch = config.arguments.get("net_arch", config.options.get("net_arch"))
-    if arch is None:
-        arch = RunArgs.__dataclass_fields__["net_arch"].default
-    if not isinstance(arch, (list, tuple)) or not all(isinstance(h, int) and h > 0 for h in arch):
-        raise ModelFileError(f"config.json: net_arch must be a list of positive integers, got {arch!r}")
-    return tuple(arch)
+def state_bytes(module) -> int:
+    """The bytes of ``module``'s state dict (what a weights file of it holds)."""
+    return sum(
+        int(t.numel()) * int(t.element_size()) for t in module.state_dict().values() if hasattr(t, "numel")
+    )
 
 
 @dataclass
@@ -176,8 +127,6 @@ def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3M
     Raises:
         ModelFileError: the zip is unusable, or its weights do not fit config.json's network.
     """
-    import torch
-
     from agents.policies import policy_kwargs
 
     path = Path(path)
@@ -185,26 +134,22 @@ def load_sb3_policy(path: str | Path, config, device: str = "cpu") -> LoadedSB3M
     algo = config.options.get("algo", "ppo")
     if algo not in ("ppo", "sac"):
         raise ModelFileError(f"config.json: the sb3 backend knows algo 'ppo' and 'sac', got {algo!r}")
-    try:
-        state = torch.load(
-            io.BytesIO(_read_member(path, "policy.pth")), map_location=device, weights_only=True
-        )
-    except ModelFileError:
-        raise
-    except Exception as err:  # noqa: BLE001 -- weights_only refuses anything but tensors
-        raise ModelFileError(
-            f"{path}: policy.pth is not a plain state dict ({type(err).__name__}); refused"
-        ) from None
     obs_space, act_space = _spaces(config)
-    kwargs = policy_kwargs(algo, net_arch_of(config), float(config.arguments.get("log_std_init") or 0.0))
+    arch = net_arch_of(config, int(obs_space.shape[0]))  # bounded before the network is allocated
+    kwargs = policy_kwargs(algo, arch, float(config.arguments.get("log_std_init") or 0.0))
     policy = _build_policy(algo, obs_space, act_space, kwargs).to(device)
+    expected = state_bytes(policy)  # the weights a file for this network holds, read before any of it
+    where = f"{path}: policy.pth"
+    state = torch_load_bytes(_read_member(path, "policy.pth", expected + (1 << 20)), where, expected)
+    if not isinstance(state, dict):
+        raise ModelFileError(f"{where} is not a state dict; refused")
     try:
         policy.load_state_dict(state, strict=True)
     except (RuntimeError, TypeError, AttributeError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ModelFileError(
             f"{path}: its weights do not fit the {algo} network of config.json "
-            f"(net_arch {list(net_arch_of(config))}, observation size {obs_space.shape[0]}): {first}"
+            f"(net_arch {list(arch)}, observation size {obs_space.shape[0]}): {first}"
         ) from None
     policy.set_training_mode(False)
     return LoadedSB3Model(policy, obs_space, act_space, _num_timesteps(path))
@@ -228,6 +173,10 @@ def save_vecnormalize_stats(vec, path: str | Path) -> Path:
         "mean": [] if rms is None else np.asarray(rms.mean, dtype=np.float64).tolist(),
         "var": [] if rms is None else np.asarray(rms.var, dtype=np.float64).tolist(),
         "count": 0.0 if rms is None else float(rms.count),
+        "norm_reward": bool(vec.norm_reward),
+        "ret_mean": float(np.asarray(vec.ret_rms.mean)),
+        "ret_var": float(np.asarray(vec.ret_rms.var)),
+        "ret_count": float(vec.ret_rms.count),
     }
     return atomic_write_text(path, json.dumps(stats))
 

@@ -254,6 +254,7 @@ def load_policy(model_path: str | Path, run_dir: str | Path | None = None, confi
     network is built from config.json's ``net_arch``, scenario and env options."""
     from agents.runs.config import read_config
     from agents.runs.resolve import run_dir_of
+    from agents.runs.trust import ModelFileError, net_arch_of, torch_load_file
     from swarm_env.core import make_config, observation_size
 
     path = Path(model_path)
@@ -263,12 +264,20 @@ def load_policy(model_path: str | Path, run_dir: str | Path | None = None, confi
         raise FileNotFoundError(f"no TorchRL model at {path} (a run folder holds model.pt)")
     run_dir = Path(run_dir) if run_dir is not None else run_dir_of(path)
     config = config if config is not None else read_config(run_dir)
-    saved = torch.load(path, weights_only=True, map_location=device)
-    if not isinstance(saved, dict) or "policy" not in saved:
-        raise ValueError(f"{path} is not a TorchRL model or checkpoint (no 'policy' weights)")
     D = observation_size(make_config(config.scenario, **config.env_kwargs))
-    net_arch = tuple(int(h) for h in config.arguments.get("net_arch", (64, 64)))
+    net_arch = net_arch_of(config, D)  # bounded before the network is allocated
     head = GaussianHead(D, net_arch, 0.0, zero_mean=False)
+    saved = torch_load_file(path)  # stored records, CRC-32 checked, weights only (agents.runs.trust)
+    if not isinstance(saved, dict) or not isinstance(saved.get("policy"), dict):
+        raise ModelFileError(f"{path} is not a TorchRL model or checkpoint (no 'policy' weights)")
+    expected = {k: tuple(v.shape) for k, v in head.state_dict().items()}
+    found = {k: tuple(getattr(v, "shape", ())) for k, v in saved["policy"].items()}
+    if found != expected:
+        wrong = sorted(set(found) ^ set(expected)) or [k for k in expected if found[k] != expected[k]]
+        raise ModelFileError(
+            f"{path} does not fit the network of {run_dir}/config.json (net_arch {list(net_arch)}, {D} "
+            f"observation features): {wrong[0]} is {found.get(wrong[0])}, expected {expected.get(wrong[0])}"
+        )
     try:
         head.load_state_dict(saved["policy"])
     except RuntimeError as err:

@@ -127,29 +127,46 @@ def _say(args: TorchRLTrainArgs, line: str) -> None:
 
 
 # ---------------------------------------------------------------------------------- run folder
-def _load_checkpoint(path: Path) -> dict | None:
-    import torch
+def _load_checkpoint(path: Path) -> tuple[dict | None, str]:
+    """(the checkpoint's state, "") or (None, why it cannot be used): read through
+    ``agents.runs.trust.torch_load_file`` (stored records, CRC-32 checked, weights only)."""
+    from agents.runs.trust import ModelFileError, torch_load_file
 
     try:
-        state = torch.load(path, weights_only=True)
-    except Exception:  # noqa: BLE001 -- a torn or foreign file: fall back to an older checkpoint
-        return None
-    return (
-        state
-        if isinstance(state, dict) and {"actor", "critic", "optimizer", "policy"} <= set(state)
-        else None
-    )
+        state = torch_load_file(path)
+    except ModelFileError as err:
+        return None, str(err).removeprefix(f"{path}: ").removeprefix(f"{path} ")
+    if isinstance(state, dict) and {"actor", "critic", "optimizer", "policy"} <= set(state):
+        return state, ""
+    return None, "not a TorchRL checkpoint (no actor, critic, optimizer, policy)"
 
 
 def _resume_point(run: Path) -> tuple[Path, int, dict] | None:
-    """The newest checkpoint that loads, (path, timesteps, state); one warning per one skipped."""
+    """The newest checkpoint that loads, (path, timesteps, state), with one warning line
+    naming the newer ones skipped; None if the run has no checkpoint. Raises ResumeError (one
+    line; nothing in the folder changed) if it has checkpoints and none is intact."""
     from agents.runs.checkpoints import find_checkpoints
+    from agents.runs.resume import ResumeError
 
-    for steps, path in find_checkpoints(run, TORCHRL_CHECKPOINTS):
-        state = _load_checkpoint(path)
+    skipped: list[str] = []
+    found = find_checkpoints(run, TORCHRL_CHECKPOINTS)
+    for steps, path in found:
+        state, why = _load_checkpoint(path)
         if state is not None:
+            if skipped:
+                print(
+                    f"warning: skipping {len(skipped)} newer checkpoint(s) that cannot be resumed from "
+                    f"({'; '.join(skipped)}); resuming from {path.name}",
+                    file=sys.stderr,
+                )
             return path, steps, state
-        print(f"--resume: {path} does not load as a TorchRL checkpoint; trying an older one", file=sys.stderr)
+        skipped.append(f"{path.name}: {why}")
+    if found:
+        raise ResumeError(
+            f"cannot resume {run}: none of its {len(found)} checkpoint(s) is intact "
+            f"({'; '.join(skipped[:3])}{'; ...' if len(skipped) > 3 else ''}); nothing was deleted; "
+            "restore one, or start over with --overwrite"
+        )
     return None
 
 

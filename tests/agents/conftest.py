@@ -107,3 +107,28 @@ def _robot_pixels(frame) -> int:
 def robot_pixels():
     """``robot_pixels(frame)``: the number of robot-coloured pixels of a frame (see ``_robot_pixels``)."""
     return _robot_pixels
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _signing_key_outside_the_home(tmp_path_factory):
+    """Runs signed during the tests (RLlib checkpoints) use a key of the session's own, never
+    the user's ``~/.config/swarm-env/run-signing.key`` (``agents.runs.trust.key_path``)."""
+    import os
+
+    from agents.runs.trust import KEY_ENV
+
+    old = os.environ.get(KEY_ENV)
+    os.environ[KEY_ENV] = str(tmp_path_factory.mktemp("key") / "run-signing.key")
+    yield
+    if old is None:
+        os.environ.pop(KEY_ENV, None)
+    else:
+        os.environ[KEY_ENV] = old
+
+
+@pytest.fixture(scope="session")
+def tiny_session() -> TinyTraining:
+    """``tiny`` for session- and module-scoped fixtures."""
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
+    return TinyTraining()

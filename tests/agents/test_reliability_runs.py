@@ -183,18 +183,18 @@ def test_resume_refuses_a_run_whose_config_contradicts_the_options(tiny, tmp_pat
     assert "residual" in _one_error_line(err)
 
 
-def test_resume_needs_a_run_this_code_wrote(tiny, tmp_path, capsys, monkeypatch):
+def test_resume_needs_no_trust_since_nothing_is_unpickled(tiny, tmp_path, capsys, monkeypatch):
+    """config.json's ``written_by`` was the gate (a public constant anyone writes); resuming
+    now reads only data, so a folder without it resumes without SWARM_ENV_TRUST_PICKLE."""
     from agents.train import train
 
     out = train(tiny(tmp_path / "r", timesteps=150, eval_freq=0))
     config = json.loads((out / "config.json").read_text())
-    assert config["written_by"]
     del config["written_by"]
     (out / "config.json").write_text(json.dumps(config))
     monkeypatch.delenv("SWARM_ENV_TRUST_PICKLE", raising=False)
     rc, err = _cli(["train", "--out", out, "--resume", "--timesteps", "300", *tiny.argv], capsys)
-    assert rc == 2
-    assert "SWARM_ENV_TRUST_PICKLE=1" in _one_error_line(err)
+    assert rc == 0, err
 
 
 def test_bench_unit_killed_after_its_first_evaluation_reruns_to_the_same_scores(

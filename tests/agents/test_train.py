@@ -72,18 +72,16 @@ def test_resume_continues_the_step_count(tmp_path, algo, tiny):
     ]
     assert evals[0] > 0 and evals == sorted(evals) and evals[-1] > 300  # no step-0 evaluation by default
     if algo == "sac":  # the replay buffer came back with the checkpoint: 300 + 300 transitions
-        buffers = sorted((run / "checkpoints").glob("rl_model_replay_buffer_*_steps.pkl"))
+        buffers = sorted((run / "checkpoints").glob("rl_model_replay_buffer_*_steps.npz"))
         # the two newest are kept, so that a resume can fall back one checkpoint
         assert [b.name for b in buffers] == [
-            "rl_model_replay_buffer_450_steps.pkl",
-            "rl_model_replay_buffer_600_steps.pkl",
+            "rl_model_replay_buffer_450_steps.npz",
+            "rl_model_replay_buffer_600_steps.npz",
         ]
-        buffers = buffers[1:]
-        from stable_baselines3 import SAC
-
-        model = SAC.load(run / "model.zip")
-        model.load_replay_buffer(buffers[0])
-        assert model.replay_buffer.size() * model.replay_buffer.n_envs == 600
+        with np.load(buffers[1], allow_pickle=False) as npz:  # an npz: nothing of a run is a pickle
+            n_envs = npz["observations"].shape[1]
+            size = (npz["observations"].shape[0] if bool(npz["full"]) else int(npz["pos"])) * n_envs
+        assert size == 600
     with pytest.raises(ValueError, match="residual"):
         train(tiny(tmp_path / "resume", timesteps=900, resume=True, residual=False, **extra))
 

@@ -81,7 +81,7 @@ def test_tensorboard_keeps_no_step_of_the_discarded_branch(tmp_path, tiny):
 
 def test_missing_vecnormalize_is_an_error_unless_resume_partial(tmp_path, capsys, tiny):
     run = train(tiny(tmp_path / "run", timesteps=300))
-    for p in (run / "checkpoints").glob("rl_model_vecnormalize_*_steps.pkl"):
+    for p in (run / "checkpoints").glob("rl_model_vecnormalize_*_steps.json"):  # what --resume reads
         p.unlink()
     with pytest.raises(ResumeError, match="--resume-partial"):
         train(tiny(run, timesteps=450, resume=True))
@@ -94,16 +94,15 @@ def test_missing_vecnormalize_is_an_error_unless_resume_partial(tmp_path, capsys
 def test_sac_falls_back_to_the_previous_set_with_its_replay_buffer(tmp_path, capsys, tiny):
     sac = dict(algo="sac", learning_starts=30, buffer_size=1000, eval_freq=0)
     run = train(tiny(tmp_path / "run", timesteps=300, **sac))
-    (run / "checkpoints" / "rl_model_replay_buffer_300_steps.pkl").write_bytes(b"\x80\x04")  # torn
+    (run / "checkpoints" / "rl_model_replay_buffer_300_steps.npz").write_bytes(b"PK\x03\x04")  # torn
     train(tiny(run, timesteps=450, resume=True, **sac))
     assert "resuming from rl_model_150_steps.zip" in capsys.readouterr().err
-    from stable_baselines3 import SAC
-
-    model = SAC.load(run / "model.zip")
-    model.load_replay_buffer(run / "checkpoints" / "rl_model_replay_buffer_450_steps.pkl")
+    with np.load(run / "checkpoints" / "rl_model_replay_buffer_450_steps.npz", allow_pickle=False) as npz:
+        n_envs = npz["observations"].shape[1]
+        size = (npz["observations"].shape[0] if bool(npz["full"]) else int(npz["pos"])) * n_envs
     # 150 - 6 kept + 300 new: SB3 runs callbacks before it stores the step's transitions, so a
     # mid-training checkpoint's buffer lacks its last vector step (6 robot-steps here)
-    assert model.replay_buffer.size() * model.replay_buffer.n_envs == 444
+    assert size == 444
 
 
 def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, tiny):
