@@ -43,6 +43,8 @@ class RLlibBackend(LazyBackend):
     train_module = "agents.rllib.train"
     loader_ref = "agents.rllib.policy:load"
     load_requires = ("ray.rllib", "ray", "loading a trained RLlib policy")
+    #: the options that define the env, the data and the network: a resume keeps the run's
+    resume_keys = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")  # fmt: skip
 
     def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
         """RLlib's run takes no FormationBench hooks and locks its own folder."""

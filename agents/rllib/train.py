@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
+from agents.rllib.backend import BACKEND
 from agents.runs.args import RunArgs
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 from agents.runs.folder import COMMON_ARTEFACTS
@@ -62,7 +63,7 @@ __all__ = [
 # What a run writes into its folder; --overwrite deletes these and nothing else.
 RUN_ARTEFACTS = COMMON_ARTEFACTS
 # Fields that must match when resuming (they define the env, the data and the network).
-_RESUME_KEYS = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")
+_RESUME_KEYS = BACKEND.resume_keys
 
 
 @dataclass

@@ -115,6 +115,7 @@ class LazyBackend:
     loader_ref: str
     load_requires: tuple[str, str, str]
     final_model: str = ""
+    resume_keys: tuple[str, ...] = ("scenario", "residual", "residual_scale", "overrides", "net_arch")
 
     @property
     def args_type(self) -> type:

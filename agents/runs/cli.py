@@ -119,11 +119,120 @@ def _other_backends(current: str) -> str:
     return "\n".join(lines)
 
 
+def given_options(parser: argparse.ArgumentParser, argv: list[str] | None) -> set[str]:
+    """The destinations of the options ``argv`` gives explicitly (not left to their default)."""
+    import copy
+
+    bare = copy.deepcopy(parser)
+    for action in bare._actions:
+        action.default = argparse.SUPPRESS
+    return set(vars(bare.parse_args(argv)))
+
+
+#: what a command controls about a run folder, never taken from (or compared with) its config
+_CONTROL = ("out", "resume", "overwrite", "resume_partial", "backend")
+
+
+def _jsonish(value: Any) -> Any:
+    import json
+
+    from baselines.evaluate import jsonable
+
+    return json.loads(json.dumps(jsonable(value)))
+
+
+def from_run_config(ns: dict, given: set[str], backend_name: str) -> dict:
+    """``--resume``: the options not given come from the run's config.json; those given again
+    that define the run (the backend's ``resume_keys``) must match it, else one ValueError
+    naming them. Other options given (``--timesteps``, ``--max-minutes``, ...) win. A folder
+    without a readable config.json is left to the backend's own resume check (one line too)."""
+    from pathlib import Path
+
+    from agents.runs.config import ConfigError, read_config
+
+    args_type = get_backend(backend_name).args_type
+    run = Path(ns["out"]) if ns.get("out") else args_type(**{**ns, "resume": False}).run_dir
+    try:
+        config = read_config(run)
+    except ConfigError:
+        return ns
+    if config.backend != backend_name:
+        return ns
+    old = config.args
+    keys = get_backend(backend_name).resume_keys
+    differ = [
+        k for k in keys if k in given and k in old and _jsonish(ns[k]) != _jsonish(old[k])
+    ]  # fmt: skip
+    if differ:
+        shown = "; ".join(
+            f"--{k.replace('_', '-')} {_jsonish(ns[k])!r} (the run: {old[k]!r})" for k in differ
+        )
+        raise ValueError(
+            f"cannot resume {run} with other values of what defines the run: {shown}; leave them out "
+            "to keep the run's (config.json), or choose a new --out"
+        )
+    fields = {f.name for f in dataclasses.fields(args_type)}
+    for key, value in old.items():
+        if key in fields and key not in given and key not in _CONTROL:
+            ns[key] = tuple(value) if key == "net_arch" and isinstance(value, list) else value
+    return ns
+
+
+#: options of one meaning under each backend's name (what an unknown option's message suggests)
+EQUIVALENTS: tuple[dict[str, str], ...] = (
+    {"sb3": "batch_size", "torchrl": "minibatches", "rllib": "minibatch_size"},
+    {"sb3": "n_epochs", "torchrl": "n_epochs", "rllib": "num_epochs"},
+    {"sb3": "n_steps", "torchrl": "n_steps", "rllib": "train_batch_size"},
+    {"torchrl": "clip_epsilon", "rllib": "clip_param"},
+)
+
+
+def unknown_options(extras: list[str], backend_name: str) -> str:
+    """One line for arguments the backend does not know: for each option, the backends that
+    have it and this backend's equivalent (``EQUIVALENTS``), if any."""
+    import difflib
+
+    from agents.runs.args import own_field_names
+
+    own = {b: own_field_names(get_backend(b).args_type) for b in backend_names()}
+    parts = []
+    options = [raw for raw in extras if raw.startswith("--")]
+    if not options:
+        return f"unexpected argument(s) {' '.join(extras)} (every setting is an --option)"
+    for raw in options:
+        name = raw[2:].split("=", 1)[0].replace("-", "_").removeprefix("no_")
+        has = [b for b in backend_names() if b != backend_name and name in own[b]]
+        hint = f"--{name.replace('_', '-')} is an option of --backend {' / '.join(has)}" if has else ""
+        same = [g[backend_name] for g in EQUIVALENTS if name in g.values() and backend_name in g]
+        if same and same[0] != name:
+            hint += f"; {backend_name}'s nearest is --{same[0].replace('_', '-')}"
+        if not hint:
+            flags = [f"--{n.replace('_', '-')}" for n in (*own[backend_name], *_shared())]
+            near = difflib.get_close_matches(raw.split("=", 1)[0], flags, n=1)
+            hint = f"{raw.split('=', 1)[0]} is unknown" + (f" (did you mean {near[0]}?)" if near else "")
+        parts.append(hint)
+    names = " ".join(raw.split("=", 1)[0] for raw in options)
+    return f"--backend {backend_name} does not take {names}: {'; '.join(parts)}"
+
+
+def _shared() -> tuple[str, ...]:
+    from agents.runs.args import shared_field_names
+
+    return shared_field_names()
+
+
 def parse_args(argv: list[str] | None, backend_name: str = "sb3"):
-    """The backend's argument dataclass from command-line arguments."""
-    ns = vars(build_parser(backend_name).parse_args(argv))
+    """The backend's argument dataclass from command-line arguments; with ``--resume`` the
+    options not given are the run's (``from_run_config``)."""
+    parser = build_parser(backend_name)
+    known, extras = parser.parse_known_args(argv)
+    if extras:
+        raise ValueError(unknown_options(extras, backend_name))
+    ns = vars(known)
     ns.pop("backend", None)
     ns["overrides"] = parse_overrides(ns["overrides"])
+    if ns.get("resume"):
+        ns = from_run_config(ns, given_options(parser, argv), backend_name)
     return get_backend(backend_name).args_type(**ns)
 
 
@@ -152,6 +261,34 @@ def split_backend(argv: list[str]) -> tuple[str, list[str]]:
     return backend, rest
 
 
+def _option(argv: list[str], flag: str) -> str | None:
+    """The value of ``flag`` in ``argv`` (``--flag V`` or ``--flag=V``; the last one), or None."""
+    value = None
+    for i, a in enumerate(argv):
+        if a == flag and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif a.startswith(flag + "="):
+            value = a.split("=", 1)[1]
+    return value
+
+
+def resume_backend(argv: list[str]) -> str | None:
+    """``--resume --out RUN`` without ``--backend``: the backend of RUN's config.json (so the
+    line a Ctrl-C prints works for every backend), or None."""
+    from pathlib import Path
+
+    from agents.runs.config import ConfigError, read_config
+
+    out = _option(argv, "--out")
+    if "--resume" not in argv or out is None or _option(argv, "--backend") is not None:
+        return None
+    try:
+        backend = read_config(Path(out)).backend
+    except (ConfigError, OSError):
+        return None
+    return backend if backend in backend_names() else None
+
+
 def _check_requirements(backend_name: str) -> None:
     """The backend's own packages first, so the install hint names the backend's extra."""
     from swarm_env.extras import require
@@ -172,9 +309,13 @@ def main(argv: list[str] | None = None) -> int:
         backend_name, _ = split_backend(argv)
     except ValueError as err:
         return user_error(err)
+    backend_name = resume_backend(argv) or backend_name
+    try:
+        args = parse_args(argv, backend_name)  # before torch is imported: a wrong option costs no wait
+    except (TypeError, ValueError) as err:
+        return user_error(err)
     _check_requirements(backend_name)
     try:
-        args = parse_args(argv, backend_name)
         backend = get_backend(backend_name)
         backend.validate(args)
     except (TypeError, ValueError) as err:

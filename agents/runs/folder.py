@@ -49,7 +49,7 @@ class TrainingInterrupted(KeyboardInterrupt):
     def __init__(self, run: Path, checkpoint: Path, steps: int) -> None:
         super().__init__(
             f"interrupted at {steps:,} timesteps; checkpoint {checkpoint} saved; "
-            f"continue with: swarm-env train --out {run} --resume ..."
+            f"continue with: swarm-env train --out {run} --resume"
         )
         self.run, self.checkpoint, self.steps = run, checkpoint, steps
 

@@ -85,6 +85,8 @@ class SB3Backend(LazyBackend):
     loader_ref = "agents.sb3.backend:load_policy"
     load_requires = ("stable_baselines3", "rl", "loading a trained SB3 policy")
     final_model = "model.zip"
+    #: the options that define the env, the data and the network: a resume keeps the run's
+    resume_keys = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")  # fmt: skip
 
 
 BACKEND = SB3Backend()

@@ -257,6 +257,15 @@ class SwarmEvalCallback(EvalCallback):
                 self._on_step()  # n_calls is 0 here, so this evaluates
             finally:
                 self.best_model_save_path, self.best_mean_reward = best_path, best_bar
+        elif self.eval_freq > 0 and self._due_at_resume():
+            self._on_step()  # a resumed run: the evaluation due at its checkpoint's step (n_calls is 0)
+
+    def _due_at_resume(self) -> bool:
+        """A resumed run starts at a step where an evaluation was due and none is logged (the run
+        was killed between the checkpoint and that evaluation)."""
+        t = int(self.num_timesteps)
+        per_call = int(getattr(self.training_env, "num_envs", 1) or 1)
+        return t > 0 and t % (self.eval_freq * per_call) == 0 and t not in set(self.evaluations_timesteps)
 
     def _on_step(self) -> bool:
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
@@ -365,10 +374,10 @@ class ProgressLines(BaseCallback):
     def _on_step(self) -> bool:
         done = (int(self.num_timesteps) - self._start_steps) / self.total
         if done + 1e-12 >= self._next:
-            rate = (int(self.num_timesteps) - self._start_steps) / max(time.monotonic() - self._start, 1e-9)
-            print(
-                f"train: {int(self.num_timesteps):,} robot-steps ({min(done, 1.0):.0%} of this run's "
-                f"{self.total:,}), {rate:,.0f} robot-steps/s",
+            now, goal = int(self.num_timesteps), self._start_steps + self.total
+            rate = (now - self._start_steps) / max(time.monotonic() - self._start, 1e-9)
+            print(  # one count: the run's robot-steps (a resumed run's include its first part)
+                f"train: {now:,} of {goal:,} robot-steps ({min(now / goal, 1.0):.0%}), {rate:,.0f} robot-steps/s",
                 flush=True,
             )
             while self._next <= done + 1e-12:

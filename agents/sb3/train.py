@@ -56,6 +56,7 @@ from agents.runs.args import RunArgs
 from agents.runs.checkpoints import SB3_CHECKPOINTS
 from agents.runs.checkpoints import latest_checkpoint as _latest
 from agents.runs.folder import COMMON_ARTEFACTS, RunExistsError, clear_for_new_run
+from agents.sb3.backend import BACKEND
 
 __all__ = [
     "TrainArgs", "TrainHooks", "train", "main", "parse_args", "latest_checkpoint", "env_kwargs", "validate",
@@ -141,7 +142,7 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
 
 
 # Fields that must match when resuming (they define the env, the data and the network).
-_RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")
+_RESUME_KEYS = BACKEND.resume_keys
 
 # What a run writes into its folder; --overwrite deletes these and nothing else.
 RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.zip", "vecnormalize.pkl", "vecnormalize.json", "eval", "best")

@@ -31,6 +31,9 @@ class TorchRLBackend(LazyBackend):
     loader_ref = "agents.torchrl.algorithms:load_policy"
     load_requires = ("torchrl", "torchrl", "loading a trained TorchRL policy")
     final_model = "model.pt"
+    #: the options that define the env, the data and the network: a resume keeps the run's
+    resume_keys = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch",
+                   "critic_input", "norm_reward")  # fmt: skip
 
 
 BACKEND = TorchRLBackend()

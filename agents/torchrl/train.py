@@ -40,17 +40,17 @@ from pathlib import Path
 import numpy as np
 
 from agents.runs.checkpoints import TORCHRL_CHECKPOINTS
-from agents.runs.files import append_jsonl, atomic_save, atomic_write_text
+from agents.runs.files import append_jsonl, atomic_write_bytes, atomic_write_text
 from agents.runs.folder import COMMON_ARTEFACTS, RunExistsError, TrainingInterrupted
 from agents.torchrl.args import TorchRLTrainArgs
+from agents.torchrl.backend import BACKEND
 
 __all__ = ["TorchRLTrainArgs", "TorchRLHooks", "train", "validate", "RUN_ARTEFACTS", "RunExistsError"]
 
 #: what a run writes into its folder; --overwrite deletes these and nothing else
 RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.pt")
 #: the options that define the env, the data and the networks: a resumed run must keep them
-_RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch",
-                "critic_input", "norm_reward")  # fmt: skip
+_RESUME_KEYS = BACKEND.resume_keys
 
 
 @dataclass
@@ -216,9 +216,15 @@ def _write_config(args: TorchRLTrainArgs, run: Path, resume_from, history: list,
 
 
 def _save(state: dict, path: Path) -> Path:
+    """``torch.save(state)`` to ``path`` through ``atomic_write_bytes``: all-or-nothing, and a
+    full disk is the one-line ``DiskFullError`` (torch's own writer reports it as a RuntimeError)."""
+    import io
+
     import torch
 
-    return atomic_save(path, lambda tmp: torch.save(state, tmp))
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    return atomic_write_bytes(path, buf.getvalue())
 
 
 # ---------------------------------------------------------------------------------- learning
@@ -297,6 +303,13 @@ def _loop(args: TorchRLTrainArgs, run: Path, env, learner: _Learner, start: int)
         _say(args, f"{run}: already at {t} >= {args.timesteps} timesteps; nothing to train")
         return snapshot, "already_reached"
     per_rollout = args.n_steps * env.num_worlds * env.num_robots
+    planned = start + -(-(args.timesteps - start) // per_rollout) * per_rollout
+    if planned != args.timesteps:  # as every backend says it
+        print(
+            f"timesteps: {args.timesteps:,} rounded up to {planned:,} (whole rollouts of {args.n_steps} steps "
+            f"x {env.num_worlds} worlds x {env.num_robots} robots = {per_rollout:,} robot-steps)",
+            flush=True,
+        )
     freq = int(args.checkpoint_freq)
     next_ckpt = (t // freq + 1) * freq if freq else None
     collector = Collector(env, learner.actor, frames_per_batch=args.n_steps * env.num_worlds, total_frames=-1,
