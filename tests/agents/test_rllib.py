@@ -121,7 +121,7 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
         cli_main([*TRAIN, "--timesteps", "1600", "--out", str(run), "--resume", "--residual-scale", "0.5"])
         == 2
     )
-    assert "['residual_scale'] differ" in capsys.readouterr().err
+    assert "--residual-scale 0.5 (the run: 0.3)" in capsys.readouterr().err
 
     # the restored-and-continued policy: newest checkpoint, deterministic, SB3's predict
     resolved = resolve(run)

@@ -133,7 +133,7 @@ def test_resume_continues_the_count_and_checks_the_options(tmp_path, capsys):
     assert main([*ARGV, "--timesteps", "150", "--out", str(run)]) == 2
     assert "already holds a run" in capsys.readouterr().err
     assert main([*ARGV, "--algo", "ippo", "--timesteps", "450", "--out", str(run), "--resume"]) == 2
-    assert "['algo'] differ" in capsys.readouterr().err
+    assert "--algo 'ippo' (the run: 'mappo')" in capsys.readouterr().err
     assert main([*ARGV, "--timesteps", "450", "--out", str(run), "--resume", "--verbose", "1"]) == 0
     assert "resuming" in capsys.readouterr().out
     assert _steps(run) == [150, 300, 450]
@@ -153,7 +153,7 @@ def test_resume_skips_a_torn_checkpoint(tmp_path, capsys):
     run = train(_opts(tmp_path / "run"))
     TORCHRL_CHECKPOINTS.path(run, 300).write_bytes(b"torn")
     train(_opts(run, timesteps=450, resume=True))
-    assert "does not load" in capsys.readouterr().err
+    assert "torchrl_300_steps.pt: is not a torch weights file" in capsys.readouterr().err
     assert read_config(run).resumes[-1]["steps"] == 150 and _steps(run) == [150, 300, 450]
 
 
