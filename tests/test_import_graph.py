@@ -168,3 +168,32 @@ def test_swarm_env_imports_only_downwards():
     assert upward == [], f"imports from a lower layer up to a higher one: {upward}"
     # swarm_env never imports baselines or agents
     assert not [(m, t) for m in mods for t in graph[m] if t.split(".")[0] != "swarm_env"]
+
+
+BACKENDS = ("agents.sb3", "agents.torchrl", "agents.rllib")
+
+
+def _package_of(module: str, packages: tuple[str, ...]) -> str | None:
+    return next((p for p in packages if module == p or module.startswith(p + ".")), None)
+
+
+def test_the_run_layer_imports_no_backend():
+    """agents.runs (the arguments, folders, checkpoints, trust, resolve) names backends through
+    ``agents.runs.backend.BACKEND_MODULES`` and imports none, inside functions included."""
+    graph = _graph()
+    wrong = [(m, t) for m in sorted(graph) if m.startswith("agents.runs") for t in sorted(graph[m])
+             if _package_of(t, (*BACKENDS, "agents.bench"))]  # fmt: skip
+    assert wrong == [], f"the run layer imports a backend: {wrong}"
+
+
+def test_no_backend_imports_another():
+    """A backend uses the run layer's neutral helpers (``agents.runs.trust``), never another
+    backend's modules."""
+    graph = _graph()
+    wrong = []
+    for m in sorted(graph):
+        own = _package_of(m, BACKENDS)
+        if own is None:
+            continue
+        wrong += [(m, t) for t in sorted(graph[m]) if _package_of(t, BACKENDS) not in (None, own)]
+    assert wrong == [], f"a backend imports another: {wrong}"

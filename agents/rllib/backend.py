@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from agents.runs.backend import LazyBackend
+from agents.runs.backend import LazyBackend, _imported
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 
 __all__ = ["BACKEND", "RLlibBackend", "find_model"]
@@ -52,9 +52,8 @@ class RLlibBackend(LazyBackend):
             raise TypeError(
                 f"the rllib backend takes neither hooks nor locked=True, got {hooks!r}, {locked!r}"
             )
-        from agents.rllib.train import train
-
-        return train(args)
+        run: Path = _imported(f"{self.train_module}:train")(args)  # by name: train imports this module
+        return run
 
     def find_model(self, path: Path, run_dir: Path) -> Path:
         return find_model(path, run_dir)

@@ -27,7 +27,7 @@ scenario overrides).
 
 A run folder is data: ``resolve`` unpickles nothing from it. The SB3 policy is rebuilt from
 config.json and the env's spaces with the zip's ``policy.pth`` weights (``torch.load(weights_only=True)``,
-decompressed sizes checked first: ``agents.sb3.weights``), VecNormalize statistics come from the
+decompressed sizes checked first: ``agents.runs.trust``, ``agents.sb3.weights``), VecNormalize statistics come from the
 JSON beside the pickle, an RLlib checkpoint's policy from its ``policy_weights.npz``. An older
 run with only pickles loads only with ``SWARM_ENV_TRUST_PICKLE=1`` (the error says so); ``--resume``
 does unpickle (optimizer state, replay buffer) and so resumes only folders this code wrote
@@ -153,10 +153,10 @@ def register_backend(
         )
     if find_model is not None and not callable(find_model):
         raise TypeError(f"find_model must be callable (path, run_dir) -> model path, got {find_model!r}")
-    from agents.sb3.backend import find_model as sb3_find_model
+    from agents.runs.backend import get_backend  # the run layer names backends, never imports one
 
     _BACKENDS[name] = loader
-    _FINDERS[name] = find_model or sb3_find_model
+    _FINDERS[name] = find_model or get_backend("sb3").find_model
     for algo in algos:
         _ALGO_BACKEND[str(algo)] = name
 

@@ -71,6 +71,24 @@ def checkpoint_paths(folder: str | Path, steps: int, prefix: str = "rl_model") -
     }
 
 
+#: the replay buffer's arrays written to (and read back from, ``agents.sb3.resume``) its npz
+BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def save_replay_buffer(model, path: Path) -> Path:
+    """SAC's replay buffer as an npz (its arrays, ``pos`` and ``full``), atomically."""
+    buf = model.replay_buffer
+    arrays = {k: getattr(buf, k) for k in BUFFER_FIELDS if getattr(buf, k, None) is not None}
+    arrays["pos"] = np.asarray(int(buf.pos))
+    arrays["full"] = np.asarray(bool(buf.full))
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as f:
+            np.savez(f, **arrays)
+
+    return atomic_save(path, write)
+
+
 def save_checkpoint(
     model,
     folder: str | Path,
@@ -100,8 +118,6 @@ def save_checkpoint(
         atomic_save(paths["vecnormalize"], lambda tmp: vec.save(str(tmp)))
         save_vecnormalize_stats(vec, paths["vecnormalize_json"])  # what --resume and evaluation read
     if replay_buffer:
-        from agents.sb3.resume import save_replay_buffer
-
         save_replay_buffer(model, paths["replay_buffer"])
     atomic_save(paths["model"], lambda tmp: model.save(tmp))
     if replay_buffer:

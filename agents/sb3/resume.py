@@ -31,12 +31,10 @@ import numpy as np
 from agents.runs.checkpoints import SB3_CHECKPOINTS, find_checkpoints
 from agents.runs.resume import ResumeError
 from agents.runs.trust import ModelFileError, check_sizes, npz_headers, read_member, torch_load_bytes
-from agents.sb3.callbacks import checkpoint_paths
+from agents.sb3.callbacks import BUFFER_FIELDS, checkpoint_paths
 
-__all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point", "BUFFER_FIELDS"]
+__all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point"]
 
-#: the replay buffer's arrays written to (and read from) the npz
-BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 #: the largest ``data`` JSON of a model zip read
 MAX_DATA_BYTES = 64 << 20
 
@@ -179,22 +177,6 @@ def apply_vecnormalize(norm, stats: dict, where: Path | str) -> None:
             raise ValueError("non-finite values")
     except (KeyError, TypeError, ValueError) as err:
         raise ResumeError(f"cannot resume: {where} does not fit this run's VecNormalize ({err})") from None
-
-
-def save_replay_buffer(model, path: Path) -> Path:
-    """SAC's replay buffer as an npz (its arrays, ``pos`` and ``full``), atomically."""
-    from agents.runs.files import atomic_save
-
-    buf = model.replay_buffer
-    arrays = {k: getattr(buf, k) for k in BUFFER_FIELDS if getattr(buf, k, None) is not None}
-    arrays["pos"] = np.asarray(int(buf.pos))
-    arrays["full"] = np.asarray(bool(buf.full))
-
-    def write(tmp: Path) -> None:
-        with tmp.open("wb") as f:
-            np.savez(f, **arrays)
-
-    return atomic_save(path, write)
 
 
 def check_replay_buffer(model_buffer_shapes: dict | None, path: Path) -> str | None:
