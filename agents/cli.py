@@ -10,7 +10,7 @@
     swarm-env train --backend rllib --num-env-runners 2 [--address auto] --residual --out runs/NAME
 
 A trained policy (``--policy`` a run folder or a model file in one) runs on the scenario and
-options of its run's config.json (``agents.resolve``); ``--scenario`` and ``--set`` override
+options of its run's config.json (``agents.runs.resolve``); ``--scenario`` and ``--set`` override
 them explicitly, and a combination the policy cannot work with is an error. ``--set`` takes
 ``KEY=VALUE`` items with JSON values (``swarm_env.overrides``). The model (equations, variants,
 scale) is described in docs/model.md.
@@ -86,7 +86,7 @@ def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: 
 
     A scripted policy's name runs on ``scenario`` (default ``default_scenario``) with the
     overrides; a run folder or model file runs on its run's scenario and options with the
-    explicit ones on top (``agents.resolve.resolve_env``), its network on ``threads`` torch
+    explicit ones on top (``agents.runs.resolve.resolve_env``), its network on ``threads`` torch
     threads (``agents.evaluate.limit_torch_threads``)."""
     from baselines.evaluate import POLICY_NAMES
 
@@ -98,7 +98,7 @@ def _policy(spec: str, scenario: str | None, overrides: dict, default_scenario: 
             raise UsageError(f"no run folder or model file at {spec}")
         raise UsageError(_did_you_mean(spec, POLICY_NAMES, "policy") + " or a run folder / model.zip")
     from agents.evaluate import limit_torch_threads
-    from agents.resolve import resolve, resolve_env
+    from agents.runs.resolve import resolve, resolve_env
 
     if scenario is not None:
         _check_scenario(scenario)

@@ -1,4 +1,4 @@
-"""Measure a trained run on fixed seeds (thin helpers over ``agents.resolve``).
+"""Measure a trained run on fixed seeds (thin helpers over ``agents.runs.resolve``).
 
     from agents.evaluate import load_policy, policy_env_kwargs, evaluate_metrics, evaluate_run
     result = evaluate_run("runs/residual-r50")          # 10 held-out seeds, the run's scenario and options
@@ -8,7 +8,7 @@
     print(compare_table([controller_result, result]))                      # side by side, paired
 
 Which model file a path means, and how the run's ``config.json`` decides the scenario and env
-options, is ``agents.resolve``'s job (one resolver for the CLI, the benchmarks and every
+options, is ``agents.runs.resolve``'s job (one resolver for the CLI, the benchmarks and every
 backend). A residual policy's actions are corrections: build its env with the run's options
 (``resolve_env`` or ``policy_env_kwargs``), never with the defaults.
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-from agents.resolve import resolve, resolve_env, run_dir_of
+from agents.runs.resolve import resolve, resolve_env, run_dir_of
 
 __all__ = [
     "load_policy",

@@ -206,7 +206,7 @@ def _check_seed(j: int, seed: object) -> int:
 def make_policy(policy: str, env, seed: int = 0):
     """A scripted policy by name ("potential-field", "random", "zero") for ``env`` (a
     PettingZoo env or a SwarmCore). Trained policies are not names: load them with
-    ``agents.resolve.resolve(path).policy`` and pass the object."""
+    ``agents.runs.resolve.resolve(path).policy`` and pass the object."""
     if policy == "potential-field":
         return PotentialFieldPolicy(env)
     if policy == "random":
@@ -217,7 +217,7 @@ def make_policy(policy: str, env, seed: int = 0):
     raise ValueError(
         f"unknown policy {policy!r}"
         + (f"; did you mean {hint[0]!r}?" if hint else "")
-        + f" (names: {', '.join(POLICY_NAMES)}; for a trained run pass agents.resolve.resolve(path).policy)"
+        + f" (names: {', '.join(POLICY_NAMES)}; for a trained run pass agents.runs.resolve.resolve(path).policy)"
     )
 
 
@@ -234,7 +234,7 @@ def evaluate(
 
     Args:
         policy: a scripted policy's name (see ``make_policy``), an object with ``predict``
-            (e.g. ``agents.resolve.resolve(path).policy``), or a factory callable
+            (e.g. ``agents.runs.resolve.resolve(path).policy``), or a factory callable
             ``core -> policy`` (called with the batched ``SwarmCore``). No file formats here.
         scenario: a registered scenario name.
         seeds: one episode per seed (default 10 held-out seeds from ``EVAL_SEED_START``).

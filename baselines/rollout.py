@@ -12,7 +12,7 @@ stays whole) but nothing of theirs is recorded after their end.
 
 ``policy`` is anything with SB3's ``predict(obs, state, episode_start, deterministic)``
 taking obs of shape (E * N, D) and returning actions (E * N, 2) (the baselines' policies, an
-SB3 model, ``agents.resolve``'s policies).
+SB3 model, ``agents.runs.resolve``'s policies).
 
 Per-step measurements beyond the env's metrics go through *recorders*: objects with
 

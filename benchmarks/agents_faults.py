@@ -31,7 +31,7 @@ VALUES = (None, [], {}, "x", -1, 1e308, True, [[[[[]]]]], {"a": {"b": 1}})
 
 def _evaluate_once(run: Path) -> str:
     """What happened when the policy of ``run`` was resolved and asked for actions."""
-    from agents.resolve import resolve, resolve_env
+    from agents.runs.resolve import resolve, resolve_env
     from swarm_env.core import SwarmCore, make_config
 
     try:
@@ -51,7 +51,7 @@ def _evaluate_once(run: Path) -> str:
 def _train(out: Path) -> Path:
     import torch
 
-    from agents.train import TrainArgs, train
+    from agents.sb3.train import TrainArgs, train
 
     torch.set_num_threads(1)
     args = TrainArgs(

@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from agents.evaluate import limit_torch_threads
-    from agents.resolve import resolve, resolve_env
+    from agents.runs.resolve import resolve, resolve_env
     from baselines.evaluate import evaluate
 
     default_threads = torch.get_num_threads()

@@ -54,7 +54,7 @@ import numpy as np
 import torch
 
 from agents.evaluate import evaluate_metrics, load_policy, policy_env_kwargs
-from agents.train import TrainArgs, train
+from agents.sb3.train import TrainArgs, train
 from baselines.stats import summarize_rows
 
 SCENARIO = "convergence"

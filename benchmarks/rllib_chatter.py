@@ -117,8 +117,8 @@ def _check_run(run: Path, task, arm) -> dict:
 def _score(run: Path, steps: int, task, arm) -> dict | None:
     """FormationBench's score of the run's checkpoint at ``steps`` (None if it has none)."""
     from agents.bench.protocol import HELD_OUT_SEEDS, evaluate_policy_on_task
-    from agents.resolve import resolve
     from agents.rllib.checkpoints import checkpoint_dir, checkpoint_steps
+    from agents.runs.resolve import resolve
 
     if steps not in checkpoint_steps(run):
         return None

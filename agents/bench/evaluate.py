@@ -12,7 +12,7 @@
     out = evaluate(Still(), "chatter", seeds=[100_000], residual=True)  # zero correction = the controller
 
 (the test ``tests/agents/test_bench_evaluate.py`` runs this example). ``policy`` is an SB3 model,
-``agents.resolve(...).policy`` (SB3, RLlib), a TorchRL policy or a scripted one; with
+``agents.runs.resolve(...).policy`` (SB3, RLlib), a TorchRL policy or a scripted one; with
 ``residual=True`` its actions are corrections to the paper's controller (scaled by
 ``residual_scale``, default the ``residual`` arm's). A *factory* (a class or function taking the
 core, such as ``baselines.policies.PotentialFieldPolicy``) is called once per evaluation case
@@ -293,7 +293,7 @@ def as_eval_record(out: dict) -> dict:
 
 
 def evaluate_run_or_name(run_or_name: str | Path, task, seeds: Iterable[int] | None = None) -> dict:
-    """``swarm-env bench --policy RUN_OR_NAME``: a run folder or model file (``agents.resolve``,
+    """``swarm-env bench --policy RUN_OR_NAME``: a run folder or model file (``agents.runs.resolve``,
     residual as the run was trained) or a scripted policy's name (``controller``: the paper's
     controller, zero correction on the residual env; ``zero``: zero force; ``random``; or a
     scripted arm's policy, ``go_and_stop``)."""
@@ -310,7 +310,7 @@ def evaluate_run_or_name(run_or_name: str | Path, task, seeds: Iterable[int] | N
         raise FileNotFoundError(
             f"--policy {str(run_or_name)!r}: no run folder or model file there, and not a name ({sorted(named)})"
         )
-    from agents.resolve import resolve
+    from agents.runs.resolve import resolve
 
     run = resolve(path)
     scale = run.env_kwargs.get("residual_scale") if run.residual else None

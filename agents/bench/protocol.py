@@ -348,7 +348,7 @@ def _train_and_evaluate(unit: Unit, task: Task, arm: Arm, folder: Path, budget: 
 
 
 def eval_env_kwargs(task: Task, arm: Arm) -> dict:
-    """The env a trained policy of (task, arm) is evaluated in (``agents.resolve`` reads it
+    """The env a trained policy of (task, arm) is evaluated in (``agents.runs.resolve`` reads it
     from config.json): training-only options dropped, the final residual scale."""
     kwargs = {k: v for k, v in env_kwargs_for(task, arm).items() if k not in task.train_overrides}
     if arm.residual:

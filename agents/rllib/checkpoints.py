@@ -5,7 +5,7 @@
 A checkpoint folder is written under a hidden temporary name in ``checkpoints/`` and renamed
 into place when ``save_to_path`` has returned, so a final name always holds a complete
 checkpoint (``rllib_checkpoint.json`` is the mark RLlib writes); a killed save leaves only a
-hidden temporary folder, which the next ``--resume`` deletes. Ray-free (``agents.resolve``
+hidden temporary folder, which the next ``--resume`` deletes. Ray-free (``agents.runs.resolve``
 uses it to find a run's model).
 
 ``save_checkpoint`` also writes, inside the folder before it is renamed:

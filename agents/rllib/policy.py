@@ -5,7 +5,7 @@
 | ``RLlibPolicy(module)``                  | an RLModule as a policy over observations (..., D)     |
 | ``RLlibPolicy.from_checkpoint(path)``    | the shared policy's RLModule of an Algorithm checkpoint|
 | ``module_path(checkpoint)``              | where that RLModule lives inside the checkpoint        |
-| ``load(model_path, run_dir, config, device)`` | the loader ``agents.resolve`` uses for "rllib" runs |
+| ``load(model_path, run_dir, config, device)`` | the loader ``agents.runs.resolve`` uses for "rllib" runs |
 
 The module is loaded from its own component of the checkpoint
 (``learner_group/learner/rl_module/<policy id>``) with ``RLModule.from_checkpoint`` -- no Ray
@@ -81,7 +81,7 @@ class RLlibPolicy:
             observation,
             self.observation_space,
             "the RLlib module",
-            "build the env with the run's options (agents.resolve.resolve_env)",
+            "build the env with the run's options (agents.runs.resolve.resolve_env)",
         )
         with torch.no_grad():
             out = self.module.forward_inference({"obs": torch.from_numpy(np.ascontiguousarray(obs))})

@@ -7,7 +7,7 @@
 
 The same scenario, ``--residual`` / ``--residual-scale``, ``--set KEY=VALUE`` and run-folder
 options (``--out``, ``--resume``, ``--overwrite``, ``--max-minutes``, ``--seed``) as the SB3
-backend (``agents.train``). Without ``--address`` a local Ray instance is started with the
+backend (``agents.sb3.train``). Without ``--address`` a local Ray instance is started with the
 machine's CPU count (``--num-cpus`` to change it) and shut down at the end; ``--address`` joins
 an existing cluster (``ray start --head`` on one node, ``ray start --address=HEAD:6379`` on the
 others, then ``--address auto`` on a node of it).
@@ -18,7 +18,7 @@ RLlib's pieces, as they are: the env creator ``agents.rllib.env.make_env`` regis
 ``train_batch_size`` robot-steps per iteration (``count_steps_by="agent_steps"``) from
 ``num_env_runners`` EnvRunner actors, the RLModule ``agents.rllib.module.SwarmPPOTorchRLModule``,
 and ``agents.rllib.callbacks.SwarmMetricsCallback`` putting the env's episode metrics in the
-results. Timesteps count robot-steps, as in ``agents.train``; a run stops at the first whole
+results. Timesteps count robot-steps, as in ``agents.sb3.train``; a run stops at the first whole
 iteration past ``--timesteps``.
 
 The run folder:

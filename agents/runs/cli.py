@@ -1,4 +1,4 @@
-"""``swarm-env train [--backend sb3|rllib] ...`` / ``python -m agents.train``: pick the backend,
+"""``swarm-env train [--backend sb3|rllib] ...`` / ``swarm-env train``: pick the backend,
 parse its argument dataclass (``RunArgs`` + the backend's options, ``--help`` generated from
 the fields' docstrings), validate everything before the run folder is touched, train."""
 

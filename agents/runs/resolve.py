@@ -9,7 +9,7 @@
 |                                        | combination the policy cannot work with                        |
 | ``register_backend(name, loader)``     | teach ``resolve`` a new backend; "sb3" and "rllib" are built in |
 
-    from agents.resolve import resolve, resolve_env       # = agents.runs.resolve
+    from agents.runs.resolve import resolve, resolve_env       # = agents.runs.resolve
     from baselines.evaluate import evaluate
     run = resolve("runs/obstacles-ppo-residual-s0")        # or .../model.zip, checkpoints/..., best/...
     scenario, kwargs = resolve_env(run, max_cycles=600)    # the run's scenario ("obstacles") and options
@@ -124,7 +124,7 @@ def run_dir_of(path: str | Path) -> Path:
     for candidate in (path, path.parent, path.parent.parent):
         if candidate.is_dir() and (candidate / "config.json").exists():
             return candidate
-    raise FileNotFoundError(f"no config.json in or above {path}; was it written by agents.train?")
+    raise FileNotFoundError(f"no config.json in or above {path}; was it written by swarm-env train?")
 
 
 # ---------------------------------------------------------------------------------- backends
@@ -174,7 +174,7 @@ def backend_of(config: dict) -> str:
         return _ALGO_BACKEND[algo]
     raise ValueError(
         f"config.json names no backend and its algo {algo!r} is not one of {sorted(_ALGO_BACKEND)}; "
-        "register one with agents.resolve.register_backend"
+        "register one with agents.runs.resolve.register_backend"
     )
 
 

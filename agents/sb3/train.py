@@ -4,9 +4,9 @@ Read it top to bottom: the arguments (one dataclass, a docstring per field), the
 the run folder and its config, the seeding block, the environments, the model, the
 callbacks, learning, saving.
 
-    python -m agents.train --scenario convergence --algo ppo --residual \\
+    swarm-env train --scenario convergence --algo ppo --residual \\
         --set radius=50 --set num_robots=30 --timesteps 2000000 --out runs/residual-r50
-    python -m agents.train --out runs/residual-r50 --resume --timesteps 4000000   # continue
+    swarm-env train --out runs/residual-r50 --resume --timesteps 4000000   # continue
 
 The run folder (``--out``):
 
@@ -581,7 +581,7 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``swarm-env train`` / ``python -m agents.train`` (``agents.runs.cli.main``)."""
+    """``swarm-env train`` / ``swarm-env train`` (``agents.runs.cli.main``)."""
     from agents.runs.cli import main as _main
 
     return _main(sys.argv[1:] if argv is None else argv)

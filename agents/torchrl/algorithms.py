@@ -212,7 +212,7 @@ class TorchRLPolicy:
     """A trained MAPPO / IPPO actor with SB3's ``predict`` (parameter-shared: any number of rows).
 
     Attributes:
-        head: the ``GaussianHead``; observation_space: a Box (D,) (what ``agents.resolve`` checks
+        head: the ``GaussianHead``; observation_space: a Box (D,) (what ``agents.runs.resolve`` checks
         the env against); env_kwargs, scenario: the run's (from config.json).
     """
 

@@ -39,7 +39,7 @@ class TinyTraining:
     argv: tuple[str, ...] = tuple(TINY_ARGV)
 
     def __call__(self, out: str | Path, **changes):
-        from agents.train import TrainArgs
+        from agents.sb3.train import TrainArgs
 
         return TrainArgs(**{**TINY_TRAIN, "out": str(out), **changes})
 
@@ -58,7 +58,7 @@ def obstacles_run(tmp_path_factory):
     tiny sizes on one world, one rollout of 20 steps, no evaluation or checkpoint."""
     torch = pytest.importorskip("torch")
     torch.set_num_threads(1)
-    from agents.train import train
+    from agents.sb3.train import train
 
     out = tmp_path_factory.mktemp("runs") / "obstacles-tiny"
     changes = dict(num_worlds=1, timesteps=60, n_steps=20, batch_size=60, eval_freq=0, checkpoint_freq=0)

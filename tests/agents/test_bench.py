@@ -226,8 +226,8 @@ def test_bench_quick_runs_end_to_end(tmp_path):
     md = (out / "results.md").read_text()
     assert "| chatter |" in md and "swarm-env bench --quick" in md
     assert (out / "learning_curves.png").stat().st_size > 0
-    # a unit folder is a run agents.resolve understands: its own scenario, residual flag and scale
-    from agents.resolve import resolve
+    # a unit folder is a run agents.runs.resolve understands: its own scenario, residual flag and scale
+    from agents.runs.resolve import resolve
 
     unit = runs / "chatter" / "residual" / "s0"
     resolved = resolve(unit)

@@ -141,7 +141,7 @@ def test_explicit_options_win_and_contradictions_are_errors(obstacles_run, tmp_p
 
 # ---------------------------------------------------------------- one --set grammar
 def test_set_takes_several_items_or_repeats_and_json_values(capsys, tmp_path):
-    from agents.train import parse_args
+    from agents.sb3.train import parse_args
 
     items = ["residual=True", 'reward_weights={"collision": 30}', "max_cycles=20", "num_robots=3"]
     one = parse_args(["--set", *items]).overrides

@@ -28,12 +28,22 @@ def kill_and_resume(run: Path, tiny, delay: float, damage: str, after_steps: int
     checkpoint as ``damage`` says, resume to 150 robot-steps past the newest checkpoint and
     check the run. Returns what happened: {"delay", "damage", "killed_at", "resumes", "outcome"},
     outcome "resumed" or "clear error" (a one-line ResumeError: the only checkpoint was damaged)."""
-    from agents.resolve import resolve
     from agents.runs.files import read_jsonl
+    from agents.runs.resolve import resolve
     from agents.runs.resume import ResumeError
-    from agents.train import latest_checkpoint, train
+    from agents.sb3.train import latest_checkpoint, train
 
-    argv = [sys.executable, "-m", "agents.train", "--out", str(run), "--timesteps", "100000", *tiny.argv]
+    argv = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "train",
+        "--out",
+        str(run),
+        "--timesteps",
+        "100000",
+        *tiny.argv,
+    ]
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2]), "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

@@ -58,7 +58,7 @@ def test_evaluate_unpickles_nothing(rllib_run, tmp_path, capsys):
 
 
 def test_damaged_newest_checkpoint_is_skipped_by_evaluate_and_resume(rllib_run, tmp_path, capsys):
-    from agents.resolve import resolve
+    from agents.runs.resolve import resolve
 
     run = Path(shutil.copytree(rllib_run, tmp_path / "run"))
     state = run / "checkpoints" / "rllib_800_steps" / "learner_group" / "learner" / "state.pkl"

@@ -76,8 +76,8 @@ def test_malicious_model_zip_is_never_unpickled_by_evaluate(run, tmp_path, capsy
 
 
 def test_vecnormalize_pickle_of_an_old_run_needs_trust(tiny, tmp_path, capsys, monkeypatch):
-    from agents.resolve import resolve
-    from agents.train import train
+    from agents.runs.resolve import resolve
+    from agents.sb3.train import train
 
     out = train(tiny(tmp_path / "norm", timesteps=150, norm_obs=True, eval_freq=0, checkpoint_freq=0))
     assert (out / "vecnormalize.json").exists()
@@ -173,7 +173,7 @@ def test_evaluate_refuses_a_residual_flip(run, capsys):
 
 
 def test_resume_refuses_a_run_whose_config_contradicts_the_options(tiny, tmp_path, capsys):
-    from agents.train import train
+    from agents.sb3.train import train
 
     out = train(tiny(tmp_path / "r", timesteps=150, eval_freq=0))
     rc, err = _cli(
@@ -186,7 +186,7 @@ def test_resume_refuses_a_run_whose_config_contradicts_the_options(tiny, tmp_pat
 def test_resume_needs_no_trust_since_nothing_is_unpickled(tiny, tmp_path, capsys, monkeypatch):
     """config.json's ``written_by`` was the gate (a public constant anyone writes); resuming
     now reads only data, so a folder without it resumes without SWARM_ENV_TRUST_PICKLE."""
-    from agents.train import train
+    from agents.sb3.train import train
 
     out = train(tiny(tmp_path / "r", timesteps=150, eval_freq=0))
     config = json.loads((out / "config.json").read_text())
@@ -246,8 +246,8 @@ def test_pickle_free_policy_acts_as_sb3s_own_load(tiny, tmp_path, algo):
     import numpy as np
     import stable_baselines3 as sb3
 
-    from agents.resolve import resolve
-    from agents.train import train
+    from agents.runs.resolve import resolve
+    from agents.sb3.train import train
 
     extra = {"learning_starts": 20, "batch_size": 16, "buffer_size": 500} if algo == "sac" else {}
     out = train(tiny(tmp_path / algo, algo=algo, timesteps=150, eval_freq=0, checkpoint_freq=0, **extra))

@@ -1,4 +1,4 @@
-"""agents.resolve: a run folder or model file -> the policy and the env it was trained for."""
+"""agents.runs.resolve: a run folder or model file -> the policy and the env it was trained for."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from agents.resolve import (
+from agents.runs.resolve import (
     ResolvedPolicy,
     ScenarioMismatchWarning,
     backend_of,
@@ -16,7 +16,7 @@ from agents.resolve import (
     resolve,
     resolve_env,
 )
-from agents.train import latest_checkpoint
+from agents.sb3.train import latest_checkpoint
 from baselines.evaluate import evaluate
 
 

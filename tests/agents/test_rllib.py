@@ -17,8 +17,8 @@ import ray  # noqa: E402
 from rllib_tiny import TRAIN, start_local_ray  # noqa: E402
 
 from agents.cli import main as cli_main  # noqa: E402
-from agents.resolve import resolve, resolve_env  # noqa: E402
 from agents.rllib.env import SwarmMultiAgentEnv, check_env, make_env  # noqa: E402
+from agents.runs.resolve import resolve, resolve_env  # noqa: E402
 
 # every test that starts a local Ray cluster runs in one xdist worker (`-n 2 --dist loadgroup`):
 # two clusters started side by side on 2 cores starve each other

@@ -12,7 +12,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from agents.evaluate import evaluate_metrics, load_policy, policy_env_kwargs, policy_scenario
 from agents.sb3 import SwarmVecEnv
-from agents.train import TrainArgs, latest_checkpoint, main, parse_args, train
+from agents.sb3.train import TrainArgs, latest_checkpoint, main, parse_args, train
 
 torch.set_num_threads(1)
 
@@ -117,7 +117,7 @@ def test_invalid_args_raise(tmp_path):
 
 
 def test_baselines_harness_evaluates_a_trained_run(tmp_path, tiny):
-    """The batched harness (agents.resolve -> baselines.evaluate) gives the numbers of a plain
+    """The batched harness (agents.runs.resolve -> baselines.evaluate) gives the numbers of a plain
     PettingZoo episode driven by the loaded policy, seed by seed."""
     from agents.evaluate import evaluate_run
     from swarm_env import formation_v1

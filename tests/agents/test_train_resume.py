@@ -17,7 +17,7 @@ import torch
 from agents.evaluate import load_policy
 from agents.runs.files import RunLock, RunLockedError
 from agents.runs.resume import ResumeError
-from agents.train import (
+from agents.sb3.train import (
     RunExistsError,
     latest_checkpoint,
     main,
@@ -107,7 +107,17 @@ def test_sac_falls_back_to_the_previous_set_with_its_replay_buffer(tmp_path, cap
 
 def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, tiny):
     run = tmp_path / "run"
-    argv = [sys.executable, "-m", "agents.train", "--out", str(run), "--timesteps", "100000", *tiny.argv]
+    argv = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "train",
+        "--out",
+        str(run),
+        "--timesteps",
+        "100000",
+        *tiny.argv,
+    ]
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
@@ -232,7 +242,7 @@ def test_ctrl_c_saves_a_checkpoint_says_one_line_exits_130_and_resume_continues(
     import time
 
     run = tmp_path / "interrupted"
-    argv = [sys.executable, "-m", "agents.train", *tiny.argv, "--timesteps", "10000000", "--eval-freq", "0",
+    argv = [sys.executable, "-m", "agents.cli", "train", *tiny.argv, "--timesteps", "10000000", "--eval-freq", "0",
             "--checkpoint-freq", "0", "--out", str(run)]  # fmt: skip
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
@@ -246,7 +256,7 @@ def test_ctrl_c_saves_a_checkpoint_says_one_line_exits_130_and_resume_continues(
     assert len(lines) == 1 and "interrupted at" in lines[0] and "Traceback" not in err, err
     found = latest_checkpoint(run)
     assert found is not None and found[1] > 0
-    from agents.train import train
+    from agents.sb3.train import train
 
     train(tiny(run, timesteps=found[1] + 150, eval_freq=0, checkpoint_freq=0, resume=True))
     summary = json.loads((run / "train_summary.json").read_text())

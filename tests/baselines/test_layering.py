@@ -24,7 +24,7 @@ def test_baselines_import_no_agents_torch_or_sb3():
 def test_a_model_path_is_not_a_policy_name_in_baselines():
     from baselines.evaluate import evaluate
 
-    with pytest.raises(ValueError, match="unknown policy 'runs/x/model.zip'.*agents.resolve"):
+    with pytest.raises(ValueError, match="unknown policy 'runs/x/model.zip'.*agents.runs.resolve"):
         evaluate("runs/x/model.zip", "transition", seeds=[0], progress=False, max_cycles=2)
     with pytest.raises(ValueError, match="did you mean 'potential-field'"):
         evaluate("potential-feld", "transition", seeds=[0], progress=False, max_cycles=2)
