@@ -6,9 +6,8 @@ Importing this module needs no Ray; training and loading import it when called.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
-from agents.runs.backend import LazyBackend, _imported
+from agents.runs.backend import LazyBackend
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 
 __all__ = ["BACKEND", "RLlibBackend", "find_model"]
@@ -45,15 +44,6 @@ class RLlibBackend(LazyBackend):
     load_requires = ("ray.rllib", "ray", "loading a trained RLlib policy")
     #: the options that define the env, the data and the network: a resume keeps the run's
     resume_keys = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")  # fmt: skip
-
-    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
-        """RLlib's run takes no FormationBench hooks and locks its own folder."""
-        if hooks is not None or locked:
-            raise TypeError(
-                f"the rllib backend takes neither hooks nor locked=True, got {hooks!r}, {locked!r}"
-            )
-        run: Path = _imported(f"{self.train_module}:train")(args)  # by name: train imports this module
-        return run
 
     def find_model(self, path: Path, run_dir: Path) -> Path:
         return find_model(path, run_dir)

@@ -55,6 +55,7 @@ from agents.rllib.backend import BACKEND
 from agents.runs.args import RunArgs
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 from agents.runs.folder import COMMON_ARTEFACTS
+from agents.runs.session import Hooks, in_run_folder, write_config
 
 __all__ = [
     "RLlibTrainArgs", "train", "main", "validate", "build_algorithm_config", "parse_args", "RUN_ARTEFACTS",
@@ -193,8 +194,10 @@ def validate(args: RLlibTrainArgs):
     return make_config(args.scenario, **args.env_kwargs)
 
 
-def train(args: RLlibTrainArgs) -> Path:
-    """Train as ``args`` says; returns the run folder.
+def train(args: RLlibTrainArgs, hooks: Hooks | None = None, *, locked: bool = False) -> Path:
+    """Train as ``args`` says; returns the run folder. ``hooks`` (``agents.runs.session.Hooks``):
+    ``config_extra`` and ``policy_env_kwargs`` go into config.json (RLlib has no model object for
+    ``on_new_model`` or ``callbacks``: those are refused); ``locked``: the caller holds the lock.
 
     Raises:
         RunLockedError: another process is writing the run folder.
@@ -202,11 +205,10 @@ def train(args: RLlibTrainArgs) -> Path:
         ResumeError: ``resume`` is set and the run cannot be resumed.
         ValueError, TypeError: invalid env options.
     """
-    from agents.runs.files import RunLock
-
     validate(args)
-    with RunLock(args.run_dir):
-        return _train_locked(args, args.run_dir)
+    hooks = hooks or Hooks()
+    hooks.refuse("rllib", ("on_new_model", "callbacks"))
+    return in_run_folder(args, lambda run: _train_locked(args, run, hooks), locked=locked)
 
 
 def _start_ray(args: RLlibTrainArgs) -> bool:
@@ -283,7 +285,7 @@ def _progress_line(record: dict) -> str:
     )
 
 
-def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
+def _train_locked(args: RLlibTrainArgs, run: Path, hooks: Hooks) -> Path:
     """The steps of ``train``, in order: the run folder, the config, Ray and the algorithm,
     the training loop, the final checkpoint and summary."""
     from agents.rllib.quiet import silence_known_warnings
@@ -298,7 +300,7 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
     started = _start_ray(args)  # before config.json: a cluster that cannot be joined leaves no run
     algo = None
     try:
-        _write_config(args, run, resume_from, history)
+        _write_config(args, run, resume_from, history, hooks)
         algo = build_algorithm_config(args).build_algo()
         if resume_from is not None:
             algo.restore_from_path(str(resume_from[0].resolve()))
@@ -340,17 +342,13 @@ def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
     return resume_from, history
 
 
-def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list) -> None:
-    """config.json (``agents.runs.config.RunConfig``): the backend, the arguments, env options,
-    the resumes (this one appended) and versions."""
+def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list, hooks: Hooks) -> None:
+    """config.json (``agents.runs.session.write_config``) with RLlib's versions."""
     import ray
     import torch
 
-    from agents.runs.folder import write_run_config
-
-    write_run_config(
-        args, run, "rllib", resume_from, history, {"torch": torch.__version__, "ray": ray.__version__}
-    )
+    versions = {"torch": torch.__version__, "ray": ray.__version__}
+    write_config(args, run, "rllib", resume_from, history, versions, hooks)
 
 
 def planned_timesteps(args: RLlibTrainArgs, start: int) -> int:

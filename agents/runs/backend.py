@@ -10,11 +10,12 @@ A backend is a package (``agents/sb3/``, ``agents/rllib/``, ``agents/torchrl/``)
     checkpoints: CheckpointNaming    how its checkpoints are named (``agents.runs.checkpoints``)
     def validate(args)               raise ValueError/TypeError for env options that cannot be built
     def train(args, hooks=None, *, locked=False) -> Path
-                                     (hooks, locked: what FormationBench passes; sb3, torchrl;
-                                     rllib raises TypeError for them)
-                                     lock the run folder (``agents.runs.folder.RunFolder``), build
+                                     (hooks: ``agents.runs.session.Hooks``, one type for
+                                     every backend; locked: the caller holds the lock)
+                                     the run procedure of ``agents.runs.session``: lock, build
                                      from ``args``, learn ``args.timesteps`` (resuming if
                                      ``args.resume``), checkpoint, save; returns the run folder
+    resume_keys                      the options that define a run: a resume keeps the run's
     def model_path(path, run_dir) -> Path      the model a path names (a run folder: its final model)
     def load_policy(model_path, run_dir, config: RunConfig, device) -> Policy
 
@@ -58,6 +59,8 @@ class Backend(Protocol):
     args_type: type[RunArgs]
     requires: tuple[tuple[str, str], ...]
     checkpoints: CheckpointNaming
+    resume_keys: tuple[str, ...]
+    """the options that define a run (env, data, network): a resume keeps the run's"""
 
     def validate(self, args: Any) -> Any: ...
 

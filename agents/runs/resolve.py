@@ -156,7 +156,7 @@ def register_backend(
     from agents.runs.backend import get_backend  # the run layer names backends, never imports one
 
     _BACKENDS[name] = loader
-    _FINDERS[name] = find_model or get_backend("sb3").find_model
+    _FINDERS[name] = find_model or get_backend("sb3").model_path
     for algo in algos:
         _ALGO_BACKEND[str(algo)] = name
 

@@ -41,11 +41,9 @@ Timesteps count robot-steps: one step of E worlds of N robots is E * N timesteps
 
 from __future__ import annotations
 
-import json
 import random
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -56,6 +54,14 @@ from agents.runs.args import RunArgs
 from agents.runs.checkpoints import SB3_CHECKPOINTS
 from agents.runs.checkpoints import latest_checkpoint as _latest
 from agents.runs.folder import COMMON_ARTEFACTS, RunExistsError, clear_for_new_run
+from agents.runs.session import (
+    Hooks,
+    in_run_folder,
+    prepare_folder,
+    resumed_seed,
+    write_config,
+    write_summary,
+)
 from agents.sb3.backend import BACKEND
 
 __all__ = [
@@ -196,24 +202,8 @@ def validate(args: TrainArgs):
     return make_config(args.scenario, **kwargs)
 
 
-@dataclass
-class TrainHooks:
-    """What a caller that trains through ``train`` (FormationBench) adds to a run.
-
-    Attributes:
-        on_new_model: called with a freshly built model (not a resumed one) before learning,
-            e.g. to zero-initialise its action mean.
-        callbacks: ``callbacks(vec) -> [BaseCallback, ...]`` added to the run's own, given the
-            unwrapped ``SwarmVecEnv``.
-        config_extra: further keys written into config.json (``RunConfig.extra``).
-        policy_env_kwargs: the env options the trained policy is run with (config.json's
-            ``env_kwargs``, what ``agents.runs.resolve`` reads), if not the training env's.
-    """
-
-    on_new_model: Callable[[Any], None] | None = None
-    callbacks: Callable[[Any], list] | None = None
-    config_extra: dict = field(default_factory=dict)
-    policy_env_kwargs: dict | None = None
+#: what a caller adds to a run: the run layer's one ``Hooks`` type (the name stays for callers)
+TrainHooks = Hooks
 
 
 def train(args: TrainArgs, hooks: TrainHooks | None = None, *, locked: bool = False) -> Path:
@@ -230,13 +220,8 @@ def train(args: TrainArgs, hooks: TrainHooks | None = None, *, locked: bool = Fa
         ResumeError: ``resume`` is set and the run cannot be resumed (see its message).
         ValueError, TypeError: invalid env options.
     """
-    from agents.runs.files import RunLock
-
     validate(args)  # invalid env options raise before anything is written
-    if locked:
-        return _train_locked(args, args.run_dir, hooks or TrainHooks())
-    with RunLock(args.run_dir):
-        return _train_locked(args, args.run_dir, hooks or TrainHooks())
+    return in_run_folder(args, lambda run: _train_locked(args, run, hooks or Hooks()), locked=locked)
 
 
 def _train_locked(args: TrainArgs, run: Path, hooks: TrainHooks) -> Path:
@@ -273,53 +258,30 @@ def _uses_vecnormalize(args: TrainArgs) -> bool:
 
 
 def _prepare_run_folder(args: TrainArgs, run: Path):
-    """Refuse, overwrite or resume the run in ``run``: returns (the ResumePoint or None, the
-    run's earlier resumes). Resuming checks config.json against ``args``, loads the newest
-    complete checkpoint set and drops what was logged after it."""
-    from agents.runs.folder import check_resumable, drop_after
+    """Refuse, overwrite or resume the run in ``run`` (``agents.runs.session.prepare_folder``):
+    returns (the ResumePoint or None, the run's earlier resumes)."""
     from agents.sb3.resume import checkpoint_steps, load_resume_point
 
-    if not args.resume:
-        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
-        return None, []
-    history: list = []
-    if (run / "config.json").exists() or checkpoint_steps(run):
-        history = check_resumable(
-            args, run, "sb3", _RESUME_KEYS
-        )  # a missing or broken config.json is an error
-    resume_from = load_resume_point(
-        run, vecnormalize=_uses_vecnormalize(args), replay_buffer=args.algo == "sac",
-        partial=args.resume_partial,
+    def find(run: Path):
+        return load_resume_point(
+            run, vecnormalize=_uses_vecnormalize(args), replay_buffer=args.algo == "sac",
+            partial=args.resume_partial,
+        )  # fmt: skip
+
+    return prepare_folder(
+        args, run, "sb3", artefacts=RUN_ARTEFACTS, keys=_RESUME_KEYS,
+        has_checkpoints=lambda r: bool(checkpoint_steps(r)), find=find, steps_of=lambda p: p.steps,
     )  # fmt: skip
-    if resume_from is None:
-        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-    else:
-        for line in resume_from.warnings:
-            print(line, file=sys.stderr)
-    drop_after(run, 0 if resume_from is None else resume_from.steps)
-    return resume_from, history
 
 
-def _write_config(args: TrainArgs, run: Path, resume_from, history: list, hooks: TrainHooks) -> None:
-    """config.json (``agents.runs.config.RunConfig``): the arguments, env options, the
-    resumes (this one appended) and versions."""
+def _write_config(args: TrainArgs, run: Path, resume_from, history: list, hooks: Hooks) -> None:
+    """config.json (``agents.runs.session.write_config``) with SB3's versions."""
     import stable_baselines3
     import torch
 
-    from agents.runs.folder import write_run_config
-
     point = None if resume_from is None else (resume_from.checkpoint, resume_from.steps)
     versions = {"torch": torch.__version__, "sb3": stable_baselines3.__version__}
-    write_run_config(
-        args,
-        run,
-        "sb3",
-        point,
-        history,
-        versions,
-        extra=hooks.config_extra,
-        env_kwargs=hooks.policy_env_kwargs,
-    )
+    write_config(args, run, "sb3", point, history, versions, hooks)
 
 
 def _seed_everything(args: TrainArgs, resume_from) -> int:
@@ -330,11 +292,7 @@ def _seed_everything(args: TrainArgs, resume_from) -> int:
     eval world e from eval_seed + e at every evaluation."""
     import torch
 
-    seed = (
-        args.seed
-        if resume_from is None
-        else int(np.random.SeedSequence([args.seed, resume_from.steps]).generate_state(1)[0])
-    )
+    seed = resumed_seed(args.seed, 0 if resume_from is None else resume_from.steps)
     random.seed(seed)
     np.random.seed(seed)  # noqa: NPY002 -- SB3 and torch code may draw from the global numpy RNG
     torch.manual_seed(seed)
@@ -549,7 +507,7 @@ def _save_outputs(
 ) -> None:
     """The final checkpoint set, vecnormalize.pkl, model.zip and train_summary.json, every
     file atomically (the checkpoint set's zip last)."""
-    from agents.runs.files import atomic_save, atomic_write_text
+    from agents.runs.files import atomic_save
     from agents.sb3.callbacks import save_checkpoint
 
     use_vecnorm = _uses_vecnormalize(args)
@@ -561,15 +519,15 @@ def _save_outputs(
         save_vecnormalize_stats(env, run / "vecnormalize.json")  # what evaluation reads (no pickle)
     atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
     trained = model.num_timesteps - start_steps
-    summary = {
-        "num_timesteps": int(model.num_timesteps),
-        "trained_timesteps": int(trained),
-        "timesteps_requested": int(args.timesteps),
-        "timesteps_planned": int(planned),
-        "seconds": seconds,
-        "timesteps_per_second": trained / seconds if seconds > 0 else None,
-    }
-    atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
+    write_summary(
+        run,
+        num_timesteps=int(model.num_timesteps),
+        trained_timesteps=int(trained),
+        timesteps_requested=int(args.timesteps),
+        timesteps_planned=int(planned),
+        seconds=seconds,
+        timesteps_per_second=trained / seconds if seconds > 0 else None,
+    )
 
 
 # ---------------------------------------------------------------------------------- the CLI

@@ -31,17 +31,23 @@ rollout and exits with the line to resume. Seeds: torch from ``seed`` (a resumed
 from __future__ import annotations
 
 import copy
-import json
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from agents.runs.checkpoints import TORCHRL_CHECKPOINTS
-from agents.runs.files import append_jsonl, atomic_write_bytes, atomic_write_text
+from agents.runs.files import append_jsonl, atomic_write_bytes
 from agents.runs.folder import COMMON_ARTEFACTS, RunExistsError, TrainingInterrupted
+from agents.runs.session import (
+    Hooks,
+    in_run_folder,
+    prepare_folder,
+    resumed_seed,
+    write_config,
+    write_summary,
+)
 from agents.torchrl.args import TorchRLTrainArgs
 from agents.torchrl.backend import BACKEND
 
@@ -53,18 +59,9 @@ RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.pt")
 _RESUME_KEYS = BACKEND.resume_keys
 
 
-@dataclass
-class TorchRLHooks:
-    """What a caller that trains through ``train`` (FormationBench) adds to a run.
-
-    Attributes:
-        config_extra: further keys written into config.json (``RunConfig.extra``).
-        policy_env_kwargs: the env options the trained policy is run with (config.json's
-            ``env_kwargs``, what ``agents.runs.resolve`` reads), if not the training env's.
-    """
-
-    config_extra: dict = field(default_factory=dict)
-    policy_env_kwargs: dict | None = None
+#: what a caller adds to a run: the run layer's one ``Hooks`` type (config_extra and
+#: policy_env_kwargs; on_new_model and callbacks are refused: there is no SB3 model here)
+TorchRLHooks = Hooks
 
 
 def validate(args: TorchRLTrainArgs):
@@ -87,13 +84,10 @@ def train(args: TorchRLTrainArgs, hooks: TorchRLHooks | None = None, *, locked: 
         TrainingInterrupted: Ctrl-C, after a checkpoint was saved.
         ValueError, TypeError: invalid env options.
     """
-    from agents.runs.files import RunLock
-
     validate(args)
-    if locked:
-        return _train_locked(args, args.run_dir, hooks or TorchRLHooks())
-    with RunLock(args.run_dir):
-        return _train_locked(args, args.run_dir, hooks or TorchRLHooks())
+    hooks = hooks or Hooks()
+    hooks.refuse("torchrl", ("on_new_model", "callbacks"))
+    return in_run_folder(args, lambda run: _train_locked(args, run, hooks), locked=locked)
 
 
 def _train_locked(args: TorchRLTrainArgs, run: Path, hooks: TorchRLHooks) -> Path:
@@ -106,7 +100,7 @@ def _train_locked(args: TorchRLTrainArgs, run: Path, hooks: TorchRLHooks) -> Pat
     start = 0 if resume_from is None else int(resume_from[1])
     _write_config(args, run, resume_from, history, hooks)
     torch.set_num_threads(args.torch_threads)
-    seed = args.seed if start == 0 else int(np.random.SeedSequence([args.seed, start]).generate_state(1)[0])
+    seed = resumed_seed(args.seed, start)
     torch.manual_seed(seed)
     world_seed = seed if args.world_seed is None else int(args.world_seed)
     env = SwarmTorchRLEnv(
@@ -171,31 +165,22 @@ def _resume_point(run: Path) -> tuple[Path, int, dict] | None:
 
 
 def _prepare_run_folder(args: TorchRLTrainArgs, run: Path):
-    """Refuse, overwrite or resume the run in ``run``: (the resume point or None, the run's
-    earlier resumes). Resuming checks config.json against ``args`` and drops what was logged
-    after the checkpoint."""
+    """Refuse, overwrite or resume the run in ``run`` (``agents.runs.session.prepare_folder``):
+    (the resume point or None, the run's earlier resumes)."""
     from agents.runs.checkpoints import find_checkpoints
-    from agents.runs.folder import check_resumable, clear_for_new_run, drop_after
 
-    if not args.resume:
-        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
-        return None, []
-    history: list = []
-    if (run / "config.json").exists() or find_checkpoints(run, TORCHRL_CHECKPOINTS):
-        history = check_resumable(args, run, "torchrl", _RESUME_KEYS)
-    found = _resume_point(run)
-    if found is None:
-        _say(args, f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-    drop_after(run, 0 if found is None else found[1])
-    return found, history
+    return prepare_folder(
+        args, run, "torchrl", artefacts=RUN_ARTEFACTS, keys=_RESUME_KEYS,
+        has_checkpoints=lambda r: bool(find_checkpoints(r, TORCHRL_CHECKPOINTS)), find=_resume_point,
+        steps_of=lambda p: int(p[1]), say=lambda line: _say(args, line),
+    )  # fmt: skip
 
 
-def _write_config(args: TorchRLTrainArgs, run: Path, resume_from, history: list, hooks: TorchRLHooks) -> None:
+def _write_config(args: TorchRLTrainArgs, run: Path, resume_from, history: list, hooks: Hooks) -> None:
+    """config.json (``agents.runs.session.write_config``) with TorchRL's versions."""
     import tensordict
     import torch
     import torchrl
-
-    from agents.runs.folder import write_run_config
 
     point = None if resume_from is None else (resume_from[0], resume_from[1])
     versions = {
@@ -203,16 +188,7 @@ def _write_config(args: TorchRLTrainArgs, run: Path, resume_from, history: list,
         "torchrl": torchrl.__version__,
         "tensordict": tensordict.__version__,
     }
-    write_run_config(
-        args,
-        run,
-        "torchrl",
-        point,
-        history,
-        versions,
-        extra=hooks.config_extra,
-        env_kwargs=hooks.policy_env_kwargs,
-    )
+    write_config(args, run, "torchrl", point, history, versions, hooks)
 
 
 def _save(state: dict, path: Path) -> Path:
@@ -350,12 +326,11 @@ def _save_outputs(
     _save(snapshot, TORCHRL_CHECKPOINTS.path(run, t))
     _save({"policy": snapshot["policy"], "timesteps": t}, run / "model.pt")
     trained = t - start
-    summary = {
-        "num_timesteps": t, "trained_timesteps": trained, "timesteps_requested": int(args.timesteps),
-        "seconds": seconds, "timesteps_per_second": trained / seconds if seconds > 0 and trained else None,
-        "stopped": stopped,
-    }  # fmt: skip
-    atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
+    write_summary(
+        run, num_timesteps=t, trained_timesteps=trained, timesteps_requested=int(args.timesteps),
+        seconds=seconds, timesteps_per_second=trained / seconds if seconds > 0 and trained else None,
+        stopped=stopped,
+    )  # fmt: skip
     _say(
         args,
         f"trained {args.algo} to {t:,} timesteps in {seconds / 60:.1f} min ({stopped}); model {run / 'model.pt'}",

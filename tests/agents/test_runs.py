@@ -111,12 +111,21 @@ def test_a_run_folder_names_its_final_model_else_its_newest_checkpoint(tmp_path,
     assert b.model_path(str(tmp_path), str(tmp_path)) == tmp_path / final
 
 
-def test_rllib_backend_refuses_formationbench_hooks_instead_of_dropping_them(tmp_path):
-    """RLlib's run takes no hooks and locks its own folder: passing them raises, naming them."""
-    with pytest.raises(TypeError, match="takes neither hooks nor locked=True"):
-        get_backend("rllib").train(object(), hooks=object())
-    with pytest.raises(TypeError, match="locked=True"):
-        get_backend("rllib").train(object(), locked=True)
+def test_every_backend_takes_the_one_hooks_type_and_refuses_what_it_cannot_honour(tmp_path):
+    """``agents.runs.session.Hooks`` for every backend; RLlib and TorchRL have no SB3 model, so
+    ``on_new_model`` and ``callbacks`` raise, naming them, before the folder is touched."""
+    from agents.rllib.train import RLlibTrainArgs
+    from agents.runs.session import Hooks
+    from agents.sb3.train import TrainHooks
+    from agents.torchrl.args import TorchRLTrainArgs
+
+    assert TrainHooks is Hooks
+    for name, args_type in (("rllib", RLlibTrainArgs), ("torchrl", TorchRLTrainArgs)):
+        out = tmp_path / name
+        for hooks in (Hooks(on_new_model=print), Hooks(callbacks=lambda vec: [])):
+            with pytest.raises(TypeError, match="does not support the hooks"):
+                get_backend(name).train(args_type(out=str(out)), hooks)
+        assert not out.exists()
 
 
 def test_no_import_cycle_between_the_backends_and_the_run_layer():
