@@ -15,7 +15,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-__all__ = ["RunArgs", "shared_field_names", "own_field_names", "SEED_MAX"]
+__all__ = ["RunArgs", "shared_field_names", "own_field_names", "SEED_MAX", "RESIDUAL_SCALE"]
+
+
+def _env_default(name: str) -> Any:
+    """The default of an env option, where it is written once (``swarm_env.core.EnvConfig``)."""
+    from swarm_env.core import EnvConfig
+
+    return next(f.default for f in dataclasses.fields(EnvConfig) if f.name == name)
+
+
+#: the correction's share of m a_max by default: the env's own default (one place)
+RESIDUAL_SCALE: float = _env_default("residual_scale")
 
 #: seeds go to numpy's SeedSequence, torch and the worlds: non-negative and below 2**32
 SEED_MAX = 2**32 - 1
@@ -29,8 +40,8 @@ class RunArgs:
     """the registered scenario to train on (see ``swarm_env.scenario_names()``)"""
     residual: bool = True
     """learn a correction on top of the paper's controller (False: learn the force from scratch)"""
-    residual_scale: float = 0.3
-    """the correction's share of m a_max (residual only)"""
+    residual_scale: float = RESIDUAL_SCALE
+    """the correction's share of m a_max (residual only; the env's default and range)"""
     timesteps: int = 1_000_000
     """total robot-steps to train for (a resumed run counts from its checkpoint)"""
     max_minutes: float | None = None
@@ -77,15 +88,18 @@ class RunArgs:
             raise ValueError(f"learning_rate must be a finite number > 0, got {self.learning_rate!r}")
         if not 0.0 < float(self.gamma) <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
-        if not math.isfinite(float(self.residual_scale)) or float(self.residual_scale) <= 0:
-            raise ValueError(f"residual_scale must be a finite number > 0, got {self.residual_scale!r}")
+        from swarm_env.validation import check_number
+
+        self.residual_scale = check_number(
+            "residual_scale", self.residual_scale, positive=True
+        )  # the env's rule
         if self.resume and self.overwrite:
             raise ValueError("resume and overwrite exclude each other: continue the run or replace it")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError(f"max_minutes must be > 0 or None, got {self.max_minutes!r}")
-        self.net_arch = tuple(int(h) for h in self.net_arch)
-        if not self.net_arch or min(self.net_arch) < 1:
-            raise ValueError(f"net_arch must be one or more positive layer sizes, got {self.net_arch!r}")
+        from agents.runs.trust import check_net_arch
+
+        self.net_arch = check_net_arch(tuple(self.net_arch))  # the bounds every loader applies
 
     @property
     def run_tag(self) -> str:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from agents.runs.args import RunArgs, shared_field_names
+from agents.runs.args import RESIDUAL_SCALE, RunArgs, shared_field_names
 from agents.runs.files import atomic_write_text
 
 __all__ = ["RunConfig", "SCHEMA_VERSION", "ConfigError", "read_config", "read_config_dict", "WRITER"]
@@ -61,7 +61,7 @@ class RunConfig:
     scenario: str
     env_kwargs: dict = field(default_factory=dict)
     residual: bool = True
-    residual_scale: float = 0.3
+    residual_scale: float = RESIDUAL_SCALE
     seed: int = 0
     timesteps: int = 0
     arguments: dict = field(default_factory=dict)
@@ -145,7 +145,9 @@ class RunConfig:
             scenario=str(args.get("scenario", "convergence")),
             env_kwargs=env_kwargs,
             residual=bool(args.get("residual", env_kwargs.get("residual", True))),
-            residual_scale=float(args.get("residual_scale") or env_kwargs.get("residual_scale") or 0.3),
+            residual_scale=float(
+                args.get("residual_scale") or env_kwargs.get("residual_scale") or RESIDUAL_SCALE
+            ),
             seed=int(args.get("seed", data.get("seed", 0))),
             timesteps=int(args.get("timesteps", 0)),
             arguments={k: v for k, v in args.items() if k in shared and k not in _TOP and k not in _CONTROL},
