@@ -151,7 +151,10 @@ def from_run_config(ns: dict, given: set[str], backend_name: str) -> dict:
     from agents.runs.config import ConfigError, read_config
 
     args_type = get_backend(backend_name).args_type
-    run = Path(ns["out"]) if ns.get("out") else args_type(**{**ns, "resume": False}).run_dir
+    if ns.get("out"):
+        run = Path(ns["out"])
+    else:  # the default folder of these options (built without the resume flags)
+        run = args_type(**{**ns, **{k: False for k in ("resume", "resume_partial") if k in ns}}).run_dir
     try:
         config = read_config(run)
     except ConfigError:
