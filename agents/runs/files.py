@@ -62,6 +62,10 @@ def _disk_full(err: OSError, path: Path) -> OSError:
     )
 
 
+#: the rename that publishes a file (one name, so a fault test can inject at every rename)
+_rename = os.replace
+
+
 def temporary_path(path: str | Path) -> Path:
     """A fresh hidden temporary name next to ``path`` with the same suffix."""
     path = Path(path)
@@ -109,7 +113,7 @@ def atomic_save(path: str | Path, save_fn: Callable[[Path], Any]) -> Path:
         if not tmp.exists():
             raise FileNotFoundError(f"atomic_save: the save function did not write {tmp} (for {path})")
         _fsync_file(tmp)
-        os.replace(tmp, path)
+        _rename(tmp, path)
     except BaseException as err:
         with contextlib.suppress(OSError):
             tmp.unlink()
