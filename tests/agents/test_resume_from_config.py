@@ -71,3 +71,34 @@ def test_options_given_again_with_the_run_s_values_and_a_new_budget_resume(cli_r
     rc, err = _cli(["train", "--out", run, "--resume", "--no-residual", "--timesteps", "450"], capsys)
     assert rc == 0, err
     assert json.loads((run / "train_summary.json").read_text())["num_timesteps"] == 450
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["--backend", "torchrl", "--batch-size", "64"],
+         "--batch-size is an option of --backend sb3; torchrl's nearest is --minibatches"),
+        (["--minibatch-size", "64"], "--minibatch-size is an option of --backend rllib; sb3's nearest is --batch-size"),
+        (["--backend", "rllib", "--n-epochs", "3"], "--n-epochs is an option of --backend sb3 / torchrl; rllib's nearest is --num-epochs"),
+        (["--bogus-thing", "1"], "--bogus-thing is unknown"),
+    ],
+)  # fmt: skip
+def test_an_unknown_option_names_the_backend_that_has_it(argv, says, capsys):
+    rc, err = _cli(["train", *argv], capsys)
+    assert rc == 2
+    (line,) = err.strip().splitlines()
+    assert says in line
+
+
+def test_an_unknown_option_is_answered_before_torch_is_imported():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from agents.cli import main; rc = main(['train', '--backend', 'torchrl', '--batch-size', '64']);"
+        "print(rc, 'torch' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.split() == ["2", "False"]
