@@ -10,8 +10,8 @@ that no longer exists: it is removed, so that the logs of a resumed run read as 
 | ``read_run_config(run)``          | config.json of a run, or a one-line ``ResumeError`` saying why |
 |                                   | it cannot be used (missing, not JSON, no ``args``)             |
 | ``check_same_run(old, new, keys)``| ``ResumeError`` naming the arguments that differ               |
-| ``load_resume_point(run, ...)``   | the newest checkpoint whose model zip, VecNormalize statistics |
-|                                   | and replay buffer all load (falling back with one warning)     |
+| ``require_trusted(run, ckpt)``    | ``ResumeError`` unless a checkpoint that must be unpickled     |
+|                                   | (RLlib's) carries this user's signature (``agents.runs.trust``)|
 | ``drop_discarded_branch(run, t)`` | remove log records after step t (JSON lines, evaluations.npz,  |
 |                                   | TensorBoard events, which are rewritten without them)          |
 

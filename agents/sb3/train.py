@@ -16,7 +16,8 @@ The run folder (``--out``):
 | model.zip, vecnormalize.pkl (+ .json)  | the final model and VecNormalize statistics (the   |
 |                                        | JSON is what evaluation reads: no pickle)          |
 | checkpoints/rl_model_<t>_steps.zip     | every ``checkpoint_freq`` steps and at the end,    |
-| (+ _vecnormalize_, _replay_buffer_)    | what ``--resume`` continues from                   |
+| (+ _vecnormalize_ .json/.pkl,          | what ``--resume`` continues from (it reads the zip |
+|  _replay_buffer_ .npz)                 | as data, the JSON and the npz: no pickle)          |
 | eval/evaluations.npz, eval/metrics.jsonl, best/best_model.zip | EvalCallback on fixed seeds |
 | train_metrics.jsonl                    | the metrics of every finished training world       |
 | train_summary.json                     | timesteps, wall time, throughput                   |
