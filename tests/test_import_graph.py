@@ -21,6 +21,7 @@ SWARM_ENV_LAYERS: tuple[tuple[str, ...], ...] = (
         "formation_v0",
     ),  # leaves: checks, option parsing, optional deps
     ("geometry",),
+    ("formation_quality",),  # coverage, shape error, uniformity, lambda_2 (metrics uses it)
     ("shapes",),
     ("neighbours",),
     ("forces",),

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
+from agents.runs.trust import NET_ARCH, check_net_arch
+
 __all__ = ["RunArgs", "shared_field_names", "own_field_names", "SEED_MAX", "RESIDUAL_SCALE"]
 
 
@@ -62,7 +64,7 @@ class RunArgs:
     """discount factor"""
     ent_coef: float = 0.0
     """entropy bonus"""
-    net_arch: tuple[int, ...] = (64, 64)
+    net_arch: tuple[int, ...] = NET_ARCH
     """hidden layers of the actor and of the critic"""
     log_std_init: float | None = None
     """initial log std of the Gaussian policy (default -1 for residual, 0 from scratch)"""
@@ -97,8 +99,6 @@ class RunArgs:
             raise ValueError("resume and overwrite exclude each other: continue the run or replace it")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError(f"max_minutes must be > 0 or None, got {self.max_minutes!r}")
-        from agents.runs.trust import check_net_arch
-
         self.net_arch = check_net_arch(tuple(self.net_arch))  # the bounds every loader applies
 
     @property

@@ -52,6 +52,8 @@ MAX_RATIO = 200
 MAX_WIDTH = 4096
 MAX_LAYERS = 8
 MAX_PARAMS = 1 << 24
+#: the hidden layers of a run that names none (``RunArgs.net_arch``'s default)
+NET_ARCH = (64, 64)
 SIGNATURE = "signature.json"
 _CHUNK = 1 << 20
 
@@ -238,11 +240,9 @@ def npz_headers(path: str | Path) -> dict[str, tuple[tuple[int, ...], Any]]:
 def net_arch_of(config, in_dim: int | None = None) -> tuple[int, ...]:
     """config.json's net_arch (the shared argument; the RunArgs default if absent), bounded
     (``agents.runs.trust.check_net_arch``) before any network is built from it."""
-    from agents.runs.args import RunArgs
-
     arch = config.arguments.get("net_arch", config.options.get("net_arch"))
     if arch is None:
-        arch = RunArgs.__dataclass_fields__["net_arch"].default
+        arch = NET_ARCH
     try:
         return check_net_arch(arch, in_dim, where="config.json: net_arch")
     except ValueError as err:

@@ -119,7 +119,7 @@ USER_ERRORS = [
     (("train", "--seed", "-1"), "seed must be an integer in [0, 2**32 - 1], got -1"),
     (("train", "--learning-rate", "nan"), "learning_rate must be a finite number > 0, got nan"),
     (("train", "--gamma", "0"), "gamma must be in (0, 1], got 0.0"),
-    (("train", "--net-arch", "0,64"), "net_arch must be one or more positive layer sizes"),
+    (("train", "--net-arch", "0,64"), "net_arch must be 1 to 8 layer sizes"),
     (("train", "--backend", "rlib"), "unknown backend 'rlib' (did you mean 'rllib'?)"),
     # a did-you-mean for every name a user types (issue 21, item 4)
     (("train", "--scenario", "convergance"), "unknown scenario 'convergance' (did you mean 'convergence'?)"),

@@ -127,7 +127,7 @@ def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, t
             assert time.monotonic() < deadline, "no checkpoint within 60 s"
             time.sleep(0.05)
         # a second writer while the first one runs: one line, exit 2, nothing touched
-        second = subprocess.run([*argv[:3], "--out", str(run), "--resume", *tiny.argv], env=env,
+        second = subprocess.run([*argv[:4], "--out", str(run), "--resume", *tiny.argv], env=env,
                                 capture_output=True, text=True, timeout=60)  # fmt: skip
         assert second.returncode == 2
         assert second.stderr.strip().splitlines() == [
@@ -187,7 +187,7 @@ def test_a_run_never_resumes_on_another_scenario(tmp_path, capsys, tiny):
     assert (
         main(["--out", str(run), "--timesteps", "300", "--resume", "--scenario", "moving", *tiny.argv]) == 2
     )
-    assert "'scenario'" in _one_line_error(capsys)
+    assert "--scenario 'moving' (the run: 'convergence')" in _one_line_error(capsys)
 
 
 def test_an_existing_run_is_not_overwritten_without_overwrite(tmp_path, capsys, tiny):
