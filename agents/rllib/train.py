@@ -55,7 +55,7 @@ from agents.rllib.backend import BACKEND
 from agents.runs.args import RunArgs
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 from agents.runs.folder import COMMON_ARTEFACTS
-from agents.runs.session import Hooks, in_run_folder, write_config
+from agents.runs.session import Hooks, in_run_folder, prepare_folder, write_config
 
 __all__ = [
     "RLlibTrainArgs", "train", "main", "validate", "build_algorithm_config", "parse_args", "RUN_ARTEFACTS",
@@ -317,29 +317,34 @@ def _train_locked(args: RLlibTrainArgs, run: Path, hooks: Hooks) -> Path:
 
 
 def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
-    """Refuse, overwrite or resume the run in ``run``: returns (the newest checkpoint
-    (path, steps) or None, the run's earlier resumes). Resuming checks config.json against
-    ``args`` and drops what was logged after the checkpoint."""
+    """Refuse, overwrite or resume the run in ``run`` (``agents.runs.session.prepare_folder``):
+    (the newest whole checkpoint (path, steps) or None, the run's earlier resumes). A
+    checkpoint is restored only if this user signed it; checkpoints that are all damaged are a
+    one-line ResumeError that deletes nothing."""
     from agents.rllib.checkpoints import latest_checkpoint
-    from agents.runs.folder import check_resumable, clear_for_new_run, drop_after
+    from agents.runs.checkpoints import find_checkpoints
+    from agents.runs.resume import ResumeError, require_trusted
 
-    if not args.resume:
-        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
-        return None, []
-    history: list = []
-    if (run / "config.json").exists() or latest_checkpoint(run):
-        history = check_resumable(args, run, "rllib", _RESUME_KEYS)
-    resume_from = latest_checkpoint(run)  # past damaged newer ones, with a warning line
-    if resume_from is None:
-        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-    else:
-        from agents.runs.resume import require_trusted
+    def find(run: Path):
+        point = latest_checkpoint(run)  # past damaged newer ones, with a warning line
+        if point is None and find_checkpoints(run, RLLIB_CHECKPOINTS):
+            raise ResumeError(
+                f"cannot resume {run}: none of its checkpoints is whole (see the warning above); nothing "
+                "was deleted; restore one, or start over with --overwrite"
+            )
+        if point is not None:
+            require_trusted(run, point[0])  # restoring unpickles: only this user's signed checkpoints
+        return point
 
-        require_trusted(run, resume_from[0])  # restoring unpickles: only this user's signed checkpoints
-    for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
-        shutil.rmtree(stale, ignore_errors=True)
-    drop_after(run, 0 if resume_from is None else resume_from[1])
-    return resume_from, history
+    found = prepare_folder(
+        args, run, "rllib", artefacts=RUN_ARTEFACTS, keys=_RESUME_KEYS,
+        has_checkpoints=lambda r: bool(find_checkpoints(r, RLLIB_CHECKPOINTS)), find=find,
+        steps_of=lambda p: int(p[1]),
+    )  # fmt: skip
+    if args.resume:
+        for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
+            shutil.rmtree(stale, ignore_errors=True)
+    return found
 
 
 def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list, hooks: Hooks) -> None:

@@ -135,3 +135,28 @@ def test_sb3_the_evaluation_due_at_the_resume_step_runs(tiny, tmp_path):
     assert steps == [150, 300, 450]
     with np.load(run / "eval" / "evaluations.npz") as npz:
         assert list(npz["timesteps"]) == [150, 300, 450]
+
+
+# ---------------------------------------------------------------------------------- RLlib
+def test_rllib_resume_with_no_whole_checkpoint_refuses_and_deletes_nothing(tmp_path):
+    from agents.rllib.checkpoints import MARK, MODULE_STATE, checkpoint_dir, write_manifest
+    from agents.rllib.train import RLlibTrainArgs, _prepare_run_folder
+    from agents.runs.config import RunConfig
+    from agents.runs.resume import ResumeError
+
+    run = tmp_path / "run"
+    args = RLlibTrainArgs(out=str(run), resume=True, timesteps=300, overrides={"num_robots": 3})
+    RunConfig.from_args(args, "rllib").write(run)
+    (run / "train_metrics.jsonl").write_text('{"timesteps": 400}\n')
+    for steps in (400, 800):
+        ck = checkpoint_dir(run, steps)
+        (ck / MODULE_STATE).parent.mkdir(parents=True)
+        (ck / MODULE_STATE).write_bytes(b"weights")
+        (ck / MARK).write_text("{}")
+        write_manifest(ck)
+        (ck / MODULE_STATE).write_bytes(b"damaged")  # same size, other bytes
+    before = sorted(str(p.relative_to(run)) for p in run.rglob("*"))
+    with pytest.raises(ResumeError, match="none of its checkpoints is whole"):
+        _prepare_run_folder(args, run)
+    assert sorted(str(p.relative_to(run)) for p in run.rglob("*")) == before
+    assert (run / "train_metrics.jsonl").read_text() == '{"timesteps": 400}\n'
