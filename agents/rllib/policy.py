@@ -128,6 +128,8 @@ def load_weights(
 ) -> RLlibPolicy:
     """The policy of an Algorithm checkpoint from its ``policy_weights.npz`` (numpy arrays,
     ``allow_pickle=False``) in a module rebuilt from config.json: nothing is unpickled."""
+    import zipfile
+
     import torch
 
     from agents.rllib.checkpoints import WEIGHTS
