@@ -6,7 +6,6 @@ Importing this module needs no Ray; training and loading import it when called.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 from agents.runs.backend import LazyBackend
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
@@ -43,16 +42,8 @@ class RLlibBackend(LazyBackend):
     train_module = "agents.rllib.train"
     loader_ref = "agents.rllib.policy:load"
     load_requires = ("ray.rllib", "ray", "loading a trained RLlib policy")
-
-    def train(self, args: Any, hooks: Any = None, *, locked: bool = False) -> Path:
-        """RLlib's run takes no FormationBench hooks and locks its own folder."""
-        if hooks is not None or locked:
-            raise TypeError(
-                f"the rllib backend takes neither hooks nor locked=True, got {hooks!r}, {locked!r}"
-            )
-        from agents.rllib.train import train
-
-        return train(args)
+    #: the options that define the env, the data and the network: a resume keeps the run's
+    resume_keys = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")  # fmt: skip
 
     def find_model(self, path: Path, run_dir: Path) -> Path:
         return find_model(path, run_dir)

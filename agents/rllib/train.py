@@ -7,7 +7,7 @@
 
 The same scenario, ``--residual`` / ``--residual-scale``, ``--set KEY=VALUE`` and run-folder
 options (``--out``, ``--resume``, ``--overwrite``, ``--max-minutes``, ``--seed``) as the SB3
-backend (``agents.train``). Without ``--address`` a local Ray instance is started with the
+backend (``agents.sb3.train``). Without ``--address`` a local Ray instance is started with the
 machine's CPU count (``--num-cpus`` to change it) and shut down at the end; ``--address`` joins
 an existing cluster (``ray start --head`` on one node, ``ray start --address=HEAD:6379`` on the
 others, then ``--address auto`` on a node of it).
@@ -18,7 +18,7 @@ RLlib's pieces, as they are: the env creator ``agents.rllib.env.make_env`` regis
 ``train_batch_size`` robot-steps per iteration (``count_steps_by="agent_steps"``) from
 ``num_env_runners`` EnvRunner actors, the RLModule ``agents.rllib.module.SwarmPPOTorchRLModule``,
 and ``agents.rllib.callbacks.SwarmMetricsCallback`` putting the env's episode metrics in the
-results. Timesteps count robot-steps, as in ``agents.train``; a run stops at the first whole
+results. Timesteps count robot-steps, as in ``agents.sb3.train``; a run stops at the first whole
 iteration past ``--timesteps``.
 
 The run folder:
@@ -51,9 +51,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
+from agents.rllib.backend import BACKEND
 from agents.runs.args import RunArgs
 from agents.runs.checkpoints import RLLIB_CHECKPOINTS
 from agents.runs.folder import COMMON_ARTEFACTS
+from agents.runs.session import Hooks, in_run_folder, prepare_folder, write_config
 
 __all__ = [
     "RLlibTrainArgs", "train", "main", "validate", "build_algorithm_config", "parse_args", "RUN_ARTEFACTS",
@@ -62,7 +64,7 @@ __all__ = [
 # What a run writes into its folder; --overwrite deletes these and nothing else.
 RUN_ARTEFACTS = COMMON_ARTEFACTS
 # Fields that must match when resuming (they define the env, the data and the network).
-_RESUME_KEYS = ("scenario", "residual", "residual_scale", "overrides", "net_arch", "adapter")
+_RESUME_KEYS = BACKEND.resume_keys
 
 
 @dataclass
@@ -192,8 +194,10 @@ def validate(args: RLlibTrainArgs):
     return make_config(args.scenario, **args.env_kwargs)
 
 
-def train(args: RLlibTrainArgs) -> Path:
-    """Train as ``args`` says; returns the run folder.
+def train(args: RLlibTrainArgs, hooks: Hooks | None = None, *, locked: bool = False) -> Path:
+    """Train as ``args`` says; returns the run folder. ``hooks`` (``agents.runs.session.Hooks``):
+    ``config_extra`` and ``policy_env_kwargs`` go into config.json (RLlib has no model object for
+    ``on_new_model`` or ``callbacks``: those are refused); ``locked``: the caller holds the lock.
 
     Raises:
         RunLockedError: another process is writing the run folder.
@@ -201,11 +205,10 @@ def train(args: RLlibTrainArgs) -> Path:
         ResumeError: ``resume`` is set and the run cannot be resumed.
         ValueError, TypeError: invalid env options.
     """
-    from agents.runs.files import RunLock
-
     validate(args)
-    with RunLock(args.run_dir):
-        return _train_locked(args, args.run_dir)
+    hooks = hooks or Hooks()
+    hooks.refuse("rllib", ("on_new_model", "callbacks"))
+    return in_run_folder(args, lambda run: _train_locked(args, run, hooks), locked=locked)
 
 
 def _start_ray(args: RLlibTrainArgs) -> bool:
@@ -282,7 +285,7 @@ def _progress_line(record: dict) -> str:
     )
 
 
-def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
+def _train_locked(args: RLlibTrainArgs, run: Path, hooks: Hooks) -> Path:
     """The steps of ``train``, in order: the run folder, the config, Ray and the algorithm,
     the training loop, the final checkpoint and summary."""
     from agents.rllib.quiet import silence_known_warnings
@@ -297,7 +300,7 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
     started = _start_ray(args)  # before config.json: a cluster that cannot be joined leaves no run
     algo = None
     try:
-        _write_config(args, run, resume_from, history)
+        _write_config(args, run, resume_from, history, hooks)
         algo = build_algorithm_config(args).build_algo()
         if resume_from is not None:
             algo.restore_from_path(str(resume_from[0].resolve()))
@@ -314,42 +317,43 @@ def _train_locked(args: RLlibTrainArgs, run: Path) -> Path:
 
 
 def _prepare_run_folder(args: RLlibTrainArgs, run: Path):
-    """Refuse, overwrite or resume the run in ``run``: returns (the newest checkpoint
-    (path, steps) or None, the run's earlier resumes). Resuming checks config.json against
-    ``args`` and drops what was logged after the checkpoint."""
+    """Refuse, overwrite or resume the run in ``run`` (``agents.runs.session.prepare_folder``):
+    (the newest whole checkpoint (path, steps) or None, the run's earlier resumes). A
+    checkpoint is restored only if this user signed it; checkpoints that are all damaged are a
+    one-line ResumeError that deletes nothing."""
     from agents.rllib.checkpoints import latest_checkpoint
-    from agents.runs.folder import check_resumable, clear_for_new_run, drop_after
+    from agents.runs.checkpoints import find_checkpoints
+    from agents.runs.resume import ResumeError, require_trusted
 
-    if not args.resume:
-        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
-        return None, []
-    history: list = []
-    if (run / "config.json").exists() or latest_checkpoint(run):
-        history = check_resumable(args, run, "rllib", _RESUME_KEYS)
-    resume_from = latest_checkpoint(run)  # past damaged newer ones, with a warning line
-    if resume_from is None:
-        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-    else:
-        from agents.runs.resume import require_trusted
+    def find(run: Path):
+        point = latest_checkpoint(run)  # past damaged newer ones, with a warning line
+        if point is None and find_checkpoints(run, RLLIB_CHECKPOINTS):
+            raise ResumeError(
+                f"cannot resume {run}: none of its checkpoints is whole (see the warning above); nothing "
+                "was deleted; restore one, or start over with --overwrite"
+            )
+        if point is not None:
+            require_trusted(run, point[0])  # restoring unpickles: only this user's signed checkpoints
+        return point
 
-        require_trusted(run)  # restoring unpickles the learner state
-    for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
-        shutil.rmtree(stale, ignore_errors=True)
-    drop_after(run, 0 if resume_from is None else resume_from[1])
-    return resume_from, history
+    found = prepare_folder(
+        args, run, "rllib", artefacts=RUN_ARTEFACTS, keys=_RESUME_KEYS,
+        has_checkpoints=lambda r: bool(find_checkpoints(r, RLLIB_CHECKPOINTS)), find=find,
+        steps_of=lambda p: int(p[1]),
+    )  # fmt: skip
+    if args.resume:
+        for stale in (run / "checkpoints").glob(".rllib_*"):  # a killed save's temporary folder
+            shutil.rmtree(stale, ignore_errors=True)
+    return found
 
 
-def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list) -> None:
-    """config.json (``agents.runs.config.RunConfig``): the backend, the arguments, env options,
-    the resumes (this one appended) and versions."""
+def _write_config(args: RLlibTrainArgs, run: Path, resume_from, history: list, hooks: Hooks) -> None:
+    """config.json (``agents.runs.session.write_config``) with RLlib's versions."""
     import ray
     import torch
 
-    from agents.runs.folder import write_run_config
-
-    write_run_config(
-        args, run, "rllib", resume_from, history, {"torch": torch.__version__, "ray": ray.__version__}
-    )
+    versions = {"torch": torch.__version__, "ray": ray.__version__}
+    write_config(args, run, "rllib", resume_from, history, versions, hooks)
 
 
 def planned_timesteps(args: RLlibTrainArgs, start: int) -> int:

@@ -9,7 +9,7 @@
 |                                        | combination the policy cannot work with                        |
 | ``register_backend(name, loader)``     | teach ``resolve`` a new backend; "sb3" and "rllib" are built in |
 
-    from agents.resolve import resolve, resolve_env       # = agents.runs.resolve
+    from agents.runs.resolve import resolve, resolve_env       # = agents.runs.resolve
     from baselines.evaluate import evaluate
     run = resolve("runs/obstacles-ppo-residual-s0")        # or .../model.zip, checkpoints/..., best/...
     scenario, kwargs = resolve_env(run, max_cycles=600)    # the run's scenario ("obstacles") and options
@@ -27,7 +27,7 @@ scenario overrides).
 
 A run folder is data: ``resolve`` unpickles nothing from it. The SB3 policy is rebuilt from
 config.json and the env's spaces with the zip's ``policy.pth`` weights (``torch.load(weights_only=True)``,
-decompressed sizes checked first: ``agents.sb3.weights``), VecNormalize statistics come from the
+decompressed sizes checked first: ``agents.runs.trust``, ``agents.sb3.weights``), VecNormalize statistics come from the
 JSON beside the pickle, an RLlib checkpoint's policy from its ``policy_weights.npz``. An older
 run with only pickles loads only with ``SWARM_ENV_TRUST_PICKLE=1`` (the error says so); ``--resume``
 does unpickle (optimizer state, replay buffer) and so resumes only folders this code wrote
@@ -124,7 +124,7 @@ def run_dir_of(path: str | Path) -> Path:
     for candidate in (path, path.parent, path.parent.parent):
         if candidate.is_dir() and (candidate / "config.json").exists():
             return candidate
-    raise FileNotFoundError(f"no config.json in or above {path}; was it written by agents.train?")
+    raise FileNotFoundError(f"no config.json in or above {path}; was it written by swarm-env train?")
 
 
 # ---------------------------------------------------------------------------------- backends
@@ -153,10 +153,10 @@ def register_backend(
         )
     if find_model is not None and not callable(find_model):
         raise TypeError(f"find_model must be callable (path, run_dir) -> model path, got {find_model!r}")
-    from agents.sb3.backend import find_model as sb3_find_model
+    from agents.runs.backend import get_backend  # the run layer names backends, never imports one
 
     _BACKENDS[name] = loader
-    _FINDERS[name] = find_model or sb3_find_model
+    _FINDERS[name] = find_model or get_backend("sb3").model_path
     for algo in algos:
         _ALGO_BACKEND[str(algo)] = name
 
@@ -174,7 +174,7 @@ def backend_of(config: dict) -> str:
         return _ALGO_BACKEND[algo]
     raise ValueError(
         f"config.json names no backend and its algo {algo!r} is not one of {sorted(_ALGO_BACKEND)}; "
-        "register one with agents.resolve.register_backend"
+        "register one with agents.runs.resolve.register_backend"
     )
 
 

@@ -59,13 +59,34 @@ def _append_jsonl(path: Path | None, record: dict) -> None:
 
 def checkpoint_paths(folder: str | Path, steps: int, prefix: str = "rl_model") -> dict[str, Path]:
     """The files of the checkpoint set at ``steps`` (SB3's CheckpointCallback names):
-    ``model`` (<prefix>_<t>_steps.zip), ``vecnormalize`` and ``replay_buffer`` (.pkl)."""
+    ``model`` (<prefix>_<t>_steps.zip), ``vecnormalize`` (SB3's .pkl, for SB3's own tools),
+    ``vecnormalize_json`` (the statistics --resume and evaluation read) and ``replay_buffer``
+    (.npz: nothing of a run folder is unpickled)."""
     folder = Path(folder)
     return {
         "model": folder / f"{prefix}_{steps}_steps.zip",
         "vecnormalize": folder / f"{prefix}_vecnormalize_{steps}_steps.pkl",
-        "replay_buffer": folder / f"{prefix}_replay_buffer_{steps}_steps.pkl",
+        "vecnormalize_json": folder / f"{prefix}_vecnormalize_{steps}_steps.json",
+        "replay_buffer": folder / f"{prefix}_replay_buffer_{steps}_steps.npz",
     }
+
+
+#: the replay buffer's arrays written to (and read back from, ``agents.sb3.resume``) its npz
+BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def save_replay_buffer(model, path: Path) -> Path:
+    """SAC's replay buffer as an npz (its arrays, ``pos`` and ``full``), atomically."""
+    buf = model.replay_buffer
+    arrays = {k: getattr(buf, k) for k in BUFFER_FIELDS if getattr(buf, k, None) is not None}
+    arrays["pos"] = np.asarray(int(buf.pos))
+    arrays["full"] = np.asarray(bool(buf.full))
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as f:
+            np.savez(f, **arrays)
+
+    return atomic_save(path, write)
 
 
 def save_checkpoint(
@@ -92,17 +113,17 @@ def save_checkpoint(
         vec = model.get_vec_normalize_env()
         if vec is None:
             raise ValueError("save_checkpoint(vecnormalize=True): the model's env has no VecNormalize")
-        from agents.sb3.weights import save_vecnormalize_stats, stats_path
+        from agents.sb3.weights import save_vecnormalize_stats
 
         atomic_save(paths["vecnormalize"], lambda tmp: vec.save(str(tmp)))
-        save_vecnormalize_stats(vec, stats_path(paths["vecnormalize"]))  # what evaluation reads (no pickle)
+        save_vecnormalize_stats(vec, paths["vecnormalize_json"])  # what --resume and evaluation read
     if replay_buffer:
-        atomic_save(paths["replay_buffer"], lambda tmp: model.save_replay_buffer(tmp))
+        save_replay_buffer(model, paths["replay_buffer"])
     atomic_save(paths["model"], lambda tmp: model.save(tmp))
     if replay_buffer:
         found = []
-        for old in Path(folder).glob(f"{prefix}_replay_buffer_*_steps.pkl"):
-            digits = old.name[len(f"{prefix}_replay_buffer_") : -len("_steps.pkl")]
+        for old in Path(folder).glob(f"{prefix}_replay_buffer_*_steps.npz"):
+            digits = old.name[len(f"{prefix}_replay_buffer_") : -len("_steps.npz")]
             if digits.isdigit():
                 found.append((int(digits), old))
         for _, old in sorted(found, reverse=True)[max(int(keep_replay_buffers), 1) :]:
@@ -257,6 +278,15 @@ class SwarmEvalCallback(EvalCallback):
                 self._on_step()  # n_calls is 0 here, so this evaluates
             finally:
                 self.best_model_save_path, self.best_mean_reward = best_path, best_bar
+        elif self.eval_freq > 0 and self._due_at_resume():
+            self._on_step()  # a resumed run: the evaluation due at its checkpoint's step (n_calls is 0)
+
+    def _due_at_resume(self) -> bool:
+        """A resumed run starts at a step where an evaluation was due and none is logged (the run
+        was killed between the checkpoint and that evaluation)."""
+        t = int(self.num_timesteps)
+        per_call = int(getattr(self.training_env, "num_envs", 1) or 1)
+        return t > 0 and t % (self.eval_freq * per_call) == 0 and t not in set(self.evaluations_timesteps)
 
     def _on_step(self) -> bool:
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
@@ -365,10 +395,10 @@ class ProgressLines(BaseCallback):
     def _on_step(self) -> bool:
         done = (int(self.num_timesteps) - self._start_steps) / self.total
         if done + 1e-12 >= self._next:
-            rate = (int(self.num_timesteps) - self._start_steps) / max(time.monotonic() - self._start, 1e-9)
-            print(
-                f"train: {int(self.num_timesteps):,} robot-steps ({min(done, 1.0):.0%} of this run's "
-                f"{self.total:,}), {rate:,.0f} robot-steps/s",
+            now, goal = int(self.num_timesteps), self._start_steps + self.total
+            rate = (now - self._start_steps) / max(time.monotonic() - self._start, 1e-9)
+            print(  # one count: the run's robot-steps (a resumed run's include its first part)
+                f"train: {now:,} of {goal:,} robot-steps ({min(now / goal, 1.0):.0%}), {rate:,.0f} robot-steps/s",
                 flush=True,
             )
             while self._next <= done + 1e-12:

@@ -4,9 +4,9 @@ Read it top to bottom: the arguments (one dataclass, a docstring per field), the
 the run folder and its config, the seeding block, the environments, the model, the
 callbacks, learning, saving.
 
-    python -m agents.train --scenario convergence --algo ppo --residual \\
+    swarm-env train --scenario convergence --algo ppo --residual \\
         --set radius=50 --set num_robots=30 --timesteps 2000000 --out runs/residual-r50
-    python -m agents.train --out runs/residual-r50 --resume --timesteps 4000000   # continue
+    swarm-env train --out runs/residual-r50 --resume --timesteps 4000000   # continue
 
 The run folder (``--out``):
 
@@ -16,7 +16,8 @@ The run folder (``--out``):
 | model.zip, vecnormalize.pkl (+ .json)  | the final model and VecNormalize statistics (the   |
 |                                        | JSON is what evaluation reads: no pickle)          |
 | checkpoints/rl_model_<t>_steps.zip     | every ``checkpoint_freq`` steps and at the end,    |
-| (+ _vecnormalize_, _replay_buffer_)    | what ``--resume`` continues from                   |
+| (+ _vecnormalize_ .json/.pkl,          | what ``--resume`` continues from (it reads the zip |
+|  _replay_buffer_ .npz)                 | as data, the JSON and the npz: no pickle)          |
 | eval/evaluations.npz, eval/metrics.jsonl, best/best_model.zip | EvalCallback on fixed seeds |
 | train_metrics.jsonl                    | the metrics of every finished training world       |
 | train_summary.json                     | timesteps, wall time, throughput                   |
@@ -41,11 +42,9 @@ Timesteps count robot-steps: one step of E worlds of N robots is E * N timesteps
 
 from __future__ import annotations
 
-import json
 import random
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -56,6 +55,15 @@ from agents.runs.args import RunArgs
 from agents.runs.checkpoints import SB3_CHECKPOINTS
 from agents.runs.checkpoints import latest_checkpoint as _latest
 from agents.runs.folder import COMMON_ARTEFACTS, RunExistsError, clear_for_new_run
+from agents.runs.session import (
+    Hooks,
+    in_run_folder,
+    prepare_folder,
+    resumed_seed,
+    write_config,
+    write_summary,
+)
+from agents.sb3.backend import BACKEND
 
 __all__ = [
     "TrainArgs", "TrainHooks", "train", "main", "parse_args", "latest_checkpoint", "env_kwargs", "validate",
@@ -141,7 +149,7 @@ def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
 
 
 # Fields that must match when resuming (they define the env, the data and the network).
-_RESUME_KEYS = ("scenario", "algo", "residual", "residual_scale", "overrides", "num_worlds", "net_arch")
+_RESUME_KEYS = BACKEND.resume_keys
 
 # What a run writes into its folder; --overwrite deletes these and nothing else.
 RUN_ARTEFACTS = (*COMMON_ARTEFACTS, "model.zip", "vecnormalize.pkl", "vecnormalize.json", "eval", "best")
@@ -195,24 +203,8 @@ def validate(args: TrainArgs):
     return make_config(args.scenario, **kwargs)
 
 
-@dataclass
-class TrainHooks:
-    """What a caller that trains through ``train`` (FormationBench) adds to a run.
-
-    Attributes:
-        on_new_model: called with a freshly built model (not a resumed one) before learning,
-            e.g. to zero-initialise its action mean.
-        callbacks: ``callbacks(vec) -> [BaseCallback, ...]`` added to the run's own, given the
-            unwrapped ``SwarmVecEnv``.
-        config_extra: further keys written into config.json (``RunConfig.extra``).
-        policy_env_kwargs: the env options the trained policy is run with (config.json's
-            ``env_kwargs``, what ``agents.runs.resolve`` reads), if not the training env's.
-    """
-
-    on_new_model: Callable[[Any], None] | None = None
-    callbacks: Callable[[Any], list] | None = None
-    config_extra: dict = field(default_factory=dict)
-    policy_env_kwargs: dict | None = None
+#: what a caller adds to a run: the run layer's one ``Hooks`` type (the name stays for callers)
+TrainHooks = Hooks
 
 
 def train(args: TrainArgs, hooks: TrainHooks | None = None, *, locked: bool = False) -> Path:
@@ -229,13 +221,8 @@ def train(args: TrainArgs, hooks: TrainHooks | None = None, *, locked: bool = Fa
         ResumeError: ``resume`` is set and the run cannot be resumed (see its message).
         ValueError, TypeError: invalid env options.
     """
-    from agents.runs.files import RunLock
-
     validate(args)  # invalid env options raise before anything is written
-    if locked:
-        return _train_locked(args, args.run_dir, hooks or TrainHooks())
-    with RunLock(args.run_dir):
-        return _train_locked(args, args.run_dir, hooks or TrainHooks())
+    return in_run_folder(args, lambda run: _train_locked(args, run, hooks or Hooks()), locked=locked)
 
 
 def _train_locked(args: TrainArgs, run: Path, hooks: TrainHooks) -> Path:
@@ -272,53 +259,30 @@ def _uses_vecnormalize(args: TrainArgs) -> bool:
 
 
 def _prepare_run_folder(args: TrainArgs, run: Path):
-    """Refuse, overwrite or resume the run in ``run``: returns (the ResumePoint or None, the
-    run's earlier resumes). Resuming checks config.json against ``args``, loads the newest
-    complete checkpoint set and drops what was logged after it."""
-    from agents.runs.folder import check_resumable, drop_after
+    """Refuse, overwrite or resume the run in ``run`` (``agents.runs.session.prepare_folder``):
+    returns (the ResumePoint or None, the run's earlier resumes)."""
     from agents.sb3.resume import checkpoint_steps, load_resume_point
 
-    if not args.resume:
-        clear_for_new_run(run, RUN_ARTEFACTS, overwrite=args.overwrite)
-        return None, []
-    history: list = []
-    if (run / "config.json").exists() or checkpoint_steps(run):
-        history = check_resumable(
-            args, run, "sb3", _RESUME_KEYS
-        )  # a missing or broken config.json is an error
-    resume_from = load_resume_point(
-        run, _algo_class(args.algo), device=args.device, vecnormalize=_uses_vecnormalize(args),
-        replay_buffer=args.algo == "sac", partial=args.resume_partial,
+    def find(run: Path):
+        return load_resume_point(
+            run, vecnormalize=_uses_vecnormalize(args), replay_buffer=args.algo == "sac",
+            partial=args.resume_partial,
+        )  # fmt: skip
+
+    return prepare_folder(
+        args, run, "sb3", artefacts=RUN_ARTEFACTS, keys=_RESUME_KEYS,
+        has_checkpoints=lambda r: bool(checkpoint_steps(r)), find=find, steps_of=lambda p: p.steps,
     )  # fmt: skip
-    if resume_from is None:
-        print(f"--resume: no checkpoint in {run / 'checkpoints'}; starting a new run")
-    else:
-        for line in resume_from.warnings:
-            print(line, file=sys.stderr)
-    drop_after(run, 0 if resume_from is None else resume_from.steps)
-    return resume_from, history
 
 
-def _write_config(args: TrainArgs, run: Path, resume_from, history: list, hooks: TrainHooks) -> None:
-    """config.json (``agents.runs.config.RunConfig``): the arguments, env options, the
-    resumes (this one appended) and versions."""
+def _write_config(args: TrainArgs, run: Path, resume_from, history: list, hooks: Hooks) -> None:
+    """config.json (``agents.runs.session.write_config``) with SB3's versions."""
     import stable_baselines3
     import torch
 
-    from agents.runs.folder import write_run_config
-
     point = None if resume_from is None else (resume_from.checkpoint, resume_from.steps)
     versions = {"torch": torch.__version__, "sb3": stable_baselines3.__version__}
-    write_run_config(
-        args,
-        run,
-        "sb3",
-        point,
-        history,
-        versions,
-        extra=hooks.config_extra,
-        env_kwargs=hooks.policy_env_kwargs,
-    )
+    write_config(args, run, "sb3", point, history, versions, hooks)
 
 
 def _seed_everything(args: TrainArgs, resume_from) -> int:
@@ -329,11 +293,7 @@ def _seed_everything(args: TrainArgs, resume_from) -> int:
     eval world e from eval_seed + e at every evaluation."""
     import torch
 
-    seed = (
-        args.seed
-        if resume_from is None
-        else int(np.random.SeedSequence([args.seed, resume_from.steps]).generate_state(1)[0])
-    )
+    seed = resumed_seed(args.seed, 0 if resume_from is None else resume_from.steps)
     random.seed(seed)
     np.random.seed(seed)  # noqa: NPY002 -- SB3 and torch code may draw from the global numpy RNG
     torch.manual_seed(seed)
@@ -353,13 +313,11 @@ def _make_envs(args: TrainArgs, seed: int, resume_from):
     env: VecEnv = VecMonitor(vec)
     eval_env: VecEnv = VecMonitor(SwarmVecEnv(args.eval_worlds, args.scenario, seed=args.eval_seed, **kwargs))
     if _uses_vecnormalize(args):
+        env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
         if resume_from is not None and resume_from.vecnormalize is not None:
-            norm: VecNormalize = resume_from.vecnormalize
-            norm.set_venv(VecMonitor(vec))
-            norm.training = True
-            env = norm
-        else:
-            env = VecNormalize(env, norm_obs=args.norm_obs, norm_reward=args.norm_reward, gamma=args.gamma)
+            from agents.sb3.resume import apply_vecnormalize
+
+            apply_vecnormalize(env, resume_from.vecnormalize, resume_from.checkpoint)
         eval_env = VecNormalize(
             eval_env, training=False, norm_obs=args.norm_obs, norm_reward=False, gamma=args.gamma
         )
@@ -367,19 +325,13 @@ def _make_envs(args: TrainArgs, seed: int, resume_from):
 
 
 def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resume_from):
-    """The checkpoint's model on ``env`` when resuming, else a new PPO or SAC."""
+    """A new PPO or SAC from the arguments; when resuming, the checkpoint's weights, optimizer
+    state, counters and replay buffer loaded into it (nothing unpickled: ``agents.sb3.resume``)."""
     from stable_baselines3 import PPO, SAC
 
     from agents.policies import policy_kwargs
 
     tb = str(run / "tb")
-    if resume_from is not None:
-        model = resume_from.model
-        model.set_env(env)
-        model.tensorboard_log = tb
-        model.set_random_seed(seed)
-        print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
-        return model
     log_std = args.log_std_init if args.log_std_init is not None else (-1.0 if args.residual else 0.0)
     common: dict[str, Any] = dict(
         learning_rate=args.learning_rate,
@@ -390,16 +342,23 @@ def _make_model(args: TrainArgs, run: Path, env, num_envs: int, seed: int, resum
         device=args.device,
         verbose=args.verbose,
     )
+    model: Any
     if args.algo == "ppo":
         batch = args.batch_size or ppo_batch_size(args.n_steps * num_envs)
-        return PPO(
+        model = PPO(
             "MlpPolicy", env, n_steps=args.n_steps, batch_size=batch, n_epochs=args.n_epochs,
             ent_coef=args.ent_coef, **common,
         )  # fmt: skip
-    return SAC(
-        "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
-        batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
-    )  # fmt: skip
+    else:
+        model = SAC(
+            "MlpPolicy", env, buffer_size=args.buffer_size, learning_starts=args.learning_starts,
+            batch_size=args.batch_size or 256, gradient_steps=args.gradient_steps, **common,
+        )  # fmt: skip
+    if resume_from is not None:  # the network rebuilt from the run's config; the checkpoint's data in it
+        resume_from.apply(model)
+        model.set_random_seed(seed)
+        print(f"resuming {run} from {resume_from.checkpoint.name} at {model.num_timesteps} timesteps")
+    return model
 
 
 def _make_callbacks(args: TrainArgs, run: Path, vec, eval_env) -> list:
@@ -549,7 +508,7 @@ def _save_outputs(
 ) -> None:
     """The final checkpoint set, vecnormalize.pkl, model.zip and train_summary.json, every
     file atomically (the checkpoint set's zip last)."""
-    from agents.runs.files import atomic_save, atomic_write_text
+    from agents.runs.files import atomic_save
     from agents.sb3.callbacks import save_checkpoint
 
     use_vecnorm = _uses_vecnormalize(args)
@@ -561,15 +520,15 @@ def _save_outputs(
         save_vecnormalize_stats(env, run / "vecnormalize.json")  # what evaluation reads (no pickle)
     atomic_save(run / "model.zip", lambda tmp: model.save(tmp))
     trained = model.num_timesteps - start_steps
-    summary = {
-        "num_timesteps": int(model.num_timesteps),
-        "trained_timesteps": int(trained),
-        "timesteps_requested": int(args.timesteps),
-        "timesteps_planned": int(planned),
-        "seconds": seconds,
-        "timesteps_per_second": trained / seconds if seconds > 0 else None,
-    }
-    atomic_write_text(run / "train_summary.json", json.dumps(summary, indent=2))
+    write_summary(
+        run,
+        num_timesteps=int(model.num_timesteps),
+        trained_timesteps=int(trained),
+        timesteps_requested=int(args.timesteps),
+        timesteps_planned=int(planned),
+        seconds=seconds,
+        timesteps_per_second=trained / seconds if seconds > 0 else None,
+    )
 
 
 # ---------------------------------------------------------------------------------- the CLI
@@ -581,7 +540,7 @@ def parse_args(argv: list[str] | None = None) -> TrainArgs:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``swarm-env train`` / ``python -m agents.train`` (``agents.runs.cli.main``)."""
+    """``swarm-env train`` / ``swarm-env train`` (``agents.runs.cli.main``)."""
     from agents.runs.cli import main as _main
 
     return _main(sys.argv[1:] if argv is None else argv)

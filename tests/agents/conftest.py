@@ -39,7 +39,7 @@ class TinyTraining:
     argv: tuple[str, ...] = tuple(TINY_ARGV)
 
     def __call__(self, out: str | Path, **changes):
-        from agents.train import TrainArgs
+        from agents.sb3.train import TrainArgs
 
         return TrainArgs(**{**TINY_TRAIN, "out": str(out), **changes})
 
@@ -58,7 +58,7 @@ def obstacles_run(tmp_path_factory):
     tiny sizes on one world, one rollout of 20 steps, no evaluation or checkpoint."""
     torch = pytest.importorskip("torch")
     torch.set_num_threads(1)
-    from agents.train import train
+    from agents.sb3.train import train
 
     out = tmp_path_factory.mktemp("runs") / "obstacles-tiny"
     changes = dict(num_worlds=1, timesteps=60, n_steps=20, batch_size=60, eval_freq=0, checkpoint_freq=0)
@@ -107,3 +107,28 @@ def _robot_pixels(frame) -> int:
 def robot_pixels():
     """``robot_pixels(frame)``: the number of robot-coloured pixels of a frame (see ``_robot_pixels``)."""
     return _robot_pixels
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _signing_key_outside_the_home(tmp_path_factory):
+    """Runs signed during the tests (RLlib checkpoints) use a key of the session's own, never
+    the user's ``~/.config/swarm-env/run-signing.key`` (``agents.runs.trust.key_path``)."""
+    import os
+
+    from agents.runs.trust import KEY_ENV
+
+    old = os.environ.get(KEY_ENV)
+    os.environ[KEY_ENV] = str(tmp_path_factory.mktemp("key") / "run-signing.key")
+    yield
+    if old is None:
+        os.environ.pop(KEY_ENV, None)
+    else:
+        os.environ[KEY_ENV] = old
+
+
+@pytest.fixture(scope="session")
+def tiny_session() -> TinyTraining:
+    """``tiny`` for session- and module-scoped fixtures."""
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
+    return TinyTraining()

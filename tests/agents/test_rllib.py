@@ -17,8 +17,8 @@ import ray  # noqa: E402
 from rllib_tiny import TRAIN, start_local_ray  # noqa: E402
 
 from agents.cli import main as cli_main  # noqa: E402
-from agents.resolve import resolve, resolve_env  # noqa: E402
 from agents.rllib.env import SwarmMultiAgentEnv, check_env, make_env  # noqa: E402
+from agents.runs.resolve import resolve, resolve_env  # noqa: E402
 
 # every test that starts a local Ray cluster runs in one xdist worker (`-n 2 --dist loadgroup`):
 # two clusters started side by side on 2 cores starve each other
@@ -121,7 +121,7 @@ def test_train_checkpoint_resume_and_evaluate(local_ray, tmp_path, capsys):
         cli_main([*TRAIN, "--timesteps", "1600", "--out", str(run), "--resume", "--residual-scale", "0.5"])
         == 2
     )
-    assert "['residual_scale'] differ" in capsys.readouterr().err
+    assert "--residual-scale 0.5 (the run: 0.3)" in capsys.readouterr().err
 
     # the restored-and-continued policy: newest checkpoint, deterministic, SB3's predict
     resolved = resolve(run)

@@ -17,7 +17,7 @@ import torch
 from agents.evaluate import load_policy
 from agents.runs.files import RunLock, RunLockedError
 from agents.runs.resume import ResumeError
-from agents.train import (
+from agents.sb3.train import (
     RunExistsError,
     latest_checkpoint,
     main,
@@ -81,7 +81,7 @@ def test_tensorboard_keeps_no_step_of_the_discarded_branch(tmp_path, tiny):
 
 def test_missing_vecnormalize_is_an_error_unless_resume_partial(tmp_path, capsys, tiny):
     run = train(tiny(tmp_path / "run", timesteps=300))
-    for p in (run / "checkpoints").glob("rl_model_vecnormalize_*_steps.pkl"):
+    for p in (run / "checkpoints").glob("rl_model_vecnormalize_*_steps.json"):  # what --resume reads
         p.unlink()
     with pytest.raises(ResumeError, match="--resume-partial"):
         train(tiny(run, timesteps=450, resume=True))
@@ -94,21 +94,30 @@ def test_missing_vecnormalize_is_an_error_unless_resume_partial(tmp_path, capsys
 def test_sac_falls_back_to_the_previous_set_with_its_replay_buffer(tmp_path, capsys, tiny):
     sac = dict(algo="sac", learning_starts=30, buffer_size=1000, eval_freq=0)
     run = train(tiny(tmp_path / "run", timesteps=300, **sac))
-    (run / "checkpoints" / "rl_model_replay_buffer_300_steps.pkl").write_bytes(b"\x80\x04")  # torn
+    (run / "checkpoints" / "rl_model_replay_buffer_300_steps.npz").write_bytes(b"PK\x03\x04")  # torn
     train(tiny(run, timesteps=450, resume=True, **sac))
     assert "resuming from rl_model_150_steps.zip" in capsys.readouterr().err
-    from stable_baselines3 import SAC
-
-    model = SAC.load(run / "model.zip")
-    model.load_replay_buffer(run / "checkpoints" / "rl_model_replay_buffer_450_steps.pkl")
+    with np.load(run / "checkpoints" / "rl_model_replay_buffer_450_steps.npz", allow_pickle=False) as npz:
+        n_envs = npz["observations"].shape[1]
+        size = (npz["observations"].shape[0] if bool(npz["full"]) else int(npz["pos"])) * n_envs
     # 150 - 6 kept + 300 new: SB3 runs callbacks before it stores the step's transitions, so a
     # mid-training checkpoint's buffer lacks its last vector step (6 robot-steps here)
-    assert model.replay_buffer.size() * model.replay_buffer.n_envs == 444
+    assert size == 444
 
 
 def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, tiny):
     run = tmp_path / "run"
-    argv = [sys.executable, "-m", "agents.train", "--out", str(run), "--timesteps", "100000", *tiny.argv]
+    argv = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "train",
+        "--out",
+        str(run),
+        "--timesteps",
+        "100000",
+        *tiny.argv,
+    ]
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
@@ -118,7 +127,7 @@ def test_killed_training_resumes_from_its_newest_complete_checkpoint(tmp_path, t
             assert time.monotonic() < deadline, "no checkpoint within 60 s"
             time.sleep(0.05)
         # a second writer while the first one runs: one line, exit 2, nothing touched
-        second = subprocess.run([*argv[:3], "--out", str(run), "--resume", *tiny.argv], env=env,
+        second = subprocess.run([*argv[:4], "--out", str(run), "--resume", *tiny.argv], env=env,
                                 capture_output=True, text=True, timeout=60)  # fmt: skip
         assert second.returncode == 2
         assert second.stderr.strip().splitlines() == [
@@ -178,7 +187,7 @@ def test_a_run_never_resumes_on_another_scenario(tmp_path, capsys, tiny):
     assert (
         main(["--out", str(run), "--timesteps", "300", "--resume", "--scenario", "moving", *tiny.argv]) == 2
     )
-    assert "'scenario'" in _one_line_error(capsys)
+    assert "--scenario 'moving' (the run: 'convergence')" in _one_line_error(capsys)
 
 
 def test_an_existing_run_is_not_overwritten_without_overwrite(tmp_path, capsys, tiny):
@@ -233,7 +242,7 @@ def test_ctrl_c_saves_a_checkpoint_says_one_line_exits_130_and_resume_continues(
     import time
 
     run = tmp_path / "interrupted"
-    argv = [sys.executable, "-m", "agents.train", *tiny.argv, "--timesteps", "10000000", "--eval-freq", "0",
+    argv = [sys.executable, "-m", "agents.cli", "train", *tiny.argv, "--timesteps", "10000000", "--eval-freq", "0",
             "--checkpoint-freq", "0", "--out", str(run)]  # fmt: skip
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
@@ -247,7 +256,7 @@ def test_ctrl_c_saves_a_checkpoint_says_one_line_exits_130_and_resume_continues(
     assert len(lines) == 1 and "interrupted at" in lines[0] and "Traceback" not in err, err
     found = latest_checkpoint(run)
     assert found is not None and found[1] > 0
-    from agents.train import train
+    from agents.sb3.train import train
 
     train(tiny(run, timesteps=found[1] + 150, eval_freq=0, checkpoint_freq=0, resume=True))
     summary = json.loads((run / "train_summary.json").read_text())
