@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_env import formation_v1
+from swarm_env import contacts, formation_v1
 from swarm_env.controller import potential_field_force
 from swarm_env.core import SwarmCore, make_config
 from swarm_env.rewards import RewardWeights, reward_terms, total_reward
@@ -116,8 +116,10 @@ def test_env_rewards_are_the_core_total():
     env.reset(seed=0, options={"positions": [[0.0, 29.7], [0.3, 29.7], [0.0, 130.0]]})
     _, rewards, *_ = env.step({a: np.zeros(2) for a in env.agents})
     # contact, collision, team, and progress -0.2: the solid wall (swarm_env.contacts) pushes the
-    # body that starts 0.2 m into it back out to y = 29.5, 0.2 m further from the target
-    assert rewards["robot_0"] == pytest.approx(-1.0 - 1.0 - 0.2 + 0.1 / 3, abs=1e-12)
+    # body that starts 0.2 m into it back out to y = 29.5 (less the solver's skin of SKIN r, which
+    # leaves it just clear of the wall), 0.2 m further from the target
+    skin = contacts.SKIN * 0.5  # body radius 0.5 m
+    assert rewards["robot_0"] == pytest.approx(-1.0 - 1.0 - 0.2 - skin + 0.1 / 3, abs=1e-12)
     assert rewards["robot_2"] == pytest.approx(0.1 + 0.1 / 3, abs=1e-12)
 
 
