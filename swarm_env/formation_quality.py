@@ -35,6 +35,7 @@ __all__ = [
     "coverage",
     "shape_error",
     "nearest_neighbour_variation",
+    "variation",
     "algebraic_connectivity",
     "CONNECTIVITY_TOLERANCE",
     "CONNECTIVITY_MAX_ROBOTS",
@@ -159,12 +160,18 @@ def nearest_neighbour_variation(positions: np.ndarray, inside: np.ndarray) -> np
     NaN with fewer than two inside or a mean of 0 (all at one point). The same definition as
     the episode metric ``uniformity`` (``swarm_env.metrics``)."""
     nn = _min_distances(positions, positions, inside, exclude_self=True)
+    return variation(inside, nn)
+
+
+def variation(inside: np.ndarray, nn: np.ndarray) -> np.ndarray:
+    """(E,) std / mean of the nearest-neighbour distances ``nn`` (E, N) (inf for robots
+    outside or alone) of the robots ``inside``; NaN with fewer than two or a mean of 0."""
     valid = inside & np.isfinite(nn)
     count = valid.sum(axis=-1)
     nn0 = np.where(valid, nn, 0.0)
     mean = nn0.sum(axis=-1) / np.maximum(count, 1)
     var = np.where(valid, (nn0 - mean[:, None]) ** 2, 0.0).sum(axis=-1) / np.maximum(count, 1)
-    out = np.full(positions.shape[0], np.nan)
+    out = np.full(inside.shape[0], np.nan)
     ok = (count >= 2) & (mean > 0)
     out[ok] = np.sqrt(var[ok]) / mean[ok]
     return out

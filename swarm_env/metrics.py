@@ -551,12 +551,4 @@ def _count(alive: np.ndarray) -> np.ndarray:
 def _variation(inside: np.ndarray, nn: np.ndarray) -> np.ndarray:
     """CV of the nearest-neighbour distances ``nn`` (E, N) (inf for robots outside or alone)
     of the robots inside, per world (E,); NaN if fewer than two."""
-    valid = inside & np.isfinite(nn)
-    count = valid.sum(axis=-1)
-    nn0 = np.where(valid, nn, 0.0)
-    mean = nn0.sum(axis=-1) / np.maximum(count, 1)
-    var = np.where(valid, (nn0 - mean[:, None]) ** 2, 0.0).sum(axis=-1) / np.maximum(count, 1)
-    out = np.full(inside.shape[0], np.nan)
-    ok = (count >= 2) & (mean > 0)
-    out[ok] = np.sqrt(var[ok]) / mean[ok]
-    return out
+    return quality.variation(inside, nn)
