@@ -161,10 +161,10 @@ def check_torch_bytes(raw: bytes, where: str, max_data: int | None = None) -> No
         raise ModelFileError(f"{where}: record {bad} fails its checksum (damaged); use another checkpoint")
 
 
-def check_model_zip(path: str | Path, members: tuple[str, ...] = ("policy.pth",)) -> None:
+def check_model_zip(path: str | Path, members: tuple[str, ...] = ("policy.pth",)) -> set[str]:
     """Raise ModelFileError (one line) unless ``path`` is a readable zip holding ``members``
     whose decompressed size stays under ``MAX_BYTES`` and no member compresses more than
-    ``MAX_RATIO`` to 1."""
+    ``MAX_RATIO`` to 1; returns the names of its members."""
     path = Path(path)
     if path.is_dir():
         raise ModelFileError(f"{path} is a folder, not a model zip; pass the run folder or a .zip file")
@@ -182,6 +182,7 @@ def check_model_zip(path: str | Path, members: tuple[str, ...] = ("policy.pth",)
     if missing:
         raise ModelFileError(f"{path} is not a model file of this kind (no {', '.join(missing)})")
     check_sizes(path, infos)
+    return names
 
 
 def torch_load_bytes(raw: bytes, where: str, max_data: int | None = None) -> Any:

@@ -30,7 +30,7 @@ import numpy as np
 
 from agents.runs.checkpoints import SB3_CHECKPOINTS, find_checkpoints
 from agents.runs.resume import ResumeError
-from agents.runs.trust import ModelFileError, check_sizes, npz_headers, read_member, torch_load_bytes
+from agents.runs.trust import ModelFileError, check_model_zip, npz_headers, read_member, torch_load_bytes
 from agents.sb3.callbacks import BUFFER_FIELDS, checkpoint_paths
 
 __all__ = ["ResumePoint", "checkpoint_steps", "load_resume_point"]
@@ -99,21 +99,7 @@ def checkpoint_steps(run: str | Path) -> list[int]:
 def read_model_zip(path: Path) -> tuple[dict, dict, dict]:
     """(state dicts, pytorch variables, counters) of an SB3 model zip, nothing unpickled.
     Raises ModelFileError (one line)."""
-    if not path.is_file():
-        raise ModelFileError(f"{path}: missing")
-    if path.stat().st_size == 0:
-        raise ModelFileError(f"{path}: empty")
-    if not zipfile.is_zipfile(path):
-        raise ModelFileError(f"{path}: not a zip file (truncated?)")
-    try:
-        with zipfile.ZipFile(path) as z:
-            infos = z.infolist()
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as err:
-        raise ModelFileError(f"{path}: unreadable ({err})") from None
-    names = {i.filename for i in infos}
-    if "data" not in names or "policy.pth" not in names:
-        raise ModelFileError(f"{path}: not an SB3 model (no data or policy.pth)")
-    check_sizes(path, infos)
+    names = check_model_zip(path, ("data", "policy.pth"))
     try:
         data = json.loads(read_member(path, "data", MAX_DATA_BYTES))
     except (ValueError, RecursionError, UnicodeDecodeError) as err:
