@@ -29,13 +29,20 @@ def _rect(x0: float, x1: float, y0: float, y1: float) -> tuple:
     return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
-def crowd(steps: int = 400) -> tuple[float, float, float]:
-    """(deepest robot overlap, deepest obstacle depth, body radius) of the corner crowd."""
-    walls = (_rect(-30, 30, 20, 24), _rect(20, 24, -30, 24))  # an L: the corner at (20, 20)
+def corner_crowd() -> tuple[World, np.ndarray]:
+    """The corner crowd: 60 robots on a grid, solid contacts, an L of walls with its corner at
+    (20, 20), and the full thrust (1, 60, 2) that drives them into it."""
+    walls = (_rect(-30, 30, 20, 24), _rect(20, 24, -30, 24))
     w = World(WorldConfig(num_robots=60, shapes=SQUARE, obstacles=walls, contacts="solid"), 1)
     grid = np.stack(np.meshgrid(np.arange(10) * 2.0 - 15, np.arange(6) * 2.0 - 10), -1).reshape(1, 60, 2)
     w.reset(grid)
     u = np.broadcast_to(np.array([1.0, 1.0]) / np.sqrt(2.0) * w.config.robot.max_force, (1, 60, 2)).copy()
+    return w, u
+
+
+def crowd(steps: int = 400) -> tuple[float, float, float]:
+    """(deepest robot overlap, deepest obstacle depth, body radius) of the corner crowd."""
+    w, u = corner_crowd()
     robot = obstacle = 0.0
     for _ in range(steps):
         w.step(u)

@@ -24,13 +24,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from swarm_env.world import World, WorldConfig  # noqa: E402
+from contact_bound import corner_crowd  # noqa: E402  (this folder: sys.path[0] of a script)
 
-SQUARE = ((0.0, ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0))),)
-
-
-def _rect(x0: float, x1: float, y0: float, y1: float) -> tuple:
-    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+from swarm_env.world import World  # noqa: E402
 
 
 def _time_steps(world: World, forces: list[np.ndarray]) -> float:
@@ -78,11 +74,7 @@ def _ab(start: World, forces: list[np.ndarray], repeats: int) -> tuple[float, fl
 
 
 def corner(steps: int, repeats: int) -> tuple[float, float, float, float]:
-    walls = (_rect(-30, 30, 20, 24), _rect(20, 24, -30, 24))  # an L: the corner at (20, 20)
-    w = World(WorldConfig(num_robots=60, shapes=SQUARE, obstacles=walls, contacts="solid"), 1)
-    grid = np.stack(np.meshgrid(np.arange(10) * 2.0 - 15, np.arange(6) * 2.0 - 10), -1).reshape(1, 60, 2)
-    w.reset(grid)
-    u = np.broadcast_to(np.array([1.0, 1.0]) / np.sqrt(2.0) * w.config.robot.max_force, (1, 60, 2)).copy()
+    w, u = corner_crowd()  # contact_bound's crowd: the same 60 robots, walls and thrust
     robot = obstacle = 0.0
     for _ in range(150):  # the crowd reaches the corner
         w.step(u)
